@@ -1,0 +1,18 @@
+//! gabornorm: stationary procedural Gabor noise.
+//!
+//! Sparse-convolution Gabor noise (Lagae et al. 2009) with any power spectrum (Galerne et al.
+//! 2012), made stationary by the Spectrum-of-Variance renormalization of Neyret & Heitz 2016:
+//! the local variance of the noise is estimated over a window of the stationarity scale `L`
+//! and the noise is divided by its square root.
+
+pub mod error;
+pub mod hash;
+pub mod image_io;
+pub mod lut;
+pub mod mesh;
+pub mod noise;
+pub mod contrast;
+pub mod render;
+pub mod spectrum;
+
+pub use error::{Error, Result};

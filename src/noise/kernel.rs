@@ -1,0 +1,283 @@
+//! The Gabor kernel and its summation over a batch of impulses, written for SIMD.
+//!
+//! Impulses are kept in structure-of-arrays form, padded to a multiple of [`LANES`] with
+//! zero-weight impulses, and summed with one accumulator per lane so that LLVM vectorizes the
+//! loop. Coordinates are in *cell units* (the cell size is the kernel radius `r`), where the
+//! Gaussian `exp(-pi a^2 |x|^2)` becomes `20^-|d|^2` and the 5 % truncation becomes
+//! `|d|^2 < 1`. The transcendental functions are branch-free polynomials (accurate to about
+//! 2e-6 absolute), far inside the tolerance the GPU comparison needs.
+
+use glam::Vec3;
+
+/// Width of the SIMD batches (AVX2: 8 f32 lanes).
+pub const LANES: usize = 8;
+
+/// `-ln(0.05)`: in cell units the kernel envelope is `exp(-LN_20 |d|^2)`.
+pub const LN_20: f32 = 2.995_732_3;
+
+/// Impulses of a neighbourhood of cells, relative to the origin of its centre cell.
+#[derive(Clone, Debug, Default)]
+pub struct ImpulseBatch {
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub z: Vec<f32>,
+    pub weight: Vec<f32>,
+    /// Frequency in cycles per cell: tangent-frame `(u, v)` or world `(x, y, z)`.
+    pub fu: Vec<f32>,
+    pub fv: Vec<f32>,
+    pub fw: Vec<f32>,
+}
+
+impl ImpulseBatch {
+    /// Empties the batch, keeping its allocations.
+    pub fn clear(&mut self) {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.weight,
+            &mut self.fu,
+            &mut self.fv,
+            &mut self.fw,
+        ] {
+            v.clear();
+        }
+    }
+
+    /// Number of impulses (padding included once [`ImpulseBatch::pad`] ran).
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether the batch holds no impulse.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Appends one impulse.
+    #[inline(always)]
+    pub fn push(&mut self, position: Vec3, weight: f32, frequency: Vec3) {
+        self.x.push(position.x);
+        self.y.push(position.y);
+        self.z.push(position.z);
+        self.weight.push(weight);
+        self.fu.push(frequency.x);
+        self.fv.push(frequency.y);
+        self.fw.push(frequency.z);
+    }
+
+    /// Pads to a multiple of [`LANES`] with zero-weight impulses far outside any kernel.
+    pub fn pad(&mut self) {
+        while self.len() % LANES != 0 {
+            self.push(Vec3::splat(1.0e4), 0.0, Vec3::ZERO);
+        }
+    }
+}
+
+/// `20^-s` for `s` in `[0, 1]` (the truncated kernel's envelope), degree-7 polynomial,
+/// max error 1.7e-6.
+#[inline(always)]
+pub fn envelope(s: f32) -> f32 {
+    const C: [f32; 8] = [
+        0.999_998_7,
+        -2.995_565_6,
+        4.483_596_4,
+        -4.450_728_7,
+        3.230_487_1,
+        -1.718_440_1,
+        0.603_668_0,
+        -0.103_017_055,
+    ];
+    let mut acc = C[7];
+    for &c in C[..7].iter().rev() {
+        acc = acc * s + c;
+    }
+    acc
+}
+
+/// `(sin 2 pi t, cos 2 pi t)` for any `|t| < 2^22` turns: reduction to `[-1/2, 1/2]` by
+/// round-to-nearest (a magic-number add, which vectorizes without SSE4.1) and two
+/// polynomials in `t^2`, max error 1.2e-6.
+#[inline(always)]
+pub fn sincos_turns(t: f32) -> (f32, f32) {
+    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23
+    let r = t - ((t + ROUND) - ROUND);
+    let r2 = r * r;
+    const C: [f32; 7] = [
+        0.999_999_99,
+        -19.739_204,
+        64.939_117,
+        -85.450_139,
+        60.167_623,
+        -25.967_569,
+        6.528_613_4,
+    ];
+    const S: [f32; 7] = [
+        6.283_185_3,
+        -41.341_7,
+        81.605_131,
+        -76.703_015,
+        42.025_924,
+        -14.899_834,
+        3.238_118_4,
+    ];
+    let mut c = C[6];
+    let mut s = S[6];
+    for k in (0..6).rev() {
+        c = c * r2 + C[k];
+        s = s * r2 + S[k];
+    }
+    (s * r, c)
+}
+
+/// The sum over `batch` of `w exp(-LN_20 |d|^2) (cos, sin)(2 pi phase)` at `q`, with
+/// `d = q - x_i` and `phase = (d.t) fu + (d.b) fv`: tangent-frame frequencies (2D noise uses
+/// `t = x`, `b = y`; surface noise the shading point's tangent frame). Returns
+/// `(real, quadrature)`.
+#[inline(always)]
+fn sum_tangent_lanes(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+    let mut re = [0.0f32; LANES];
+    let mut im = [0.0f32; LANES];
+    let n = batch.len() / LANES * LANES;
+    for base in (0..n).step_by(LANES) {
+        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
+        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
+        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
+        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
+        let fu: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
+        let fv: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
+        for k in 0..LANES {
+            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
+            let s = dx * dx + dy * dy + dz * dz;
+            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
+            let du = dx * t.x + dy * t.y + dz * t.z;
+            let dv = dx * b.x + dy * b.y + dz * b.z;
+            let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
+            re[k] += gain * cos;
+            im[k] += gain * sin;
+        }
+    }
+    (re.iter().sum(), im.iter().sum())
+}
+
+/// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
+/// normal `n`: `phase = d.f - (d.n)(f.n)`. Solid noise passes `n = 0` (no projection).
+#[inline(always)]
+fn sum_world_lanes(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
+    let mut re = [0.0f32; LANES];
+    let mut im = [0.0f32; LANES];
+    let len = batch.len() / LANES * LANES;
+    for base in (0..len).step_by(LANES) {
+        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
+        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
+        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
+        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
+        let fx: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
+        let fy: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
+        let fz: &[f32; LANES] = batch.fw[base..base + LANES].try_into().unwrap();
+        for k in 0..LANES {
+            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
+            let s = dx * dx + dy * dy + dz * dz;
+            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
+            let dn = dx * n.x + dy * n.y + dz * n.z;
+            let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
+            let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
+            let (sin, cos) = sincos_turns(phase);
+            re[k] += gain * cos;
+            im[k] += gain * sin;
+        }
+    }
+    (re.iter().sum(), im.iter().sum())
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sum_tangent_avx2(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+    sum_tangent_lanes(batch, q, t, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sum_world_avx2(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
+    sum_world_lanes(batch, q, n)
+}
+
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Kernel sum for tangent-frame frequencies (see [`sum_tangent_lanes`]); picks the AVX2
+/// build at run time where the CPU has it.
+pub fn sum_tangent(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports avx2 and fma (checked above).
+        return unsafe { sum_tangent_avx2(batch, q, t, b) };
+    }
+    sum_tangent_lanes(batch, q, t, b)
+}
+
+/// Kernel sum for world-space frequencies (see [`sum_world_lanes`]).
+pub fn sum_world(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports avx2 and fma (checked above).
+        return unsafe { sum_world_avx2(batch, q, n) };
+    }
+    sum_world_lanes(batch, q, n)
+}
+
+/// The portable (non-AVX2) kernel sum, exposed so tests can compare both builds.
+pub fn sum_tangent_portable(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+    sum_tangent_lanes(batch, q, t, b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn envelope_matches_exp() {
+        for i in 0..=1000 {
+            let s = i as f32 / 1000.0;
+            let exact = (-LN_20 as f64 * s as f64).exp();
+            assert!((envelope(s) as f64 - exact).abs() < 2e-6, "s = {s}");
+        }
+    }
+
+    #[test]
+    fn sincos_matches_libm_over_many_turns() {
+        for i in -20_000..=20_000 {
+            let t = i as f32 * 0.001_37;
+            let (s, c) = sincos_turns(t);
+            let angle = std::f64::consts::TAU * t as f64;
+            assert!((s as f64 - angle.sin()).abs() < 3e-6, "sin at {t}");
+            assert!((c as f64 - angle.cos()).abs() < 3e-6, "cos at {t}");
+        }
+    }
+
+    #[test]
+    fn simd_and_portable_sums_agree() {
+        let mut batch = ImpulseBatch::default();
+        for i in 0..37 {
+            let f = i as f32;
+            batch.push(
+                Vec3::new((f * 0.37).fract() * 3.0 - 1.0, (f * 0.61).fract() * 3.0 - 1.0, 0.0),
+                (f * 0.13).fract() * 2.0 - 1.0,
+                Vec3::new(2.0 + f * 0.1, -1.0, 0.0),
+            );
+        }
+        batch.pad();
+        let q = Vec3::new(0.3, 0.7, 0.0);
+        let (a, b) = sum_tangent(&batch, q, Vec3::X, Vec3::Y);
+        let (c, d) = sum_tangent_portable(&batch, q, Vec3::X, Vec3::Y);
+        assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
+    }
+}

@@ -1,0 +1,537 @@
+//! Sparse-convolution Gabor noise (Lagae et al. 2009) with per-impulse frequencies drawn from
+//! a sampling table (Galerne et al. 2012): 2D, solid 3D and surface noise, each returning the
+//! real part and its quadrature (the same impulses with sin instead of cos) in one pass.
+//!
+//! Impulses live on a grid of cells whose size is the kernel radius `r`, so a point sees the
+//! 3x3 (2D) or 3x3x3 (3D) cells around its own. Every random decision comes from
+//! [`crate::hash`], which the WGSL shaders reproduce bit for bit.
+
+pub mod kernel;
+
+use glam::{IVec3, Vec2, Vec3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::hash::{cell_key, stream, unit_float};
+use crate::spectrum::{FrequencyFrame, SamplingTable, TABLE_BITS, TABLE_SIZE};
+use kernel::{ImpulseBatch, sum_tangent, sum_world};
+
+/// How many impulses a cell holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ImpulseCount {
+    /// A Poisson number with the configured mean (the 2009 reference), drawn by Knuth's
+    /// product method with products and comparisons only.
+    Poisson,
+    /// The mean rounded to an integer in every cell ("stratified Poisson"): no count loop,
+    /// faster convergence; the density used by the analytic variance is the rounded one.
+    #[default]
+    Fixed,
+}
+
+/// The distribution of impulse weights.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WeightDistribution {
+    /// Uniform in `[-1, 1]` (`E[w^2] = 1/3`), as in Lagae et al. 2009.
+    Uniform,
+    /// `+-1` with equal probability (`E[w^2] = 1`): converges faster to a Gaussian field.
+    #[default]
+    Bernoulli,
+}
+
+/// Parameters of the impulse process, independent of the spectrum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpulseConfig {
+    /// Expected number of impulses whose kernel covers a point (the 2009 paper's `N`).
+    pub impulses_per_kernel: f32,
+    pub count: ImpulseCount,
+    pub weights: WeightDistribution,
+    /// User seed: different seeds give unrelated noises.
+    pub seed: u32,
+}
+
+impl Default for ImpulseConfig {
+    fn default() -> Self {
+        ImpulseConfig {
+            impulses_per_kernel: 32.0,
+            count: ImpulseCount::Fixed,
+            weights: WeightDistribution::Bernoulli,
+            seed: 0,
+        }
+    }
+}
+
+/// One evaluation: the noise `value` (real part) and its `quadrature` (imaginary part).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NoiseSample {
+    pub value: f32,
+    pub quadrature: f32,
+}
+
+impl NoiseSample {
+    /// `0.5 |n_c|^2`: the instantaneous energy, whose mean equals the variance of `value`.
+    pub fn energy(&self) -> f32 {
+        0.5 * (self.value * self.value + self.quadrature * self.quadrature)
+    }
+}
+
+/// A shading point on a surface: position, unit normal and a unit tangent orthogonal to it
+/// (the `u` axis of tangent-frame spectra; the bitangent is `normal x tangent`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    pub position: Vec3,
+    pub normal: Vec3,
+    pub tangent: Vec3,
+}
+
+impl SurfacePoint {
+    /// A surface point whose tangent is `direction` projected onto the tangent plane (the
+    /// global-direction tangent field); falls back to another axis where they are parallel.
+    pub fn with_projected_tangent(position: Vec3, normal: Vec3, direction: Vec3) -> Self {
+        let normal = normal.normalize_or(Vec3::Y);
+        let mut tangent = direction - normal * normal.dot(direction);
+        if tangent.length_squared() < 1e-6 {
+            let fallback = if normal.x.abs() < 0.9 { Vec3::X } else { Vec3::Z };
+            tangent = fallback - normal * normal.dot(fallback);
+        }
+        SurfacePoint {
+            position,
+            normal,
+            tangent: tangent.normalize(),
+        }
+    }
+
+    /// The bitangent `normal x tangent`.
+    pub fn bitangent(&self) -> Vec3 {
+        self.normal.cross(self.tangent)
+    }
+}
+
+/// Gabor noise ready to evaluate: the spectrum's table in cell units and the impulse
+/// process. Plain data, cheap to clone; the GPU path uploads the same numbers.
+#[derive(Clone, Debug)]
+pub struct GaborNoise {
+    table: SamplingTable,
+    config: ImpulseConfig,
+    /// Kernel radius = cell size, world units.
+    radius: f32,
+    /// `1 / radius`, computed once so every evaluator rounds the same way.
+    inv_radius: f32,
+    /// Table frequencies in cycles per cell.
+    cell_frequencies: Vec<Vec3>,
+    /// Mean impulses per cell in 2D and in 3D.
+    mean_per_cell: [f32; 2],
+}
+
+/// Largest number of impulses a cell may hold (bounds the Poisson loop and memory).
+pub const MAX_IMPULSES_PER_CELL: u32 = 256;
+
+impl GaborNoise {
+    /// Prepares the noise for `table` and `config`; errors on out-of-range parameters.
+    pub fn new(table: SamplingTable, config: ImpulseConfig) -> Result<Self> {
+        let n = config.impulses_per_kernel;
+        if !(n.is_finite() && (1.0..=1024.0).contains(&n)) {
+            return Err(Error::param(format!(
+                "impulses per kernel must be in [1, 1024], got {n}"
+            )));
+        }
+        if table.frequencies.len() != TABLE_SIZE {
+            return Err(Error::param("sampling table has the wrong size"));
+        }
+        let a = table.kernel_a();
+        if !(a.is_finite() && a > 0.0) {
+            return Err(Error::param("kernel bandwidth must be positive"));
+        }
+        // Truncate where the Gaussian falls to 5 %: exp(-pi a^2 r^2) = 0.05.
+        let radius = (kernel::LN_20 / std::f32::consts::PI).sqrt() / a;
+        let cell_frequencies = table.frequencies.iter().map(|f| *f * radius).collect();
+        let mean_2d = n / std::f32::consts::PI;
+        let mean_3d = n / (4.0 / 3.0 * std::f32::consts::PI);
+        let mean_per_cell = [mean_2d, mean_3d];
+        if mean_2d > MAX_IMPULSES_PER_CELL as f32 / 2.0 {
+            return Err(Error::param("too many impulses per kernel"));
+        }
+        Ok(GaborNoise {
+            table,
+            config,
+            radius,
+            inv_radius: 1.0 / radius,
+            cell_frequencies,
+            mean_per_cell,
+        })
+    }
+
+    /// The spectrum's sampling table (world units).
+    pub fn table(&self) -> &SamplingTable {
+        &self.table
+    }
+
+    /// The impulse process parameters.
+    pub fn config(&self) -> &ImpulseConfig {
+        &self.config
+    }
+
+    /// Kernel radius (and cell size) in world units.
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// `1 / radius` as used by every evaluator.
+    pub fn inv_radius(&self) -> f32 {
+        self.inv_radius
+    }
+
+    /// Table frequencies in cycles per cell (what the shaders read).
+    pub fn cell_frequencies(&self) -> &[Vec3] {
+        &self.cell_frequencies
+    }
+
+    /// The integer impulse count of a fixed-count cell, 2D (`dims = 2`) or 3D.
+    pub fn fixed_count(&self, dims: usize) -> u32 {
+        (self.mean(dims).round() as u32).clamp(1, MAX_IMPULSES_PER_CELL)
+    }
+
+    /// `exp(-mean)`: the Poisson loop's threshold, 2D or 3D.
+    pub fn poisson_threshold(&self, dims: usize) -> f32 {
+        (-self.mean(dims)).exp()
+    }
+
+    fn mean(&self, dims: usize) -> f32 {
+        self.mean_per_cell[usize::from(dims == 3)]
+    }
+
+    /// The density actually used: the rounded count for fixed cells, else the mean.
+    fn effective_mean(&self, dims: usize) -> f32 {
+        match self.config.count {
+            ImpulseCount::Fixed => self.fixed_count(dims) as f32,
+            ImpulseCount::Poisson => self.mean(dims),
+        }
+    }
+
+    fn mean_weight_squared(&self) -> f32 {
+        match self.config.weights {
+            WeightDistribution::Uniform => 1.0 / 3.0,
+            WeightDistribution::Bernoulli => 1.0,
+        }
+    }
+
+    /// Analytic variance of 2D noise: `lambda E[w^2] (1 + m) / (4 a^2)`, times the share of
+    /// the squared kernel inside the truncation disc (`1 - 0.05^2`); `m` is the table's mean
+    /// `exp(-2 pi |f|^2 / a^2)` (Lagae et al. 2009, generalized to a PSD).
+    pub fn variance_2d(&self) -> f32 {
+        let a = self.table.kernel_a() as f64;
+        let lambda = self.effective_mean(2) as f64 / (self.radius as f64).powi(2);
+        let m = self.table.mean_self_interference() as f64;
+        let inside = 1.0 - 0.05f64 * 0.05;
+        (lambda * self.mean_weight_squared() as f64 * (1.0 + m) / (4.0 * a * a) * inside) as f32
+    }
+
+    /// Analytic variance of solid and surface noise (the 3D Gaussian envelope, harmonic in
+    /// the tangent plane for surfaces): `lambda E[w^2] (1 + m) / (4 sqrt(2) a^3)` times the
+    /// share of the squared kernel inside the truncation ball.
+    pub fn variance_3d(&self) -> f32 {
+        let a = self.table.kernel_a() as f64;
+        let lambda = self.effective_mean(3) as f64 / (self.radius as f64).powi(3);
+        let m = self.table.mean_self_interference() as f64;
+        // Squared envelope exp(-2 pi a^2 |x|^2): a Gaussian of per-axis variance
+        // 1/(4 pi a^2); the ball |x| < r holds P(chi_3 < R) with R = sqrt(4 ln 20).
+        let big_r = (4.0 * (kernel::LN_20 as f64)).sqrt();
+        let inside = erf(big_r / 2f64.sqrt())
+            - (2.0 / std::f64::consts::PI).sqrt() * big_r * (-big_r * big_r / 2.0).exp();
+        let integral = 1.0 / (2.0 * 2f64.sqrt() * a.powi(3));
+        (lambda * self.mean_weight_squared() as f64 * (1.0 + m) * 0.5 * integral * inside) as f32
+    }
+
+    /// A reusable evaluator (holds scratch buffers and a cache of the last neighbourhood).
+    pub fn evaluator(&self) -> Evaluator<'_> {
+        Evaluator {
+            noise: self,
+            batch: ImpulseBatch::default(),
+            cached: None,
+            cells: CellCache::new(),
+        }
+    }
+
+    /// 2D noise at `p` (world units).
+    pub fn eval_2d(&self, p: Vec2) -> NoiseSample {
+        self.evaluator().eval_2d(p)
+    }
+
+    /// Solid 3D noise at `p`.
+    pub fn eval_solid(&self, p: Vec3) -> NoiseSample {
+        self.evaluator().eval_solid(p)
+    }
+
+    /// Surface noise at a shading point.
+    pub fn eval_surface(&self, point: &SurfacePoint) -> NoiseSample {
+        self.evaluator().eval_surface(point)
+    }
+
+    /// 2D noise at many points, in parallel (nearby consecutive points share impulses).
+    pub fn eval_2d_batch(&self, points: &[Vec2]) -> Vec<NoiseSample> {
+        self.batch(points, |e, p| e.eval_2d(*p))
+    }
+
+    /// Solid noise at many points, in parallel.
+    pub fn eval_solid_batch(&self, points: &[Vec3]) -> Vec<NoiseSample> {
+        self.batch(points, |e, p| e.eval_solid(*p))
+    }
+
+    /// Surface noise at many shading points, in parallel.
+    pub fn eval_surface_batch(&self, points: &[SurfacePoint]) -> Vec<NoiseSample> {
+        self.batch(points, |e, p| e.eval_surface(p))
+    }
+
+    fn batch<T: Sync>(
+        &self,
+        points: &[T],
+        eval: impl Fn(&mut Evaluator<'_>, &T) -> NoiseSample + Sync,
+    ) -> Vec<NoiseSample> {
+        let mut out = vec![NoiseSample::default(); points.len()];
+        // One evaluator (and cell cache) per rayon job, reused across its chunks.
+        out.par_chunks_mut(1024)
+            .zip(points.par_chunks(1024))
+            .for_each_init(
+                || self.evaluator(),
+                |evaluator, (out, points)| {
+                    for (o, p) in out.iter_mut().zip(points) {
+                        *o = eval(evaluator, p);
+                    }
+                },
+            );
+        out
+    }
+
+    /// Generates the impulses of cell `cell` (positions in the cell's own unit cube,
+    /// frequencies in cycles per cell) into `out`.
+    fn cell_impulses(&self, cell: IVec3, dims: usize, out: &mut Vec<CachedImpulse>) {
+        out.clear();
+        let key = cell_key(cell.x, cell.y, cell.z, self.config.seed);
+        let count = impulse_count(
+            key,
+            self.config.count,
+            self.fixed_count(dims),
+            self.poisson_threshold(dims),
+        );
+        for i in 0..count {
+            let position = Vec3::new(
+                unit_float(stream(key, 4 * i)),
+                unit_float(stream(key, 4 * i + 1)),
+                if dims == 3 {
+                    unit_float(stream(key, 4 * i + 2))
+                } else {
+                    0.0
+                },
+            );
+            let bits = stream(key, 4 * i + 3);
+            out.push(CachedImpulse {
+                position,
+                weight: impulse_weight(bits, self.config.weights),
+                frequency: self.cell_frequencies[(bits >> (32 - TABLE_BITS)) as usize],
+            });
+        }
+    }
+}
+
+/// One generated impulse, as kept by an evaluator's cell cache.
+#[derive(Clone, Copy, Debug)]
+struct CachedImpulse {
+    position: Vec3,
+    weight: f32,
+    frequency: Vec3,
+}
+
+/// A direct-mapped cache of generated cells: neighbourhoods of nearby points share most of
+/// their cells, so each cell is hashed once rather than once per neighbourhood.
+struct CellCache {
+    slots: Vec<Option<(IVec3, usize, Vec<CachedImpulse>)>>,
+}
+
+/// Number of cache slots (a power of two; three rows of cells of a 2K-pixel render).
+const CACHE_SLOTS: usize = 512;
+
+impl CellCache {
+    fn new() -> Self {
+        CellCache {
+            slots: vec![None; CACHE_SLOTS],
+        }
+    }
+
+    /// The impulses of `cell`, generated on a miss.
+    fn get(&mut self, noise: &GaborNoise, cell: IVec3, dims: usize) -> &[CachedImpulse] {
+        let h = (cell.x as u32).wrapping_mul(73_856_093)
+            ^ (cell.y as u32).wrapping_mul(19_349_663)
+            ^ (cell.z as u32).wrapping_mul(83_492_791);
+        let slot = &mut self.slots[h as usize & (CACHE_SLOTS - 1)];
+        let hit = matches!(slot, Some((c, d, _)) if *c == cell && *d == dims);
+        if !hit {
+            let mut impulses = slot.take().map(|(_, _, v)| v).unwrap_or_default();
+            noise.cell_impulses(cell, dims, &mut impulses);
+            *slot = Some((cell, dims, impulses));
+        }
+        match slot {
+            Some((_, _, impulses)) => impulses,
+            None => &[],
+        }
+    }
+}
+
+/// The number of impulses of the cell with key `key`: fixed, or Poisson by Knuth's method
+/// (multiply uniforms until the product falls to `threshold = exp(-mean)`), capped.
+#[inline]
+pub fn impulse_count(key: u32, count: ImpulseCount, fixed: u32, threshold: f32) -> u32 {
+    match count {
+        ImpulseCount::Fixed => fixed,
+        ImpulseCount::Poisson => {
+            // A second stream of the cell (high counter range) so the count and the impulse
+            // numbers never share a draw.
+            let mut product = unit_float(stream(key, 0x8000_0000));
+            let mut k = 0;
+            while product > threshold && k < MAX_IMPULSES_PER_CELL {
+                k += 1;
+                product *= unit_float(stream(key, 0x8000_0000 + k));
+            }
+            k
+        }
+    }
+}
+
+/// An impulse's weight from the low 20 bits of its last draw (the top bits pick the
+/// frequency): uniform in `[-1, 1)` or a Bernoulli sign.
+#[inline(always)]
+pub fn impulse_weight(bits: u32, distribution: WeightDistribution) -> f32 {
+    match distribution {
+        WeightDistribution::Uniform => (bits & 0xF_FFFF) as f32 * (2.0 / 1_048_576.0) - 1.0,
+        WeightDistribution::Bernoulli => {
+            if bits & 1 == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        }
+    }
+}
+
+/// Evaluates one noise at many points, reusing generated cells and the last neighbourhood.
+pub struct Evaluator<'a> {
+    noise: &'a GaborNoise,
+    batch: ImpulseBatch,
+    cached: Option<(IVec3, usize)>,
+    cells: CellCache,
+}
+
+impl Evaluator<'_> {
+    /// Fills the batch with the impulses of the 3^dims cells around `center`, positions
+    /// relative to the centre cell's origin.
+    fn gather(&mut self, center: IVec3, dims: usize) {
+        self.batch.clear();
+        let z_range = if dims == 3 { -1..=1 } else { 0..=0 };
+        for dz in z_range {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let offset = IVec3::new(dx, dy, dz);
+                    let shift = offset.as_vec3();
+                    for impulse in self.cells.get(self.noise, center + offset, dims) {
+                        self.batch
+                            .push(shift + impulse.position, impulse.weight, impulse.frequency);
+                    }
+                }
+            }
+        }
+        self.batch.pad();
+    }
+
+    /// The cell of `q` (cell units) and `q` relative to that cell's origin; the batch is
+    /// refreshed when the cell changes.
+    fn locate(&mut self, q: Vec3, dims: usize) -> Vec3 {
+        let cell = q.floor();
+        let center = cell.as_ivec3();
+        if self.cached != Some((center, dims)) {
+            self.gather(center, dims);
+            self.cached = Some((center, dims));
+        }
+        q - cell
+    }
+
+    /// 2D noise at `p` (world units).
+    pub fn eval_2d(&mut self, p: Vec2) -> NoiseSample {
+        let q = (p * self.noise.inv_radius).extend(0.0);
+        let local = self.locate(q, 2);
+        let (value, quadrature) = match self.noise.table.frame {
+            FrequencyFrame::Tangent => sum_tangent(&self.batch, local, Vec3::X, Vec3::Y),
+            FrequencyFrame::World => sum_world(&self.batch, local, Vec3::Z),
+        };
+        NoiseSample { value, quadrature }
+    }
+
+    /// Solid noise at `p`: harmonic `cos(2 pi f.d)` with 3D `f` (2D tables lie in `z = 0`).
+    pub fn eval_solid(&mut self, p: Vec3) -> NoiseSample {
+        let local = self.locate(p * self.noise.inv_radius, 3);
+        let (value, quadrature) = sum_world(&self.batch, local, Vec3::ZERO);
+        NoiseSample { value, quadrature }
+    }
+
+    /// Surface noise: 3D impulses, 3D Gaussian envelope, harmonic evaluated in the tangent
+    /// plane of `point` (tangent-frame tables use its tangent frame; world tables are
+    /// projected onto the plane).
+    pub fn eval_surface(&mut self, point: &SurfacePoint) -> NoiseSample {
+        let local = self.locate(point.position * self.noise.inv_radius, 3);
+        let (value, quadrature) = match self.noise.table.frame {
+            FrequencyFrame::Tangent => {
+                sum_tangent(&self.batch, local, point.tangent, point.bitangent())
+            }
+            FrequencyFrame::World => sum_world(&self.batch, local, point.normal),
+        };
+        NoiseSample { value, quadrature }
+    }
+}
+
+/// The error function (Abramowitz & Stegun 7.1.26 is too coarse here; this is the series
+/// for small x and the continued fraction's complement for large x, both to ~1e-12).
+fn erf(x: f64) -> f64 {
+    if x < 3.0 {
+        // Maclaurin series: erf x = 2/sqrt(pi) sum (-1)^n x^(2n+1) / (n! (2n+1)).
+        let mut term = x;
+        let mut sum = x;
+        for n in 1..200 {
+            term *= -x * x / n as f64;
+            let add = term / (2 * n + 1) as f64;
+            sum += add;
+            if add.abs() < 1e-17 {
+                break;
+            }
+        }
+        sum * 2.0 / std::f64::consts::PI.sqrt()
+    } else {
+        // Continued fraction for erfc (Lentz), converges fast for x >= 3.
+        let mut f = 0.0;
+        for k in (1..60).rev() {
+            f = (k as f64 / 2.0) / (x + f);
+        }
+        1.0 - (-x * x).exp() / std::f64::consts::PI.sqrt() / (x + f)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_known_values() {
+        assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 1e-12);
+        assert!((erf(2.447_7) - 0.999_462_966_6).abs() < 1e-9);
+        assert!((erf(3.5) - 0.999_999_256_901_628).abs() < 1e-12);
+    }
+
+    #[test]
+    fn poisson_counts_have_the_right_mean_and_variance() {
+        let threshold = (-7.5f32).exp();
+        let n = 20_000;
+        let counts: Vec<f64> = (0..n)
+            .map(|i| impulse_count(cell_key(i, 3, 0, 9), ImpulseCount::Poisson, 0, threshold) as f64)
+            .collect();
+        let mean = counts.iter().sum::<f64>() / n as f64;
+        let var = counts.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!((mean - 7.5).abs() < 0.08, "mean {mean}");
+        assert!((var - 7.5).abs() < 0.4, "variance {var}");
+    }
+}
