@@ -142,7 +142,9 @@ pub fn contrast_at_points(
             || noise.evaluator(),
             |evaluator, (out, points)| {
                 for (c, p) in out.iter_mut().zip(points) {
-                    *c = windowed_variance(evaluator, p, &pattern, config).max(0.0).sqrt();
+                    *c = windowed_variance(evaluator, p, &pattern, config)
+                        .max(0.0)
+                        .sqrt();
                 }
                 bar.inc(points.len() as u64);
             },

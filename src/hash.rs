@@ -19,7 +19,7 @@ pub fn pcg(value: u32) -> u32 {
 #[inline(always)]
 pub fn cell_key(x: i32, y: i32, z: i32, seed: u32) -> u32 {
     pcg((x as u32).wrapping_add(pcg(
-        (y as u32).wrapping_add(pcg((z as u32).wrapping_add(pcg(seed)))),
+        (y as u32).wrapping_add(pcg((z as u32).wrapping_add(pcg(seed))))
     )))
 }
 
@@ -65,7 +65,10 @@ mod tests {
         }
         for (b, &c) in counts.iter().enumerate() {
             let frac = c as f64 / n as f64;
-            assert!((frac - 0.5).abs() < 0.01, "bit {b} set with frequency {frac}");
+            assert!(
+                (frac - 0.5).abs() < 0.01,
+                "bit {b} set with frequency {frac}"
+            );
         }
     }
 

@@ -5,14 +5,17 @@
 //! the local variance of the noise is estimated over a window of the stationarity scale `L`
 //! and the noise is divided by its square root.
 
+pub mod cli;
+pub mod contrast;
 pub mod error;
 pub mod hash;
 pub mod image_io;
 pub mod lut;
 pub mod mesh;
 pub mod noise;
-pub mod contrast;
+pub mod pipeline;
 pub mod render;
+pub mod shading;
 pub mod spectrum;
 
 pub use error::{Error, Result};

@@ -53,7 +53,10 @@ impl PsdImage {
     pub fn read(path: &Path, max_frequency: f32) -> Result<Self> {
         let gray = crate::image_io::read_gray(path)?;
         if gray.values.iter().all(|&v| v <= 0.0) {
-            return Err(Error::image(path, "the PSD image is black: it has no energy"));
+            return Err(Error::image(
+                path,
+                "the PSD image is black: it has no energy",
+            ));
         }
         Ok(PsdImage {
             width: gray.width,
@@ -288,7 +291,9 @@ impl Spectrum {
             if value.is_finite() && value > 0.0 {
                 Ok(())
             } else {
-                Err(Error::param(format!("{name} must be positive and finite, got {value}")))
+                Err(Error::param(format!(
+                    "{name} must be positive and finite, got {value}"
+                )))
             }
         };
         match self {
@@ -380,9 +385,15 @@ fn compile_lobes(lobes: &[Lobe]) -> Result<SamplingTable> {
     let mut frequencies = Vec::with_capacity(TABLE_SIZE);
     for (lobe, &count) in lobes.iter().zip(&counts) {
         // The kernel already blurs by kernel_width; the table adds the remaining variance.
-        let extra = (lobe.width * lobe.width - kernel_width * kernel_width).max(0.0).sqrt();
+        let extra = (lobe.width * lobe.width - kernel_width * kernel_width)
+            .max(0.0)
+            .sqrt();
         for k in 0..count {
-            let jitter = if extra > 0.0 { gaussian_2d(r2(k)) * extra } else { Vec2::ZERO };
+            let jitter = if extra > 0.0 {
+                gaussian_2d(r2(k)) * extra
+            } else {
+                Vec2::ZERO
+            };
             frequencies.push(fold((lobe.center + jitter).extend(0.0)));
         }
     }
@@ -396,7 +407,9 @@ fn compile_lobes(lobes: &[Lobe]) -> Result<SamplingTable> {
 fn compile_image(psd: &PsdImage, bandwidth: Option<f32>) -> Result<SamplingTable> {
     let pixels = psd.width as usize * psd.height as usize;
     if pixels == 0 || psd.values.len() != pixels {
-        return Err(Error::param("PSD image is empty or its size does not match its data"));
+        return Err(Error::param(
+            "PSD image is empty or its size does not match its data",
+        ));
     }
     if !(psd.max_frequency.is_finite() && psd.max_frequency > 0.0) {
         return Err(Error::param("PSD max frequency must be positive"));
@@ -448,35 +461,69 @@ mod tests {
         .unwrap();
         assert_eq!(table.frequencies.len(), TABLE_SIZE);
         let c = Vec2::from_angle(0.3) * 0.1;
-        assert!(table.frequencies.iter().all(|f| (f.truncate() - c).length() < 1e-6));
+        assert!(
+            table
+                .frequencies
+                .iter()
+                .all(|f| (f.truncate() - c).length() < 1e-6)
+        );
         assert!((table.kernel_width - 0.01).abs() < 1e-9);
     }
 
     #[test]
     fn lobes_of_different_widths_add_the_missing_spread() {
         let table = Spectrum::Lobes(vec![
-            Lobe { center: Vec2::new(0.1, 0.0), width: 0.01, weight: 1.0 },
-            Lobe { center: Vec2::new(0.15, 0.2), width: 0.03, weight: 3.0 },
+            Lobe {
+                center: Vec2::new(0.1, 0.0),
+                width: 0.01,
+                weight: 1.0,
+            },
+            Lobe {
+                center: Vec2::new(0.15, 0.2),
+                width: 0.03,
+                weight: 3.0,
+            },
         ])
         .compile()
         .unwrap();
-        let second: Vec<Vec3> = table.frequencies.iter().copied().filter(|f| f.y > 0.1).collect();
+        let second: Vec<Vec3> = table
+            .frequencies
+            .iter()
+            .copied()
+            .filter(|f| f.y > 0.1)
+            .collect();
         assert_eq!(second.len(), 3 * TABLE_SIZE / 4);
         let mean_x = second.iter().map(|f| f.x).sum::<f32>() / second.len() as f32;
-        let var_x = second.iter().map(|f| (f.x - mean_x).powi(2)).sum::<f32>() / second.len() as f32;
+        let var_x =
+            second.iter().map(|f| (f.x - mean_x).powi(2)).sum::<f32>() / second.len() as f32;
         // Total lobe variance = kernel^2 + table^2 = 0.03^2.
         let expected = 0.03f32 * 0.03 - 0.01 * 0.01;
-        assert!((var_x - expected).abs() < 0.05 * expected, "{var_x} vs {expected}");
+        assert!(
+            (var_x - expected).abs() < 0.05 * expected,
+            "{var_x} vs {expected}"
+        );
     }
 
     #[test]
     fn tables_lie_in_one_half_plane() {
         for spectrum in [
-            Spectrum::Ring { frequency: 0.1, width: 0.01 },
-            Spectrum::HexaLobe { frequencies: vec![0.1, 0.2], orientation: 0.0, width: 0.01 },
+            Spectrum::Ring {
+                frequency: 0.1,
+                width: 0.01,
+            },
+            Spectrum::HexaLobe {
+                frequencies: vec![0.1, 0.2],
+                orientation: 0.0,
+                width: 0.01,
+            },
         ] {
             let table = spectrum.compile().unwrap();
-            assert!(table.frequencies.iter().all(|f| f.x > 0.0 || (f.x == 0.0 && f.y >= 0.0)));
+            assert!(
+                table
+                    .frequencies
+                    .iter()
+                    .all(|f| f.x > 0.0 || (f.x == 0.0 && f.y >= 0.0))
+            );
         }
     }
 
@@ -486,20 +533,43 @@ mod tests {
         let mut values = vec![0.0; (w * h) as usize];
         values[(32 * w + 48) as usize] = 1.0; // pixel (48, 32): frequency (+0.5 max, 0)
         let table = Spectrum::Image {
-            psd: PsdImage { width: w, height: h, values, max_frequency: 0.2 },
+            psd: PsdImage {
+                width: w,
+                height: h,
+                values,
+                max_frequency: 0.2,
+            },
             bandwidth: None,
         }
         .compile()
         .unwrap();
         for f in &table.frequencies {
-            assert!((f.x - 0.1).abs() <= 0.2 / 32.0 + 1e-6 && f.y.abs() <= 0.2 / 32.0 + 1e-6, "{f}");
+            assert!(
+                (f.x - 0.1).abs() <= 0.2 / 32.0 + 1e-6 && f.y.abs() <= 0.2 / 32.0 + 1e-6,
+                "{f}"
+            );
         }
     }
 
     #[test]
     fn invalid_spectra_are_errors() {
-        assert!(Spectrum::BiLobe { frequency: 0.1, orientation: 0.0, width: 0.0 }.compile().is_err());
-        assert!(Spectrum::Ring { frequency: f32::NAN, width: 0.1 }.compile().is_err());
+        assert!(
+            Spectrum::BiLobe {
+                frequency: 0.1,
+                orientation: 0.0,
+                width: 0.0
+            }
+            .compile()
+            .is_err()
+        );
+        assert!(
+            Spectrum::Ring {
+                frequency: f32::NAN,
+                width: 0.1
+            }
+            .compile()
+            .is_err()
+        );
         assert!(Spectrum::Lobes(vec![]).compile().is_err());
     }
 }

@@ -269,7 +269,11 @@ mod tests {
         for i in 0..37 {
             let f = i as f32;
             batch.push(
-                Vec3::new((f * 0.37).fract() * 3.0 - 1.0, (f * 0.61).fract() * 3.0 - 1.0, 0.0),
+                Vec3::new(
+                    (f * 0.37).fract() * 3.0 - 1.0,
+                    (f * 0.61).fract() * 3.0 - 1.0,
+                    0.0,
+                ),
                 (f * 0.13).fract() * 2.0 - 1.0,
                 Vec3::new(2.0 + f * 0.1, -1.0, 0.0),
             );

@@ -90,7 +90,11 @@ impl SurfacePoint {
         let normal = normal.normalize_or(Vec3::Y);
         let mut tangent = direction - normal * normal.dot(direction);
         if tangent.length_squared() < 1e-6 {
-            let fallback = if normal.x.abs() < 0.9 { Vec3::X } else { Vec3::Z };
+            let fallback = if normal.x.abs() < 0.9 {
+                Vec3::X
+            } else {
+                Vec3::Z
+            };
             tangent = fallback - normal * normal.dot(fallback);
         }
         SurfacePoint {
@@ -431,8 +435,11 @@ impl Evaluator<'_> {
                     let offset = IVec3::new(dx, dy, dz);
                     let shift = offset.as_vec3();
                     for impulse in self.cells.get(self.noise, center + offset, dims) {
-                        self.batch
-                            .push(shift + impulse.position, impulse.weight, impulse.frequency);
+                        self.batch.push(
+                            shift + impulse.position,
+                            impulse.weight,
+                            impulse.frequency,
+                        );
                     }
                 }
             }
@@ -527,7 +534,9 @@ mod tests {
         let threshold = (-7.5f32).exp();
         let n = 20_000;
         let counts: Vec<f64> = (0..n)
-            .map(|i| impulse_count(cell_key(i, 3, 0, 9), ImpulseCount::Poisson, 0, threshold) as f64)
+            .map(|i| {
+                impulse_count(cell_key(i, 3, 0, 9), ImpulseCount::Poisson, 0, threshold) as f64
+            })
             .collect();
         let mean = counts.iter().sum::<f64>() / n as f64;
         let var = counts.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / n as f64;

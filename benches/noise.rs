@@ -1,0 +1,138 @@
+//! CPU noise evaluation and per-vertex contrast.
+//!
+//! Run: `cargo bench --bench noise`. Throughput is in points (elements) per second; kernel
+//! evaluations per second are points/s times the impulses per kernel (64 here, the 2009
+//! reference setting).
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use gabornorm::contrast::{ContrastConfig, Estimator, contrast_at_points};
+use gabornorm::noise::{GaborNoise, ImpulseConfig, ImpulseCount, SurfacePoint, WeightDistribution};
+use gabornorm::spectrum::Spectrum;
+use glam::{Vec2, Vec3};
+use std::hint::black_box;
+
+fn noise(count: ImpulseCount, weights: WeightDistribution, impulses: f32) -> GaborNoise {
+    // The 2009 reference: a = 0.05, F0 = 0.0625 cycles/px (kernel std a / (2 sqrt(pi))).
+    let spectrum = Spectrum::BiLobe {
+        frequency: 0.0625,
+        orientation: 0.5,
+        width: 0.05 / (2.0 * std::f32::consts::PI.sqrt()),
+    };
+    GaborNoise::new(
+        spectrum.compile().unwrap(),
+        ImpulseConfig {
+            impulses_per_kernel: impulses,
+            count,
+            weights,
+            seed: 1,
+        },
+    )
+    .unwrap()
+}
+
+fn image_points(side: usize) -> Vec<Vec2> {
+    (0..side * side)
+        .map(|i| Vec2::new((i % side) as f32, (i / side) as f32))
+        .collect()
+}
+
+fn bench_noise(c: &mut Criterion) {
+    let mut group = c.benchmark_group("noise_2d_256x256");
+    let points = image_points(256);
+    group.throughput(Throughput::Elements(points.len() as u64));
+    for (name, count, weights) in [
+        (
+            "poisson_uniform",
+            ImpulseCount::Poisson,
+            WeightDistribution::Uniform,
+        ),
+        (
+            "fixed_bernoulli",
+            ImpulseCount::Fixed,
+            WeightDistribution::Bernoulli,
+        ),
+    ] {
+        let noise = noise(count, weights, 64.0);
+        group.bench_function(BenchmarkId::new("one_core", name), |b| {
+            b.iter(|| {
+                let mut evaluator = noise.evaluator();
+                let mut acc = 0.0f32;
+                for p in &points {
+                    acc += evaluator.eval_2d(*p).value;
+                }
+                black_box(acc)
+            })
+        });
+        group.bench_function(BenchmarkId::new("all_cores", name), |b| {
+            b.iter(|| black_box(noise.eval_2d_batch(&points)))
+        });
+    }
+    group.finish();
+
+    let mut group = c.benchmark_group("noise_surface_128x128");
+    let surface: Vec<SurfacePoint> = image_points(128)
+        .iter()
+        .map(|p| {
+            SurfacePoint::with_projected_tangent(
+                Vec3::new(p.x, 0.5 * p.y, p.y),
+                Vec3::new(0.0, 1.0, -0.5).normalize(),
+                Vec3::X,
+            )
+        })
+        .collect();
+    group.throughput(Throughput::Elements(surface.len() as u64));
+    let n = noise(ImpulseCount::Fixed, WeightDistribution::Bernoulli, 64.0);
+    group.bench_function("one_core", |b| {
+        b.iter(|| {
+            let mut evaluator = n.evaluator();
+            let mut acc = 0.0f32;
+            for p in &surface {
+                acc += evaluator.eval_surface(p).value;
+            }
+            black_box(acc)
+        })
+    });
+    group.finish();
+}
+
+fn bench_vertex_contrast(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/boot.obj");
+    let mesh = gabornorm::mesh::Mesh::load(&path)
+        .expect("meshes/boot.obj (run gabornorm generate-meshes)");
+    let (lo, hi) = mesh.bounds();
+    let f0 = 40.0 / (hi - lo).length();
+    let noise = GaborNoise::new(
+        Spectrum::HexaLobe {
+            frequencies: vec![f0],
+            orientation: 0.0,
+            width: f0 / 8.0,
+        }
+        .compile()
+        .unwrap(),
+        ImpulseConfig::default(),
+    )
+    .unwrap();
+    let points: Vec<SurfacePoint> = mesh
+        .positions
+        .iter()
+        .zip(&mesh.normals)
+        .map(|(p, n)| SurfacePoint::with_projected_tangent(*p, *n, Vec3::X))
+        .collect();
+    let mut group = c.benchmark_group("boot_vertex_contrast");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(points.len() as u64));
+    for samples in [16, 64] {
+        let config = ContrastConfig {
+            estimator: Estimator::Envelope,
+            samples,
+            stationarity: 2.0 / f0,
+        };
+        group.bench_function(BenchmarkId::new("envelope_all_cores", samples), |b| {
+            b.iter(|| black_box(contrast_at_points(&noise, &points, &config, false).unwrap()))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_noise, bench_vertex_contrast);
+criterion_main!(benches);

@@ -1,0 +1,289 @@
+//! PNG input and output: 8-bit RGB, 16-bit gray, grayscale input; writes are atomic.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use image::codecs::png::PngEncoder;
+use image::{ImageBuffer, Luma, Rgb, RgbImage};
+
+use crate::{Error, Result};
+
+/// A grayscale image with values in [0, 1], row-major, `y` down.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GrayImage32 {
+    pub width: u32,
+    pub height: u32,
+    pub values: Vec<f32>,
+}
+
+impl GrayImage32 {
+    /// The value at `(x, y)`, `None` outside the image.
+    pub fn get(&self, x: u32, y: u32) -> Option<f32> {
+        (x < self.width && y < self.height)
+            .then(|| self.values[y as usize * self.width as usize + x as usize])
+    }
+}
+
+/// Rejects output paths that do not end in `.png` (case-insensitive).
+fn check_png_path(path: &Path) -> Result<()> {
+    let ok = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::image(
+            path,
+            "output images are PNG: the file name must end in .png",
+        ))
+    }
+}
+
+/// A temporary file next to `path`, removed on drop unless it was renamed into place.
+struct TempFile {
+    path: PathBuf,
+    keep: bool,
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.keep {
+            let _ = fs::remove_file(&self.path);
+        }
+    }
+}
+
+fn create_temp_next_to(path: &Path) -> Result<(TempFile, File)> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    loop {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => {
+                return Ok((
+                    TempFile {
+                        path: tmp,
+                        keep: false,
+                    },
+                    f,
+                ));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(Error::io(path, e)),
+        }
+    }
+}
+
+/// Writes `path` atomically: `encode` writes into a temporary file in the same directory,
+/// which is then renamed over `path`. On any error the temporary file is removed and `path`
+/// is untouched.
+fn write_atomic(
+    path: &Path,
+    encode: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
+) -> Result<()> {
+    check_png_path(path)?;
+    let (mut tmp, file) = create_temp_next_to(path)?;
+    let mut w = BufWriter::new(file);
+    encode(&mut w)?;
+    w.flush().map_err(|e| Error::io(path, e))?;
+    drop(w);
+    fs::rename(&tmp.path, path).map_err(|e| Error::io(path, e))?;
+    tmp.keep = true;
+    Ok(())
+}
+
+/// Writes an 8-bit RGB PNG atomically. The path must end in `.png`.
+pub fn write_rgb8(path: impl AsRef<Path>, img: &RgbImage) -> Result<()> {
+    let path = path.as_ref();
+    write_atomic(path, |w| {
+        img.write_with_encoder(PngEncoder::new(w))
+            .map_err(|e| Error::image(path, format!("cannot encode PNG: {e}")))
+    })
+}
+
+/// Writes a 16-bit grayscale PNG atomically from `width × height` row-major values. The path
+/// must end in `.png`; `values.len()` must be `width · height`.
+pub fn write_gray16(path: impl AsRef<Path>, width: u32, height: u32, values: &[u16]) -> Result<()> {
+    let path = path.as_ref();
+    let expected = width as u64 * height as u64;
+    if values.len() as u64 != expected {
+        return Err(Error::image(
+            path,
+            format!(
+                "{} values for a {width} × {height} image ({expected} expected)",
+                values.len()
+            ),
+        ));
+    }
+    let img: ImageBuffer<Luma<u16>, &[u16]> = ImageBuffer::from_raw(width, height, values)
+        .ok_or_else(|| Error::image(path, "image buffer size mismatch"))?;
+    check_png_path(path)?;
+    write_atomic(path, |w| {
+        img.write_with_encoder(PngEncoder::new(w))
+            .map_err(|e| Error::image(path, format!("cannot encode PNG: {e}")))
+    })
+}
+
+/// Reads any image the crate decodes (PNG, JPEG; 8 or 16 bits) as luma in [0, 1]. Colour
+/// images are converted with the Rec. 709 luma weights on the stored (gamma-encoded) values;
+/// alpha is ignored.
+pub fn read_gray(path: impl AsRef<Path>) -> Result<GrayImage32> {
+    let path = path.as_ref();
+    let img = image::ImageReader::open(path)
+        .map_err(|e| Error::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| Error::io(path, e))?
+        .decode()
+        .map_err(|e| Error::image(path, format!("cannot decode image: {e}")))?;
+    let luma = img.to_luma32f();
+    let (width, height) = luma.dimensions();
+    Ok(GrayImage32 {
+        width,
+        height,
+        values: luma.into_raw(),
+    })
+}
+
+/// `left` and `right` next to each other, separated by a `gap`-pixel column of `gap_colour`;
+/// the shorter image is padded at the bottom with `gap_colour`.
+pub fn side_by_side(left: &RgbImage, right: &RgbImage, gap: u32, gap_colour: Rgb<u8>) -> RgbImage {
+    let width = left
+        .width()
+        .saturating_add(gap)
+        .saturating_add(right.width());
+    let height = left.height().max(right.height());
+    let mut out = RgbImage::from_pixel(width, height, gap_colour);
+    for (x, y, p) in left.enumerate_pixels() {
+        out.put_pixel(x, y, *p);
+    }
+    let x0 = left.width() + gap;
+    for (x, y, p) in right.enumerate_pixels() {
+        if let Some(xx) = x0.checked_add(x).filter(|&xx| xx < width) {
+            out.put_pixel(xx, y, *p);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("gabornorm-io-{tag}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn rgb8_and_gray16_round_trip() {
+        let dir = temp_dir("rt");
+        let img = RgbImage::from_fn(7, 3, |x, y| Rgb([(x * 30) as u8, (y * 80) as u8, 200]));
+        let p = dir.join("a.png");
+        write_rgb8(&p, &img).unwrap();
+        let back = image::open(&p).unwrap().into_rgb8();
+        assert_eq!(back, img);
+        // Overwriting an existing file works.
+        write_rgb8(&p, &RgbImage::new(2, 2)).unwrap();
+        assert_eq!(image::open(&p).unwrap().into_rgb8().dimensions(), (2, 2));
+
+        let values: Vec<u16> = (0..12).map(|i| (i * 5957) as u16).collect();
+        let p16 = dir.join("g.PNG");
+        write_gray16(&p16, 4, 3, &values).unwrap();
+        let back = image::open(&p16).unwrap().into_luma16();
+        assert_eq!(back.into_raw(), values);
+        let g = read_gray(&p16).unwrap();
+        assert_eq!((g.width, g.height), (4, 3));
+        for (a, b) in g.values.iter().zip(&values) {
+            assert!((a - *b as f32 / 65535.0).abs() < 1e-6);
+        }
+        assert_eq!(g.get(0, 0), Some(0.0));
+        assert_eq!(g.get(4, 0), None);
+
+        // Colour input becomes luma; white stays 1.
+        let white = RgbImage::from_pixel(2, 2, Rgb([255, 255, 255]));
+        let pw = dir.join("w.png");
+        write_rgb8(&pw, &white).unwrap();
+        assert!(
+            read_gray(&pw)
+                .unwrap()
+                .values
+                .iter()
+                .all(|v| (v - 1.0).abs() < 1e-6)
+        );
+        // Only the written files, no temporaries.
+        assert_eq!(entries(&dir), vec!["a.png", "g.PNG", "w.png"]);
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn failed_writes_leave_nothing_behind() {
+        let dir = temp_dir("fail");
+        let img = RgbImage::new(4, 4);
+        // Missing directory.
+        let missing = dir.join("nope").join("x.png");
+        assert!(matches!(write_rgb8(&missing, &img), Err(Error::Io { .. })));
+        assert!(!missing.exists());
+        // Wrong or missing extension.
+        for name in ["x.jpg", "x", "x.png.bak"] {
+            let p = dir.join(name);
+            let err = write_rgb8(&p, &img).unwrap_err();
+            assert!(err.to_string().contains(".png"), "{err}");
+            assert!(write_gray16(&p, 1, 1, &[0]).is_err());
+            assert!(!p.exists());
+        }
+        // Wrong value count.
+        let p = dir.join("g.png");
+        assert!(write_gray16(&p, 3, 3, &[0; 8]).is_err());
+        // An encoder error (zero-size image) removes the temporary file.
+        let _ = write_rgb8(dir.join("empty.png"), &RgbImage::new(0, 0));
+        let _ = write_gray16(dir.join("empty16.png"), 0, 0, &[]);
+        let left: Vec<String> = entries(&dir)
+            .into_iter()
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+        assert!(!p.exists());
+        // Reading errors name the file.
+        let err = read_gray(dir.join("missing.png")).unwrap_err().to_string();
+        assert!(err.contains("missing.png"));
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn side_by_side_layout() {
+        let a = RgbImage::from_pixel(3, 5, Rgb([255, 0, 0]));
+        let b = RgbImage::from_pixel(4, 2, Rgb([0, 0, 255]));
+        let g = Rgb([9, 9, 9]);
+        let s = side_by_side(&a, &b, 2, g);
+        assert_eq!(s.dimensions(), (9, 5));
+        assert_eq!(*s.get_pixel(0, 4), Rgb([255, 0, 0]));
+        assert_eq!(*s.get_pixel(3, 0), g);
+        assert_eq!(*s.get_pixel(4, 0), g);
+        assert_eq!(*s.get_pixel(5, 1), Rgb([0, 0, 255]));
+        assert_eq!(*s.get_pixel(8, 1), Rgb([0, 0, 255]));
+        assert_eq!(*s.get_pixel(8, 2), g);
+        assert_eq!(side_by_side(&a, &b, 0, g).dimensions(), (7, 5));
+    }
+}

@@ -1,0 +1,324 @@
+//! End-to-end jobs: a mesh and noise settings in, rendered images out. The CLI, the demo and
+//! the tests all go through here, so defaults live in one place.
+
+use std::path::PathBuf;
+
+use glam::Vec3;
+use log::info;
+
+use crate::contrast::{ContrastConfig, Estimator};
+use crate::error::{Error, Result};
+use crate::lut::Lut;
+use crate::mesh::Mesh;
+use crate::noise::{GaborNoise, ImpulseConfig};
+use crate::render::{Camera, CameraSpec, RenderSettings, ScalarImage, Scene};
+use crate::shading::{Normalization, ShadedMesh, TangentField, ToneParams, lut_coordinate};
+use crate::spectrum::{PsdImage, QuadriArrangement, Spectrum};
+
+/// The spectra offered by name (the CLI's `--psd`), or a PSD image.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SpectrumChoice {
+    BiLobe,
+    Ring,
+    Quadri,
+    QuadriAligned,
+    Hexa,
+    HexaMultiscale,
+    /// 3D stripes along the orientation's direction in the XZ plane (no tangent field).
+    Solid,
+    /// A PSD image whose borders are at 2x the dominant frequency.
+    Image(PathBuf),
+}
+
+impl SpectrumChoice {
+    /// Names accepted by [`SpectrumChoice::parse`] besides an image path.
+    pub const NAMES: &'static [&'static str] = &[
+        "bilobe",
+        "ring",
+        "quadri",
+        "quadri-aligned",
+        "hexa",
+        "hexa-multiscale",
+        "solid",
+    ];
+
+    /// A spectrum name, or a path to an existing PSD image.
+    pub fn parse(text: &str) -> Result<Self> {
+        Ok(match text {
+            "bilobe" => SpectrumChoice::BiLobe,
+            "ring" | "blue" => SpectrumChoice::Ring,
+            "quadri" => SpectrumChoice::Quadri,
+            "quadri-aligned" => SpectrumChoice::QuadriAligned,
+            "hexa" => SpectrumChoice::Hexa,
+            "hexa-multiscale" => SpectrumChoice::HexaMultiscale,
+            "solid" => SpectrumChoice::Solid,
+            path if std::path::Path::new(path).is_file() => SpectrumChoice::Image(path.into()),
+            other => {
+                return Err(Error::param(format!(
+                    "unknown spectrum '{other}': use one of {} or the path of a PSD image",
+                    Self::NAMES.join(", ")
+                )));
+            }
+        })
+    }
+}
+
+/// Noise parameters in user terms.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoiseSettings {
+    pub spectrum: SpectrumChoice,
+    /// Dominant frequency, cycles per world unit; `None`: [`DEFAULT_CYCLES_ACROSS`] cycles
+    /// across the mesh's bounding-box diagonal.
+    pub frequency: Option<f32>,
+    /// Orientation of the first lobe, degrees, in the tangent frame.
+    pub orientation_deg: f32,
+    /// Lobe width (frequency std) relative to the frequency.
+    pub relative_width: f32,
+    pub impulses: ImpulseConfig,
+    /// Tangent field direction where the mesh has no UVs (or always, with `force_direction`).
+    pub tangent_direction: Vec3,
+    pub force_direction: bool,
+}
+
+/// Default number of wavelengths across the bounding-box diagonal.
+pub const DEFAULT_CYCLES_ACROSS: f32 = 40.0;
+
+impl Default for NoiseSettings {
+    fn default() -> Self {
+        NoiseSettings {
+            spectrum: SpectrumChoice::BiLobe,
+            frequency: None,
+            orientation_deg: 0.0,
+            relative_width: 0.125,
+            impulses: ImpulseConfig::default(),
+            tangent_direction: Vec3::X,
+            force_direction: false,
+        }
+    }
+}
+
+impl NoiseSettings {
+    /// The spectrum at dominant frequency `f0`.
+    pub fn spectrum(&self, f0: f32) -> Result<Spectrum> {
+        if !(self.relative_width.is_finite() && self.relative_width > 0.0) {
+            return Err(Error::param(format!(
+                "lobe width must be positive, got {}",
+                self.relative_width
+            )));
+        }
+        let width = self.relative_width * f0;
+        let orientation = self.orientation_deg.to_radians();
+        Ok(match &self.spectrum {
+            SpectrumChoice::BiLobe => Spectrum::BiLobe {
+                frequency: f0,
+                orientation,
+                width,
+            },
+            SpectrumChoice::Ring => Spectrum::Ring {
+                frequency: f0,
+                width,
+            },
+            SpectrumChoice::Quadri => Spectrum::QuadriLobe {
+                frequency: f0,
+                orientation,
+                width,
+                arrangement: QuadriArrangement::Orthogonal,
+            },
+            SpectrumChoice::QuadriAligned => Spectrum::QuadriLobe {
+                frequency: f0,
+                orientation,
+                width,
+                arrangement: QuadriArrangement::Aligned { ratio: 1.5 },
+            },
+            SpectrumChoice::Hexa => Spectrum::HexaLobe {
+                frequencies: vec![f0],
+                orientation,
+                width,
+            },
+            SpectrumChoice::HexaMultiscale => Spectrum::HexaLobe {
+                frequencies: vec![f0, 2.0 * f0],
+                orientation,
+                width,
+            },
+            SpectrumChoice::Solid => Spectrum::Solid {
+                frequency: Vec3::new(orientation.cos(), 0.0, orientation.sin()) * f0,
+                width,
+            },
+            SpectrumChoice::Image(path) => Spectrum::Image {
+                psd: PsdImage::read(path, 2.0 * f0)?,
+                bandwidth: Some(width),
+            },
+        })
+    }
+}
+
+/// Everything a mesh render needs besides the mesh.
+#[derive(Clone, Debug)]
+pub struct JobSettings {
+    pub noise: NoiseSettings,
+    /// Stationarity scale `L` in wavelengths of the dominant frequency.
+    pub stationarity_wavelengths: f32,
+    pub estimator: Estimator,
+    pub samples: u32,
+    pub tone: ToneParams,
+    pub lut: Lut,
+    pub camera: CameraSpec,
+    pub render: RenderSettings,
+    /// Subdivide edges longer than `L / 2` before estimating the contrast.
+    pub subdivide: bool,
+}
+
+impl Default for JobSettings {
+    fn default() -> Self {
+        JobSettings {
+            noise: NoiseSettings::default(),
+            stationarity_wavelengths: 2.0,
+            estimator: Estimator::Envelope,
+            samples: 64,
+            tone: ToneParams::default(),
+            lut: Lut::gray(),
+            camera: CameraSpec::default(),
+            render: RenderSettings::default(),
+            subdivide: true,
+        }
+    }
+}
+
+/// A mesh prepared for rendering: subdivided, with its noise, per-vertex contrast and BVH.
+pub struct PreparedMesh {
+    pub shaded: ShadedMesh,
+    pub scene: Scene,
+    pub contrast: ContrastConfig,
+    /// Dominant frequency used, cycles per world unit.
+    pub frequency: f32,
+    /// Triangles added by subdivision.
+    pub added_triangles: usize,
+}
+
+/// Validates `settings` against `mesh`, subdivides, builds the noise and computes the
+/// per-vertex contrast (with a progress bar when `progress`). All checks happen before any
+/// heavy work.
+pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result<PreparedMesh> {
+    settings.render.validate()?;
+    settings.camera.validate()?;
+    let (lo, hi) = mesh.bounds();
+    let diagonal = (hi - lo).length();
+    if !(diagonal.is_finite() && diagonal > 0.0) {
+        return Err(Error::param("the mesh has an empty bounding box"));
+    }
+    let frequency = settings
+        .noise
+        .frequency
+        .unwrap_or(DEFAULT_CYCLES_ACROSS / diagonal);
+    if !(frequency.is_finite() && frequency > 0.0) {
+        return Err(Error::param(format!(
+            "frequency must be positive, got {frequency}"
+        )));
+    }
+    let table = settings.noise.spectrum(frequency)?.compile()?;
+    let noise = GaborNoise::new(table, settings.noise.impulses)?;
+    let wavelength = 1.0 / noise.table().mean_frequency();
+    let contrast = ContrastConfig {
+        estimator: settings.estimator,
+        samples: settings.samples,
+        stationarity: settings.stationarity_wavelengths * wavelength,
+    };
+    contrast.validate()?;
+    if !(0.0..=10.0).contains(&settings.tone.target_contrast)
+        || !(0.0..=1.0).contains(&settings.tone.min_contrast)
+    {
+        return Err(Error::param(
+            "target contrast must be in [0, 10] and min contrast in [0, 1]",
+        ));
+    }
+
+    let before = mesh.triangles.len();
+    if settings.subdivide {
+        let report = mesh.subdivide_to_max_edge(contrast.stationarity / 2.0)?;
+        let added = report.triangles_after - report.triangles_before;
+        if added > 0 {
+            info!(
+                "subdivided edges longer than L/2 = {:.4}: {} -> {} triangles (+{added})",
+                contrast.stationarity / 2.0,
+                report.triangles_before,
+                report.triangles_after
+            );
+        }
+    } else if mesh.max_edge_length() > contrast.stationarity / 2.0 {
+        log::warn!(
+            "edges up to {:.4} exceed L/2 = {:.4}: the contrast field is under-resolved",
+            mesh.max_edge_length(),
+            contrast.stationarity / 2.0
+        );
+    }
+    let added_triangles = mesh.triangles.len() - before;
+    let tangents = if settings.noise.force_direction {
+        TangentField::Direction(settings.noise.tangent_direction)
+    } else {
+        TangentField::for_mesh(&mesh, settings.noise.tangent_direction)
+    };
+    let scene = Scene::new(&mesh);
+    let mut shaded = ShadedMesh::new(mesh, noise, tangents);
+    shaded.compute_vertex_contrast(&contrast, progress)?;
+    Ok(PreparedMesh {
+        shaded,
+        scene,
+        contrast,
+        frequency,
+        added_triangles,
+    })
+}
+
+impl PreparedMesh {
+    /// The camera for this mesh and the job's view.
+    pub fn camera(&self, settings: &JobSettings) -> Camera {
+        let (lo, hi) = self.scene.bounds();
+        Camera::frame(
+            settings.camera,
+            lo,
+            hi,
+            settings.render.width,
+            settings.render.height,
+        )
+    }
+
+    /// Renders the LUT-coloured, lit image, raw or normalized.
+    pub fn render_rgb(
+        &self,
+        settings: &JobSettings,
+        normalization: Normalization,
+    ) -> image::RgbImage {
+        let camera = self.camera(settings);
+        let shaded = &self.shaded;
+        let tone = settings.tone;
+        crate::render::render_rgb_with(
+            &self.scene,
+            &camera,
+            &settings.render,
+            || shaded.noise.evaluator(),
+            |evaluator, hit| {
+                let v = shaded.unit_value(evaluator, hit, normalization, tone.min_contrast);
+                settings.lut.sample(lut_coordinate(v, tone.target_contrast))
+            },
+        )
+    }
+
+    /// The unit-variance noise field, one ray per pixel, unlit (for measurements).
+    pub fn render_unit_field(
+        &self,
+        settings: &JobSettings,
+        normalization: Normalization,
+    ) -> ScalarImage {
+        let camera = self.camera(settings);
+        let shaded = &self.shaded;
+        let min_contrast = settings.tone.min_contrast;
+        crate::render::render_scalar_with(
+            &self.scene,
+            &camera,
+            settings.render.width,
+            settings.render.height,
+            || shaded.noise.evaluator(),
+            |evaluator, hit| shaded.unit_value(evaluator, hit, normalization, min_contrast),
+        )
+    }
+}

@@ -1,0 +1,11 @@
+//! The CPU reference renderer: camera framing, ray casting through an obvhs BVH, shading.
+
+pub mod camera;
+pub mod cpu;
+
+pub use camera::{Camera, CameraSpec};
+pub use cpu::{
+    Lighting, MAX_IMAGE_SIDE, MAX_SUPERSAMPLING, RenderSettings, ScalarImage, Scene, SurfaceHit,
+    encode_srgb8, linear_to_srgb, linear_to_srgb_vec3, render_rgb, render_rgb_with, render_scalar,
+    render_scalar_with, srgb_to_linear, srgb_to_linear_vec3, unorm_to_u8,
+};

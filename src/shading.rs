@@ -1,0 +1,174 @@
+//! Noise on a mesh: the tangent field, per-vertex contrast and the per-pixel normalization
+//! `n(x) / max(C(x), minC sigma)` followed by target contrast and LUT coordinate. This is the
+//! fragment logic of the seed's Figure 4, shared by the CPU renderer and (mirrored in WGSL)
+//! the GPU path.
+
+use glam::Vec3;
+
+use crate::contrast::{ContrastConfig, contrast_at_points};
+use crate::error::Result;
+use crate::mesh::Mesh;
+use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
+use crate::render::SurfaceHit;
+
+/// How tangent-frame spectra are oriented on a surface.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TangentField {
+    /// A global direction projected onto each tangent plane.
+    Direction(Vec3),
+    /// Per-vertex tangents from the mesh's UVs (`Mesh::uv_tangents`), interpolated.
+    Vertex(Vec<Vec3>),
+}
+
+impl TangentField {
+    /// UV tangents when the mesh has UVs, else the global direction `fallback`.
+    pub fn for_mesh(mesh: &Mesh, fallback: Vec3) -> TangentField {
+        mesh.uv_tangents()
+            .map(TangentField::Vertex)
+            .unwrap_or(TangentField::Direction(fallback))
+    }
+
+    fn direction_at(&self, vertex: Option<usize>, hit: Option<&SurfaceHit>) -> Vec3 {
+        match self {
+            TangentField::Direction(d) => *d,
+            TangentField::Vertex(tangents) => match (vertex, hit) {
+                (Some(i), _) => tangents[i],
+                (None, Some(hit)) => hit.interpolate_vec3(tangents),
+                (None, None) => Vec3::X,
+            },
+        }
+    }
+}
+
+/// Whether and how the noise is divided by its local contrast.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Normalization {
+    /// Raw noise, scaled by the analytic global standard deviation only.
+    None,
+    /// Divided by the contrast estimated at the vertices and interpolated (seed Fig. 4).
+    #[default]
+    Vertex,
+}
+
+/// How a normalized value becomes a LUT coordinate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToneParams {
+    /// LUT coordinate per unit of (normalized) standard deviation: `t = 0.5 + c n / sigma`.
+    pub target_contrast: f32,
+    /// Floor of the contrast, as a fraction of the global sigma (the seed's `minC`).
+    pub min_contrast: f32,
+}
+
+impl Default for ToneParams {
+    fn default() -> Self {
+        ToneParams {
+            target_contrast: 0.2,
+            min_contrast: 0.1,
+        }
+    }
+}
+
+/// `n / max(C, minC sigma)`: the noise value divided by its local contrast (or by the global
+/// `sigma` when there is none), a field of unit variance.
+pub fn normalize_value(value: f32, contrast: Option<f32>, sigma: f32, min_contrast: f32) -> f32 {
+    match contrast {
+        Some(c) => value / c.max(min_contrast * sigma),
+        None => value / sigma,
+    }
+}
+
+/// The LUT coordinate of a unit-variance value: `0.5 + target_contrast * v`, clamped.
+pub fn lut_coordinate(unit_value: f32, target_contrast: f32) -> f32 {
+    (0.5 + target_contrast * unit_value).clamp(0.0, 1.0)
+}
+
+/// A mesh with surface noise: everything needed to shade a hit.
+pub struct ShadedMesh {
+    pub mesh: Mesh,
+    pub noise: GaborNoise,
+    pub tangents: TangentField,
+    /// Analytic global standard deviation of the surface noise.
+    pub sigma: f32,
+    /// Per-vertex contrast `sqrt(V)`, when computed.
+    pub vertex_contrast: Option<Vec<f32>>,
+}
+
+impl ShadedMesh {
+    /// Wraps a mesh and a noise; no contrast yet.
+    pub fn new(mesh: Mesh, noise: GaborNoise, tangents: TangentField) -> Self {
+        ShadedMesh {
+            sigma: noise.variance_3d().sqrt(),
+            mesh,
+            noise,
+            tangents,
+            vertex_contrast: None,
+        }
+    }
+
+    /// The shading point at vertex `i`.
+    pub fn vertex_point(&self, i: usize) -> SurfacePoint {
+        SurfacePoint::with_projected_tangent(
+            self.mesh.positions[i],
+            self.mesh.normals[i],
+            self.tangents.direction_at(Some(i), None),
+        )
+    }
+
+    /// The shading point at a hit (interpolated normal and tangent).
+    pub fn hit_point(&self, hit: &SurfaceHit) -> SurfacePoint {
+        SurfacePoint::with_projected_tangent(
+            hit.position,
+            hit.normal,
+            self.tangents.direction_at(None, Some(hit)),
+        )
+    }
+
+    /// Estimates the contrast at every vertex (in parallel, with a progress bar if asked).
+    pub fn compute_vertex_contrast(
+        &mut self,
+        config: &ContrastConfig,
+        progress: bool,
+    ) -> Result<()> {
+        let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
+            .map(|i| self.vertex_point(i))
+            .collect();
+        self.vertex_contrast = Some(contrast_at_points(&self.noise, &points, config, progress)?);
+        Ok(())
+    }
+
+    /// The unit-variance noise value at a hit: raw (divided by sigma) or normalized by the
+    /// interpolated vertex contrast.
+    pub fn unit_value(
+        &self,
+        evaluator: &mut Evaluator<'_>,
+        hit: &SurfaceHit,
+        normalization: Normalization,
+        min_contrast: f32,
+    ) -> f32 {
+        let sample = evaluator.eval_surface(&self.hit_point(hit));
+        let contrast = match (normalization, &self.vertex_contrast) {
+            (Normalization::Vertex, Some(c)) => Some(hit.interpolate_scalar(c)),
+            _ => None,
+        };
+        normalize_value(sample.value, contrast, self.sigma, min_contrast)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalization_floors_the_contrast() {
+        assert_eq!(normalize_value(1.0, Some(0.0), 2.0, 0.1), 5.0);
+        assert_eq!(normalize_value(1.0, Some(4.0), 2.0, 0.1), 0.25);
+        assert_eq!(normalize_value(1.0, None, 2.0, 0.1), 0.5);
+    }
+
+    #[test]
+    fn lut_coordinate_is_centred_and_clamped() {
+        assert_eq!(lut_coordinate(0.0, 0.2), 0.5);
+        assert_eq!(lut_coordinate(100.0, 0.2), 1.0);
+        assert_eq!(lut_coordinate(-100.0, 0.2), 0.0);
+    }
+}
