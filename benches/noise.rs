@@ -126,6 +126,7 @@ fn bench_vertex_contrast(c: &mut Criterion) {
             estimator: Estimator::Envelope,
             samples,
             stationarity: 2.0 / f0,
+            iterations: 1,
         };
         group.bench_function(BenchmarkId::new("envelope_all_cores", samples), |b| {
             b.iter(|| black_box(contrast_at_points(&noise, &points, &config, false).unwrap()))

@@ -96,6 +96,10 @@ pub struct NoiseArgs {
     /// Window samples M per vertex.
     #[arg(long, default_value_t = 64)]
     pub samples: u32,
+    /// Contrast passes: 1 is the paper's real-time single pass; each further pass
+    /// re-estimates the variance of the normalized noise (closer to stationary).
+    #[arg(long, default_value_t = 5)]
+    pub iterations: u32,
     /// Expected impulses per kernel.
     #[arg(long, default_value_t = 32.0)]
     pub impulses: f32,
@@ -259,6 +263,7 @@ impl NoiseArgs {
                 EstimatorArg::Squared => Estimator::Squared,
             },
             samples: self.samples,
+            iterations: self.iterations,
             tone: ToneParams {
                 target_contrast: self.target_contrast,
                 min_contrast: self.min_contrast,

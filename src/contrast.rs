@@ -7,7 +7,7 @@
 //! same low-frequency content but no `2 f0` ripple to alias and so needs far fewer samples.
 //! A dense, regular-grid ground truth serves the tests.
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -31,6 +31,10 @@ pub struct ContrastConfig {
     pub samples: u32,
     /// Stationarity scale `L`: the window's standard deviation, world units.
     pub stationarity: f32,
+    /// Renormalization passes: 1 is the paper's real-time estimate; each further pass
+    /// re-estimates the variance of the already normalized noise (the fixed point of
+    /// `C^2 <- C^2 G_L * (n^2 / C^2)`, the per-vertex analogue of the seed's Fig. 10 loop).
+    pub iterations: u32,
 }
 
 impl ContrastConfig {
@@ -40,6 +44,12 @@ impl ContrastConfig {
             return Err(Error::param(format!(
                 "contrast samples must be in [1, 4096], got {}",
                 self.samples
+            )));
+        }
+        if !(1..=16).contains(&self.iterations) {
+            return Err(Error::param(format!(
+                "contrast iterations must be in [1, 16], got {}",
+                self.iterations
             )));
         }
         if !(self.stationarity.is_finite() && self.stationarity > 0.0) {
@@ -65,27 +75,50 @@ pub fn window_pattern(m: u32) -> Vec<Vec2> {
         .collect()
 }
 
-/// The windowed variance at `point` with a precomputed `pattern` (from [`window_pattern`]).
+/// The window sample positions around `point`: `p + L (u t + v b)` for each pattern entry.
+pub fn window_samples<'p>(
+    point: &'p SurfacePoint,
+    pattern: &'p [Vec2],
+    stationarity: f32,
+) -> impl Iterator<Item = Vec3> + 'p {
+    let bitangent = point.bitangent();
+    pattern
+        .iter()
+        .map(move |uv| point.position + (point.tangent * uv.x + bitangent * uv.y) * stationarity)
+}
+
+/// The estimator's quantity (`n^2` or `0.5 |n_c|^2`) at each window sample, into `out`
+/// (one entry per pattern entry). Returns their mean, the windowed variance.
+pub fn window_energies(
+    evaluator: &mut Evaluator<'_>,
+    point: &SurfacePoint,
+    pattern: &[Vec2],
+    config: &ContrastConfig,
+    out: &mut [f32],
+) -> f32 {
+    for (e, position) in out
+        .iter_mut()
+        .zip(window_samples(point, pattern, config.stationarity))
+    {
+        let sample = evaluator.eval_surface(&SurfacePoint { position, ..*point });
+        *e = match config.estimator {
+            Estimator::Squared => sample.value * sample.value,
+            Estimator::Envelope => sample.energy(),
+        };
+    }
+    out.iter().sum::<f32>() / out.len().max(1) as f32
+}
+
+/// The windowed variance at `point` with a precomputed `pattern` (from [`window_pattern`]):
+/// the mean of [`window_energies`]. This single pass is what the GPU mirrors.
 pub fn windowed_variance(
     evaluator: &mut Evaluator<'_>,
     point: &SurfacePoint,
     pattern: &[Vec2],
     config: &ContrastConfig,
 ) -> f32 {
-    let bitangent = point.bitangent();
-    let mut sum = 0.0f32;
-    for uv in pattern {
-        let offset = (point.tangent * uv.x + bitangent * uv.y) * config.stationarity;
-        let sample = evaluator.eval_surface(&SurfacePoint {
-            position: point.position + offset,
-            ..*point
-        });
-        sum += match config.estimator {
-            Estimator::Squared => sample.value * sample.value,
-            Estimator::Envelope => sample.energy(),
-        };
-    }
-    sum / pattern.len().max(1) as f32
+    let mut energies = vec![0.0; pattern.len()];
+    window_energies(evaluator, point, pattern, config, &mut energies)
 }
 
 /// Ground truth for tests: the Gaussian-weighted mean of `n^2` over a regular grid in the
@@ -113,44 +146,134 @@ pub fn dense_variance(noise: &GaborNoise, point: &SurfacePoint, stationarity: f3
     sum / weights
 }
 
-/// The contrast `C = sqrt(V)` at every point, in parallel; a progress bar on stderr when
-/// `progress` is set (e.g. the vertices of a mesh).
+/// Finds the surface point below a tangent-plane window sample, for the refinement passes:
+/// the vertices and barycentric weights of the surface near `sample` along `normal`.
+pub trait SurfaceProjector: Sync {
+    fn project(&self, sample: Vec3, normal: Vec3, max_distance: f32) -> Option<([u32; 3], Vec3)>;
+}
+
+fn progress_bar(len: usize, show: bool, what: &str) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len as u64);
+    let template = format!("{what} {{bar:40}} {{pos}}/{{len}} ({{eta}} left)");
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// The contrast `C = sqrt(V)` at every point (single pass), in parallel; a progress bar on
+/// stderr when `progress` is set.
 pub fn contrast_at_points(
     noise: &GaborNoise,
     points: &[SurfacePoint],
     config: &ContrastConfig,
     progress: bool,
 ) -> Result<Vec<f32>> {
+    Ok(vertex_contrast(noise, points, config, None, progress)?.contrast)
+}
+
+/// Per-vertex contrast with optional refinement passes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VertexContrast {
+    /// `sqrt(V)` per vertex after the last pass.
+    pub contrast: Vec<f32>,
+    /// The single-pass (real-time) estimate, kept for comparison.
+    pub first_pass: Vec<f32>,
+}
+
+/// The contrast at the vertices `points` of a mesh. Pass 1 is [`windowed_variance`]; when
+/// `config.iterations > 1` and a `projector` is given, each further pass divides every
+/// window sample's energy by the current contrast interpolated at the sample's surface
+/// point and rescales: `C^2(p) <- C^2(p) mean_k e_k / C^2(q_k)`.
+pub fn vertex_contrast(
+    noise: &GaborNoise,
+    points: &[SurfacePoint],
+    config: &ContrastConfig,
+    projector: Option<&dyn SurfaceProjector>,
+    progress: bool,
+) -> Result<VertexContrast> {
     config.validate()?;
     let pattern = window_pattern(config.samples);
-    let bar = if progress {
-        let bar = indicatif::ProgressBar::new(points.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "contrast {bar:40} {pos}/{len} vertices ({eta} left)",
+    let m = pattern.len();
+    let refine = config.iterations > 1 && projector.is_some();
+    let bar = progress_bar(points.len(), progress, "contrast");
+    // Energies are kept per sample only when refinement passes will reuse them.
+    let mut energies = vec![0.0f32; if refine { points.len() * m } else { 0 }];
+    let variance: Vec<f32> = if refine {
+        energies
+            .par_chunks_mut(m)
+            .zip(points)
+            .map_init(
+                || noise.evaluator(),
+                |evaluator, (stored, p)| {
+                    bar.inc(1);
+                    window_energies(evaluator, p, &pattern, config, stored)
+                },
             )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        bar
+            .collect()
     } else {
-        indicatif::ProgressBar::hidden()
+        points
+            .par_iter()
+            .map_init(
+                || (noise.evaluator(), vec![0.0f32; m]),
+                |(evaluator, scratch), p| {
+                    bar.inc(1);
+                    window_energies(evaluator, p, &pattern, config, scratch)
+                },
+            )
+            .collect()
     };
-    let mut out = vec![0.0f32; points.len()];
-    out.par_chunks_mut(256)
-        .zip(points.par_chunks(256))
-        .for_each_init(
-            || noise.evaluator(),
-            |evaluator, (out, points)| {
-                for (c, p) in out.iter_mut().zip(points) {
-                    *c = windowed_variance(evaluator, p, &pattern, config)
-                        .max(0.0)
-                        .sqrt();
-                }
-                bar.inc(points.len() as u64);
-            },
-        );
     bar.finish_and_clear();
-    Ok(out)
+    let first_pass: Vec<f32> = variance.iter().map(|v| v.max(0.0).sqrt()).collect();
+    let Some(projector) = projector.filter(|_| refine) else {
+        return Ok(VertexContrast {
+            contrast: first_pass.clone(),
+            first_pass,
+        });
+    };
+
+    // Where each window sample lands on the surface (computed once for all passes).
+    let bar = progress_bar(points.len(), progress, "project ");
+    let landing: Vec<Option<([u32; 3], Vec3)>> = points
+        .par_iter()
+        .flat_map_iter(|p| {
+            bar.inc(1);
+            window_samples(p, &pattern, config.stationarity)
+                .map(|q| projector.project(q, p.normal, 2.0 * config.stationarity))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut contrast = first_pass.clone();
+    for _ in 1..config.iterations {
+        let previous = contrast.clone();
+        let floor = previous.iter().fold(0.0f32, |a, &b| a.max(b)) * 1e-3;
+        contrast.par_iter_mut().enumerate().for_each(|(i, c)| {
+            let own = previous[i].max(floor);
+            let mut ratio = 0.0f32;
+            for k in 0..m {
+                let at_sample = match landing[i * m + k] {
+                    Some((v, b)) => {
+                        b.x * previous[v[0] as usize]
+                            + b.y * previous[v[1] as usize]
+                            + b.z * previous[v[2] as usize]
+                    }
+                    None => own,
+                }
+                .max(floor);
+                ratio += energies[i * m + k] / (at_sample * at_sample);
+            }
+            *c = own * (ratio / m as f32).max(0.0).sqrt();
+        });
+    }
+    Ok(VertexContrast {
+        contrast,
+        first_pass,
+    })
 }
 
 #[cfg(test)]

@@ -160,6 +160,9 @@ pub struct JobSettings {
     pub stationarity_wavelengths: f32,
     pub estimator: Estimator,
     pub samples: u32,
+    /// Contrast passes (1: the real-time single pass; more: refinement, see
+    /// [`ContrastConfig::iterations`]).
+    pub iterations: u32,
     pub tone: ToneParams,
     pub lut: Lut,
     pub camera: CameraSpec,
@@ -175,6 +178,7 @@ impl Default for JobSettings {
             stationarity_wavelengths: 2.0,
             estimator: Estimator::Envelope,
             samples: 64,
+            iterations: 5,
             tone: ToneParams::default(),
             lut: Lut::gray(),
             camera: CameraSpec::default(),
@@ -222,6 +226,7 @@ pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result
         estimator: settings.estimator,
         samples: settings.samples,
         stationarity: settings.stationarity_wavelengths * wavelength,
+        iterations: settings.iterations,
     };
     contrast.validate()?;
     if !(0.0..=10.0).contains(&settings.tone.target_contrast)
@@ -259,7 +264,7 @@ pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result
     };
     let scene = Scene::new(&mesh);
     let mut shaded = ShadedMesh::new(mesh, noise, tangents);
-    shaded.compute_vertex_contrast(&contrast, progress)?;
+    shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
     Ok(PreparedMesh {
         shaded,
         scene,

@@ -5,11 +5,11 @@
 
 use glam::Vec3;
 
-use crate::contrast::{ContrastConfig, contrast_at_points};
+use crate::contrast::{ContrastConfig, SurfaceProjector, vertex_contrast};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
-use crate::render::SurfaceHit;
+use crate::render::{Scene, SurfaceHit};
 
 /// How tangent-frame spectra are oriented on a surface.
 #[derive(Clone, Debug, PartialEq)]
@@ -123,16 +123,20 @@ impl ShadedMesh {
         )
     }
 
-    /// Estimates the contrast at every vertex (in parallel, with a progress bar if asked).
+    /// Estimates the contrast at every vertex (in parallel, with a progress bar if asked);
+    /// refinement passes project window samples onto the surface through `scene`.
     pub fn compute_vertex_contrast(
         &mut self,
         config: &ContrastConfig,
+        scene: Option<&Scene>,
         progress: bool,
     ) -> Result<()> {
         let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
             .map(|i| self.vertex_point(i))
             .collect();
-        self.vertex_contrast = Some(contrast_at_points(&self.noise, &points, config, progress)?);
+        let projector = scene.map(|s| s as &dyn SurfaceProjector);
+        let result = vertex_contrast(&self.noise, &points, config, projector, progress)?;
+        self.vertex_contrast = Some(result.contrast);
         Ok(())
     }
 
@@ -151,6 +155,23 @@ impl ShadedMesh {
             _ => None,
         };
         normalize_value(sample.value, contrast, self.sigma, min_contrast)
+    }
+}
+
+/// Window samples land on the surface by casting rays along the normal, from
+/// `max_distance` above and below the sample towards it and beyond, keeping the hit
+/// nearest to the sample (starting off the surface avoids grazing self-hits).
+impl SurfaceProjector for Scene {
+    fn project(&self, sample: Vec3, normal: Vec3, max_distance: f32) -> Option<([u32; 3], Vec3)> {
+        [normal, -normal]
+            .into_iter()
+            .filter_map(|dir| {
+                let hit = self.trace(sample - dir * max_distance, dir)?;
+                let offset = (hit.distance - max_distance).abs();
+                (offset <= max_distance).then_some((offset, hit))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, hit)| (hit.vertices, hit.barycentric))
     }
 }
 

@@ -62,6 +62,7 @@ fn envelope_estimator_is_within_two_percent_and_squared_errors_are_reported() {
                 estimator,
                 samples,
                 stationarity,
+                iterations: 1,
             };
             let c = contrast_at_points(&noise, &points, &config, false).unwrap();
             let (median, p95) = errors(&c, &truth);

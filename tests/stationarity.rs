@@ -1,0 +1,74 @@
+//! Contrast stationarity of the CPU render: the plane mesh seen from the top, bi-lobe
+//! spectrum. The CV of the local standard deviation (Gaussian window of std L) of the
+//! normalized noise must be at most a quarter of the raw noise's.
+
+use gabornorm::analysis::contrast_cv;
+use gabornorm::mesh::generate;
+use gabornorm::pipeline::{JobSettings, NoiseSettings, SpectrumChoice, prepare};
+use gabornorm::render::{CameraSpec, RenderSettings};
+use gabornorm::shading::Normalization;
+
+/// (raw CV, normalized CV) on the plane for a seed and a number of contrast passes.
+fn plane_cvs(seed: u32, iterations: u32) -> (f64, f64) {
+    let side = 256u32;
+    // Plane of size 1 seen from the top at 256 px: 256 px per unit. Wavelength 10 px.
+    let job = JobSettings {
+        noise: NoiseSettings {
+            spectrum: SpectrumChoice::BiLobe,
+            frequency: Some(side as f32 / 10.0),
+            orientation_deg: 30.0,
+            force_direction: true,
+            impulses: gabornorm::noise::ImpulseConfig {
+                seed,
+                ..Default::default()
+            },
+            ..NoiseSettings::default()
+        },
+        stationarity_wavelengths: 2.0,
+        iterations,
+        camera: CameraSpec::Top,
+        render: RenderSettings {
+            width: side,
+            height: side,
+            ..RenderSettings::default()
+        },
+        ..JobSettings::default()
+    };
+    let prepared = prepare(generate::plane(1.0, 128), &job, false).unwrap();
+    let l_px = prepared.contrast.stationarity * side as f32;
+    assert!((l_px - 20.0).abs() < 1e-3);
+    let cv = |n| {
+        let field = prepared.render_unit_field(&job, n);
+        assert_eq!(
+            field.covered_count(),
+            (side * side) as usize,
+            "top view covers the image"
+        );
+        contrast_cv(&field.values, side as usize, side as usize, l_px)
+    };
+    (cv(Normalization::None), cv(Normalization::Vertex))
+}
+
+#[test]
+fn normalized_plane_is_four_times_more_stationary_than_raw() {
+    let passes = JobSettings::default().iterations;
+    for seed in [1, 2] {
+        let (raw, single) = plane_cvs(seed, 1);
+        let (_, refined) = plane_cvs(seed, passes);
+        println!(
+            "seed {seed}: contrast CV raw {raw:.3}, single pass {single:.3} ({:.2} x raw), \
+             {passes} passes {refined:.3} ({:.2} x raw)",
+            single / raw,
+            refined / raw
+        );
+        assert!(
+            raw > 0.08,
+            "raw noise should oscillate in contrast: CV {raw}"
+        );
+        assert!(single < 0.7 * raw, "a single pass must already help");
+        assert!(
+            refined <= 0.25 * raw,
+            "{passes} passes: {refined} > raw {raw} / 4"
+        );
+    }
+}
