@@ -35,6 +35,9 @@ pub enum Command {
     Render(RenderArgs),
     /// Render the boot and the hat, raw vs normalized, into a folder.
     Demo(DemoArgs),
+    /// Compare two images (FLIP and per-pixel statistics); exits non-zero above the
+    /// threshold.
+    Diff(crate::imgdiff::DiffArgs),
     /// Regenerate the procedural meshes (boot, hat, plane, sphere) as OBJ files.
     GenerateMeshes {
         /// Output folder.
@@ -279,6 +282,13 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(&args),
         Command::Demo(args) => demo(&args),
+        Command::Diff(args) => {
+            if crate::imgdiff::run_diff(&args)? {
+                Ok(())
+            } else {
+                Err(Error::param("the images differ by more than the tolerance"))
+            }
+        }
         Command::GenerateMeshes { dir } => {
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
             for path in generate::write_all(&dir)? {
@@ -416,30 +426,36 @@ fn report_prepared(path: &Path, prepared: &PreparedMesh) {
     );
 }
 
-/// The demo's two scenes: mesh name, spectrum, LUT and view.
-pub fn demo_scenes() -> [(&'static str, SpectrumChoice, Lut, CameraSpec); 2] {
-    [
+/// The demo's two scenes (the seed's Figure 4, middle and right): mesh name and job.
+/// Narrow lobes (1/12.5 of the frequency) make the raw contrast oscillations plain to see.
+pub fn demo_scenes(size: u32, supersampling: u32) -> Result<Vec<(&'static str, JobSettings)>> {
+    let scene = |spectrum, lut, yaw_deg, pitch_deg| -> Result<JobSettings> {
+        let mut job = NoiseArgs::defaults().job(spectrum)?;
+        job.noise.frequency = Some(30.0);
+        job.noise.relative_width = 0.08;
+        job.stationarity_wavelengths = 1.5;
+        job.lut = lut;
+        job.camera = CameraSpec::Orbit {
+            yaw_deg,
+            pitch_deg,
+            fov_deg: 35.0,
+        };
+        job.render = RenderSettings {
+            width: size,
+            height: size,
+            supersampling,
+            progress: true,
+            ..RenderSettings::default()
+        };
+        Ok(job)
+    };
+    Ok(vec![
         (
             "boot",
-            SpectrumChoice::Hexa,
-            Lut::boot(),
-            CameraSpec::Orbit {
-                yaw_deg: -60.0,
-                pitch_deg: 20.0,
-                fov_deg: 35.0,
-            },
+            scene(SpectrumChoice::Hexa, Lut::boot(), 120.0, 20.0)?,
         ),
-        (
-            "hat",
-            SpectrumChoice::Ring,
-            Lut::hat(),
-            CameraSpec::Orbit {
-                yaw_deg: 20.0,
-                pitch_deg: 30.0,
-                fov_deg: 35.0,
-            },
-        ),
-    ]
+        ("hat", scene(SpectrumChoice::Ring, Lut::hat(), 20.0, 30.0)?),
+    ])
 }
 
 /// Loads `dir/NAME.obj`, or generates the procedural model in memory when it is missing.
@@ -460,21 +476,9 @@ pub fn demo_mesh(dir: &Path, name: &str) -> Result<Mesh> {
 
 fn demo(args: &DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&args.dir).map_err(|e| Error::io(&args.dir, e))?;
-    for (name, spectrum, lut, camera) in demo_scenes() {
+    for (name, job) in demo_scenes(args.size, args.supersampling)? {
         let start = Instant::now();
         let mesh = demo_mesh(&args.meshes, name)?;
-        let mut job = JobSettings {
-            lut,
-            camera,
-            ..NoiseArgs::defaults().job(spectrum)?
-        };
-        job.render = RenderSettings {
-            width: args.size,
-            height: args.size,
-            supersampling: args.supersampling,
-            progress: true,
-            ..RenderSettings::default()
-        };
         let prepared = prepare(mesh, &job, true)?;
         let raw = prepared.render_rgb(&job, Normalization::None);
         let normalized = prepared.render_rgb(&job, Normalization::Vertex);

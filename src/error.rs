@@ -22,6 +22,9 @@ pub enum Error {
     /// A parameter is out of its valid range or inconsistent with the others.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),
+    /// No usable GPU adapter, a missing capability, or a failed GPU operation.
+    #[error("GPU: {0}")]
+    Gpu(String),
 }
 
 impl Error {

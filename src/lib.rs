@@ -5,11 +5,14 @@
 //! the local variance of the noise is estimated over a window of the stationarity scale `L`
 //! and the noise is divided by its square root.
 
+pub mod analysis;
 pub mod cli;
 pub mod contrast;
 pub mod error;
+pub mod gpu;
 pub mod hash;
 pub mod image_io;
+pub mod imgdiff;
 pub mod lut;
 pub mod mesh;
 pub mod noise;

@@ -68,7 +68,7 @@ impl ImpulseBatch {
 
     /// Pads to a multiple of [`LANES`] with zero-weight impulses far outside any kernel.
     pub fn pad(&mut self) {
-        while self.len() % LANES != 0 {
+        while !self.len().is_multiple_of(LANES) {
             self.push(Vec3::splat(1.0e4), 0.0, Vec3::ZERO);
         }
     }
@@ -82,10 +82,10 @@ pub fn envelope(s: f32) -> f32 {
         0.999_998_7,
         -2.995_565_6,
         4.483_596_4,
-        -4.450_728_7,
-        3.230_487_1,
-        -1.718_440_1,
-        0.603_668_0,
+        -4.450_729,
+        3.230_487,
+        -1.718_44,
+        0.603_668,
         -0.103_017_055,
     ];
     let mut acc = C[7];
@@ -106,17 +106,17 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
     const C: [f32; 7] = [
         0.999_999_99,
         -19.739_204,
-        64.939_117,
-        -85.450_139,
-        60.167_623,
-        -25.967_569,
+        64.939_12,
+        -85.450_14,
+        60.167_62,
+        -25.967_57,
         6.528_613_4,
     ];
     const S: [f32; 7] = [
-        6.283_185_3,
+        std::f32::consts::TAU, // the fitted leading coefficient is 2 pi to f32 precision
         -41.341_7,
-        81.605_131,
-        -76.703_015,
+        81.605_13,
+        -76.703_02,
         42.025_924,
         -14.899_834,
         3.238_118_4,

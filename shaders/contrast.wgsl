@@ -1,0 +1,48 @@
+// contrast.wgsl: the windowed variance of surface noise, the GPU port of
+// `contrast::windowed_variance` (DESIGN.md section 3). Both the cached compute pass
+// (eval.wgsl) and the real-time vertex stage call `windowed_variance`.
+//
+// Needs: noise.wgsl, and the module-scope binding (bindings.wgsl declares it)
+//   var<storage, read> window_pattern: array<vec2<f32>>;  // contrast::window_pattern(M)
+// The pattern depends on M, so the buffer must hold exactly `window_pattern(samples)`.
+
+// Mirrors `gpu::ContrastParams` (16 bytes).
+struct ContrastParams {
+    // CONTRAST_SQUARED or CONTRAST_ENVELOPE.
+    estimator: u32,
+    // Number of window samples M (the length of window_pattern).
+    samples: u32,
+    // Stationarity scale L: the window's standard deviation, world units.
+    stationarity: f32,
+    _pad0: u32,
+}
+
+// Mean of value^2 (the paper's estimator).
+const CONTRAST_SQUARED: u32 = 0u;
+// Mean of 0.5 (value^2 + quadrature^2) (no 2 f0 ripple).
+const CONTRAST_ENVELOPE: u32 = 1u;
+
+// The windowed variance V at surface point `p` (unit normal `n`, unit tangent `t`): the mean
+// of the estimator over the samples q_k = p + L (u_k t + v_k b), b = n x t, each evaluated
+// with the same normal and tangent.
+fn windowed_variance(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, estimator: u32, samples: u32, stationarity: f32) -> f32 {
+    let b = cross(n, t);
+    var sum = 0.0;
+    for (var k = 0u; k < samples; k += 1u) {
+        let uv = window_pattern[k];
+        let offset = (t * uv.x + b * uv.y) * stationarity;
+        let s = gabor_surface(p + offset, n, t);
+        if estimator == CONTRAST_SQUARED {
+            sum += s.x * s.x;
+        } else {
+            sum += 0.5 * (s.x * s.x + s.y * s.y);
+        }
+    }
+    return sum / f32(max(samples, 1u));
+}
+
+// The contrast C = sqrt(max(V, 0)) with the configured estimator, samples and scale.
+fn local_contrast(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>) -> f32 {
+    let c = gabor.contrast;
+    return sqrt(max(windowed_variance(p, n, t, c.estimator, c.samples, c.stationarity), 0.0));
+}

@@ -1,0 +1,167 @@
+// noise.wgsl: sparse-convolution Gabor noise, the GPU port of src/noise/mod.rs and
+// src/noise/kernel.rs. 2D, solid and surface noise, each returning vec2(value, quadrature).
+//
+// Needs: hash.wgsl, and two module-scope bindings declared by the including shader
+// (bindings.wgsl does it):
+//   var<uniform> gabor: GaborParams;               // gabor.noise: NoiseParams
+//   var<storage, read> noise_table: array<vec4<f32>>;  // TABLE_SIZE frequencies, xyz in
+//                                                       // cycles per cell, w unused
+//
+// Coordinates are in cell units (cell size = kernel radius): the Gaussian envelope is
+// exp(-LN_20 s) with s = |d|^2, truncated to s < 1. The operation order of every quantity
+// that feeds a decision (cell, impulse offset, s) follows the CPU reference.
+
+// Mirrors `gpu::NoiseParams` (48 bytes, no implicit padding).
+struct NoiseParams {
+    // 1 / kernel radius: world units to cell units.
+    inv_radius: f32,
+    // User seed.
+    seed: u32,
+    // 0: fixed count per cell, 1: Poisson (Knuth's product method).
+    count_mode: u32,
+    // 0: uniform weights in [-1, 1), 1: Bernoulli +-1.
+    weight_mode: u32,
+    // Fixed counts for 2D and 3D cells (`GaborNoise::fixed_count`).
+    fixed_count_2d: u32,
+    fixed_count_3d: u32,
+    // exp(-mean) for 2D and 3D cells (`GaborNoise::poisson_threshold`), computed on the CPU.
+    poisson_threshold_2d: f32,
+    poisson_threshold_3d: f32,
+    // 0: tangent-frame table (u, v, 0), 1: world-space table (x, y, z).
+    frame: u32,
+    // MAX_IMPULSES_PER_CELL (caps the Poisson loop).
+    max_impulses: u32,
+    // log2 of the table size (the frequency index is the top `table_bits` bits).
+    table_bits: u32,
+    _pad0: u32,
+}
+
+const NOISE_COUNT_FIXED: u32 = 0u;
+const NOISE_COUNT_POISSON: u32 = 1u;
+const NOISE_WEIGHTS_UNIFORM: u32 = 0u;
+const NOISE_WEIGHTS_BERNOULLI: u32 = 1u;
+const NOISE_FRAME_TANGENT: u32 = 0u;
+const NOISE_FRAME_WORLD: u32 = 1u;
+
+// -ln(0.05): the envelope in cell units is exp(-LN_20 |d|^2).
+const LN_20: f32 = 2.9957323;
+const TAU: f32 = 6.2831855;
+
+// Number of impulses of the cell with key `key`, 2D (dims = 2) or 3D cells.
+fn impulse_count(key: u32, dims: u32) -> u32 {
+    let p = gabor.noise;
+    if p.count_mode == NOISE_COUNT_FIXED {
+        return select(p.fixed_count_2d, p.fixed_count_3d, dims == 3u);
+    }
+    let threshold = select(p.poisson_threshold_2d, p.poisson_threshold_3d, dims == 3u);
+    // A second stream of the cell (high counter range), as on the CPU.
+    var product = unit_float(stream(key, 0x80000000u));
+    var k = 0u;
+    loop {
+        if !(product > threshold && k < p.max_impulses) {
+            break;
+        }
+        k += 1u;
+        product *= unit_float(stream(key, 0x80000000u + k));
+    }
+    return k;
+}
+
+// An impulse's weight from the low 20 bits of its last draw.
+fn impulse_weight(bits: u32) -> f32 {
+    if gabor.noise.weight_mode == NOISE_WEIGHTS_UNIFORM {
+        return f32(bits & 0xFFFFFu) * (2.0 / 1048576.0) - 1.0;
+    }
+    return select(1.0, -1.0, (bits & 1u) == 1u);
+}
+
+// (cos, sin)(2 pi phase): the phase is first reduced to [-0.5, 0.5] turns, because WGSL's
+// cos and sin are only accurate (2^-11 absolute) on [-pi, pi]. `round` rounds half to even,
+// like the CPU's magic-number reduction.
+fn harmonic(phase: f32) -> vec2<f32> {
+    let angle = TAU * (phase - round(phase));
+    return vec2<f32>(cos(angle), sin(angle));
+}
+
+// The kernel sum at `q` (cell units) over the 3^dims cells around floor(q).
+// frame NOISE_FRAME_TANGENT: phase = (d.a) f.x + (d.b) f.y (a, b: the tangent frame).
+// frame NOISE_FRAME_WORLD:   phase = d.f - (d.a)(f.a)      (a: unit normal, or 0 for solid).
+fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>) -> vec2<f32> {
+    let cell = floor(q);
+    let center = vec3<i32>(cell);
+    let local = q - cell;
+    let seed = gabor.noise.seed;
+    let shift_bits = 32u - gabor.noise.table_bits;
+    let zr = select(0, 1, dims == 3u);
+    var acc = vec2<f32>(0.0, 0.0);
+    for (var dz = -zr; dz <= zr; dz += 1) {
+        for (var dy = -1; dy <= 1; dy += 1) {
+            for (var dx = -1; dx <= 1; dx += 1) {
+                let shift = vec3<f32>(f32(dx), f32(dy), f32(dz));
+                // Skip cells whose box is farther than the kernel radius: every impulse in
+                // them has s >= 1 (the margin covers rounding), so the sum is unchanged.
+                let gap = max(vec3<f32>(0.0), max(shift - local, local - (shift + 1.0)));
+                if gap.x * gap.x + gap.y * gap.y + gap.z * gap.z > 1.0001 {
+                    continue;
+                }
+                let key = cell_key(center.x + dx, center.y + dy, center.z + dz, seed);
+                let count = impulse_count(key, dims);
+                for (var i = 0u; i < count; i += 1u) {
+                    var position = vec3<f32>(
+                        unit_float(stream(key, 4u * i)),
+                        unit_float(stream(key, 4u * i + 1u)),
+                        0.0,
+                    );
+                    if dims == 3u {
+                        position.z = unit_float(stream(key, 4u * i + 2u));
+                    }
+                    // Same rounding as the CPU: the impulse relative to the centre cell first.
+                    let d = local - (shift + position);
+                    let s = d.x * d.x + d.y * d.y + d.z * d.z;
+                    if s < 1.0 {
+                        let bits = stream(key, 4u * i + 3u);
+                        let w = impulse_weight(bits);
+                        let f = noise_table[bits >> shift_bits].xyz;
+                        var phase: f32;
+                        if frame == NOISE_FRAME_TANGENT {
+                            let du = d.x * a.x + d.y * a.y + d.z * a.z;
+                            let dv = d.x * b.x + d.y * b.y + d.z * b.z;
+                            phase = du * f.x + dv * f.y;
+                        } else {
+                            let dn = d.x * a.x + d.y * a.y + d.z * a.z;
+                            let f_n = f.x * a.x + f.y * a.y + f.z * a.z;
+                            phase = d.x * f.x + d.y * f.y + d.z * f.z - dn * f_n;
+                        }
+                        acc += (w * exp(-LN_20 * s)) * harmonic(phase);
+                    }
+                }
+            }
+        }
+    }
+    return acc;
+}
+
+// 2D noise at `p` (world units): vec2(value, quadrature).
+fn gabor_2d(p: vec2<f32>) -> vec2<f32> {
+    let q = vec3<f32>(p * gabor.noise.inv_radius, 0.0);
+    if gabor.noise.frame == NOISE_FRAME_TANGENT {
+        return gabor_cells(q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0));
+    }
+    return gabor_cells(q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0));
+}
+
+// Solid noise at `p`: 3D harmonic cos(2 pi f.d) (tangent tables lie in z = 0).
+fn gabor_solid(p: vec3<f32>) -> vec2<f32> {
+    return gabor_cells(p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0));
+}
+
+// Surface noise at `p` with unit normal `n` and unit tangent `t` (orthogonal to n): 3D
+// impulses and envelope, harmonic in the tangent plane (tangent tables use the frame
+// (t, n x t); world tables are projected onto the plane).
+fn gabor_surface(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>) -> vec2<f32> {
+    let q = p * gabor.noise.inv_radius;
+    if gabor.noise.frame == NOISE_FRAME_TANGENT {
+        return gabor_cells(q, 3u, NOISE_FRAME_TANGENT, t, cross(n, t));
+    }
+    return gabor_cells(q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0));
+}

@@ -1,0 +1,22 @@
+//! The GPU path: a headless wgpu context, the WGSL port of the noise, contrast and shading
+//! code, and compute passes that evaluate the noise and the per-vertex contrast.
+//!
+//! Every GPU stage has its CPU reference (`noise`, `contrast`, `shading`); the tests in
+//! `tests/gpu_noise.rs` check that both agree within WGSL's accuracy rules. The shader
+//! sources live in `shaders/` and are composed by plain concatenation ([`shaders`]); the
+//! uniform that configures them is [`GpuParams`], shared by the compute passes here and by
+//! the render pipelines.
+//!
+//! - [`GpuContext`]: adapter selection (honours `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`),
+//!   capability checks, device and queue.
+//! - [`GpuNoise`]: one [`crate::noise::GaborNoise`] uploaded (parameters and sampling
+//!   table), with `eval_2d`, `eval_solid`, `eval_surface` and `vertex_contrast`.
+
+pub mod compute;
+pub mod context;
+pub mod params;
+pub mod shaders;
+
+pub use compute::{GpuNoise, NoiseBindGroup};
+pub use context::{GpuContext, GpuOptions};
+pub use params::{GpuContrastParams, GpuNoiseParams, GpuParams, GpuToneParams};

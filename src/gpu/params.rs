@@ -1,0 +1,198 @@
+//! The uniform and storage data the shaders read, laid out exactly as WGSL declares them
+//! (`shaders/noise.wgsl`, `contrast.wgsl`, `shading.wgsl`, `bindings.wgsl`): `#[repr(C)]`,
+//! 4-byte fields only, explicit padding, sizes multiples of 16 so they nest in a uniform.
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Vec2, Vec3};
+
+use crate::contrast::{ContrastConfig, Estimator, window_pattern};
+use crate::noise::{
+    GaborNoise, ImpulseCount, MAX_IMPULSES_PER_CELL, SurfacePoint, WeightDistribution,
+};
+use crate::shading::{Normalization, ToneParams};
+use crate::spectrum::{FrequencyFrame, TABLE_BITS};
+
+/// WGSL `NoiseParams` (48 bytes): the impulse process of a [`GaborNoise`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuNoiseParams {
+    /// `1 / radius`: world units to cell units.
+    pub inv_radius: f32,
+    pub seed: u32,
+    /// 0: fixed count, 1: Poisson.
+    pub count_mode: u32,
+    /// 0: uniform weights, 1: Bernoulli.
+    pub weight_mode: u32,
+    pub fixed_count_2d: u32,
+    pub fixed_count_3d: u32,
+    /// `exp(-mean)`, computed on the CPU so both sides compare against the same float.
+    pub poisson_threshold_2d: f32,
+    pub poisson_threshold_3d: f32,
+    /// 0: tangent-frame table, 1: world-space table.
+    pub frame: u32,
+    pub max_impulses: u32,
+    /// `log2` of the table size.
+    pub table_bits: u32,
+    pub _pad0: u32,
+}
+
+impl GpuNoiseParams {
+    /// The parameters of `noise`, with the same derived numbers the CPU evaluator uses.
+    pub fn new(noise: &GaborNoise) -> Self {
+        let config = noise.config();
+        GpuNoiseParams {
+            inv_radius: noise.inv_radius(),
+            seed: config.seed,
+            count_mode: match config.count {
+                ImpulseCount::Fixed => 0,
+                ImpulseCount::Poisson => 1,
+            },
+            weight_mode: match config.weights {
+                WeightDistribution::Uniform => 0,
+                WeightDistribution::Bernoulli => 1,
+            },
+            fixed_count_2d: noise.fixed_count(2),
+            fixed_count_3d: noise.fixed_count(3),
+            poisson_threshold_2d: noise.poisson_threshold(2),
+            poisson_threshold_3d: noise.poisson_threshold(3),
+            frame: match noise.table().frame {
+                FrequencyFrame::Tangent => 0,
+                FrequencyFrame::World => 1,
+            },
+            max_impulses: MAX_IMPULSES_PER_CELL,
+            table_bits: TABLE_BITS,
+            _pad0: 0,
+        }
+    }
+}
+
+/// WGSL `ContrastParams` (16 bytes): the windowed-variance estimator.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuContrastParams {
+    /// 0: squared (`n^2`), 1: envelope (`0.5 |n_c|^2`).
+    pub estimator: u32,
+    /// Number of window samples `M` (the pattern buffer holds `window_pattern(M)`).
+    pub samples: u32,
+    /// Stationarity scale `L`, world units.
+    pub stationarity: f32,
+    pub _pad0: u32,
+}
+
+impl GpuContrastParams {
+    /// The parameters of `config` (not validated here; see [`ContrastConfig::validate`]).
+    pub fn new(config: &ContrastConfig) -> Self {
+        GpuContrastParams {
+            estimator: match config.estimator {
+                Estimator::Squared => 0,
+                Estimator::Envelope => 1,
+            },
+            samples: config.samples,
+            stationarity: config.stationarity,
+            _pad0: 0,
+        }
+    }
+}
+
+/// WGSL `ToneParams` (16 bytes): normalization and LUT coordinate (`shading.rs`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuToneParams {
+    /// Analytic global standard deviation of the noise.
+    pub sigma: f32,
+    /// Contrast floor as a fraction of `sigma`.
+    pub min_contrast: f32,
+    /// LUT coordinate per unit of standard deviation.
+    pub target_contrast: f32,
+    /// 0: none (divide by sigma), 1: vertex contrast.
+    pub normalization: u32,
+}
+
+impl GpuToneParams {
+    /// Tone parameters for a noise of global std `sigma`.
+    pub fn new(sigma: f32, tone: &ToneParams, normalization: Normalization) -> Self {
+        GpuToneParams {
+            sigma,
+            min_contrast: tone.min_contrast,
+            target_contrast: tone.target_contrast,
+            normalization: match normalization {
+                Normalization::None => 0,
+                Normalization::Vertex => 1,
+            },
+        }
+    }
+}
+
+/// WGSL `GaborParams` (80 bytes): the one uniform of the noise bind group (binding 0).
+/// Offsets: `noise` 0, `contrast` 48, `tone` 64.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuParams {
+    pub noise: GpuNoiseParams,
+    pub contrast: GpuContrastParams,
+    pub tone: GpuToneParams,
+}
+
+impl GpuParams {
+    /// Parameters of `noise` with no contrast estimator configured (0 samples) and a tone
+    /// that divides by the analytic surface sigma.
+    pub fn new(noise: &GaborNoise) -> Self {
+        GpuParams {
+            noise: GpuNoiseParams::new(noise),
+            contrast: GpuContrastParams::default(),
+            tone: GpuToneParams::new(
+                noise.variance_3d().sqrt(),
+                &ToneParams::default(),
+                Normalization::None,
+            ),
+        }
+    }
+}
+
+/// The sampling table as the shader reads it: cycles per cell in xyz, w = 0.
+pub fn table_data(noise: &GaborNoise) -> Vec<[f32; 4]> {
+    noise
+        .cell_frequencies()
+        .iter()
+        .map(|f| [f.x, f.y, f.z, 0.0])
+        .collect()
+}
+
+/// The window pattern of `samples` points (`contrast::window_pattern`), as vec2s.
+pub fn pattern_data(samples: u32) -> Vec<[f32; 2]> {
+    window_pattern(samples)
+        .into_iter()
+        .map(|p: Vec2| [p.x, p.y])
+        .collect()
+}
+
+/// A 2D point as the `eval_input` vec4 (xy).
+pub fn pack_2d(p: Vec2) -> [f32; 4] {
+    [p.x, p.y, 0.0, 0.0]
+}
+
+/// A 3D point as the `eval_input` vec4 (xyz).
+pub fn pack_3d(p: Vec3) -> [f32; 4] {
+    [p.x, p.y, p.z, 0.0]
+}
+
+/// A surface point as three `eval_input` vec4s: position, normal, tangent.
+pub fn pack_surface(p: &SurfacePoint) -> [[f32; 4]; 3] {
+    [pack_3d(p.position), pack_3d(p.normal), pack_3d(p.tangent)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    #[test]
+    fn sizes_and_offsets_match_the_wgsl_layout() {
+        assert_eq!(size_of::<GpuNoiseParams>(), 48);
+        assert_eq!(size_of::<GpuContrastParams>(), 16);
+        assert_eq!(size_of::<GpuToneParams>(), 16);
+        assert_eq!(size_of::<GpuParams>(), 80);
+        assert_eq!(offset_of!(GpuParams, contrast), 48);
+        assert_eq!(offset_of!(GpuParams, tone), 64);
+    }
+}

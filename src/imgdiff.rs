@@ -1,0 +1,1031 @@
+//! Image comparison for regression tests and the `diff` command: NVIDIA's FLIP (LDR) metric
+//! through the `nv-flip` crate, plus simple per-pixel statistics (mean and maximum absolute
+//! difference, RMSE, PSNR, fraction of differing pixels).
+//!
+//! FLIP always works on 8-bit sRGB; the simple statistics are computed at the precision of the
+//! inputs (16-bit gray PNGs keep their 16 bits, see [`diff_files`]).
+
+use std::fmt;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use image::{DynamicImage, RgbImage};
+
+use crate::image_io;
+use crate::{Error, Result};
+
+/// Environment variable that turns [`check_snapshot`] into accept mode: set it to `1` to
+/// (re)write the reference images from the actual ones.
+pub const ACCEPT_SNAPSHOTS_VAR: &str = "GABORNORM_ACCEPT_SNAPSHOTS";
+
+/// A channel differing by more than this (in [0, 1] units) makes a pixel count as differing.
+pub const DIFFERING_THRESHOLD: f64 = 2.0 / 255.0;
+
+/// The result of comparing a test image against a reference.
+///
+/// FLIP values are per-pixel perceptual errors in [0, 1] (0: indistinguishable); the FLIP
+/// percentiles are exact (nearest rank over all pixels), not FLIP's bucketed histogram. The
+/// simple statistics are in [0, 1] units per channel sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DiffReport {
+    /// Mean FLIP error: the single number the FLIP authors recommend.
+    pub flip_mean: f32,
+    /// Largest FLIP error of any pixel.
+    pub flip_max: f32,
+    /// Median FLIP error.
+    pub flip_p50: f32,
+    /// 95th percentile of the FLIP error.
+    pub flip_p95: f32,
+    /// 99th percentile of the FLIP error.
+    pub flip_p99: f32,
+    /// Mean absolute difference over all channel samples, in [0, 1].
+    pub mean_abs: f32,
+    /// Largest absolute difference of any channel sample, in [0, 1].
+    pub max_abs: f32,
+    /// Root mean square difference over all channel samples, in [0, 1].
+    pub rmse: f32,
+    /// Peak signal-to-noise ratio `20 log10(1 / rmse)` in dB; infinite for identical images.
+    pub psnr_db: f32,
+    /// Fraction of pixels with any channel differing by more than 2/255.
+    pub differing_pixels: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl fmt::Display for DiffReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}x{}: FLIP mean {:.4} p50 {:.4} p95 {:.4} p99 {:.4} max {:.4} | \
+             |d| mean {:.5} max {:.4} | RMSE {:.5} PSNR {} | differing {:.3}%",
+            self.width,
+            self.height,
+            self.flip_mean,
+            self.flip_p50,
+            self.flip_p95,
+            self.flip_p99,
+            self.flip_max,
+            self.mean_abs,
+            self.max_abs,
+            self.rmse,
+            if self.psnr_db.is_finite() {
+                format!("{:.2} dB", self.psnr_db)
+            } else {
+                "inf dB".to_string()
+            },
+            self.differing_pixels * 100.0,
+        )
+    }
+}
+
+/// Bounds a [`DiffReport`] must stay within. Every bound is inclusive; `None` is unbounded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance {
+    /// Largest allowed mean FLIP error.
+    pub flip_mean: f32,
+    /// Largest allowed FLIP error of any pixel.
+    pub flip_max: Option<f32>,
+    /// Largest allowed fraction of differing pixels (see [`DiffReport::differing_pixels`]).
+    pub differing_pixels: Option<f64>,
+}
+
+impl Tolerance {
+    /// A tolerance on the mean FLIP error only.
+    pub fn flip_mean(flip_mean: f32) -> Self {
+        Tolerance {
+            flip_mean,
+            flip_max: None,
+            differing_pixels: None,
+        }
+    }
+
+    /// This tolerance with a bound on the largest per-pixel FLIP error.
+    pub fn with_flip_max(self, flip_max: f32) -> Self {
+        Tolerance {
+            flip_max: Some(flip_max),
+            ..self
+        }
+    }
+
+    /// This tolerance with a bound on the fraction of differing pixels.
+    pub fn with_differing_pixels(self, fraction: f64) -> Self {
+        Tolerance {
+            differing_pixels: Some(fraction),
+            ..self
+        }
+    }
+
+    /// Rejects negative or non-finite bounds and fractions above 1.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.flip_mean.is_finite() && self.flip_mean >= 0.0) {
+            return Err(Error::param(format!(
+                "FLIP mean threshold must be a finite number >= 0, got {}",
+                self.flip_mean
+            )));
+        }
+        if let Some(m) = self.flip_max
+            && !(m.is_finite() && m >= 0.0)
+        {
+            return Err(Error::param(format!(
+                "FLIP max threshold must be a finite number >= 0, got {m}"
+            )));
+        }
+        if let Some(d) = self.differing_pixels
+            && !(0.0..=1.0).contains(&d)
+        {
+            return Err(Error::param(format!(
+                "differing-pixel fraction must be in [0, 1], got {d}"
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl Default for Tolerance {
+    /// Mean FLIP error at most 0.05, nothing else bounded.
+    fn default() -> Self {
+        Tolerance::flip_mean(0.05)
+    }
+}
+
+impl DiffReport {
+    /// Whether every bound of `tolerance` holds.
+    pub fn within(&self, tolerance: &Tolerance) -> bool {
+        self.check(tolerance).is_ok()
+    }
+
+    /// `Ok` when every bound of `tolerance` holds, otherwise a message naming each bound that
+    /// failed with the measured value. A NaN measurement fails its bound.
+    pub fn check(&self, tolerance: &Tolerance) -> Result<(), String> {
+        let mut failed = Vec::new();
+        if exceeds(self.flip_mean, tolerance.flip_mean) {
+            failed.push(format!(
+                "FLIP mean {:.5} > {}",
+                self.flip_mean, tolerance.flip_mean
+            ));
+        }
+        if let Some(max) = tolerance.flip_max
+            && exceeds(self.flip_max, max)
+        {
+            failed.push(format!("FLIP max {:.5} > {max}", self.flip_max));
+        }
+        if let Some(frac) = tolerance.differing_pixels
+            && exceeds(self.differing_pixels, frac)
+        {
+            failed.push(format!(
+                "differing pixels {:.5} > {frac}",
+                self.differing_pixels
+            ));
+        }
+        if failed.is_empty() {
+            Ok(())
+        } else {
+            Err(failed.join("; "))
+        }
+    }
+}
+
+/// `value > bound`, or either is NaN.
+fn exceeds<T: PartialOrd>(value: T, bound: T) -> bool {
+    !matches!(
+        value.partial_cmp(&bound),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    )
+}
+
+/// FLIP part of a report.
+struct FlipStats {
+    mean: f32,
+    max: f32,
+    p50: f32,
+    p95: f32,
+    p99: f32,
+}
+
+/// Simple per-sample statistics.
+struct PixelStats {
+    mean_abs: f64,
+    max_abs: f64,
+    rmse: f64,
+    differing_pixels: f64,
+}
+
+fn check_sizes(reference: (u32, u32), test: (u32, u32)) -> Result<()> {
+    if reference != test {
+        return Err(Error::param(format!(
+            "cannot compare images of different sizes: reference is {}x{}, test is {}x{}",
+            reference.0, reference.1, test.0, test.1
+        )));
+    }
+    if reference.0 == 0 || reference.1 == 0 {
+        return Err(Error::param(format!(
+            "cannot compare empty images ({}x{})",
+            reference.0, reference.1
+        )));
+    }
+    Ok(())
+}
+
+/// Nearest-rank percentile of sorted values, `p` in [0, 1].
+fn percentile(sorted: &[f32], p: f64) -> f32 {
+    let n = sorted.len();
+    let rank = (p * n as f64).ceil() as usize;
+    sorted[rank.clamp(1, n) - 1]
+}
+
+/// Runs FLIP (LDR, default pixels per degree) and returns its statistics and magma heat-map.
+/// The images must have the same, non-zero size.
+fn flip_rgb8(reference: &RgbImage, test: &RgbImage) -> (FlipStats, RgbImage) {
+    let (w, h) = reference.dimensions();
+    let r = nv_flip::FlipImageRgb8::with_data(w, h, reference.as_raw());
+    let t = nv_flip::FlipImageRgb8::with_data(w, h, test.as_raw());
+    let error_map = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let heat = error_map.apply_color_lut(&nv_flip::magma_lut());
+    let heatmap = RgbImage::from_raw(heat.width(), heat.height(), heat.to_vec())
+        .expect("FLIP heat-map has the size of its inputs");
+
+    let mut values = error_map.to_vec();
+    let mean = (values.iter().map(|&v| v as f64).sum::<f64>() / values.len() as f64) as f32;
+    values.sort_unstable_by(f32::total_cmp);
+    let stats = FlipStats {
+        mean,
+        max: *values.last().expect("non-empty image"),
+        p50: percentile(&values, 0.50),
+        p95: percentile(&values, 0.95),
+        p99: percentile(&values, 0.99),
+    };
+    (stats, heatmap)
+}
+
+/// Statistics over interleaved samples with `channels` samples per pixel; `to_unit` maps a
+/// sample to [0, 1].
+fn pixel_stats<T: Copy>(
+    reference: &[T],
+    test: &[T],
+    channels: usize,
+    to_unit: impl Fn(T) -> f64,
+) -> PixelStats {
+    debug_assert_eq!(reference.len(), test.len());
+    debug_assert!(channels > 0 && reference.len().is_multiple_of(channels));
+    let mut sum_abs = 0.0f64;
+    let mut sum_sq = 0.0f64;
+    let mut max_abs = 0.0f64;
+    let mut differing = 0usize;
+    // Margin so that exactly 2/255 (after float rounding) does not count as differing.
+    let threshold = DIFFERING_THRESHOLD + 1e-6;
+    for (a, b) in reference
+        .chunks_exact(channels)
+        .zip(test.chunks_exact(channels))
+    {
+        let mut pixel_differs = false;
+        for (&x, &y) in a.iter().zip(b) {
+            let d = (to_unit(x) - to_unit(y)).abs();
+            sum_abs += d;
+            sum_sq += d * d;
+            max_abs = max_abs.max(d);
+            pixel_differs |= d > threshold;
+        }
+        differing += pixel_differs as usize;
+    }
+    let samples = reference.len().max(1) as f64;
+    let pixels = (reference.len() / channels).max(1) as f64;
+    PixelStats {
+        mean_abs: sum_abs / samples,
+        max_abs,
+        rmse: (sum_sq / samples).sqrt(),
+        differing_pixels: differing as f64 / pixels,
+    }
+}
+
+fn make_report(flip: FlipStats, px: PixelStats, width: u32, height: u32) -> DiffReport {
+    let psnr_db = if px.rmse > 0.0 {
+        (-20.0 * px.rmse.log10()) as f32
+    } else {
+        f32::INFINITY
+    };
+    DiffReport {
+        flip_mean: flip.mean,
+        flip_max: flip.max,
+        flip_p50: flip.p50,
+        flip_p95: flip.p95,
+        flip_p99: flip.p99,
+        mean_abs: px.mean_abs as f32,
+        max_abs: px.max_abs as f32,
+        rmse: px.rmse as f32,
+        psnr_db,
+        differing_pixels: px.differing_pixels,
+        width,
+        height,
+    }
+}
+
+/// Compares `test` against `reference` (8-bit sRGB): FLIP plus the simple statistics.
+/// Returns the report and FLIP's magma heat-map (black: no visible error, yellow-white: large).
+/// Images of different sizes or empty images are an [`Error::InvalidParameter`].
+pub fn diff_images(reference: &RgbImage, test: &RgbImage) -> Result<(DiffReport, RgbImage)> {
+    check_sizes(reference.dimensions(), test.dimensions())?;
+    let (flip, heatmap) = flip_rgb8(reference, test);
+    let px = pixel_stats(reference.as_raw(), test.as_raw(), 3, |v: u8| {
+        v as f64 / 255.0
+    });
+    let (w, h) = reference.dimensions();
+    Ok((make_report(flip, px, w, h), heatmap))
+}
+
+/// Decodes any image the crate reads (PNG, JPEG; 8 or 16 bits, gray or colour).
+fn open_image(path: &Path) -> Result<DynamicImage> {
+    image::ImageReader::open(path)
+        .map_err(|e| Error::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| Error::io(path, e))?
+        .decode()
+        .map_err(|e| Error::image(path, format!("cannot decode image: {e}")))
+}
+
+/// Compares two decoded images; see [`diff_files`].
+pub fn diff_dynamic(
+    reference: &DynamicImage,
+    test: &DynamicImage,
+) -> Result<(DiffReport, RgbImage)> {
+    let (w, h) = (reference.width(), reference.height());
+    check_sizes((w, h), (test.width(), test.height()))?;
+    let (flip, heatmap) = flip_rgb8(&reference.to_rgb8(), &test.to_rgb8());
+    let unit = |v: u16| v as f64 / 65535.0;
+    // 8-bit samples widen to 16 bits exactly (v · 257), so 16-bit statistics lose nothing.
+    let gray = |i: &DynamicImage| i.color().channel_count() <= 2;
+    let px = if gray(reference) && gray(test) {
+        pixel_stats(
+            reference.to_luma16().as_raw(),
+            test.to_luma16().as_raw(),
+            1,
+            unit,
+        )
+    } else {
+        pixel_stats(
+            reference.to_rgb16().as_raw(),
+            test.to_rgb16().as_raw(),
+            3,
+            unit,
+        )
+    };
+    Ok((make_report(flip, px, w, h), heatmap))
+}
+
+/// Compares the image file `b` (test) against `a` (reference). Any decodable image works;
+/// alpha is ignored. FLIP runs on the 8-bit sRGB conversion of both; the simple statistics
+/// use 16-bit precision, on the gray channel when both images are grayscale (e.g. the 16-bit
+/// gray PNGs of `--raw` output) and on RGB otherwise.
+pub fn diff_files(a: &Path, b: &Path) -> Result<(DiffReport, RgbImage)> {
+    let reference = open_image(a)?;
+    let test = open_image(b)?;
+    diff_dynamic(&reference, &test).map_err(|e| match e {
+        Error::InvalidParameter(reason) => {
+            Error::param(format!("{} vs {}: {reason}", a.display(), b.display()))
+        }
+        other => other,
+    })
+}
+
+/// Whether the value of [`ACCEPT_SNAPSHOTS_VAR`] asks for accept mode: `1`, `true` or `yes`
+/// (any case, surrounding spaces ignored).
+pub fn accept_flag(value: Option<&str>) -> bool {
+    value.is_some_and(|v| {
+        let v = v.trim();
+        v == "1" || v.eq_ignore_ascii_case("true") || v.eq_ignore_ascii_case("yes")
+    })
+}
+
+/// Snapshot test: compares `actual` against `reference_dir/NAME.png` within `tolerance`.
+///
+/// With `GABORNORM_ACCEPT_SNAPSHOTS=1` in the environment the reference is (re)written from
+/// `actual` and the check passes (see [`check_snapshot_with_accept`] for the details and for
+/// a variant that does not read the environment).
+pub fn check_snapshot(
+    name: &str,
+    actual: &RgbImage,
+    reference_dir: &Path,
+    output_dir: &Path,
+    tolerance: &Tolerance,
+) -> Result<DiffReport, String> {
+    let accept = accept_flag(std::env::var(ACCEPT_SNAPSHOTS_VAR).ok().as_deref());
+    check_snapshot_with_accept(name, actual, reference_dir, output_dir, tolerance, accept)
+}
+
+fn snapshot_paths(name: &str, output_dir: &Path) -> [PathBuf; 3] {
+    [
+        output_dir.join(format!("{name}.actual.png")),
+        output_dir.join(format!("{name}.reference.png")),
+        output_dir.join(format!("{name}.diff.png")),
+    ]
+}
+
+fn write_all(files: &[(&Path, &RgbImage)]) -> Result<(), String> {
+    for (path, img) in files {
+        image_io::write_rgb8(path, img)
+            .map_err(|e| format!("cannot write snapshot output: {e}"))?;
+    }
+    Ok(())
+}
+
+/// [`check_snapshot`] with accept mode given explicitly instead of read from the environment.
+///
+/// * `accept`: writes `reference_dir/NAME.png` from `actual` (creating `reference_dir`),
+///   prints what it did and passes. The report compares `actual` against the previous
+///   reference when there was one of the same size, and against itself otherwise.
+/// * Otherwise a missing reference fails with a hint to set `GABORNORM_ACCEPT_SNAPSHOTS=1`.
+///   A mismatch (a bound of `tolerance` fails, or the sizes differ) writes
+///   `output_dir/NAME.actual.png`, `NAME.reference.png` and `NAME.diff.png` (FLIP heat-map;
+///   not written when the sizes differ), creating `output_dir`, and fails with a message
+///   naming the files and the report. A pass removes those files left by an earlier failure.
+///
+/// All writes are atomic. `name` must be a plain file stem (no path separators).
+pub fn check_snapshot_with_accept(
+    name: &str,
+    actual: &RgbImage,
+    reference_dir: &Path,
+    output_dir: &Path,
+    tolerance: &Tolerance,
+    accept: bool,
+) -> Result<DiffReport, String> {
+    if name.is_empty()
+        || name.contains(['/', '\\'])
+        || name == "."
+        || name == ".."
+        || Path::new(name).is_absolute()
+    {
+        return Err(format!(
+            "snapshot name {name:?} must be a plain file stem (no path separators)"
+        ));
+    }
+    tolerance
+        .validate()
+        .map_err(|e| format!("snapshot {name}: {e}"))?;
+    let reference_path = reference_dir.join(format!("{name}.png"));
+    let previous = if reference_path.exists() {
+        Some(
+            open_image(&reference_path)
+                .map(|i| i.into_rgb8())
+                .map_err(|e| format!("snapshot {name}: cannot read reference: {e}")),
+        )
+    } else {
+        None
+    };
+
+    if accept {
+        let report = match &previous {
+            Some(Ok(old)) if old.dimensions() == actual.dimensions() => diff_images(old, actual),
+            _ => diff_images(actual, actual),
+        }
+        .map_err(|e| format!("snapshot {name}: {e}"))?
+        .0;
+        fs::create_dir_all(reference_dir).map_err(|e| {
+            format!(
+                "snapshot {name}: cannot create {}: {e}",
+                reference_dir.display()
+            )
+        })?;
+        image_io::write_rgb8(&reference_path, actual)
+            .map_err(|e| format!("snapshot {name}: cannot write reference: {e}"))?;
+        let what = match &previous {
+            None => "created".to_string(),
+            Some(Ok(old)) if old.dimensions() == actual.dimensions() => {
+                format!("updated (vs previous: {report})")
+            }
+            Some(Ok(old)) => format!(
+                "updated (size {}x{} -> {}x{})",
+                old.width(),
+                old.height(),
+                actual.width(),
+                actual.height()
+            ),
+            Some(Err(_)) => "replaced (previous one was unreadable)".to_string(),
+        };
+        println!(
+            "snapshot {name}: {ACCEPT_SNAPSHOTS_VAR} is set, reference {} {what}",
+            reference_path.display()
+        );
+        return Ok(report);
+    }
+
+    let reference = match previous {
+        None => {
+            return Err(format!(
+                "snapshot {name}: reference {} is missing; run with {ACCEPT_SNAPSHOTS_VAR}=1 \
+                 to create it from the actual image",
+                reference_path.display()
+            ));
+        }
+        Some(r) => r?,
+    };
+    let [actual_out, reference_out, diff_out] = snapshot_paths(name, output_dir);
+    let create_output = || {
+        fs::create_dir_all(output_dir).map_err(|e| {
+            format!(
+                "snapshot {name}: cannot create {}: {e}",
+                output_dir.display()
+            )
+        })
+    };
+
+    if reference.dimensions() != actual.dimensions() {
+        create_output()?;
+        let _ = fs::remove_file(&diff_out);
+        write_all(&[(&actual_out, actual), (&reference_out, &reference)])?;
+        return Err(format!(
+            "snapshot {name}: size mismatch: reference {} is {}x{}, actual is {}x{}; wrote {} \
+             and {}; if the change is intended, rerun with {ACCEPT_SNAPSHOTS_VAR}=1",
+            reference_path.display(),
+            reference.width(),
+            reference.height(),
+            actual.width(),
+            actual.height(),
+            actual_out.display(),
+            reference_out.display(),
+        ));
+    }
+
+    let (report, heatmap) =
+        diff_images(&reference, actual).map_err(|e| format!("snapshot {name}: {e}"))?;
+    match report.check(tolerance) {
+        Ok(()) => {
+            for stale in [&actual_out, &reference_out, &diff_out] {
+                let _ = fs::remove_file(stale);
+            }
+            Ok(report)
+        }
+        Err(why) => {
+            create_output()?;
+            write_all(&[
+                (&actual_out, actual),
+                (&reference_out, &reference),
+                (&diff_out, &heatmap),
+            ])?;
+            Err(format!(
+                "snapshot {name}: differs from {} ({why})\n  {report}\n  wrote {}, {} and {} \
+                 (FLIP heat-map); if the change is intended, rerun with {ACCEPT_SNAPSHOTS_VAR}=1",
+                reference_path.display(),
+                actual_out.display(),
+                reference_out.display(),
+                diff_out.display(),
+            ))
+        }
+    }
+}
+
+/// Arguments of `gabornorm diff`.
+#[derive(Args, Debug, Clone)]
+pub struct DiffArgs {
+    /// Reference image (any PNG or JPEG; 16-bit gray keeps full precision for the statistics).
+    pub a: PathBuf,
+    /// Test image, same size as the reference.
+    pub b: PathBuf,
+    /// Write FLIP's error heat-map (magma colour map) to this PNG.
+    #[arg(long, value_name = "D.png")]
+    pub heatmap: Option<PathBuf>,
+    /// Fail when the mean FLIP error exceeds this.
+    #[arg(long, default_value_t = 0.05)]
+    pub threshold: f32,
+    /// Fail when the largest per-pixel FLIP error exceeds this.
+    #[arg(long, value_name = "FLIP")]
+    pub max_flip: Option<f32>,
+    /// Fail when more than this fraction of pixels have a channel differing by more than 2/255.
+    #[arg(long, value_name = "FRACTION")]
+    pub max_differing: Option<f64>,
+}
+
+impl DiffArgs {
+    /// The tolerance these arguments ask for.
+    pub fn tolerance(&self) -> Tolerance {
+        Tolerance {
+            flip_mean: self.threshold,
+            flip_max: self.max_flip,
+            differing_pixels: self.max_differing,
+        }
+    }
+}
+
+/// `gabornorm diff A B`: prints the report line on stdout, writes the heat-map when asked
+/// (also on failure) and returns whether the report is within the tolerance; when it is
+/// not, says which bound failed on stderr. Unreadable files, different sizes and invalid
+/// thresholds are errors.
+pub fn run_diff(args: &DiffArgs) -> Result<bool> {
+    let tolerance = args.tolerance();
+    tolerance.validate()?;
+    let (report, heatmap) = diff_files(&args.a, &args.b)?;
+    println!("{report}");
+    if let Some(path) = &args.heatmap {
+        image_io::write_rgb8(path, &heatmap)?;
+    }
+    match report.check(&tolerance) {
+        Ok(()) => Ok(true),
+        Err(why) => {
+            eprintln!(
+                "{} differs from {}: {why}",
+                args.b.display(),
+                args.a.display()
+            );
+            Ok(false)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Rgb;
+
+    fn temp_dir(tag: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("gabornorm-imgdiff-{tag}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// A smooth colourful pattern with some edges.
+    fn pattern(w: u32, h: u32, shift: u32) -> RgbImage {
+        RgbImage::from_fn(w, h, |x, y| {
+            let xs = x + shift;
+            let stripes = if (xs / 8).is_multiple_of(2) { 200 } else { 40 };
+            Rgb([(xs * 255 / (w + shift)) as u8, (y * 255 / h) as u8, stripes])
+        })
+    }
+
+    /// Deterministic per-sample offsets in [-amp, amp].
+    fn perturb(img: &RgbImage, amp: i32) -> RgbImage {
+        let mut out = img.clone();
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        for v in out.iter_mut() {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let off = (state % (2 * amp as u64 + 1)) as i32 - amp;
+            *v = (*v as i32 + off).clamp(0, 255) as u8;
+        }
+        out
+    }
+
+    fn strict() -> Tolerance {
+        Tolerance {
+            flip_mean: 0.0,
+            flip_max: Some(0.0),
+            differing_pixels: Some(0.0),
+        }
+    }
+
+    #[test]
+    fn identical_images_have_zero_error() {
+        let img = pattern(64, 48, 0);
+        let (r, heat) = diff_images(&img, &img).unwrap();
+        assert_eq!(r.flip_mean, 0.0);
+        assert_eq!(r.flip_max, 0.0);
+        assert_eq!(r.flip_p99, 0.0);
+        assert_eq!((r.mean_abs, r.max_abs, r.rmse), (0.0, 0.0, 0.0));
+        assert_eq!(r.differing_pixels, 0.0);
+        assert!(r.psnr_db.is_infinite() && r.psnr_db > 0.0);
+        assert_eq!((r.width, r.height), (64, 48));
+        assert_eq!(heat.dimensions(), (64, 48));
+        assert!(r.within(&strict()));
+        assert!(r.within(&Tolerance::default()));
+        let line = r.to_string();
+        assert!(!line.contains('\n'), "{line}");
+        assert!(line.contains("inf dB") && line.contains("64x48"), "{line}");
+    }
+
+    #[test]
+    fn small_perturbation_passes() {
+        let img = pattern(96, 64, 0);
+        let noisy = perturb(&img, 3);
+        let (r, _) = diff_images(&img, &noisy).unwrap();
+        assert!(r.flip_mean > 0.0, "{r}");
+        assert!(r.flip_mean < 0.05, "{r}");
+        assert!(r.flip_p50 <= r.flip_p95 && r.flip_p95 <= r.flip_p99 && r.flip_p99 <= r.flip_max);
+        assert!(r.mean_abs > 0.0 && r.max_abs <= 3.0 / 255.0 + 1e-6, "{r}");
+        assert!(r.differing_pixels > 0.0 && r.differing_pixels < 1.0, "{r}");
+        assert!(r.psnr_db > 40.0 && r.psnr_db.is_finite(), "{r}");
+        assert!(r.within(&Tolerance::flip_mean(0.05)));
+        assert!(!r.within(&strict()));
+
+        // ±2 never counts as differing.
+        let (r2, _) = diff_images(&img, &perturb(&img, 2)).unwrap();
+        assert!(r2.mean_abs > 0.0);
+        assert_eq!(r2.differing_pixels, 0.0, "{r2}");
+    }
+
+    #[test]
+    fn large_changes_fail() {
+        let img = pattern(96, 64, 0);
+        let inverted = RgbImage::from_fn(96, 64, |x, y| {
+            let p = img.get_pixel(x, y).0;
+            Rgb([255 - p[0], 255 - p[1], 255 - p[2]])
+        });
+        let (r, heat) = diff_images(&img, &inverted).unwrap();
+        assert!(r.flip_mean > 0.2, "{r}");
+        assert!(!r.within(&Tolerance::flip_mean(0.05)));
+        let msg = r.check(&Tolerance::flip_mean(0.05)).unwrap_err();
+        assert!(msg.contains("FLIP mean"), "{msg}");
+        // The heat-map is not black where the error is large.
+        assert!(
+            heat.pixels()
+                .any(|p| p.0.iter().map(|&c| c as u32).sum::<u32>() > 300)
+        );
+
+        // Stripes shifted by half a period.
+        let shifted = pattern(96, 64, 8);
+        let (r, _) = diff_images(&img, &shifted).unwrap();
+        assert!(r.flip_mean > 0.05, "{r}");
+        assert!(r.differing_pixels > 0.5, "{r}");
+        assert!(!r.within(&Tolerance::default()));
+    }
+
+    #[test]
+    fn tolerance_bounds_report_what_failed() {
+        let img = pattern(64, 64, 0);
+        let mut changed = img.clone();
+        // One very different pixel: tiny mean, large max.
+        changed.put_pixel(10, 10, Rgb([255, 0, 255]));
+        let (r, _) = diff_images(&img, &changed).unwrap();
+        assert!(r.within(&Tolerance::flip_mean(0.05)), "{r}");
+        let t = Tolerance::flip_mean(0.05).with_flip_max(0.1);
+        let msg = r.check(&t).unwrap_err();
+        assert!(
+            msg.contains("FLIP max") && !msg.contains("FLIP mean"),
+            "{msg}"
+        );
+        let t = Tolerance::flip_mean(0.05).with_differing_pixels(0.0);
+        let msg = r.check(&t).unwrap_err();
+        assert!(msg.contains("differing pixels"), "{msg}");
+        assert!((r.differing_pixels - 1.0 / 4096.0).abs() < 1e-12);
+        assert!(r.within(&Tolerance::flip_mean(0.05).with_differing_pixels(0.001)));
+        assert!(Tolerance::flip_mean(-1.0).validate().is_err());
+        assert!(Tolerance::flip_mean(f32::NAN).validate().is_err());
+        assert!(
+            Tolerance::default()
+                .with_differing_pixels(1.5)
+                .validate()
+                .is_err()
+        );
+        assert!(Tolerance::default().with_flip_max(0.5).validate().is_ok());
+        // A NaN measurement fails.
+        let nan = DiffReport {
+            flip_mean: f32::NAN,
+            ..r
+        };
+        assert!(!nan.within(&Tolerance::flip_mean(1.0)));
+        assert!(exceeds(0.5, 0.25) && !exceeds(0.25, 0.25) && exceeds(f64::NAN, 1.0));
+    }
+
+    #[test]
+    fn size_mismatch_is_an_error() {
+        let err = diff_images(&pattern(10, 10, 0), &pattern(10, 11, 0)).unwrap_err();
+        assert!(matches!(err, Error::InvalidParameter(_)));
+        let msg = err.to_string();
+        assert!(msg.contains("10x10") && msg.contains("10x11"), "{msg}");
+        assert!(diff_images(&RgbImage::new(0, 0), &RgbImage::new(0, 0)).is_err());
+    }
+
+    #[test]
+    fn files_gray16_keep_full_precision() {
+        let dir = temp_dir("files");
+        let (w, h) = (40u32, 30u32);
+        let base: Vec<u16> = (0..w * h).map(|i| (i * 50) as u16).collect();
+        // One 16-bit step: invisible in 8 bits.
+        let plus1: Vec<u16> = base.iter().map(|&v| v + 1).collect();
+        let pa = dir.join("a.png");
+        let pb = dir.join("b.png");
+        image_io::write_gray16(&pa, w, h, &base).unwrap();
+        image_io::write_gray16(&pb, w, h, &plus1).unwrap();
+        let (r, heat) = diff_files(&pa, &pb).unwrap();
+        assert_eq!(heat.dimensions(), (w, h));
+        assert!((r.mean_abs as f64 - 1.0 / 65535.0).abs() < 1e-9, "{r}");
+        assert!((r.max_abs as f64 - 1.0 / 65535.0).abs() < 1e-9, "{r}");
+        assert_eq!(r.differing_pixels, 0.0);
+        assert!(r.flip_mean < 0.01, "{r}");
+
+        // Gray 16 vs the same content as 8-bit RGB: compares fine, tiny error.
+        let rgb = RgbImage::from_fn(w, h, |x, y| {
+            let v = base[(y * w + x) as usize];
+            let v8 = ((v as u32 + 128) / 257) as u8;
+            Rgb([v8, v8, v8])
+        });
+        let pc = dir.join("c.png");
+        image_io::write_rgb8(&pc, &rgb).unwrap();
+        let (r, _) = diff_files(&pa, &pc).unwrap();
+        assert!(r.max_abs <= 0.5 / 255.0 + 1e-6, "{r}");
+        assert_eq!(r.differing_pixels, 0.0);
+        assert!(r.flip_mean < 0.01, "{r}");
+
+        // 8-bit RGB files give the same report as the in-memory comparison.
+        let img = pattern(w, h, 0);
+        let noisy = perturb(&img, 3);
+        image_io::write_rgb8(&pa, &img).unwrap();
+        image_io::write_rgb8(&pb, &noisy).unwrap();
+        let (from_files, _) = diff_files(&pa, &pb).unwrap();
+        let (in_memory, _) = diff_images(&img, &noisy).unwrap();
+        assert_eq!(from_files.flip_mean, in_memory.flip_mean);
+        assert_eq!(from_files.differing_pixels, in_memory.differing_pixels);
+        assert!((from_files.rmse - in_memory.rmse).abs() < 1e-6);
+
+        // Errors name the files.
+        image_io::write_rgb8(&pb, &pattern(w + 1, h, 0)).unwrap();
+        let msg = diff_files(&pa, &pb).unwrap_err().to_string();
+        assert!(msg.contains("a.png") && msg.contains("b.png"), "{msg}");
+        let msg = diff_files(&pa, &dir.join("missing.png"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("missing.png"), "{msg}");
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn snapshot_accept_then_match() {
+        let dir = temp_dir("snap-accept");
+        let (refs, out) = (dir.join("refs"), dir.join("out"));
+        let img = pattern(32, 24, 0);
+        let tol = Tolerance::default();
+        // Accept mode creates the reference directory and the file.
+        let r = check_snapshot_with_accept("tile", &img, &refs, &out, &tol, true).unwrap();
+        assert_eq!(r.flip_mean, 0.0);
+        let written = image::open(refs.join("tile.png")).unwrap().into_rgb8();
+        assert_eq!(written, img);
+        // Without accept it now matches, also with a small perturbation.
+        check_snapshot_with_accept("tile", &img, &refs, &out, &tol, false).unwrap();
+        let r = check_snapshot_with_accept("tile", &perturb(&img, 3), &refs, &out, &tol, false)
+            .unwrap();
+        assert!(r.flip_mean > 0.0);
+        assert!(!out.exists(), "a pass writes nothing");
+        // Accept mode overwrites an existing reference.
+        let other = pattern(32, 24, 8);
+        let r = check_snapshot_with_accept("tile", &other, &refs, &out, &tol, true).unwrap();
+        assert!(r.flip_mean > 0.0, "report against the previous reference");
+        assert_eq!(
+            image::open(refs.join("tile.png")).unwrap().into_rgb8(),
+            other
+        );
+        // Accept with a new size works too.
+        check_snapshot_with_accept("tile", &pattern(8, 8, 0), &refs, &out, &tol, true).unwrap();
+        let names: Vec<_> = fs::read_dir(&refs)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, vec!["tile.png"], "no temporaries left");
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn snapshot_mismatch_writes_outputs() {
+        let dir = temp_dir("snap-mismatch");
+        let (refs, out) = (dir.join("refs"), dir.join("out"));
+        let img = pattern(32, 24, 0);
+        let tol = Tolerance::default();
+        check_snapshot_with_accept("s", &img, &refs, &out, &tol, true).unwrap();
+        let shifted = pattern(32, 24, 8);
+        let err = check_snapshot_with_accept("s", &shifted, &refs, &out, &tol, false).unwrap_err();
+        for f in ["s.actual.png", "s.reference.png", "s.diff.png"] {
+            assert!(out.join(f).exists(), "{f} missing");
+            assert!(err.contains(f), "{err}");
+        }
+        assert!(
+            err.contains("FLIP mean") && err.contains(ACCEPT_SNAPSHOTS_VAR),
+            "{err}"
+        );
+        assert_eq!(
+            image::open(out.join("s.actual.png")).unwrap().into_rgb8(),
+            shifted
+        );
+        assert_eq!(
+            image::open(out.join("s.reference.png"))
+                .unwrap()
+                .into_rgb8(),
+            img
+        );
+        assert_eq!(
+            image::open(out.join("s.diff.png"))
+                .unwrap()
+                .into_rgb8()
+                .dimensions(),
+            (32, 24)
+        );
+        // The reference is untouched.
+        assert_eq!(image::open(refs.join("s.png")).unwrap().into_rgb8(), img);
+
+        // Size mismatch: fails, writes actual and reference.
+        let err = check_snapshot_with_accept("s", &pattern(16, 16, 0), &refs, &out, &tol, false)
+            .unwrap_err();
+        assert!(
+            err.contains("size mismatch") && err.contains("16x16"),
+            "{err}"
+        );
+        assert!(!out.join("s.diff.png").exists());
+        assert_eq!(
+            image::open(out.join("s.actual.png"))
+                .unwrap()
+                .into_rgb8()
+                .dimensions(),
+            (16, 16)
+        );
+
+        // A later pass removes the stale outputs.
+        check_snapshot_with_accept("s", &img, &refs, &out, &tol, false).unwrap();
+        assert_eq!(fs::read_dir(&out).unwrap().count(), 0);
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn snapshot_missing_reference_and_bad_names() {
+        let dir = temp_dir("snap-missing");
+        let (refs, out) = (dir.join("refs"), dir.join("out"));
+        let img = pattern(8, 8, 0);
+        let tol = Tolerance::default();
+        let err = check_snapshot_with_accept("new", &img, &refs, &out, &tol, false).unwrap_err();
+        assert!(
+            err.contains(ACCEPT_SNAPSHOTS_VAR) && err.contains("new.png"),
+            "{err}"
+        );
+        assert!(!refs.exists() && !out.exists(), "nothing written");
+        for bad in ["", "a/b", "..", "a\\b"] {
+            assert!(check_snapshot_with_accept(bad, &img, &refs, &out, &tol, true).is_err());
+        }
+        assert!(!refs.exists());
+        // A corrupt reference fails, and accept mode replaces it.
+        fs::create_dir_all(&refs).unwrap();
+        fs::write(refs.join("junk.png"), b"not a png").unwrap();
+        let err = check_snapshot_with_accept("junk", &img, &refs, &out, &tol, false).unwrap_err();
+        assert!(err.contains("cannot read reference"), "{err}");
+        check_snapshot_with_accept("junk", &img, &refs, &out, &tol, true).unwrap();
+        check_snapshot_with_accept("junk", &img, &refs, &out, &tol, false).unwrap();
+        let bad_tol = Tolerance::flip_mean(f32::NAN);
+        assert!(check_snapshot_with_accept("x", &img, &refs, &out, &bad_tol, true).is_err());
+        fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn accept_flag_values() {
+        assert!(accept_flag(Some("1")));
+        assert!(accept_flag(Some(" TRUE ")));
+        assert!(accept_flag(Some("yes")));
+        assert!(!accept_flag(None));
+        assert!(!accept_flag(Some("")));
+        assert!(!accept_flag(Some("0")));
+        assert!(!accept_flag(Some("false")));
+    }
+
+    #[test]
+    fn diff_args_and_run_diff() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            diff: DiffArgs,
+        }
+        let dir = temp_dir("run");
+        let pa = dir.join("a.png");
+        let pb = dir.join("b.png");
+        let heat = dir.join("heat.png");
+        let img = pattern(40, 30, 0);
+        image_io::write_rgb8(&pa, &img).unwrap();
+        image_io::write_rgb8(&pb, &perturb(&img, 3)).unwrap();
+
+        let w = Wrapper::try_parse_from(["x", pa.to_str().unwrap(), pb.to_str().unwrap()]).unwrap();
+        assert_eq!(w.diff.threshold, 0.05);
+        assert_eq!(w.diff.heatmap, None);
+        assert_eq!(w.diff.max_differing, None);
+        assert_eq!(w.diff.tolerance(), Tolerance::default());
+        assert!(run_diff(&w.diff).unwrap());
+
+        let w = Wrapper::try_parse_from([
+            "x",
+            pa.to_str().unwrap(),
+            pb.to_str().unwrap(),
+            "--heatmap",
+            heat.to_str().unwrap(),
+            "--threshold",
+            "0",
+            "--max-differing",
+            "0.5",
+            "--max-flip",
+            "0.9",
+        ])
+        .unwrap();
+        assert_eq!(w.diff.max_differing, Some(0.5));
+        assert_eq!(w.diff.max_flip, Some(0.9));
+        assert!(
+            !run_diff(&w.diff).unwrap(),
+            "threshold 0 fails a perturbed image"
+        );
+        assert_eq!(
+            image::open(&heat).unwrap().into_rgb8().dimensions(),
+            (40, 30)
+        );
+
+        let mut args = w.diff.clone();
+        args.threshold = -1.0;
+        assert!(run_diff(&args).is_err());
+        args.threshold = 0.05;
+        args.b = dir.join("missing.png");
+        assert!(run_diff(&args).is_err());
+        assert!(Wrapper::try_parse_from(["x", "only-one.png"]).is_err());
+        fs::remove_dir_all(&dir).ok();
+    }
+}

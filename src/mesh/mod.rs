@@ -1,0 +1,325 @@
+//! Triangle meshes: the in-memory representation, loaders (glTF 2.0, OBJ), smooth normals,
+//! bounds, edge-length subdivision and the procedural models shipped in `meshes/`.
+//!
+//! Texture coordinates follow the OBJ / OpenGL convention: `u` to the right, `v` upwards,
+//! `(0, 0)` at the bottom-left corner of the texture (as [`generate`] makes and writes them).
+//! The glTF loader converts from glTF's top-left origin (`v ← 1 − v`).
+
+pub mod generate;
+pub mod gltf;
+pub mod normals;
+pub mod obj;
+pub mod subdivide;
+
+use std::path::Path;
+
+use glam::{Vec2, Vec3};
+
+use crate::{Error, Result};
+
+pub use self::gltf::load_gltf;
+pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_normals};
+pub use self::obj::load_obj;
+pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport};
+
+/// An indexed triangle mesh in world space (node transforms already applied).
+///
+/// `normals` always has one unit normal per position; `uvs`, when present, one per position.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    pub uvs: Option<Vec<Vec2>>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// How far a normal's length may be from 1 and still count as unit length.
+const UNIT_TOLERANCE: f32 = 1e-3;
+
+impl Mesh {
+    /// Loads a mesh file, choosing the loader by extension (`.obj`, `.gltf`, `.glb`, any
+    /// case), and [validates](Mesh::validate) the result.
+    pub fn load(path: &Path) -> Result<Mesh> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let mesh = match ext.as_deref() {
+            Some("obj") => obj::load_obj(path)?,
+            Some("gltf" | "glb") => gltf::load_gltf(path)?,
+            Some(other) => {
+                return Err(Error::mesh(
+                    path,
+                    format!("unsupported mesh format '.{other}' (expected .obj, .gltf or .glb)"),
+                ));
+            }
+            None => {
+                return Err(Error::mesh(
+                    path,
+                    "mesh file has no extension (expected .obj, .gltf or .glb)",
+                ));
+            }
+        };
+        mesh.validate(path)?;
+        Ok(mesh)
+    }
+
+    /// Checks the invariants every consumer relies on: at least one triangle, finite
+    /// positions, one unit normal per position, one finite UV per position when UVs are
+    /// present, every index in range. `path` only names the mesh in the error.
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        if self.positions.is_empty() {
+            return Err(Error::mesh(path, "mesh has no vertices"));
+        }
+        if self.triangles.is_empty() {
+            return Err(Error::mesh(path, "mesh has no triangles"));
+        }
+        if self.positions.len() > u32::MAX as usize {
+            return Err(Error::mesh(
+                path,
+                format!(
+                    "mesh has {} vertices, more than 2^32 − 1",
+                    self.positions.len()
+                ),
+            ));
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return Err(Error::mesh(
+                path,
+                format!(
+                    "vertex {i} has a non-finite position {:?}",
+                    self.positions[i]
+                ),
+            ));
+        }
+        if self.normals.len() != self.positions.len() {
+            return Err(Error::mesh(
+                path,
+                format!(
+                    "mesh has {} normals for {} vertices",
+                    self.normals.len(),
+                    self.positions.len()
+                ),
+            ));
+        }
+        if let Some(i) = self
+            .normals
+            .iter()
+            .position(|n| !n.is_finite() || (n.length() - 1.0).abs() > UNIT_TOLERANCE)
+        {
+            return Err(Error::mesh(
+                path,
+                format!("normal {i} is not unit length: {:?}", self.normals[i]),
+            ));
+        }
+        if let Some(uvs) = &self.uvs {
+            if uvs.len() != self.positions.len() {
+                return Err(Error::mesh(
+                    path,
+                    format!(
+                        "mesh has {} texture coordinates for {} vertices",
+                        uvs.len(),
+                        self.positions.len()
+                    ),
+                ));
+            }
+            if let Some(i) = uvs.iter().position(|uv| !uv.is_finite()) {
+                return Err(Error::mesh(
+                    path,
+                    format!(
+                        "vertex {i} has a non-finite texture coordinate {:?}",
+                        uvs[i]
+                    ),
+                ));
+            }
+        }
+        let n = self.positions.len();
+        if let Some((t, tri)) = self
+            .triangles
+            .iter()
+            .enumerate()
+            .find(|(_, tri)| tri.iter().any(|&i| i as usize >= n))
+        {
+            return Err(Error::mesh(
+                path,
+                format!("triangle {t} has vertex indices {tri:?}, but the mesh has {n} vertices"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Axis-aligned bounds `(min, max)` of the positions; `(0, 0)` for an empty mesh.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        if self.positions.is_empty() {
+            return (Vec3::ZERO, Vec3::ZERO);
+        }
+        self.positions
+            .iter()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+                (lo.min(p), hi.max(p))
+            })
+    }
+
+    /// Sum of the triangle areas.
+    pub fn surface_area(&self) -> f64 {
+        self.triangle_corners()
+            .map(|[a, b, c]| f64::from((b - a).cross(c - a).length()) * 0.5)
+            .sum()
+    }
+
+    /// Mean length of the triangle edges (each triangle's three edges, so an edge shared by
+    /// two triangles counts twice); 0 for a mesh without triangles.
+    pub fn mean_edge_length(&self) -> f32 {
+        let (sum, count) = self
+            .triangle_corners()
+            .fold((0.0f64, 0usize), |(s, n), [a, b, c]| {
+                let l = a.distance(b) + b.distance(c) + c.distance(a);
+                (s + f64::from(l), n + 3)
+            });
+        if count == 0 {
+            0.0
+        } else {
+            (sum / count as f64) as f32
+        }
+    }
+
+    /// Length of the longest triangle edge; 0 for a mesh without triangles.
+    pub fn max_edge_length(&self) -> f32 {
+        self.triangle_corners()
+            .map(|[a, b, c]| a.distance(b).max(b.distance(c)).max(c.distance(a)))
+            .fold(0.0, f32::max)
+    }
+
+    /// Per-vertex unit tangents along increasing `u` (∂P/∂u), from the UV derivatives of the
+    /// incident triangles (each weighted by its area), made orthogonal to the vertex normal.
+    ///
+    /// `None` when the mesh has no UVs. Where the UVs are degenerate (zero UV area, no
+    /// incident triangle) the tangent is an arbitrary unit vector orthogonal to the normal,
+    /// so every tangent is unit length and orthogonal to its normal.
+    pub fn uv_tangents(&self) -> Option<Vec<Vec3>> {
+        let uvs = self.uvs.as_ref()?;
+        let n = self.positions.len();
+        let mut accum = vec![Vec3::ZERO; n];
+        for tri in &self.triangles {
+            let idx = tri.map(|i| i as usize);
+            if idx.iter().any(|&i| i >= n || i >= uvs.len()) {
+                continue;
+            }
+            let [i0, i1, i2] = idx;
+            let (p0, p1, p2) = (self.positions[i0], self.positions[i1], self.positions[i2]);
+            let (t0, t1, t2) = (uvs[i0], uvs[i1], uvs[i2]);
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let (d1, d2) = (t1 - t0, t2 - t0);
+            let det = d1.x * d2.y - d2.x * d1.y;
+            if det == 0.0 || !det.is_finite() {
+                continue;
+            }
+            let Some(dir) = ((e1 * d2.y - e2 * d1.y) / det).try_normalize() else {
+                continue;
+            };
+            let area = 0.5 * e1.cross(e2).length();
+            for &i in &idx {
+                accum[i] += dir * area;
+            }
+        }
+        let tangents = accum
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                let nrm = self
+                    .normals
+                    .get(i)
+                    .and_then(|v| v.try_normalize())
+                    .unwrap_or(FALLBACK_NORMAL);
+                (t - nrm * nrm.dot(t))
+                    .try_normalize()
+                    .unwrap_or_else(|| nrm.any_orthonormal_vector())
+            })
+            .collect();
+        Some(tangents)
+    }
+
+    /// The corner positions of every triangle whose indices are in range.
+    fn triangle_corners(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
+        self.triangles.iter().filter_map(|t| {
+            Some([
+                *self.positions.get(t[0] as usize)?,
+                *self.positions.get(t[1] as usize)?,
+                *self.positions.get(t[2] as usize)?,
+            ])
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad() -> Mesh {
+        let positions = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(2.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        Mesh {
+            normals: vec![Vec3::Z; 4],
+            uvs: Some(vec![
+                Vec2::new(0.0, 1.0),
+                Vec2::new(1.0, 1.0),
+                Vec2::new(1.0, 0.0),
+                Vec2::new(0.0, 0.0),
+            ]),
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            positions,
+        }
+    }
+
+    #[test]
+    fn bounds_edges_area() {
+        let m = quad();
+        assert_eq!(m.bounds(), (Vec3::ZERO, Vec3::new(2.0, 1.0, 0.0)));
+        assert!((m.max_edge_length() - 5f32.sqrt()).abs() < 1e-6);
+        assert!((m.surface_area() - 2.0).abs() < 1e-9);
+        let mean = (2.0 + 1.0 + 5f32.sqrt()) * 2.0 / 6.0;
+        assert!((m.mean_edge_length() - mean).abs() < 1e-6);
+        assert!(m.validate(Path::new("quad")).is_ok());
+        assert_eq!(Mesh::default().bounds(), (Vec3::ZERO, Vec3::ZERO));
+        assert_eq!(Mesh::default().max_edge_length(), 0.0);
+        assert_eq!(Mesh::default().mean_edge_length(), 0.0);
+    }
+
+    #[test]
+    fn tangents_follow_u() {
+        let m = quad();
+        let t = m.uv_tangents().unwrap();
+        for v in t {
+            assert!((v - Vec3::X).length() < 1e-5, "{v:?}");
+        }
+        let mut flat = quad();
+        flat.uvs = Some(vec![Vec2::ZERO; 4]);
+        for (v, n) in flat.uv_tangents().unwrap().iter().zip(&flat.normals) {
+            assert!((v.length() - 1.0).abs() < 1e-5 && v.dot(*n).abs() < 1e-5);
+        }
+        flat.uvs = None;
+        assert!(flat.uv_tangents().is_none());
+    }
+
+    #[test]
+    fn validate_catches_errors() {
+        let p = Path::new("bad.obj");
+        let mut m = quad();
+        m.triangles.push([0, 1, 4]);
+        assert!(m.validate(p).unwrap_err().to_string().contains("bad.obj"));
+        let mut m = quad();
+        m.positions[1].x = f32::NAN;
+        assert!(m.validate(p).is_err());
+        let mut m = quad();
+        m.normals[0] = Vec3::ZERO;
+        assert!(m.validate(p).is_err());
+        let mut m = quad();
+        m.uvs.as_mut().unwrap().pop();
+        assert!(m.validate(p).is_err());
+        assert!(Mesh::default().validate(p).is_err());
+    }
+}

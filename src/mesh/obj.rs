@@ -1,0 +1,147 @@
+//! Wavefront OBJ loading (via `tobj`).
+//!
+//! Faces are triangulated (fans) and indexed with a single index per vertex, so a vertex
+//! used with different UVs or normals is split; all objects and groups of the file are merged
+//! into one mesh. Normals from the file are used when every vertex has one, otherwise smooth
+//! normals are computed ([`super::smooth_normals`]). UVs are kept (as in the file, `v` up)
+//! when every vertex has one. Materials (`mtllib`) are not read.
+
+use std::io::Cursor;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use glam::{Vec2, Vec3};
+
+use super::Mesh;
+use super::normals::{repair_normals, smooth_normals};
+use crate::{Error, Result};
+
+/// Loads an OBJ file. The result is not [validated](Mesh::validate) yet: [`Mesh::load`] does.
+pub fn load_obj(path: &Path) -> Result<Mesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    load_obj_bytes(&bytes, path)
+}
+
+/// Parses OBJ text; `path` only names the file in errors.
+pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    if bytes.is_empty() {
+        return Err(Error::mesh(path, "file is empty"));
+    }
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    // Materials are not needed: report "not loaded" for every `mtllib` (tobj then just keeps
+    // the error aside), which also keeps MTL parsing out of the way.
+    let parse = || {
+        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |_| {
+            Err(tobj::LoadError::OpenFileFailed)
+        })
+    };
+    // tobj is not written to be robust against hostile input (its index arithmetic can
+    // overflow); a panic inside it must still come out as an error, never as a crash.
+    let models = match catch_unwind(AssertUnwindSafe(parse)) {
+        Ok(Ok((models, _materials))) => models,
+        Ok(Err(e)) => return Err(Error::mesh(path, format!("invalid OBJ: {e}"))),
+        Err(_) => return Err(Error::mesh(path, "invalid OBJ: the OBJ parser failed")),
+    };
+
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    let mut uvs = Vec::new();
+    let mut triangles = Vec::new();
+    let mut all_normals = true;
+    let mut all_uvs = true;
+
+    for model in &models {
+        let m = &model.mesh;
+        if m.positions.len() % 3 != 0 || m.indices.len() % 3 != 0 {
+            return Err(Error::mesh(
+                path,
+                format!(
+                    "invalid OBJ: object '{}' has incomplete vertex data",
+                    model.name
+                ),
+            ));
+        }
+        let nv = m.positions.len() / 3;
+        let base = positions.len();
+        if base + nv > u32::MAX as usize {
+            return Err(Error::mesh(path, "OBJ has more than 2^32 − 1 vertices"));
+        }
+        positions.extend(
+            m.positions
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2])),
+        );
+        if m.normals.len() == 3 * nv {
+            normals.extend(
+                m.normals
+                    .chunks_exact(3)
+                    .map(|c| Vec3::new(c[0], c[1], c[2])),
+            );
+        } else {
+            all_normals = false;
+        }
+        if m.texcoords.len() == 2 * nv {
+            uvs.extend(m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])));
+        } else {
+            all_uvs = false;
+        }
+        for (t, c) in m.indices.chunks_exact(3).enumerate() {
+            if let Some(&bad) = c.iter().find(|&&i| i as usize >= nv) {
+                return Err(Error::mesh(
+                    path,
+                    format!(
+                        "invalid OBJ: face {t} of object '{}' refers to vertex {bad} of {nv}",
+                        model.name
+                    ),
+                ));
+            }
+            let b = base as u32;
+            triangles.push([c[0] + b, c[1] + b, c[2] + b]);
+        }
+    }
+
+    if positions.is_empty() || triangles.is_empty() {
+        return Err(Error::mesh(path, "OBJ has no faces"));
+    }
+    let normals = if all_normals {
+        let mut normals = normals;
+        let fixed = repair_normals(&mut normals, &positions, &triangles);
+        if fixed > 0 {
+            log::warn!(
+                "{}: {fixed} zero or invalid normals replaced by smooth normals",
+                path.display()
+            );
+        }
+        normals
+    } else {
+        if !normals.is_empty() {
+            log::warn!(
+                "{}: only some vertices have normals; computing smooth normals for all",
+                path.display()
+            );
+        }
+        smooth_normals(&positions, &triangles)
+    };
+    let uvs = if all_uvs {
+        Some(uvs)
+    } else {
+        if !uvs.is_empty() {
+            log::warn!(
+                "{}: only some vertices have texture coordinates; dropping them all",
+                path.display()
+            );
+        }
+        None
+    };
+    Ok(Mesh {
+        positions,
+        normals,
+        uvs,
+        triangles,
+    })
+}
