@@ -30,6 +30,87 @@ fn noise(count: ImpulseCount, weights: WeightDistribution, impulses: f32) -> Gab
     .unwrap()
 }
 
+/// A straightforward scalar port of the 2009 reference implementation (Lagae et al.'s
+/// `noise` class): per point, the 3x3 cells, a sequential LCG seeded per cell, a Poisson
+/// count by Knuth's method, and `exp`/`cos` from libm for every impulse. It is the baseline
+/// the "10x faster per core" is measured against, in the same run.
+struct Reference2009 {
+    k: f32,
+    a: f32,
+    f0: f32,
+    omega0: f32,
+    kernel_radius: f32,
+    impulse_density: f32,
+    offset: u32,
+}
+
+impl Reference2009 {
+    fn new(impulses_per_kernel: f32) -> Self {
+        let a = 0.05f32;
+        let kernel_radius = (-(0.05f32).ln() / std::f32::consts::PI).sqrt() / a;
+        Reference2009 {
+            k: 1.0,
+            a,
+            f0: 0.0625,
+            omega0: 0.5,
+            kernel_radius,
+            impulse_density: impulses_per_kernel / (std::f32::consts::PI * kernel_radius * kernel_radius),
+            offset: 1,
+        }
+    }
+
+    fn eval(&self, x: f32, y: f32) -> f32 {
+        let x = x / self.kernel_radius;
+        let y = y / self.kernel_radius;
+        let (int_x, int_y) = (x.floor(), y.floor());
+        let (frac_x, frac_y) = (x - int_x, y - int_y);
+        let mut noise = 0.0;
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                noise += self.cell(
+                    int_x as i32 + di,
+                    int_y as i32 + dj,
+                    frac_x - di as f32,
+                    frac_y - dj as f32,
+                );
+            }
+        }
+        noise
+    }
+
+    fn cell(&self, i: i32, j: i32, x: f32, y: f32) -> f32 {
+        let mut state = ((j as u32).wrapping_mul(1 << 16) ^ (i as u32)).wrapping_add(self.offset);
+        if state == 0 {
+            state = 1;
+        }
+        let mut uniform = move || {
+            state = state.wrapping_mul(3_039_177_861);
+            state as f32 / 4_294_967_296.0
+        };
+        let mean = self.impulse_density * self.kernel_radius * self.kernel_radius;
+        let g = (-mean).exp();
+        let mut count = 0u32;
+        let mut t = uniform();
+        while t > g {
+            t *= uniform();
+            count += 1;
+        }
+        let mut noise = 0.0;
+        for _ in 0..count {
+            let (xi, yi) = (uniform(), uniform());
+            let wi = uniform() * 2.0 - 1.0;
+            let (dx, dy) = ((x - xi) * self.kernel_radius, (y - yi) * self.kernel_radius);
+            if dx * dx + dy * dy < self.kernel_radius * self.kernel_radius {
+                let envelope = self.k * (-std::f32::consts::PI * self.a * self.a * (dx * dx + dy * dy)).exp();
+                let phase = 2.0 * std::f32::consts::PI * self.f0
+                    * (dx * self.omega0.cos() + dy * self.omega0.sin());
+                noise += wi * envelope * phase.cos();
+            }
+        }
+        noise
+    }
+}
+
 fn image_points(side: usize) -> Vec<Vec2> {
     (0..side * side)
         .map(|i| Vec2::new((i % side) as f32, (i / side) as f32))
@@ -40,6 +121,16 @@ fn bench_noise(c: &mut Criterion) {
     let mut group = c.benchmark_group("noise_2d_256x256");
     let points = image_points(256);
     group.throughput(Throughput::Elements(points.len() as u64));
+    let reference = Reference2009::new(64.0);
+    group.bench_function(BenchmarkId::new("one_core", "reference_2009_scalar"), |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for p in &points {
+                acc += reference.eval(p.x, p.y);
+            }
+            black_box(acc)
+        })
+    });
     for (name, count, weights) in [
         (
             "poisson_uniform",

@@ -1,6 +1,7 @@
 // contrast.wgsl: the windowed variance of surface noise, the GPU port of
 // `contrast::windowed_variance` (DESIGN.md section 3). Both the cached compute pass
-// (eval.wgsl) and the real-time vertex stage call `windowed_variance`.
+// (eval.wgsl) and the real-time vertex stage (render.wgsl) call `windowed_variance`; the
+// refinement passes (refine.wgsl) call its per-sample term `window_energy`.
 //
 // Needs: noise.wgsl, and the module-scope binding (bindings.wgsl declares it)
 //   var<storage, read> window_pattern: array<vec2<f32>>;  // contrast::window_pattern(M)
@@ -22,21 +23,27 @@ const CONTRAST_SQUARED: u32 = 0u;
 // Mean of 0.5 (value^2 + quadrature^2) (no 2 f0 ripple).
 const CONTRAST_ENVELOPE: u32 = 1u;
 
-// The windowed variance V at surface point `p` (unit normal `n`, unit tangent `t`): the mean
-// of the estimator over the samples q_k = p + L (u_k t + v_k b), b = n x t, each evaluated
-// with the same normal and tangent.
-fn windowed_variance(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, estimator: u32, samples: u32, stationarity: f32) -> f32 {
+// The estimator's quantity at window sample `k` of surface point `p` (unit normal `n`, unit
+// tangent `t`): `n^2` or `0.5 |n_c|^2` of the noise at q_k = p + L (u_k t + v_k b), b = n x t,
+// evaluated with the same normal and tangent. The per-sample term of `windowed_variance`, also
+// stored per sample by the refinement passes (refine.wgsl).
+fn window_energy(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, k: u32, estimator: u32, stationarity: f32) -> f32 {
     let b = cross(n, t);
+    let uv = window_pattern[k];
+    let offset = (t * uv.x + b * uv.y) * stationarity;
+    let s = gabor_surface(p + offset, n, t);
+    if estimator == CONTRAST_SQUARED {
+        return s.x * s.x;
+    }
+    return 0.5 * (s.x * s.x + s.y * s.y);
+}
+
+// The windowed variance V at surface point `p` (unit normal `n`, unit tangent `t`): the mean
+// of `window_energy` over the M window samples.
+fn windowed_variance(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, estimator: u32, samples: u32, stationarity: f32) -> f32 {
     var sum = 0.0;
     for (var k = 0u; k < samples; k += 1u) {
-        let uv = window_pattern[k];
-        let offset = (t * uv.x + b * uv.y) * stationarity;
-        let s = gabor_surface(p + offset, n, t);
-        if estimator == CONTRAST_SQUARED {
-            sum += s.x * s.x;
-        } else {
-            sum += 0.5 * (s.x * s.x + s.y * s.y);
-        }
+        sum += window_energy(p, n, t, k, estimator, stationarity);
     }
     return sum / f32(max(samples, 1u));
 }

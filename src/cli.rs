@@ -277,24 +277,19 @@ impl NoiseArgs {
     }
 }
 
-/// Runs a parsed command line.
-pub fn run(cli: Cli) -> Result<()> {
+/// Runs a parsed command line. `Ok(false)` means the command ran but its check failed
+/// (`diff` above the tolerance, already reported): exit non-zero without another message.
+pub fn run(cli: Cli) -> Result<bool> {
     match cli.command {
-        Command::Render(args) => render(&args),
-        Command::Demo(args) => demo(&args),
-        Command::Diff(args) => {
-            if crate::imgdiff::run_diff(&args)? {
-                Ok(())
-            } else {
-                Err(Error::param("the images differ by more than the tolerance"))
-            }
-        }
+        Command::Render(args) => render(&args).map(|()| true),
+        Command::Demo(args) => demo(&args).map(|()| true),
+        Command::Diff(args) => crate::imgdiff::run_diff(&args),
         Command::GenerateMeshes { dir } => {
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
             for path in generate::write_all(&dir)? {
                 println!("wrote {}", path.display());
             }
-            Ok(())
+            Ok(true)
         }
     }
 }
@@ -438,7 +433,7 @@ pub fn demo_scenes(size: u32, supersampling: u32) -> Result<Vec<(&'static str, J
         job.camera = CameraSpec::Orbit {
             yaw_deg,
             pitch_deg,
-            fov_deg: 35.0,
+            fov_deg: 27.0,
         };
         job.render = RenderSettings {
             width: size,

@@ -12,8 +12,12 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
         .format_timestamp(None)
         .init();
-    if let Err(error) = gabornorm::cli::run(cli) {
-        eprintln!("gabornorm: {error}");
-        std::process::exit(1);
+    match gabornorm::cli::run(cli) {
+        Ok(true) => {}
+        Ok(false) => std::process::exit(1),
+        Err(error) => {
+            eprintln!("gabornorm: {error}");
+            std::process::exit(1);
+        }
     }
 }

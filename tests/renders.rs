@@ -78,7 +78,7 @@ fn demo_renders_boot_and_hat_with_noise() {
         "--supersampling",
         "1",
     ]);
-    run(cli).unwrap();
+    assert!(run(cli).unwrap());
     for name in ["boot", "hat"] {
         let raw = image::open(dir.join(format!("{name}_raw.png")))
             .unwrap()
