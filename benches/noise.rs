@@ -54,7 +54,8 @@ impl Reference2009 {
             f0: 0.0625,
             omega0: 0.5,
             kernel_radius,
-            impulse_density: impulses_per_kernel / (std::f32::consts::PI * kernel_radius * kernel_radius),
+            impulse_density: impulses_per_kernel
+                / (std::f32::consts::PI * kernel_radius * kernel_radius),
             offset: 1,
         }
     }
@@ -101,8 +102,11 @@ impl Reference2009 {
             let wi = uniform() * 2.0 - 1.0;
             let (dx, dy) = ((x - xi) * self.kernel_radius, (y - yi) * self.kernel_radius);
             if dx * dx + dy * dy < self.kernel_radius * self.kernel_radius {
-                let envelope = self.k * (-std::f32::consts::PI * self.a * self.a * (dx * dx + dy * dy)).exp();
-                let phase = 2.0 * std::f32::consts::PI * self.f0
+                let envelope =
+                    self.k * (-std::f32::consts::PI * self.a * self.a * (dx * dx + dy * dy)).exp();
+                let phase = 2.0
+                    * std::f32::consts::PI
+                    * self.f0
                     * (dx * self.omega0.cos() + dy * self.omega0.sin());
                 noise += wi * envelope * phase.cos();
             }
