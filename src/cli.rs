@@ -10,12 +10,13 @@ use log::info;
 
 use crate::contrast::Estimator;
 use crate::error::{Error, Result};
+use crate::gpu::{Backend, render_jobs, render_unit_field_job};
 use crate::image_io;
 use crate::lut::Lut;
 use crate::mesh::{Mesh, generate};
 use crate::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
 use crate::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice, prepare};
-use crate::render::{CameraSpec, Lighting, RenderSettings};
+use crate::render::{CameraSpec, Lighting, RenderSettings, ScalarImage};
 use crate::shading::{Normalization, ToneParams, lut_coordinate};
 
 /// Stationary procedural Gabor noise on meshes (Neyret & Heitz 2016).
@@ -174,6 +175,10 @@ pub struct RenderArgs {
     /// Write the LUT coordinate as 16-bit gray (unlit, one sample per pixel) for measurements.
     #[arg(long = "16bit")]
     pub sixteen_bit: bool,
+    /// Renderer: auto (a hardware GPU if present, else the CPU), gpu (any adapter, software
+    /// included), cpu (the reference ray tracer).
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    pub backend: Backend,
     #[command(flatten)]
     pub noise: NoiseArgs,
 }
@@ -193,6 +198,9 @@ pub struct DemoArgs {
     /// Supersampling: N x N samples per pixel.
     #[arg(long, default_value_t = 2)]
     pub supersampling: u32,
+    /// Renderer (see `render --help`).
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    pub backend: Backend,
 }
 
 fn parse_size(text: &str) -> std::result::Result<(u32, u32), String> {
@@ -332,6 +340,8 @@ fn render(args: &RenderArgs) -> Result<()> {
     };
     job.render.validate()?;
 
+    // Fail fast on `--backend gpu` without an adapter, before the heavy preparation.
+    crate::gpu::backend::select(args.backend)?;
     let start = Instant::now();
     let mesh = Mesh::load(&args.mesh)?;
     info!(
@@ -347,38 +357,41 @@ fn render(args: &RenderArgs) -> Result<()> {
         NormalizeArg::Vertex => Normalization::Vertex,
     };
     if args.sixteen_bit {
-        let field = |n| {
-            let f = prepared.render_unit_field(&job, n);
-            let values: Vec<u16> = f
+        let to_u16 = |field: ScalarImage| -> Vec<u16> {
+            field
                 .values
                 .iter()
-                .zip(&f.covered)
-                .map(|(&v, &c)| {
-                    if c {
+                .zip(&field.covered)
+                .map(|(&v, &covered)| {
+                    if covered {
                         (lut_coordinate(v, job.tone.target_contrast) * 65535.0).round() as u16
                     } else {
                         0
                     }
                 })
-                .collect();
-            (f.width, f.height, values)
+                .collect()
         };
-        let (w, h, mut values) = field(normalization);
-        let mut width = w;
-        if args.compare {
-            let (_, _, raw) = field(Normalization::None);
-            let (_, _, norm) = field(Normalization::Vertex);
-            values = side_by_side_gray(&raw, &norm, w, h);
-            width = 2 * w;
-        }
+        let field = |n| render_unit_field_job(&prepared, &job, n, args.backend).map(to_u16);
+        let (w, h) = (job.render.width, job.render.height);
+        let (width, values) = if args.compare {
+            let raw = field(Normalization::None)?;
+            let normalized = field(Normalization::Vertex)?;
+            (2 * w, side_by_side_gray(&raw, &normalized, w, h))
+        } else {
+            (w, field(normalization)?)
+        };
         image_io::write_gray16(&args.output, width, h, &values)?;
     } else {
         let image = if args.compare {
-            let raw = prepared.render_rgb(&job, Normalization::None);
-            let norm = prepared.render_rgb(&job, Normalization::Vertex);
-            image_io::side_by_side(&raw, &norm, 0, image::Rgb([0, 0, 0]))
+            let images = render_jobs(
+                &prepared,
+                &job,
+                &[Normalization::None, Normalization::Vertex],
+                args.backend,
+            )?;
+            image_io::side_by_side(&images[0], &images[1], 0, image::Rgb([0, 0, 0]))
         } else {
-            prepared.render_rgb(&job, normalization)
+            render_jobs(&prepared, &job, &[normalization], args.backend)?.remove(0)
         };
         image_io::write_rgb8(&args.output, &image)?;
     }
@@ -471,12 +484,19 @@ pub fn demo_mesh(dir: &Path, name: &str) -> Result<Mesh> {
 
 fn demo(args: &DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&args.dir).map_err(|e| Error::io(&args.dir, e))?;
+    crate::gpu::backend::select(args.backend)?;
     for (name, job) in demo_scenes(args.size, args.supersampling)? {
         let start = Instant::now();
         let mesh = demo_mesh(&args.meshes, name)?;
         let prepared = prepare(mesh, &job, true)?;
-        let raw = prepared.render_rgb(&job, Normalization::None);
-        let normalized = prepared.render_rgb(&job, Normalization::Vertex);
+        let mut images = render_jobs(
+            &prepared,
+            &job,
+            &[Normalization::None, Normalization::Vertex],
+            args.backend,
+        )?;
+        let normalized = images.pop().unwrap_or_default();
+        let raw = images.pop().unwrap_or_default();
         for (suffix, image) in [("raw", &raw), ("normalized", &normalized)] {
             image_io::write_rgb8(args.dir.join(format!("{name}_{suffix}.png")), image)?;
         }

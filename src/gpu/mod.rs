@@ -11,12 +11,21 @@
 //!   capability checks, device and queue.
 //! - [`GpuNoise`]: one [`crate::noise::GaborNoise`] uploaded (parameters and sampling
 //!   table), with `eval_2d`, `eval_solid`, `eval_surface` and `vertex_contrast`.
+//! - [`refine`]: the cached contrast with refinement passes (`iterations > 1`).
+//! - [`GpuRenderer`] ([`render`]): the render pipelines (raw, real-time, cached), MSAA,
+//!   tiling and readback; [`backend`]: `--backend auto|gpu|cpu` for the command line.
 
+pub mod backend;
 pub mod compute;
 pub mod context;
 pub mod params;
+pub mod refine;
+pub mod render;
 pub mod shaders;
+
+pub use backend::{Backend, render_job, render_jobs, render_unit_field_job, shared_context};
 
 pub use compute::{GpuNoise, NoiseBindGroup};
 pub use context::{GpuContext, GpuOptions};
 pub use params::{GpuContrastParams, GpuNoiseParams, GpuParams, GpuToneParams};
+pub use render::{GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer};

@@ -1,0 +1,303 @@
+//! GPU frame times (`gabornorm::gpu::render`) against the CPU renderer, and how they grow
+//! with the window samples M, the vertex count and the image size.
+//!
+//! Run: `cargo bench --bench gpu` (pin the adapter with `WGPU_BACKEND` / `WGPU_ADAPTER_NAME`;
+//! without an adapter the benchmark prints why and measures nothing).
+//!
+//! A GPU frame is honest: the frame (pipeline, targets, bind groups) is built once, then each
+//! iteration submits the draw (all tiles, MSAA resolve) and waits for the device to finish
+//! (`device.poll(wait)`). Readback (copy to a staging buffer, map, unpad) is measured
+//! separately (`*_with_readback`). The cached contrast is computed before the frames are
+//! timed (its own cost is `contrast_pass/*`); the real-time frames include the vertex stage's
+//! windowed variance (M noise evaluations per vertex, every frame).
+//!
+//! Frames use one sample per pixel unless named `msaa4` (4x MSAA, every sample shaded:
+//! the equivalent of the CPU's supersampling 2, which is what `cpu_supersampling2` times).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
+use gabornorm::contrast::ContrastConfig;
+use gabornorm::gpu::{GpuContext, GpuMode, GpuRenderOptions, GpuRenderer, refine, shared_context};
+use gabornorm::mesh::Mesh;
+use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
+use gabornorm::shading::Normalization;
+
+fn context() -> Option<&'static GpuContext> {
+    match shared_context() {
+        Ok(c) => {
+            eprintln!("GPU benchmarks on {}", c.describe());
+            Some(c)
+        }
+        Err(e) => {
+            eprintln!("no GPU benchmarks: {e}");
+            None
+        }
+    }
+}
+
+/// The demo's boot scene at `side`^2, one sample per pixel.
+fn boot_job(side: u32, samples: u32, iterations: u32) -> JobSettings {
+    let mut job = gabornorm::cli::demo_scenes(side, 1).unwrap().remove(0).1;
+    job.samples = samples;
+    job.iterations = iterations;
+    job.render.progress = false;
+    job
+}
+
+fn boot_mesh() -> Mesh {
+    Mesh::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/boot.obj")).unwrap()
+}
+
+fn renderer<'a>(
+    context: &'a GpuContext,
+    prepared: &'a PreparedMesh,
+    contrast: ContrastConfig,
+    options: GpuRenderOptions,
+) -> GpuRenderer<'a> {
+    GpuRenderer::with_options(
+        context,
+        &prepared.shaded,
+        &prepared.scene,
+        contrast,
+        options,
+    )
+    .unwrap()
+}
+
+/// Times `submit(false)` of a frame built once.
+fn bench_frame(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: BenchmarkId,
+    renderer: &GpuRenderer<'_>,
+    job: &JobSettings,
+    mode: GpuMode,
+) {
+    let frame = renderer.frame(job, mode).unwrap();
+    frame.submit(false).unwrap();
+    group.bench_function(id, |b| b.iter(|| frame.submit(false).unwrap()));
+}
+
+fn slow_group<'a>(
+    c: &'a mut Criterion,
+    name: &str,
+) -> criterion::BenchmarkGroup<'a, criterion::measurement::WallTime> {
+    let mut group = c.benchmark_group(name);
+    group.sampling_mode(SamplingMode::Flat);
+    group
+}
+
+fn frames_1024(c: &mut Criterion) {
+    let Some(context) = context() else { return };
+    let job = boot_job(1024, 64, 5);
+    let prepared = prepare(boot_mesh(), &job, false).unwrap();
+    eprintln!(
+        "boot: {} vertices, {} triangles",
+        prepared.shaded.mesh.positions.len(),
+        prepared.shaded.mesh.triangles.len()
+    );
+    let r = renderer(
+        context,
+        &prepared,
+        prepared.contrast,
+        GpuRenderOptions::default(),
+    );
+    r.compute_cached_contrast().unwrap();
+    let mut group = slow_group(c, "frame_boot_1024");
+    for (name, mode) in [
+        ("gpu_raw", GpuMode::Raw),
+        ("gpu_real_time", GpuMode::RealTime),
+        ("gpu_cached", GpuMode::Cached),
+    ] {
+        bench_frame(
+            &mut group,
+            BenchmarkId::from_parameter(name),
+            &r,
+            &job,
+            mode,
+        );
+    }
+    let frame = r.frame(&job, GpuMode::Cached).unwrap();
+    group.bench_function("gpu_cached_with_readback", |b| {
+        b.iter(|| {
+            frame.submit(true).unwrap();
+            black_box(frame.read_rgb().unwrap())
+        })
+    });
+    group.bench_function("cpu", |b| {
+        b.iter(|| black_box(prepared.render_rgb(&job, Normalization::Vertex)))
+    });
+    group.finish();
+}
+
+fn scaling(c: &mut Criterion) {
+    let Some(context) = context() else { return };
+    // Window samples M: the real-time frame (the vertex stage evaluates M samples per
+    // vertex) and the cached contrast pass, at 256^2 where the vertex work dominates.
+    let job = boot_job(256, 64, 1);
+    let prepared = prepare(boot_mesh(), &job, false).unwrap();
+    let mut group = slow_group(c, "samples_m");
+    for m in [16u32, 64] {
+        let contrast = ContrastConfig {
+            samples: m,
+            ..prepared.contrast
+        };
+        let r = renderer(context, &prepared, contrast, GpuRenderOptions::default());
+        bench_frame(
+            &mut group,
+            BenchmarkId::new("gpu_real_time_256", m),
+            &r,
+            &job,
+            GpuMode::RealTime,
+        );
+        let points: Vec<_> = (0..prepared.shaded.mesh.positions.len())
+            .map(|i| prepared.shaded.vertex_point(i))
+            .collect();
+        r.noise()
+            .vertex_contrast_buffer(&points, &contrast)
+            .unwrap();
+        group.bench_function(BenchmarkId::new("contrast_pass", m), |b| {
+            b.iter(|| {
+                black_box(
+                    r.noise()
+                        .vertex_contrast_buffer(&points, &contrast)
+                        .unwrap(),
+                )
+            })
+        });
+        if m == 64 {
+            // Five passes: the first with its energies, four refinements (landing points
+            // computed once on the CPU beforehand; pipeline creation included).
+            let refined = ContrastConfig {
+                iterations: 5,
+                ..contrast
+            };
+            let landing = refine::landing_points(&prepared.scene, &points, &refined);
+            group.bench_function(BenchmarkId::new("contrast_pass_refined_5", m), |b| {
+                b.iter(|| {
+                    black_box(
+                        refine::refined_contrast_buffer_with(
+                            context,
+                            r.noise(),
+                            &points,
+                            &refined,
+                            &landing,
+                        )
+                        .unwrap(),
+                    )
+                })
+            });
+            group.bench_function(BenchmarkId::new("cpu_landing_points", m), |b| {
+                b.iter(|| black_box(refine::landing_points(&prepared.scene, &points, &refined)))
+            });
+        }
+    }
+    group.finish();
+
+    // Vertex count: the boot and the boot with every edge split (about 4x the vertices),
+    // M = 16, 256^2.
+    let job16 = boot_job(256, 16, 1);
+    let mut fine_mesh = boot_mesh();
+    fine_mesh
+        .subdivide_to_max_edge(0.5 * fine_mesh.max_edge_length())
+        .unwrap();
+    let mut group = slow_group(c, "vertices");
+    for (name, mesh) in [("boot", boot_mesh()), ("boot_subdivided", fine_mesh)] {
+        let prepared = prepare(mesh, &job16, false).unwrap();
+        let n = prepared.shaded.mesh.positions.len();
+        eprintln!("{name}: {n} vertices");
+        let r = renderer(
+            context,
+            &prepared,
+            prepared.contrast,
+            GpuRenderOptions::default(),
+        );
+        r.compute_cached_contrast().unwrap();
+        bench_frame(
+            &mut group,
+            BenchmarkId::new("gpu_real_time_256_m16", n),
+            &r,
+            &job16,
+            GpuMode::RealTime,
+        );
+        bench_frame(
+            &mut group,
+            BenchmarkId::new("gpu_cached_256", n),
+            &r,
+            &job16,
+            GpuMode::Cached,
+        );
+    }
+    group.finish();
+
+    // Image size: cached frames at 512^2 and 1024^2, one sample per pixel; 4x MSAA at
+    // 512^2 with every sample shaded and with one shade per pixel; the CPU at supersampling
+    // 2 for the same 512^2 image.
+    let job = boot_job(1024, 64, 1);
+    let prepared = prepare(boot_mesh(), &job, false).unwrap();
+    let r = renderer(
+        context,
+        &prepared,
+        prepared.contrast,
+        GpuRenderOptions::default(),
+    );
+    r.set_cached_contrast(prepared.shaded.vertex_contrast.as_ref().unwrap())
+        .unwrap();
+    let per_pixel = renderer(
+        context,
+        &prepared,
+        prepared.contrast,
+        GpuRenderOptions {
+            sample_shading: false,
+            ..Default::default()
+        },
+    );
+    per_pixel
+        .set_cached_contrast(prepared.shaded.vertex_contrast.as_ref().unwrap())
+        .unwrap();
+    let mut group = slow_group(c, "image_size");
+    for side in [512u32, 1024] {
+        let mut job = job.clone();
+        job.render.width = side;
+        job.render.height = side;
+        bench_frame(
+            &mut group,
+            BenchmarkId::new("gpu_cached", side),
+            &r,
+            &job,
+            GpuMode::Cached,
+        );
+        if side == 512 {
+            job.render.supersampling = 2;
+            bench_frame(
+                &mut group,
+                BenchmarkId::new("gpu_cached_msaa4", side),
+                &r,
+                &job,
+                GpuMode::Cached,
+            );
+            bench_frame(
+                &mut group,
+                BenchmarkId::new("gpu_cached_msaa4_pixel_shading", side),
+                &per_pixel,
+                &job,
+                GpuMode::Cached,
+            );
+            group.bench_function(BenchmarkId::new("cpu_supersampling2", side), |b| {
+                b.iter(|| black_box(prepared.render_rgb(&job, Normalization::Vertex)))
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(1))
+        .measurement_time(Duration::from_secs(5));
+    targets = frames_1024, scaling
+}
+criterion_main!(benches);

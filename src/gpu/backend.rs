@@ -1,0 +1,158 @@
+//! Backend selection for the command line: render a prepared job on the GPU when one is
+//! usable, otherwise (or when asked) on the CPU reference renderer.
+//!
+//! The GPU context is created once per process ([`shared_context`]) and reused by every
+//! render.
+
+use std::sync::OnceLock;
+
+use super::context::{GpuContext, GpuOptions};
+use super::render::{GpuMode, GpuRenderer};
+use crate::error::{Error, Result};
+use crate::pipeline::{JobSettings, PreparedMesh};
+use crate::render::ScalarImage;
+use crate::shading::Normalization;
+
+/// Where images are rendered.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// A hardware GPU when one is usable, else the CPU (with a one-line warning).
+    #[default]
+    Auto,
+    /// The GPU; an error when no adapter is usable.
+    Gpu,
+    /// The CPU reference renderer.
+    Cpu,
+}
+
+/// The process-wide GPU context (adapter chosen by [`GpuContext::new`] with the default
+/// options: `WGPU_BACKEND` and `WGPU_ADAPTER_NAME` are honoured). Created on first use; a
+/// failure is remembered and returned again (as [`Error::Gpu`]) without retrying.
+pub fn shared_context() -> Result<&'static GpuContext> {
+    static CONTEXT: OnceLock<std::result::Result<GpuContext, String>> = OnceLock::new();
+    CONTEXT
+        .get_or_init(|| GpuContext::new(GpuOptions::default()).map_err(|e| e.to_string()))
+        .as_ref()
+        .map_err(|e| Error::Gpu(e.strip_prefix("GPU: ").unwrap_or(e).to_string()))
+}
+
+/// The context `backend` renders on: `Some` for the GPU, `None` for the CPU. `Auto` takes a
+/// hardware adapter (logged at info level); with none, or only a software one (lavapipe,
+/// slower than the CPU ray tracer), it says so in one warning line and returns `None`.
+pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
+    match backend {
+        Backend::Cpu => Ok(None),
+        Backend::Gpu => shared_context().map(Some),
+        Backend::Auto => match shared_context() {
+            Ok(context) if context.is_software() => {
+                log::warn!(
+                    "only a software GPU adapter ({}); rendering on the CPU, which is faster \
+                     (--backend gpu forces the adapter)",
+                    context.describe()
+                );
+                Ok(None)
+            }
+            Ok(context) => {
+                log::info!("rendering on the GPU: {}", context.describe());
+                Ok(Some(context))
+            }
+            Err(e) => {
+                log::warn!("{e}; rendering on the CPU");
+                Ok(None)
+            }
+        },
+    }
+}
+
+/// A renderer for `prepared` that uses the per-vertex contrast the CPU already computed
+/// (`prepare` always computes it), so the GPU and CPU images agree; the GPU computes it
+/// (cached compute pass with the refinement passes) only where it is missing.
+fn renderer<'a>(context: &'a GpuContext, prepared: &'a PreparedMesh) -> Result<GpuRenderer<'a>> {
+    let renderer = GpuRenderer::new(context, prepared)?;
+    if let Some(contrast) = &prepared.shaded.vertex_contrast {
+        renderer.set_cached_contrast(contrast)?;
+    }
+    Ok(renderer)
+}
+
+/// Renders `job` raw or normalized on `backend` (see [`render_jobs`]).
+pub fn render_job(
+    prepared: &PreparedMesh,
+    job: &JobSettings,
+    normalization: Normalization,
+    backend: Backend,
+) -> Result<image::RgbImage> {
+    let mut images = render_jobs(prepared, job, &[normalization], backend)?;
+    Ok(images.remove(0))
+}
+
+/// Renders `job` once per entry of `normalizations` (e.g. raw and normalized for a
+/// side-by-side) on `backend`, reusing one GPU renderer (pipelines, uploaded mesh).
+///
+/// - `Cpu`: [`PreparedMesh::render_rgb`].
+/// - `Gpu`: [`GpuRenderer::render`] (raw: [`GpuMode::Raw`]; vertex: [`GpuMode::Cached`] with
+///   the prepared per-vertex contrast); an [`Error::Gpu`] when no adapter is usable.
+/// - `Auto`: the GPU when an adapter is usable, else one warning and the CPU; a GPU failure
+///   during the render also falls back to the CPU with a warning.
+///
+/// The job is validated first (size, supersampling, camera, tone), before any GPU work.
+pub fn render_jobs(
+    prepared: &PreparedMesh,
+    job: &JobSettings,
+    normalizations: &[Normalization],
+    backend: Backend,
+) -> Result<Vec<image::RgbImage>> {
+    job.render.validate()?;
+    job.camera.validate()?;
+    let cpu = || {
+        normalizations
+            .iter()
+            .map(|&n| prepared.render_rgb(job, n))
+            .collect::<Vec<_>>()
+    };
+    let Some(context) = select(backend)? else {
+        return Ok(cpu());
+    };
+    let gpu = || -> Result<Vec<image::RgbImage>> {
+        let renderer = renderer(context, prepared)?;
+        normalizations
+            .iter()
+            .map(|&n| renderer.render(job, GpuMode::for_normalization(n)))
+            .collect()
+    };
+    match gpu() {
+        Ok(images) => Ok(images),
+        Err(e @ Error::Gpu(_)) if backend == Backend::Auto => {
+            log::warn!("{e}; rendering on the CPU");
+            Ok(cpu())
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The unit-variance field (one sample per pixel, unlit; the `--16bit` output) on
+/// `backend`, with the same fallbacks as [`render_jobs`].
+pub fn render_unit_field_job(
+    prepared: &PreparedMesh,
+    job: &JobSettings,
+    normalization: Normalization,
+    backend: Backend,
+) -> Result<ScalarImage> {
+    job.render.validate()?;
+    job.camera.validate()?;
+    let Some(context) = select(backend)? else {
+        return Ok(prepared.render_unit_field(job, normalization));
+    };
+    let gpu = || {
+        renderer(context, prepared)?
+            .render_unit_field(job, GpuMode::for_normalization(normalization))
+    };
+    match gpu() {
+        Ok(field) => Ok(field),
+        Err(e @ Error::Gpu(_)) if backend == Backend::Auto => {
+            log::warn!("{e}; rendering on the CPU");
+            Ok(prepared.render_unit_field(job, normalization))
+        }
+        Err(e) => Err(e),
+    }
+}

@@ -1,0 +1,46 @@
+//! Helpers shared by the integration tests (each test binary includes this module).
+//!
+//! GPU tests FAIL when no adapter is usable, unless `GABORNORM_SKIP_GPU_TESTS=1`, which skips
+//! them with a loud `SKIPPED` line on stderr (the convention of `tests/gpu_noise.rs`).
+
+#![allow(dead_code)]
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use gabornorm::gpu::GpuContext;
+
+pub const SKIP_VAR: &str = "GABORNORM_SKIP_GPU_TESTS";
+
+/// The process-wide context (`gabornorm::gpu::shared_context`), or `None` (with a loud line
+/// on stderr) when GPU tests are skipped. Panics, failing the test, when no adapter is usable.
+pub fn gpu() -> Option<&'static GpuContext> {
+    if std::env::var(SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
+        // Straight to the stderr handle: the test harness captures `eprintln!`, and a skipped
+        // GPU test must be visible.
+        let _ = writeln!(std::io::stderr(), "SKIPPED: {SKIP_VAR} is set");
+        return None;
+    }
+    match gabornorm::gpu::shared_context() {
+        Ok(context) => {
+            println!("adapter: {}", context.describe());
+            Some(context)
+        }
+        Err(e) => panic!("{e} (set {SKIP_VAR}=1 to skip the GPU tests)"),
+    }
+}
+
+/// The crate's root folder.
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `tests/reference/`: the committed reference images.
+pub fn reference_dir() -> PathBuf {
+    root().join("tests/reference")
+}
+
+/// `tests/output/` (git-ignored): actual, reference and diff images of failed comparisons.
+pub fn output_dir() -> PathBuf {
+    root().join("tests/output")
+}
