@@ -9,6 +9,7 @@ pub mod analysis;
 pub mod cli;
 pub mod contrast;
 pub mod error;
+pub mod fourier;
 pub mod gpu;
 pub mod hash;
 pub mod image_io;
