@@ -1,5 +1,5 @@
-//! The command-line interface: argument parsing and the `render`, `demo` and
-//! `generate-meshes` commands. Every failure becomes one line on stderr and a non-zero exit.
+//! The command-line interface: argument parsing and the `render`, `demo`, `diff`, `synth`,
+//! `spectrum`, `figures` and `generate-meshes` commands. Every failure becomes one line on stderr and a non-zero exit.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -39,6 +39,12 @@ pub enum Command {
     /// Compare two images (FLIP and per-pixel statistics); exits non-zero above the
     /// threshold.
     Diff(crate::imgdiff::DiffArgs),
+    /// Synthesize an image-space noise (random-phase Fourier), raw or renormalized.
+    Synth(crate::figures::SynthArgs),
+    /// Plot the power spectrum and the spectrum of variance of a noise or an image.
+    Spectrum(crate::figures::SpectrumArgs),
+    /// Regenerate every figure of the seed (PNG + index.md/index.html).
+    Figures(crate::figures::FiguresArgs),
     /// Regenerate the procedural meshes (boot, hat, plane, sphere) as OBJ files.
     GenerateMeshes {
         /// Output folder.
@@ -292,6 +298,9 @@ pub fn run(cli: Cli) -> Result<bool> {
         Command::Render(args) => render(&args).map(|()| true),
         Command::Demo(args) => demo(&args).map(|()| true),
         Command::Diff(args) => crate::imgdiff::run_diff(&args),
+        Command::Synth(args) => crate::figures::run_synth(&args).map(|()| true),
+        Command::Spectrum(args) => crate::figures::run_spectrum(&args).map(|()| true),
+        Command::Figures(args) => crate::figures::run_figures(&args).map(|()| true),
         Command::GenerateMeshes { dir } => {
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
             for path in generate::write_all(&dir)? {

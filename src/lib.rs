@@ -6,9 +6,11 @@
 //! and the noise is divided by its square root.
 
 pub mod analysis;
+pub mod authoring;
 pub mod cli;
 pub mod contrast;
 pub mod error;
+pub mod figures;
 pub mod fourier;
 pub mod gpu;
 pub mod hash;
@@ -18,6 +20,7 @@ pub mod lut;
 pub mod mesh;
 pub mod noise;
 pub mod pipeline;
+pub mod plots;
 pub mod render;
 pub mod shading;
 pub mod spectrum;
