@@ -50,13 +50,13 @@ mod common;
 use std::sync::OnceLock;
 use std::time::Instant;
 
-use common::{gpu, output_dir, reference_dir, root};
+use common::{gpu, output_dir, plane_job, reference_dir, root};
 use gabornorm::analysis::contrast_cv;
 use gabornorm::gpu::{Backend, GpuMode, GpuRenderOptions, GpuRenderer, render_job, render_jobs};
 use gabornorm::imgdiff::{Tolerance, check_snapshot, diff_images};
 use gabornorm::mesh::{Mesh, generate};
-use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice, prepare};
-use gabornorm::render::{CameraSpec, RenderSettings};
+use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
+use gabornorm::render::RenderSettings;
 use gabornorm::shading::Normalization;
 use gabornorm::{Error, cli};
 
@@ -226,33 +226,6 @@ fn real_time_and_cached_pipelines_agree() {
     report
         .check(&Tolerance::flip_mean(1e-3).with_differing_pixels(1e-3))
         .unwrap();
-}
-
-/// The plane of tests/stationarity.rs: 256 px per unit from the top, bi-lobe at 10 px.
-fn plane_job(seed: u32, iterations: u32) -> JobSettings {
-    let side = 256u32;
-    JobSettings {
-        noise: NoiseSettings {
-            spectrum: SpectrumChoice::BiLobe,
-            frequency: Some(side as f32 / 10.0),
-            orientation_deg: 30.0,
-            force_direction: true,
-            impulses: gabornorm::noise::ImpulseConfig {
-                seed,
-                ..Default::default()
-            },
-            ..NoiseSettings::default()
-        },
-        stationarity_wavelengths: 2.0,
-        iterations,
-        camera: CameraSpec::Top,
-        render: RenderSettings {
-            width: side,
-            height: side,
-            ..RenderSettings::default()
-        },
-        ..JobSettings::default()
-    }
 }
 
 #[test]

@@ -2,38 +2,18 @@
 //! spectrum. The CV of the local standard deviation (Gaussian window of std L) of the
 //! normalized noise must be at most a quarter of the raw noise's.
 
+mod common;
+
+use common::{PLANE_SIDE, plane_job};
 use gabornorm::analysis::contrast_cv;
 use gabornorm::mesh::generate;
-use gabornorm::pipeline::{JobSettings, NoiseSettings, SpectrumChoice, prepare};
-use gabornorm::render::{CameraSpec, RenderSettings};
+use gabornorm::pipeline::{JobSettings, prepare};
 use gabornorm::shading::Normalization;
 
 /// (raw CV, normalized CV) on the plane for a seed and a number of contrast passes.
 fn plane_cvs(seed: u32, iterations: u32) -> (f64, f64) {
-    let side = 256u32;
-    // Plane of size 1 seen from the top at 256 px: 256 px per unit. Wavelength 10 px.
-    let job = JobSettings {
-        noise: NoiseSettings {
-            spectrum: SpectrumChoice::BiLobe,
-            frequency: Some(side as f32 / 10.0),
-            orientation_deg: 30.0,
-            force_direction: true,
-            impulses: gabornorm::noise::ImpulseConfig {
-                seed,
-                ..Default::default()
-            },
-            ..NoiseSettings::default()
-        },
-        stationarity_wavelengths: 2.0,
-        iterations,
-        camera: CameraSpec::Top,
-        render: RenderSettings {
-            width: side,
-            height: side,
-            ..RenderSettings::default()
-        },
-        ..JobSettings::default()
-    };
+    let side = PLANE_SIDE;
+    let job = plane_job(seed, iterations);
     let prepared = prepare(generate::plane(1.0, 128), &job, false).unwrap();
     let l_px = prepared.contrast.stationarity * side as f32;
     assert!((l_px - 20.0).abs() < 1e-3);

@@ -44,3 +44,37 @@ pub fn reference_dir() -> PathBuf {
 pub fn output_dir() -> PathBuf {
     root().join("tests/output")
 }
+
+/// The stationarity plane shared by tests/stationarity.rs and tests/gpu_render.rs: the plane
+/// mesh seen from the top at 256 px per unit, bi-lobe at a 10 px wavelength, L = 2
+/// wavelengths, `iterations` contrast passes.
+pub fn plane_job(seed: u32, iterations: u32) -> gabornorm::pipeline::JobSettings {
+    use gabornorm::pipeline::{JobSettings, NoiseSettings, SpectrumChoice};
+    use gabornorm::render::{CameraSpec, RenderSettings};
+    let side = PLANE_SIDE;
+    JobSettings {
+        noise: NoiseSettings {
+            spectrum: SpectrumChoice::BiLobe,
+            frequency: Some(side as f32 / 10.0),
+            orientation_deg: 30.0,
+            force_direction: true,
+            impulses: gabornorm::noise::ImpulseConfig {
+                seed,
+                ..Default::default()
+            },
+            ..NoiseSettings::default()
+        },
+        stationarity_wavelengths: 2.0,
+        iterations,
+        camera: CameraSpec::Top,
+        render: RenderSettings {
+            width: side,
+            height: side,
+            ..RenderSettings::default()
+        },
+        ..JobSettings::default()
+    }
+}
+
+/// Image side of [`plane_job`].
+pub const PLANE_SIDE: u32 = 256;
