@@ -36,6 +36,9 @@ pub fn shared_context() -> Result<&'static GpuContext> {
         .map_err(|e| Error::Gpu(e.strip_prefix("GPU: ").unwrap_or(e).to_string()))
 }
 
+/// The CPU-fallback line of `Auto` is said once per process, however many images follow.
+static FALLBACK_SAID: std::sync::Once = std::sync::Once::new();
+
 /// The context `backend` renders on: `Some` for the GPU, `None` for the CPU. `Auto` takes a
 /// hardware adapter (logged at info level); with none, or only a software one (lavapipe,
 /// slower than the CPU ray tracer), it says so in one warning line and returns `None`.
@@ -45,11 +48,13 @@ pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
         Backend::Gpu => shared_context().map(Some),
         Backend::Auto => match shared_context() {
             Ok(context) if context.is_software() => {
-                log::warn!(
-                    "only a software GPU adapter ({}); rendering on the CPU, which is faster \
-                     (--backend gpu forces the adapter)",
-                    context.describe()
-                );
+                FALLBACK_SAID.call_once(|| {
+                    log::warn!(
+                        "only a software GPU adapter ({}); rendering on the CPU, which is \
+                         faster (--backend gpu forces the adapter)",
+                        context.describe()
+                    )
+                });
                 Ok(None)
             }
             Ok(context) => {
@@ -57,7 +62,7 @@ pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
                 Ok(Some(context))
             }
             Err(e) => {
-                log::warn!("{e}; rendering on the CPU");
+                FALLBACK_SAID.call_once(|| log::warn!("{e}; rendering on the CPU"));
                 Ok(None)
             }
         },
