@@ -318,6 +318,14 @@ fn check_png_output(path: &Path) -> Result<()> {
     if !is_png {
         return Err(Error::image(path, "the output must be a .png file"));
     }
+    // Fail before any work when the output folder does not exist.
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
+        return Err(Error::image(
+            path,
+            format!("the output folder {} does not exist", dir.display()),
+        ));
+    }
     Ok(())
 }
 
