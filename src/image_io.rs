@@ -135,18 +135,22 @@ pub fn write_gray16(path: impl AsRef<Path>, width: u32, height: u32, values: &[u
     })
 }
 
-/// Reads any image the crate decodes (PNG, JPEG; 8 or 16 bits) as luma in [0, 1]. Colour
-/// images are converted with the Rec. 709 luma weights on the stored (gamma-encoded) values;
-/// alpha is ignored.
-pub fn read_gray(path: impl AsRef<Path>) -> Result<GrayImage32> {
-    let path = path.as_ref();
-    let img = image::ImageReader::open(path)
+/// Decodes any image the `image` crate reads (format guessed from the content), with errors
+/// naming the file.
+pub fn read_image(path: &Path) -> Result<image::DynamicImage> {
+    image::ImageReader::open(path)
         .map_err(|e| Error::io(path, e))?
         .with_guessed_format()
         .map_err(|e| Error::io(path, e))?
         .decode()
-        .map_err(|e| Error::image(path, format!("cannot decode image: {e}")))?;
-    let luma = img.to_luma32f();
+        .map_err(|e| Error::image(path, format!("cannot decode image: {e}")))
+}
+
+/// Reads any image the crate decodes (PNG, JPEG; 8 or 16 bits) as luma in [0, 1]. Colour
+/// images are converted with the Rec. 709 luma weights on the stored (gamma-encoded) values;
+/// alpha is ignored.
+pub fn read_gray(path: impl AsRef<Path>) -> Result<GrayImage32> {
+    let luma = read_image(path.as_ref())?.to_luma32f();
     let (width, height) = luma.dimensions();
     Ok(GrayImage32 {
         width,

@@ -333,16 +333,6 @@ pub fn diff_images(reference: &RgbImage, test: &RgbImage) -> Result<(DiffReport,
     Ok((make_report(flip, px, w, h), heatmap))
 }
 
-/// Decodes any image the crate reads (PNG, JPEG; 8 or 16 bits, gray or colour).
-fn open_image(path: &Path) -> Result<DynamicImage> {
-    image::ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?
-        .decode()
-        .map_err(|e| Error::image(path, format!("cannot decode image: {e}")))
-}
-
 /// Compares two decoded images; see [`diff_files`].
 pub fn diff_dynamic(
     reference: &DynamicImage,
@@ -377,8 +367,8 @@ pub fn diff_dynamic(
 /// use 16-bit precision, on the gray channel when both images are grayscale (e.g. the 16-bit
 /// gray PNGs of `--raw` output) and on RGB otherwise.
 pub fn diff_files(a: &Path, b: &Path) -> Result<(DiffReport, RgbImage)> {
-    let reference = open_image(a)?;
-    let test = open_image(b)?;
+    let reference = crate::image_io::read_image(a)?;
+    let test = crate::image_io::read_image(b)?;
     diff_dynamic(&reference, &test).map_err(|e| match e {
         Error::InvalidParameter(reason) => {
             Error::param(format!("{} vs {}: {reason}", a.display(), b.display()))
@@ -464,7 +454,7 @@ pub fn check_snapshot_with_accept(
     let reference_path = reference_dir.join(format!("{name}.png"));
     let previous = if reference_path.exists() {
         Some(
-            open_image(&reference_path)
+            crate::image_io::read_image(&reference_path)
                 .map(|i| i.into_rgb8())
                 .map_err(|e| format!("snapshot {name}: cannot read reference: {e}")),
         )

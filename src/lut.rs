@@ -161,13 +161,7 @@ impl Lut {
     /// as is). Alpha is ignored.
     pub fn from_png(path: impl AsRef<Path>) -> Result<Lut> {
         let path = path.as_ref();
-        let img = image::ImageReader::open(path)
-            .map_err(|e| Error::io(path, e))?
-            .with_guessed_format()
-            .map_err(|e| Error::io(path, e))?
-            .decode()
-            .map_err(|e| Error::image(path, format!("cannot decode colour strip: {e}")))?
-            .into_rgb32f();
+        let img = crate::image_io::read_image(path)?.into_rgb32f();
         let (w, h) = img.dimensions();
         if w == 0 || h == 0 {
             return Err(Error::image(path, "colour strip is empty"));
