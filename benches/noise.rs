@@ -5,7 +5,7 @@
 //! reference setting).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use gabornorm::contrast::{ContrastConfig, Estimator, contrast_at_points};
+use gabornorm::contrast::{ContrastConfig, Estimator, Window, contrast_at_points};
 use gabornorm::noise::{GaborNoise, ImpulseConfig, ImpulseCount, SurfacePoint, WeightDistribution};
 use gabornorm::spectrum::Spectrum;
 use glam::{Vec2, Vec3};
@@ -219,6 +219,7 @@ fn bench_vertex_contrast(c: &mut Criterion) {
     for samples in [16, 64] {
         let config = ContrastConfig {
             estimator: Estimator::Envelope,
+            window: Window::Tangent,
             samples,
             stationarity: 2.0 / f0,
             iterations: 1,

@@ -6,7 +6,8 @@
 // divides by max(C, minC sigma), applies the target contrast and the LUT, and lights the
 // result exactly like the CPU renderer (src/render/cpu.rs, src/shading.rs).
 //
-// Needs: the whole library at group 0 (hash, noise, contrast, shading, bindings).
+// Needs: the whole library at group 0 (hash, noise, contrast, shading, bindings) and
+// window.wgsl (group 2, used by `vs_realtime_surface` only).
 // The token INTERPOLATION is replaced by the interpolation attribute of the varyings when the
 // shader is composed (`gpu::shaders::render_shader`): `@interpolate(perspective, sample)` for
 // per-sample shading (MSAA samples shaded like the CPU's subpixel rays), `@interpolate(perspective,
@@ -96,6 +97,13 @@ fn vs_realtime(v: VertexIn) -> VertexOut {
     let n = normalize_or(v.normal, vec3<f32>(0.0, 1.0, 0.0));
     let t = projected_tangent(n, v.direction);
     return vertex_out(v, local_contrast(v.position, n, t));
+}
+
+// Real-time with the surface window: the Gaussian-weighted mean of the sample energies a
+// compute pass evaluated before this frame (window.wgsl), gathered at the vertex.
+@vertex
+fn vs_realtime_surface(v: VertexIn, @builtin(vertex_index) index: u32) -> VertexOut {
+    return vertex_out(v, sqrt(max(surface_window_mean(index, v.position), 0.0)));
 }
 
 // Cached: the contrast written once per vertex by a compute pass, as a vertex attribute.

@@ -8,7 +8,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use log::info;
 
-use crate::contrast::Estimator;
+use crate::contrast::{Estimator, Window};
 use crate::error::{Error, Result};
 use crate::gpu::{Backend, render_jobs, render_unit_field_job};
 use crate::image_io;
@@ -70,6 +70,14 @@ pub enum EstimatorArg {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum WindowArg {
+    /// Samples on the surface, shared by all vertices.
+    Surface,
+    /// M samples per vertex in its tangent plane.
+    Tangent,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum CameraArg {
     /// Perspective orbit around the mesh (see --yaw, --pitch, --fov).
     Orbit,
@@ -103,7 +111,14 @@ pub struct NoiseArgs {
     /// Contrast estimator.
     #[arg(long, value_enum, default_value_t = EstimatorArg::Envelope)]
     pub estimator: EstimatorArg,
-    /// Window samples M per vertex.
+    /// Contrast window: samples on the surface shared by all vertices (one noise evaluation
+    /// per sample), or M samples per vertex in its tangent plane (the paper's estimate).
+    #[arg(long, value_enum, default_value_t = WindowArg::Surface)]
+    pub window: WindowArg,
+    /// Surface window: sample spacing, in units of L.
+    #[arg(long, default_value_t = Window::DEFAULT_SPACING)]
+    pub window_spacing: f32,
+    /// Tangent window: samples M per vertex.
     #[arg(long, default_value_t = 64)]
     pub samples: u32,
     /// Contrast passes: 1 is the paper's real-time single pass; each further pass
@@ -278,6 +293,12 @@ impl NoiseArgs {
             estimator: match self.estimator {
                 EstimatorArg::Envelope => Estimator::Envelope,
                 EstimatorArg::Squared => Estimator::Squared,
+            },
+            window: match self.window {
+                WindowArg::Surface => Window::Surface {
+                    spacing: self.window_spacing,
+                },
+                WindowArg::Tangent => Window::Tangent,
             },
             samples: self.samples,
             iterations: self.iterations,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use glam::Vec3;
 use log::info;
 
-use crate::contrast::{ContrastConfig, Estimator};
+use crate::contrast::{ContrastConfig, Estimator, Window};
 use crate::error::{Error, Result};
 use crate::lut::Lut;
 use crate::mesh::Mesh;
@@ -159,6 +159,8 @@ pub struct JobSettings {
     /// Stationarity scale `L` in wavelengths of the dominant frequency.
     pub stationarity_wavelengths: f32,
     pub estimator: Estimator,
+    pub window: Window,
+    /// Tangent window samples `M` per vertex.
     pub samples: u32,
     /// Contrast passes (1: the real-time single pass; more: refinement, see
     /// [`ContrastConfig::iterations`]).
@@ -177,6 +179,7 @@ impl Default for JobSettings {
             noise: NoiseSettings::default(),
             stationarity_wavelengths: 2.0,
             estimator: Estimator::Envelope,
+            window: Window::default(),
             samples: 64,
             iterations: 5,
             tone: ToneParams::default(),
@@ -224,6 +227,7 @@ pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result
     let wavelength = 1.0 / noise.table().mean_frequency();
     let contrast = ContrastConfig {
         estimator: settings.estimator,
+        window: settings.window,
         samples: settings.samples,
         stationarity: settings.stationarity_wavelengths * wavelength,
         iterations: settings.iterations,

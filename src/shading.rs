@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use crate::contrast::{ContrastConfig, SurfaceProjector, vertex_contrast};
+use crate::contrast::{ContrastConfig, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
@@ -124,7 +124,8 @@ impl ShadedMesh {
     }
 
     /// Estimates the contrast at every vertex (in parallel, with a progress bar if asked);
-    /// refinement passes project window samples onto the surface through `scene`.
+    /// with the tangent window, refinement passes project window samples onto the surface
+    /// through `scene`.
     pub fn compute_vertex_contrast(
         &mut self,
         config: &ContrastConfig,
@@ -135,7 +136,14 @@ impl ShadedMesh {
             .map(|i| self.vertex_point(i))
             .collect();
         let projector = scene.map(|s| s as &dyn SurfaceProjector);
-        let result = vertex_contrast(&self.noise, &points, config, projector, progress)?;
+        let result = mesh_contrast(
+            &self.noise,
+            &points,
+            &self.mesh.triangles,
+            config,
+            projector,
+            progress,
+        )?;
         self.vertex_contrast = Some(result.contrast);
         Ok(())
     }

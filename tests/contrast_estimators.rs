@@ -1,7 +1,7 @@
 //! The two windowed-variance estimators against the dense ground truth (DESIGN.md section 3):
 //! bi-lobe spectrum, wavelength 16, lobe width 1/128, L = 2 wavelengths.
 
-use gabornorm::contrast::{ContrastConfig, Estimator, contrast_at_points, dense_variance};
+use gabornorm::contrast::{ContrastConfig, Estimator, Window, contrast_at_points, dense_variance};
 use gabornorm::hash::pcg;
 use gabornorm::noise::{GaborNoise, ImpulseConfig, SurfacePoint};
 use gabornorm::spectrum::Spectrum;
@@ -60,6 +60,7 @@ fn envelope_estimator_is_within_two_percent_and_squared_errors_are_reported() {
         for estimator in [Estimator::Squared, Estimator::Envelope] {
             let config = ContrastConfig {
                 estimator,
+                window: Window::Tangent,
                 samples,
                 stationarity,
                 iterations: 1,

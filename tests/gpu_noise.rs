@@ -36,7 +36,7 @@ use std::io::Write;
 use std::sync::OnceLock;
 use std::time::Instant;
 
-use gabornorm::contrast::{ContrastConfig, Estimator, contrast_at_points};
+use gabornorm::contrast::{ContrastConfig, Estimator, Window, contrast_at_points};
 use gabornorm::gpu::{GpuContext, GpuNoise, GpuOptions};
 use gabornorm::hash::{cell_key, pcg, stream, unit_float};
 use gabornorm::noise::kernel::LN_20;
@@ -485,6 +485,7 @@ fn vertex_contrast_matches_cpu() {
     ] {
         let config = ContrastConfig {
             estimator,
+            window: Window::Tangent,
             samples,
             stationarity: 32.0,
             iterations: 1,
@@ -531,6 +532,7 @@ fn vertex_contrast_matches_cpu() {
     // The cached pass: the same numbers left in a GPU buffer.
     let config = ContrastConfig {
         estimator: Estimator::Envelope,
+        window: Window::Tangent,
         samples: 16,
         stationarity: 32.0,
         iterations: 1,
@@ -555,6 +557,7 @@ fn empty_inputs_and_bad_configs() {
     assert!(gpu_noise.eval_surface(&[]).unwrap().is_empty());
     let bad = ContrastConfig {
         estimator: Estimator::Envelope,
+        window: Window::Tangent,
         samples: 0,
         stationarity: 32.0,
         iterations: 1,

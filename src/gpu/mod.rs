@@ -11,7 +11,9 @@
 //!   capability checks, device and queue.
 //! - [`GpuNoise`]: one [`crate::noise::GaborNoise`] uploaded (parameters and sampling
 //!   table), with `eval_2d`, `eval_solid`, `eval_surface` and `vertex_contrast`.
-//! - [`refine`]: the cached contrast with refinement passes (`iterations > 1`).
+//! - [`refine`]: the cached contrast with refinement passes (`iterations > 1`), tangent window.
+//! - [`window`]: the surface window (shared samples): per-frame energies, gather and
+//!   refinement passes.
 //! - [`GpuRenderer`] ([`render`]): the render pipelines (raw, real-time, cached), MSAA,
 //!   tiling and readback; [`backend`]: `--backend auto|gpu|cpu` for the command line.
 
@@ -22,6 +24,7 @@ pub mod params;
 pub mod refine;
 pub mod render;
 pub mod shaders;
+pub mod window;
 
 pub use backend::{Backend, render_job, render_jobs, render_unit_field_job, shared_context};
 

@@ -34,8 +34,10 @@ use wgpu::util::DeviceExt;
 use super::compute::{GpuNoise, NoiseBindGroup};
 use super::context::{ErrorScopes, GpuContext};
 use super::params::GpuToneParams;
+use super::window::{self, GpuSurfaceWindow, SurfacePass};
 use super::{refine, shaders};
-use crate::contrast::ContrastConfig;
+use crate::contrast::surface::{self as surface_window, SurfaceWindow};
+use crate::contrast::{ContrastConfig, Window};
 use crate::error::{Error, Result};
 use crate::noise::SurfacePoint;
 use crate::pipeline::{JobSettings, PreparedMesh};
@@ -245,10 +247,13 @@ impl Interpolation {
 /// sample)"`).
 pub fn render_shader(interpolation: &str) -> String {
     shaders::library(0)
-        + &shaders::compose(&[(
-            "render.wgsl",
-            &RENDER_WGSL.replace("INTERPOLATION", interpolation),
-        )])
+        + &shaders::compose(&[
+            ("window.wgsl", window::WINDOW_WGSL),
+            (
+                "render.wgsl",
+                &RENDER_WGSL.replace("INTERPOLATION", interpolation),
+            ),
+        ])
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -330,6 +335,9 @@ pub struct GpuRenderer<'a> {
     modules: Mutex<HashMap<Interpolation, wgpu::ShaderModule>>,
     pipelines: Mutex<HashMap<PipelineKey, wgpu::RenderPipeline>>,
     cached: Mutex<Option<wgpu::Buffer>>,
+    /// The surface window and the layout of the real-time pipelines that read it (group 2),
+    /// when the contrast uses the surface window.
+    surface: Option<(GpuSurfaceWindow, wgpu::PipelineLayout)>,
     scope: ErrorScopes,
 }
 
@@ -509,6 +517,34 @@ impl<'a> GpuRenderer<'a> {
                     sampler,
                 )
             })?;
+        let surface = match contrast.window {
+            Window::Tangent => None,
+            Window::Surface { spacing } => {
+                let points: Vec<SurfacePoint> = (0..mesh.positions.len())
+                    .map(|i| shaded.vertex_point(i))
+                    .collect();
+                let cpu = SurfaceWindow::build(
+                    &points,
+                    &mesh.triangles,
+                    contrast.stationarity,
+                    spacing * contrast.stationarity,
+                )?;
+                let floor = surface_window::FLOOR * shaded.sigma;
+                let gpu = GpuSurfaceWindow::new(context, &noise, &cpu, &points, floor)?;
+                let layout = scope.run("building the surface-window pipeline layout", || {
+                    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                        label: Some("gabornorm real-time surface-window pipeline layout"),
+                        bind_group_layouts: &[
+                            Some(noise.noise_bind_group_layout()),
+                            Some(&frame_layout),
+                            Some(gpu.window_layout()),
+                        ],
+                        immediate_size: 0,
+                    })
+                })?;
+                Some((gpu, layout))
+            }
+        };
         Ok(GpuRenderer {
             context,
             shaded,
@@ -526,6 +562,7 @@ impl<'a> GpuRenderer<'a> {
             modules: Mutex::new(HashMap::new()),
             pipelines: Mutex::new(HashMap::new()),
             cached: Mutex::new(None),
+            surface,
             scope,
         })
     }
@@ -560,21 +597,24 @@ impl<'a> GpuRenderer<'a> {
             .collect()
     }
 
-    /// The cached contrast buffer, computed on first use: the compute pass of
-    /// [`GpuNoise::vertex_contrast_buffer`], plus the refinement passes when
-    /// `iterations > 1`.
+    /// The cached contrast buffer, computed on first use: for the tangent window the compute
+    /// pass of [`GpuNoise::vertex_contrast_buffer`], plus the refinement passes when
+    /// `iterations > 1`; for the surface window [`GpuSurfaceWindow::contrast_buffer`].
     fn cached_buffer(&self) -> Result<wgpu::Buffer> {
         let mut cached = self.cached.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(buffer) = &*cached {
             return Ok(buffer.clone());
         }
-        let buffer = refine::refined_contrast_buffer(
-            self.context,
-            &self.noise,
-            &self.vertex_points(),
-            &self.contrast,
-            self.scene,
-        )?;
+        let buffer = match &self.surface {
+            Some((window, _)) => window.contrast_buffer(&self.noise, &self.contrast)?,
+            None => refine::refined_contrast_buffer(
+                self.context,
+                &self.noise,
+                &self.vertex_points(),
+                &self.contrast,
+                self.scene,
+            )?,
+        };
         *cached = Some(buffer.clone());
         Ok(buffer)
     }
@@ -663,12 +703,15 @@ impl<'a> GpuRenderer<'a> {
                 attributes: &contrast_attributes,
             }));
         }
-        let label = format!(
-            "gabornorm {} {:?} x{}",
-            key.mode.entry(),
-            key.target,
-            key.samples
-        );
+        let surface_layout = match (&self.surface, key.mode) {
+            (Some((_, layout)), GpuMode::RealTime) => Some(layout),
+            _ => None,
+        };
+        let entry = match surface_layout {
+            Some(_) => "vs_realtime_surface",
+            None => key.mode.entry(),
+        };
+        let label = format!("gabornorm {entry} {:?} x{}", key.target, key.samples);
         let pipeline = self
             .scope
             .run(&format!("building the {label} pipeline"), || {
@@ -676,10 +719,10 @@ impl<'a> GpuRenderer<'a> {
                     .device()
                     .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                         label: Some(&label),
-                        layout: Some(&self.pipeline_layout),
+                        layout: Some(surface_layout.unwrap_or(&self.pipeline_layout)),
                         vertex: wgpu::VertexState {
                             module: &module,
-                            entry_point: Some(key.mode.entry()),
+                            entry_point: Some(entry),
                             compilation_options: Default::default(),
                             buffers: &buffers,
                         },
@@ -797,6 +840,15 @@ impl<'a> GpuRenderer<'a> {
         let contrast = match mode {
             GpuMode::Cached => Some(self.cached_buffer()?),
             _ => None,
+        };
+        // Real-time with the surface window: the sample energies are evaluated before every
+        // frame and the vertex stage gathers them.
+        let (energy_pass, window_group) = match (&self.surface, mode) {
+            (Some((window, _)), GpuMode::RealTime) => (
+                Some(window.energy_pass()?),
+                Some(window.energies_window_group()?),
+            ),
+            _ => (None, None),
         };
         let normalization = match mode {
             GpuMode::Raw => Normalization::None,
@@ -955,6 +1007,8 @@ impl<'a> GpuRenderer<'a> {
                 indices: self.indices.clone(),
                 index_count: self.index_count,
                 contrast,
+                energy_pass,
+                window_group,
                 resolve,
                 msaa,
                 depth,
@@ -988,6 +1042,10 @@ pub struct GpuFrame {
     indices: wgpu::Buffer,
     index_count: u32,
     contrast: Option<wgpu::Buffer>,
+    /// Run before the first tile: the surface window's per-frame energies.
+    energy_pass: Option<SurfacePass>,
+    /// Group 2 of the real-time surface-window pipeline.
+    window_group: Option<wgpu::BindGroup>,
     resolve: wgpu::Texture,
     msaa: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
@@ -1015,7 +1073,7 @@ impl GpuFrame {
     /// (a GPU-side copy; [`GpuFrame::read_rgb`] maps them).
     pub fn submit(&self, copy: bool) -> Result<()> {
         let resolve_view = self.resolve.create_view(&Default::default());
-        for t in &self.tiles {
+        for (index, t) in self.tiles.iter().enumerate() {
             let what = format!(
                 "drawing the tile at ({}, {}) of {}x{}",
                 t.tile.x, t.tile.y, self.width, self.height
@@ -1026,6 +1084,9 @@ impl GpuFrame {
                         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                             label: Some("gabornorm frame"),
                         });
+                if let Some(energies) = self.energy_pass.as_ref().filter(|_| index == 0) {
+                    energies.encode(&mut encoder, &self.noise_group.bind_group);
+                }
                 {
                     let (view, resolve_target, store) = match &self.msaa {
                         Some(msaa) => (msaa, Some(&resolve_view), wgpu::StoreOp::Discard),
@@ -1066,6 +1127,9 @@ impl GpuFrame {
                     pass.set_pipeline(&self.pipeline);
                     pass.set_bind_group(0, &self.noise_group.bind_group, &[]);
                     pass.set_bind_group(1, &t.bind_group, &[]);
+                    if let Some(window) = &self.window_group {
+                        pass.set_bind_group(window::WINDOW_GROUP, window, &[]);
+                    }
                     pass.set_vertex_buffer(0, self.vertices.slice(..));
                     if let Some(contrast) = &self.contrast {
                         pass.set_vertex_buffer(1, contrast.slice(..));

@@ -6,6 +6,12 @@
 //! squared sum of `n^2`, and the envelope estimator averaging `0.5 |n_c|^2`, which has the
 //! same low-frequency content but no `2 f0` ripple to alias and so needs far fewer samples.
 //! A dense, regular-grid ground truth serves the tests.
+//!
+//! Two windows ([`Window`]): each vertex's own pattern of `M` samples in its tangent plane
+//! (the paper's per-vertex estimate), or samples on the surface shared by all vertices
+//! ([`surface`]), which costs one noise evaluation per sample instead of `M` per vertex.
+
+pub mod surface;
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -23,11 +29,42 @@ pub enum Estimator {
     Envelope,
 }
 
+/// Where the window samples lie.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Window {
+    /// `M` samples per vertex on a fixed pattern in the vertex's tangent plane; refinement
+    /// passes land them on the surface by ray casting.
+    Tangent,
+    /// Samples on the surface shared by all vertices, `spacing x L` apart ([`surface`]).
+    Surface {
+        /// Sample spacing in units of `L`.
+        spacing: f32,
+    },
+}
+
+impl Window {
+    /// The surface window's default spacing, `L / 8` (a quarter wavelength at the default
+    /// `L` of two wavelengths). Coarser spacings let the beats between the lobes of a
+    /// multi-lobe spectrum alias into the estimate: on the hexa-lobe plane (5 passes) the
+    /// normalized contrast CV is 0.14x raw at `L / 10`, 0.19x at `L / 8`, 0.29x at `L / 6`
+    /// and 0.69x at `L / 4`; on a bi-lobe 0.16x for all of them.
+    pub const DEFAULT_SPACING: f32 = 1.0 / 8.0;
+}
+
+impl Default for Window {
+    fn default() -> Self {
+        Window::Surface {
+            spacing: Window::DEFAULT_SPACING,
+        }
+    }
+}
+
 /// How to estimate the local variance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContrastConfig {
     pub estimator: Estimator,
-    /// Number of window samples `M`.
+    pub window: Window,
+    /// Number of window samples `M` per vertex (tangent window only).
     pub samples: u32,
     /// Stationarity scale `L`: the window's standard deviation, world units.
     pub stationarity: f32,
@@ -50,6 +87,13 @@ impl ContrastConfig {
             return Err(Error::param(format!(
                 "contrast iterations must be in [1, 16], got {}",
                 self.iterations
+            )));
+        }
+        if let Window::Surface { spacing } = self.window
+            && !(0.02..=1.0).contains(&spacing)
+        {
+            return Err(Error::param(format!(
+                "surface window spacing must be in [0.02, 1] (units of L), got {spacing}"
             )));
         }
         if !(self.stationarity.is_finite() && self.stationarity > 0.0) {
@@ -176,6 +220,26 @@ pub fn contrast_at_points(
     Ok(vertex_contrast(noise, points, config, None, progress)?.contrast)
 }
 
+/// The contrast at the vertices of a mesh (shading `points`, `triangles`) with the window
+/// of `config`: [`vertex_contrast`] for the tangent window (refined through `projector`),
+/// [`surface::surface_vertex_contrast`] for the surface window.
+pub fn mesh_contrast(
+    noise: &GaborNoise,
+    points: &[SurfacePoint],
+    triangles: &[[u32; 3]],
+    config: &ContrastConfig,
+    projector: Option<&dyn SurfaceProjector>,
+    progress: bool,
+) -> Result<VertexContrast> {
+    config.validate()?;
+    match config.window {
+        Window::Tangent => vertex_contrast(noise, points, config, projector, progress),
+        Window::Surface { spacing } => {
+            surface::surface_vertex_contrast(noise, points, triangles, config, spacing)
+        }
+    }
+}
+
 /// Per-vertex contrast with optional refinement passes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VertexContrast {
@@ -185,7 +249,8 @@ pub struct VertexContrast {
     pub first_pass: Vec<f32>,
 }
 
-/// The contrast at the vertices `points` of a mesh. Pass 1 is [`windowed_variance`]; when
+/// The contrast at the vertices `points` of a mesh with the tangent window (whatever
+/// `config.window` says). Pass 1 is [`windowed_variance`]; when
 /// `config.iterations > 1` and a `projector` is given, each further pass divides every
 /// window sample's energy by the current contrast interpolated at the sample's surface
 /// point and rescales: `C^2(p) <- C^2(p) mean_k e_k / C^2(q_k)`.

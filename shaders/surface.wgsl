@@ -1,0 +1,78 @@
+// surface.wgsl: the compute passes of the surface window (`contrast::surface`), one thread
+// per sample or per vertex. The dispatch may be 2D (rows of `num_workgroups.x` groups) when
+// there are more than 65535 groups.
+//
+// 1. `surface_energy_main` (every frame in real-time mode, once for the cached contrast):
+//    the estimator's quantity (n^2 or 0.5 |n_c|^2) at each sample's shading point.
+// 2. `surface_gather_main`: C(v) = scale(v) sqrt(max(G_L * values, 0)), scale = 1 on the
+//    first pass, the previous contrast (floored) on refinement passes.
+// 3. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample.
+//
+// Needs: the whole library at group 0, window.wgsl (group 2). Group 1 is per entry point.
+
+const SURFACE_WORKGROUP_SIZE: u32 = 64u;
+
+struct SurfaceParams {
+    // Number of samples (energy and ratio passes) or vertices (gather pass).
+    count: u32,
+    // 1 on the first gather pass (no previous contrast).
+    first_pass: u32,
+    // Contrast floor (`surface::FLOOR` x sigma).
+    floor: f32,
+    _pad0: u32,
+}
+
+@group(1) @binding(0) var<uniform> surface: SurfaceParams;
+// Shading points of the samples, three vec4s each (position, normal, tangent).
+@group(1) @binding(1) var<storage, read> surface_points: array<vec4<f32>>;
+@group(1) @binding(2) var<storage, read_write> surface_energies_out: array<f32>;
+@group(1) @binding(3) var<storage, read> surface_energies: array<f32>;
+// The current per-vertex contrast.
+@group(1) @binding(4) var<storage, read> surface_contrast: array<f32>;
+// The vertex each sample sits on.
+@group(1) @binding(5) var<storage, read> surface_sample_vertices: array<u32>;
+@group(1) @binding(6) var<storage, read_write> surface_ratios_out: array<f32>;
+// Vertex positions (xyz, w unused).
+@group(1) @binding(7) var<storage, read> surface_positions: array<vec4<f32>>;
+@group(1) @binding(8) var<storage, read_write> surface_contrast_out: array<f32>;
+
+fn thread_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return id.x + id.y * groups.x * SURFACE_WORKGROUP_SIZE;
+}
+
+@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+fn surface_energy_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = thread_index(id, groups);
+    if k >= surface.count {
+        return;
+    }
+    let s = gabor_surface(surface_points[3u * k].xyz, surface_points[3u * k + 1u].xyz, surface_points[3u * k + 2u].xyz);
+    if gabor.contrast.estimator == CONTRAST_SQUARED {
+        surface_energies_out[k] = s.x * s.x;
+    } else {
+        surface_energies_out[k] = 0.5 * (s.x * s.x + s.y * s.y);
+    }
+}
+
+@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let v = thread_index(id, groups);
+    if v >= surface.count {
+        return;
+    }
+    var scale = 1.0;
+    if surface.first_pass == 0u {
+        scale = max(surface_contrast[v], surface.floor);
+    }
+    surface_contrast_out[v] = scale * sqrt(max(surface_window_mean(v, surface_positions[v].xyz), 0.0));
+}
+
+@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+fn surface_ratio_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = thread_index(id, groups);
+    if k >= surface.count {
+        return;
+    }
+    let c = max(surface_contrast[surface_sample_vertices[k]], surface.floor);
+    surface_ratios_out[k] = surface_energies[k] / (c * c);
+}

@@ -1,0 +1,39 @@
+// window.wgsl: the surface window (`contrast::surface::SurfaceWindow`): window samples on the
+// mesh shared by all vertices, and each vertex's neighbour list (built on the CPU, static for
+// a mesh and L). `surface_window_mean` is the GPU twin of `SurfaceWindow::mean`: the same
+// neighbours in the same order, the same weights a_k exp(-|p - s_k|^2 / (2 L^2)).
+//
+// Needs: bindings.wgsl (for `gabor.contrast.stationarity`). Group 2 holds the window; the
+// per-sample values it averages (energies, or energies / C^2 in refinement passes) are
+// binding 3, written by a compute pass before (surface.wgsl).
+
+// Per sample: position (xyz) and the surface area it stands for (w).
+@group(2) @binding(0) var<storage, read> window_samples: array<vec4<f32>>;
+// Vertex v's neighbours are window_neighbours[window_offsets[v] .. window_offsets[v + 1]].
+@group(2) @binding(1) var<storage, read> window_offsets: array<u32>;
+// Sample indices.
+@group(2) @binding(2) var<storage, read> window_neighbours: array<u32>;
+// One value per sample.
+@group(2) @binding(3) var<storage, read> window_values: array<f32>;
+
+// The Gaussian-weighted mean of `window_values` over vertex `vertex`'s window (`p`: the
+// vertex's position); 0 for an empty window.
+fn surface_window_mean(vertex: u32, p: vec3<f32>) -> f32 {
+    let l = gabor.contrast.stationarity;
+    let inv_two_l2 = 1.0 / (2.0 * l * l);
+    var sum = 0.0;
+    var weights = 0.0;
+    let end = window_offsets[vertex + 1u];
+    for (var i = window_offsets[vertex]; i < end; i += 1u) {
+        let s = window_neighbours[i];
+        let sample = window_samples[s];
+        let d = sample.xyz - p;
+        let w = sample.w * exp(-dot(d, d) * inv_two_l2);
+        sum += w * window_values[s];
+        weights += w;
+    }
+    if weights > 0.0 {
+        return sum / weights;
+    }
+    return 0.0;
+}
