@@ -9,7 +9,9 @@
 //! (`device.poll(wait)`). Readback (copy to a staging buffer, map, unpad) is measured
 //! separately (`*_with_readback`). The cached contrast is computed before the frames are
 //! timed (its own cost is `contrast_pass/*`); the real-time frames include the vertex stage's
-//! windowed variance (M noise evaluations per vertex, every frame).
+//! windowed variance every frame: with the default surface window one noise evaluation per
+//! sample (a compute pass) and a gather per vertex; with the tangent window
+//! (`*_tangent*`, `samples_m`) M noise evaluations per vertex.
 //!
 //! Frames use one sample per pixel unless named `msaa4` (4x MSAA, every sample shaded:
 //! the equivalent of the CPU's supersampling 2, which is what `cpu_supersampling2` times).
@@ -18,7 +20,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
-use gabornorm::contrast::ContrastConfig;
+use gabornorm::contrast::{ContrastConfig, Window};
 use gabornorm::gpu::{GpuContext, GpuMode, GpuRenderOptions, GpuRenderer, refine, shared_context};
 use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
@@ -104,19 +106,25 @@ fn frames_1024(c: &mut Criterion) {
         GpuRenderOptions::default(),
     );
     r.compute_cached_contrast().unwrap();
+    // The paper's per-vertex tangent-plane window (M = 64 noise evaluations per vertex in
+    // the vertex stage) for comparison with the default surface window.
+    let tangent = renderer(
+        context,
+        &prepared,
+        ContrastConfig {
+            window: Window::Tangent,
+            ..prepared.contrast
+        },
+        GpuRenderOptions::default(),
+    );
     let mut group = slow_group(c, "frame_boot_1024");
-    for (name, mode) in [
-        ("gpu_raw", GpuMode::Raw),
-        ("gpu_real_time", GpuMode::RealTime),
-        ("gpu_cached", GpuMode::Cached),
+    for (name, mode, r) in [
+        ("gpu_raw", GpuMode::Raw, &r),
+        ("gpu_real_time", GpuMode::RealTime, &r),
+        ("gpu_real_time_tangent_m64", GpuMode::RealTime, &tangent),
+        ("gpu_cached", GpuMode::Cached, &r),
     ] {
-        bench_frame(
-            &mut group,
-            BenchmarkId::from_parameter(name),
-            &r,
-            &job,
-            mode,
-        );
+        bench_frame(&mut group, BenchmarkId::from_parameter(name), r, &job, mode);
     }
     let frame = r.frame(&job, GpuMode::Cached).unwrap();
     group.bench_function("gpu_cached_with_readback", |b| {
@@ -141,6 +149,7 @@ fn scaling(c: &mut Criterion) {
     for m in [16u32, 64] {
         let contrast = ContrastConfig {
             samples: m,
+            window: Window::Tangent,
             ..prepared.contrast
         };
         let r = renderer(context, &prepared, contrast, GpuRenderOptions::default());
@@ -211,6 +220,22 @@ fn scaling(c: &mut Criterion) {
             context,
             &prepared,
             prepared.contrast,
+            GpuRenderOptions::default(),
+        );
+        bench_frame(
+            &mut group,
+            BenchmarkId::new("gpu_real_time_256_surface", n),
+            &r,
+            &job16,
+            GpuMode::RealTime,
+        );
+        let r = renderer(
+            context,
+            &prepared,
+            ContrastConfig {
+                window: Window::Tangent,
+                ..prepared.contrast
+            },
             GpuRenderOptions::default(),
         );
         r.compute_cached_contrast().unwrap();
