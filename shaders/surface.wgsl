@@ -3,14 +3,23 @@
 // there are more than 65535 groups.
 //
 // 1. `surface_energy_main` (every frame in real-time mode, once for the cached contrast):
-//    the estimator's quantity (n^2 or 0.5 |n_c|^2) at each sample's shading point.
+//    the estimator's quantity (n^2 or 0.5 |n_c|^2) averaged over the 4-point stencil around
+//    each sample's shading point.
 // 2. `surface_gather_main`: C(v) = scale(v) sqrt(max(G_L * values, 0)), scale = 1 on the
 //    first pass, the previous contrast (floored) on refinement passes.
-// 3. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample.
+// 3. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample, C(s_k) the
+//    vertex contrast interpolated at the sample.
 //
 // Needs: the whole library at group 0, window.wgsl (group 2). Group 1 is per entry point.
 
 const SURFACE_WORKGROUP_SIZE: u32 = 64u;
+// `contrast::surface::STENCIL`: offsets in units of the sample spacing, tangent frame.
+const SURFACE_STENCIL = array<vec2<f32>, 4>(
+    vec2<f32>(0.125, 0.375),
+    vec2<f32>(0.375, -0.125),
+    vec2<f32>(-0.125, -0.375),
+    vec2<f32>(-0.375, 0.125),
+);
 
 struct SurfaceParams {
     // Number of samples (energy and ratio passes) or vertices (gather pass).
@@ -19,7 +28,8 @@ struct SurfaceParams {
     first_pass: u32,
     // Contrast floor (`surface::FLOOR` x sigma).
     floor: f32,
-    _pad0: u32,
+    // The sample spacing h (the stencil's scale), world units.
+    spacing: f32,
 }
 
 @group(1) @binding(0) var<uniform> surface: SurfaceParams;
@@ -29,12 +39,14 @@ struct SurfaceParams {
 @group(1) @binding(3) var<storage, read> surface_energies: array<f32>;
 // The current per-vertex contrast.
 @group(1) @binding(4) var<storage, read> surface_contrast: array<f32>;
-// The vertex each sample sits on.
-@group(1) @binding(5) var<storage, read> surface_sample_vertices: array<u32>;
+// Per sample: its triangle's three vertices.
+@group(1) @binding(5) var<storage, read> surface_sample_corners: array<u32>;
 @group(1) @binding(6) var<storage, read_write> surface_ratios_out: array<f32>;
 // Vertex positions (xyz, w unused).
 @group(1) @binding(7) var<storage, read> surface_positions: array<vec4<f32>>;
 @group(1) @binding(8) var<storage, read_write> surface_contrast_out: array<f32>;
+// Per sample: its barycentric weights (xyz).
+@group(1) @binding(9) var<storage, read> surface_sample_weights: array<vec4<f32>>;
 
 fn thread_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {
     return id.x + id.y * groups.x * SURFACE_WORKGROUP_SIZE;
@@ -46,12 +58,21 @@ fn surface_energy_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
     if k >= surface.count {
         return;
     }
-    let s = gabor_surface(surface_points[3u * k].xyz, surface_points[3u * k + 1u].xyz, surface_points[3u * k + 2u].xyz);
-    if gabor.contrast.estimator == CONTRAST_SQUARED {
-        surface_energies_out[k] = s.x * s.x;
-    } else {
-        surface_energies_out[k] = 0.5 * (s.x * s.x + s.y * s.y);
+    let p = surface_points[3u * k].xyz;
+    let n = surface_points[3u * k + 1u].xyz;
+    let t = surface_points[3u * k + 2u].xyz;
+    let b = cross(n, t);
+    var sum = 0.0;
+    for (var j = 0u; j < 4u; j += 1u) {
+        let uv = SURFACE_STENCIL[j];
+        let s = gabor_surface(p + (t * uv.x + b * uv.y) * surface.spacing, n, t);
+        if gabor.contrast.estimator == CONTRAST_SQUARED {
+            sum += s.x * s.x;
+        } else {
+            sum += 0.5 * (s.x * s.x + s.y * s.y);
+        }
     }
+    surface_energies_out[k] = sum / 4.0;
 }
 
 @compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
@@ -73,6 +94,10 @@ fn surface_ratio_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num
     if k >= surface.count {
         return;
     }
-    let c = max(surface_contrast[surface_sample_vertices[k]], surface.floor);
+    let w = surface_sample_weights[k].xyz;
+    let c0 = surface_contrast[surface_sample_corners[3u * k]];
+    let c1 = surface_contrast[surface_sample_corners[3u * k + 1u]];
+    let c2 = surface_contrast[surface_sample_corners[3u * k + 2u]];
+    let c = max(w.x * c0 + w.y * c1 + w.z * c2, surface.floor);
     surface_ratios_out[k] = surface_energies[k] / (c * c);
 }

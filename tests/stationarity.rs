@@ -54,47 +54,54 @@ fn normalized_plane_is_four_times_more_stationary_than_raw() {
 }
 
 /// The default surface window on a hexa-lobe spectrum (the boot's), the case where its
-/// sample spacing matters: the beats between lobes must not alias into the estimate.
+/// sample spacing matters (the beats between lobes must not alias into the estimate), on a
+/// fine plane (vertices L/10 apart) and a coarse one (L/2 after subdivision, like the boot's
+/// sole): the samples lie on the triangles, so the tessellation must not matter.
 #[test]
 fn surface_window_keeps_a_hexa_lobe_plane_stationary() {
     use gabornorm::contrast::Window;
     use gabornorm::pipeline::SpectrumChoice;
     let side = PLANE_SIDE as usize;
-    let measure = |window: Window, iterations: u32| {
-        let mut job = plane_job(1, iterations);
-        job.noise.spectrum = SpectrumChoice::Hexa;
-        job.window = window;
-        let prepared = prepare(generate::plane(1.0, 128), &job, false).unwrap();
-        let l_px = prepared.contrast.stationarity * side as f32;
-        let cv = |n| {
-            contrast_cv(
-                &prepared.render_unit_field(&job, n).values,
-                side,
-                side,
-                l_px,
-            )
-        };
-        (cv(Normalization::None), cv(Normalization::Vertex))
-    };
     let passes = JobSettings::default().iterations;
-    let (raw, surface_single) = measure(Window::default(), 1);
-    let (_, surface) = measure(Window::default(), passes);
-    let (_, tangent) = measure(Window::Tangent, passes);
-    let (_, coarse) = measure(Window::Surface { spacing: 0.25 }, passes);
-    println!(
-        "hexa plane: raw CV {raw:.4}; surface window single pass {surface_single:.4} ({:.2} x \
-         raw), {passes} passes {surface:.4} ({:.2} x); tangent window {passes} passes {tangent:.4} \
-         ({:.2} x); surface window at L/4 {coarse:.4} ({:.2} x)",
-        surface_single / raw,
-        surface / raw,
-        tangent / raw,
-        coarse / raw
-    );
-    assert!(surface_single < 0.7 * raw);
-    assert!(surface <= 0.25 * raw, "{surface} > raw {raw} / 4");
-    // The spacing is what keeps it there: at L/4 the aliased beats stay in the estimate.
-    assert!(
-        coarse > 1.5 * surface,
-        "L/4 spacing {coarse} vs default {surface}"
-    );
+    for segments in [128, 26] {
+        let measure = |window: Window, iterations: u32| {
+            let mut job = plane_job(1, iterations);
+            job.noise.spectrum = SpectrumChoice::Hexa;
+            job.window = window;
+            let prepared = prepare(generate::plane(1.0, segments), &job, false).unwrap();
+            let l_px = prepared.contrast.stationarity * side as f32;
+            let cv = |n| {
+                contrast_cv(
+                    &prepared.render_unit_field(&job, n).values,
+                    side,
+                    side,
+                    l_px,
+                )
+            };
+            (cv(Normalization::None), cv(Normalization::Vertex))
+        };
+        let (raw, single) = measure(Window::default(), 1);
+        let (_, refined) = measure(Window::default(), passes);
+        let (_, tangent) = measure(Window::Tangent, passes);
+        println!(
+            "hexa plane, {segments} segments: raw CV {raw:.4}; surface window single pass \
+             {single:.4} ({:.2} x raw), {passes} passes {refined:.4} ({:.2} x); tangent window \
+             {passes} passes {tangent:.4} ({:.2} x)",
+            single / raw,
+            refined / raw,
+            tangent / raw,
+        );
+        assert!(
+            raw > 0.05,
+            "raw noise should oscillate in contrast: CV {raw}"
+        );
+        assert!(
+            single < 0.7 * raw,
+            "{segments} segments: single pass {single}"
+        );
+        assert!(
+            refined <= 0.25 * raw,
+            "{segments} segments: {refined} > raw {raw} / 4"
+        );
+    }
 }

@@ -43,12 +43,13 @@ pub enum Window {
 }
 
 impl Window {
-    /// The surface window's default spacing, `L / 8` (a quarter wavelength at the default
-    /// `L` of two wavelengths). Coarser spacings let the beats between the lobes of a
-    /// multi-lobe spectrum alias into the estimate: on the hexa-lobe plane (5 passes) the
-    /// normalized contrast CV is 0.14x raw at `L / 10`, 0.19x at `L / 8`, 0.29x at `L / 6`
-    /// and 0.69x at `L / 4`; on a bi-lobe 0.16x for all of them.
-    pub const DEFAULT_SPACING: f32 = 1.0 / 8.0;
+    /// The surface window's default spacing, `L / 6` (a third of a wavelength at the default
+    /// `L` of two wavelengths), each sample averaging a 4-point stencil. On a hexa-lobe plane
+    /// (5 passes, normalized contrast CV relative to raw) it gives 0.19x on a fine and on a
+    /// coarse mesh, against 0.14x and 0.20x for the tangent window; coarser spacings let the
+    /// beats between lobes alias into the estimate (L/4: 0.19x and 0.25x). A bi-lobe gives
+    /// 0.16-0.17x for all of them.
+    pub const DEFAULT_SPACING: f32 = 1.0 / 6.0;
 }
 
 impl Default for Window {

@@ -2,22 +2,26 @@
 //!
 //! The tangent-plane window (`Window::Tangent`) gives each vertex its own M samples, so a
 //! frame evaluates the noise `vertices x M` times although neighbouring vertices' windows
-//! overlap almost entirely. Here the samples are a Poisson-disk subset of the vertices
-//! (spacing `h`, a fraction of `L`), each standing for the surface area nearest to it. The
-//! estimator's quantity (`n^2` or `0.5 |n_c|^2`) is evaluated once per sample, and each vertex
+//! overlap almost entirely. Here the samples are a Poisson-disk set of points on the
+//! triangles (spacing `h`, a fraction of `L`, independent of the tessellation), each standing
+//! for the surface area nearest to it. The estimator's quantity (`n^2` or `0.5 |n_c|^2`) is
+//! averaged over a 4-point stencil around each sample ([`STENCIL`]: about the evaluation
+//! density of a spacing `h / 2` for the neighbour lists of a spacing `h`), and each vertex
 //! gathers the Gaussian-weighted mean over the samples within `3 L` whose normal is within
-//! 60 degrees of its own (the other side of a thin sheet, or beyond a sharp crease, is another
-//! window):
+//! 60 degrees of its own (the other side of a thin sheet, or beyond a sharp crease, is
+//! another window):
 //!
 //! `V(p) = sum_k a_k G_L(|p - s_k|) e_k / sum_k a_k G_L(|p - s_k|)`.
 //!
-//! The neighbour lists depend only on the mesh and `L`, so they are built once; the noise
-//! parameters can change every frame at the cost of one evaluation per sample. Refinement
-//! passes need no ray casting: every sample is a vertex, whose current contrast is known,
-//! so a pass is `C^2(p) <- C^2(p) G_L*(e / C^2)(p)`, the same gather with `e_k / C^2(s_k)`.
+//! The samples and neighbour lists depend only on the mesh and `L`, so they are built once;
+//! the noise parameters can change every frame at the cost of four evaluations per sample.
+//! Refinement passes need no ray casting: a sample's contrast is the interpolation of its
+//! triangle's vertex contrasts (what the fragment stage sees there), so a pass is
+//! `C^2(p) <- C^2(p) G_L*(e / C^2)(p)`, the same gather with `e_k / C^2(s_k)`.
 //!
-//! `shaders/window.wgsl` is the GPU twin of [`SurfaceWindow::mean`] (same neighbour order,
-//! same weights).
+//! `shaders/window.wgsl` and `shaders/surface.wgsl` are the GPU twins of [`SurfaceWindow::mean`],
+//! [`SurfaceWindow::energies`] and the passes of [`SurfaceWindow::contrast`] (same neighbour
+//! order, same weights).
 
 use std::collections::HashMap;
 
@@ -26,7 +30,7 @@ use rayon::prelude::*;
 
 use super::{ContrastConfig, Estimator, VertexContrast};
 use crate::error::{Error, Result};
-use crate::hash::stream;
+use crate::hash::{stream, unit_float};
 use crate::noise::{GaborNoise, SurfacePoint};
 
 /// Window radius in units of `L`: the Gaussian's weight there is `exp(-4.5)`, and 1.1 % of
@@ -35,20 +39,37 @@ pub const WINDOW_RADIUS: f32 = 3.0;
 /// Samples whose unit normal has a dot product below this with the vertex's are left out of
 /// its window (60 degrees).
 pub const NORMAL_AGREEMENT: f32 = 0.5;
-/// The most neighbour entries a window may hold (4 bytes each).
+/// The most neighbour entries (4 bytes each) or candidate samples a window may hold.
 pub const MAX_NEIGHBOURS: usize = 1 << 28;
 /// The contrast floor of the refinement passes, relative to the noise's global sigma.
 pub const FLOOR: f32 = 1e-3;
-/// Key of the hash stream that orders the vertices for the Poisson-disk selection.
+/// Key of the hash streams that place the candidates and order them for the selection.
 const SELECTION_KEY: u32 = 0x5eed_d15c;
+/// Candidates per `h^2` of surface for the Poisson-disk selection (enough to come close to a
+/// maximal set).
+const CANDIDATE_DENSITY: f32 = 8.0;
+/// Offsets of the stencil points around a sample, units of `h`, in the sample's tangent
+/// frame `(t, b)`: a rotated 2 x 2 grid (WGSL `SURFACE_STENCIL` in surface.wgsl).
+pub const STENCIL: [[f32; 2]; 4] = [
+    [0.125, 0.375],
+    [0.375, -0.125],
+    [-0.125, -0.375],
+    [-0.375, 0.125],
+];
 
 /// Window samples shared by all vertices of one mesh, and each vertex's neighbour list.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SurfaceWindow {
-    /// The vertex each sample sits on.
-    pub sample_vertices: Vec<u32>,
     /// Per sample: position (xyz) and the surface area it stands for (w).
     pub samples: Vec<Vec4>,
+    /// Per sample: the shading point (interpolated normal and tangent).
+    pub points: Vec<SurfacePoint>,
+    /// Per sample: its triangle's vertices.
+    pub corners: Vec<[u32; 3]>,
+    /// Per sample: its barycentric weights in that triangle.
+    pub barycentric: Vec<Vec3>,
+    /// Sample spacing `h`, world units (the stencil's scale).
+    pub spacing: f32,
     /// Vertex `v`'s neighbours are `neighbours[offsets[v] .. offsets[v + 1]]`.
     pub offsets: Vec<u32>,
     /// Sample indices, ascending within each vertex's list.
@@ -68,17 +89,43 @@ fn block(cell: IVec3) -> impl Iterator<Item = IVec3> {
     })
 }
 
-/// Area per vertex: a third of every adjacent triangle's.
-fn vertex_areas(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<f32> {
-    let mut areas = vec![0.0f32; positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let third = (b - a).cross(c - a).length() / 6.0;
-        for &i in t {
-            areas[i as usize] += third;
+/// A candidate sample: triangle, barycentric weights, position, area share.
+struct Candidate {
+    triangle: u32,
+    weights: Vec3,
+    position: Vec3,
+    area: f32,
+}
+
+/// Uniform random points on every triangle, about `CANDIDATE_DENSITY` per `spacing^2` (at
+/// least one per triangle), each carrying an equal share of its triangle's area.
+fn candidates(positions: &[Vec3], triangles: &[[u32; 3]], spacing: f32) -> Result<Vec<Candidate>> {
+    let per_area = CANDIDATE_DENSITY / (spacing * spacing);
+    let mut out = Vec::new();
+    for (t, tri) in triangles.iter().enumerate() {
+        let [a, b, c] = tri.map(|v| positions[v as usize]);
+        let area = 0.5 * (b - a).cross(c - a).length();
+        let count = (area * per_area).round().max(1.0);
+        if out.len() as f32 + count > MAX_NEIGHBOURS as f32 {
+            return Err(Error::param(format!(
+                "surface window: over {MAX_NEIGHBOURS} candidate samples at spacing {spacing} \
+                 (raise the window spacing, or use the tangent window)"
+            )));
+        }
+        let key = stream(SELECTION_KEY, t as u32);
+        for j in 0..count as u32 {
+            let r = unit_float(stream(key, 2 * j)).sqrt();
+            let u = unit_float(stream(key, 2 * j + 1));
+            let weights = Vec3::new(1.0 - r, r * (1.0 - u), r * u);
+            out.push(Candidate {
+                triangle: t as u32,
+                weights,
+                position: a * weights.x + b * weights.y + c * weights.z,
+                area: area / count,
+            });
         }
     }
-    areas
+    Ok(out)
 }
 
 impl SurfaceWindow {
@@ -106,53 +153,77 @@ impl SurfaceWindow {
                 "surface window: vertex {i} is not finite"
             )));
         }
+        if let Some(t) = triangles
+            .iter()
+            .position(|t| t.iter().any(|&v| v as usize >= points.len()))
+        {
+            return Err(Error::param(format!(
+                "surface window: triangle {t} names a missing vertex"
+            )));
+        }
+        let candidates = candidates(&positions, triangles, spacing)?;
 
-        // Poisson-disk selection in a hashed order: a vertex becomes a sample when no sample
-        // lies within `spacing`, so every vertex ends up within `spacing` of one.
-        let mut order: Vec<u32> = (0..positions.len() as u32).collect();
-        order.sort_by_key(|&i| (stream(SELECTION_KEY, i), i));
+        // Poisson-disk selection in a hashed order: a candidate becomes a sample when no
+        // sample lies within `spacing`, so every candidate ends up within `spacing` of one.
+        let mut order: Vec<u32> = (0..candidates.len() as u32).collect();
+        order.sort_by_key(|&i| (stream(SELECTION_KEY.rotate_left(7), i), i));
         let mut grid: HashMap<IVec3, Vec<u32>> = HashMap::new();
-        let mut sample_vertices = Vec::new();
-        for &v in &order {
-            let p = positions[v as usize];
+        let mut chosen: Vec<u32> = Vec::new();
+        for &i in &order {
+            let p = candidates[i as usize].position;
             let cell = cell_of(p, spacing);
             let taken = block(cell).any(|c| {
                 grid.get(&c).is_some_and(|list| {
                     list.iter().any(|&s| {
-                        positions[sample_vertices[s as usize] as usize].distance(p) < spacing
+                        candidates[chosen[s as usize] as usize].position.distance(p) < spacing
                     })
                 })
             });
             if !taken {
-                grid.entry(cell)
-                    .or_default()
-                    .push(sample_vertices.len() as u32);
-                sample_vertices.push(v);
+                grid.entry(cell).or_default().push(chosen.len() as u32);
+                chosen.push(i);
             }
         }
 
-        // Each vertex's area goes to its nearest sample (a discrete Voronoi partition).
-        let areas = vertex_areas(&positions, triangles);
-        let mut sample_area = vec![0.0f32; sample_vertices.len()];
-        for (v, p) in positions.iter().enumerate() {
-            let nearest = block(cell_of(*p, spacing))
+        // Each candidate's area goes to its nearest sample (a discrete Voronoi partition).
+        let mut sample_area = vec![0.0f32; chosen.len()];
+        for candidate in &candidates {
+            let p = candidate.position;
+            let nearest = block(cell_of(p, spacing))
                 .filter_map(|c| grid.get(&c))
                 .flatten()
                 .map(|&s| {
-                    (
-                        positions[sample_vertices[s as usize] as usize].distance_squared(*p),
-                        s,
-                    )
+                    let q = candidates[chosen[s as usize] as usize].position;
+                    (q.distance_squared(p), s)
                 })
                 .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             if let Some((_, s)) = nearest {
-                sample_area[s as usize] += areas[v];
+                sample_area[s as usize] += candidate.area;
             }
         }
-        let samples: Vec<Vec4> = sample_vertices
+        let chosen: Vec<&Candidate> = chosen.iter().map(|&i| &candidates[i as usize]).collect();
+        let samples: Vec<Vec4> = chosen
             .iter()
             .zip(&sample_area)
-            .map(|(&v, &a)| positions[v as usize].extend(a))
+            .map(|(c, &a)| c.position.extend(a))
+            .collect();
+        let corners: Vec<[u32; 3]> = chosen
+            .iter()
+            .map(|c| triangles[c.triangle as usize])
+            .collect();
+        let barycentric: Vec<Vec3> = chosen.iter().map(|c| c.weights).collect();
+        let sample_points: Vec<SurfacePoint> = chosen
+            .iter()
+            .zip(&corners)
+            .map(|(c, corner)| {
+                let [a, b, d] = corner.map(|v| &points[v as usize]);
+                let w = c.weights;
+                SurfacePoint::with_projected_tangent(
+                    c.position,
+                    (a.normal * w.x + b.normal * w.y + d.normal * w.z).normalize_or(a.normal),
+                    a.tangent * w.x + b.tangent * w.y + d.tangent * w.z,
+                )
+            })
             .collect();
 
         // Neighbour lists over a grid of cells as large as the window radius.
@@ -174,8 +245,7 @@ impl SurfaceWindow {
                     .filter(|&s| {
                         let s = s as usize;
                         samples[s].truncate().distance_squared(point.position) <= radius * radius
-                            && points[sample_vertices[s] as usize].normal.dot(point.normal)
-                                >= NORMAL_AGREEMENT
+                            && sample_points[s].normal.dot(point.normal) >= NORMAL_AGREEMENT
                     })
                     .collect();
                 list.sort_unstable();
@@ -199,8 +269,11 @@ impl SurfaceWindow {
             offsets.push(neighbours.len() as u32);
         }
         Ok(SurfaceWindow {
-            sample_vertices,
             samples,
+            points: sample_points,
+            corners,
+            barycentric,
+            spacing,
             offsets,
             neighbours,
             stationarity,
@@ -234,26 +307,37 @@ impl SurfaceWindow {
         if weights > 0.0 { sum / weights } else { 0.0 }
     }
 
-    /// The estimator's quantity at every sample (`points`: the mesh's shading points).
-    pub fn energies(
-        &self,
-        noise: &GaborNoise,
-        points: &[SurfacePoint],
-        estimator: Estimator,
-    ) -> Vec<f32> {
-        self.sample_vertices
+    /// The estimator's quantity at every sample, averaged over the [`STENCIL`] around it in
+    /// the sample's tangent frame (mirrors WGSL `surface_energy_main`).
+    pub fn energies(&self, noise: &GaborNoise, estimator: Estimator) -> Vec<f32> {
+        self.points
             .par_iter()
             .map_init(
                 || noise.evaluator(),
-                |evaluator, &v| {
-                    let s = evaluator.eval_surface(&points[v as usize]);
-                    match estimator {
-                        Estimator::Squared => s.value * s.value,
-                        Estimator::Envelope => s.energy(),
+                |evaluator, point| {
+                    let bitangent = point.bitangent();
+                    let mut sum = 0.0f32;
+                    for [u, v] in STENCIL {
+                        let position =
+                            point.position + (point.tangent * u + bitangent * v) * self.spacing;
+                        let s = evaluator.eval_surface(&SurfacePoint { position, ..*point });
+                        sum += match estimator {
+                            Estimator::Squared => s.value * s.value,
+                            Estimator::Envelope => s.energy(),
+                        };
                     }
+                    sum / STENCIL.len() as f32
                 },
             )
             .collect()
+    }
+
+    /// The contrast at sample `k` interpolated from the vertex contrasts `contrast`, floored
+    /// (mirrors WGSL `surface_ratio_main`).
+    pub fn sample_contrast(&self, k: usize, contrast: &[f32], floor: f32) -> f32 {
+        let [a, b, c] = self.corners[k].map(|v| contrast[v as usize]);
+        let w = self.barycentric[k];
+        (w.x * a + w.y * b + w.z * c).max(floor)
     }
 
     /// The per-vertex contrast from the sample `energies`: a first pass `sqrt(G_L * e)`, then
@@ -278,12 +362,11 @@ impl SurfaceWindow {
         let first_pass = gather(energies, None);
         let mut contrast = first_pass.clone();
         for _ in 1..iterations {
-            let ratios: Vec<f32> = self
-                .sample_vertices
+            let ratios: Vec<f32> = energies
                 .iter()
-                .zip(energies)
-                .map(|(&v, &e)| {
-                    let c = contrast[v as usize].max(floor);
+                .enumerate()
+                .map(|(k, &e)| {
+                    let c = self.sample_contrast(k, &contrast, floor);
                     e / (c * c)
                 })
                 .collect();
@@ -310,7 +393,7 @@ pub fn surface_vertex_contrast(
         config.stationarity,
         spacing * config.stationarity,
     )?;
-    let energies = window.energies(noise, points, config.estimator);
+    let energies = window.energies(noise, config.estimator);
     let floor = FLOOR * noise.variance_3d().sqrt();
     Ok(window.contrast(points, &energies, config.iterations, floor))
 }
@@ -336,7 +419,9 @@ mod tests {
         let (points, triangles) = plane_points(64);
         let spacing = 0.05;
         let w = SurfaceWindow::build(&points, &triangles, 0.1, spacing).unwrap();
-        // Poisson disk: samples at least `spacing` apart, every vertex within `spacing`.
+        // Poisson disk: samples at least `spacing` apart, every vertex close to one (every
+        // candidate is within `spacing`, and candidates are about spacing / 3 apart), the
+        // areas summing to the plane's.
         for (i, a) in w.samples.iter().enumerate() {
             for b in &w.samples[i + 1..] {
                 assert!(a.truncate().distance(b.truncate()) >= spacing);
@@ -346,7 +431,7 @@ mod tests {
             assert!(
                 w.samples
                     .iter()
-                    .any(|s| s.truncate().distance(p.position) < spacing)
+                    .any(|s| s.truncate().distance(p.position) < 1.5 * spacing)
             );
         }
         let area: f32 = w.samples.iter().map(|s| s.w).sum();
@@ -375,9 +460,9 @@ mod tests {
         points.extend(below);
         let w = SurfaceWindow::build(&points, &triangles, 0.2, 0.05).unwrap();
         let values: Vec<f32> = w
-            .sample_vertices
+            .corners
             .iter()
-            .map(|&v| if v < n { 2.0 } else { 5.0 })
+            .map(|c| if c[0] < n { 2.0 } else { 5.0 })
             .collect();
         for (v, p) in points.iter().enumerate() {
             let expected = if (v as u32) < n { 2.0 } else { 5.0 };

@@ -32,7 +32,7 @@ struct SurfaceParams {
     count: u32,
     first_pass: u32,
     floor: f32,
-    _pad: u32,
+    spacing: f32,
 }
 
 /// The compute shader: the library at group 0, the window (group 2) and its passes.
@@ -112,11 +112,13 @@ pub struct GpuSurfaceWindow {
     vertex_count: u32,
     max_groups: u32,
     floor: f32,
+    spacing: f32,
     samples: wgpu::Buffer,
     offsets: wgpu::Buffer,
     neighbours: wgpu::Buffer,
     sample_points: wgpu::Buffer,
-    sample_vertices: wgpu::Buffer,
+    sample_corners: wgpu::Buffer,
+    sample_weights: wgpu::Buffer,
     positions: wgpu::Buffer,
     energies: wgpu::Buffer,
     window_layout: wgpu::BindGroupLayout,
@@ -181,10 +183,11 @@ impl GpuSurfaceWindow {
                 usage,
             })
         };
-        let sample_points: Vec<[f32; 4]> = window
-            .sample_vertices
+        let sample_points: Vec<[f32; 4]> = window.points.iter().flat_map(pack_surface).collect();
+        let sample_weights: Vec<[f32; 4]> = window
+            .barycentric
             .iter()
-            .flat_map(|&v| pack_surface(&points[v as usize]))
+            .map(|w| w.extend(0.0).into())
             .collect();
         let positions: Vec<[f32; 4]> = points
             .iter()
@@ -231,6 +234,7 @@ impl GpuSurfaceWindow {
                         storage(3, true, c),
                         storage(4, true, c),
                         storage(5, true, c),
+                        storage(9, true, c),
                         storage(6, false, c),
                     ],
                 ),
@@ -271,6 +275,7 @@ impl GpuSurfaceWindow {
                 vertex_count: n as u32,
                 max_groups: limits.max_compute_workgroups_per_dimension,
                 floor,
+                spacing: window.spacing,
                 samples: init(
                     "gabornorm window samples",
                     bytemuck::cast_slice(&samples),
@@ -291,9 +296,14 @@ impl GpuSurfaceWindow {
                     bytemuck::cast_slice(&sample_points),
                     read,
                 ),
-                sample_vertices: init(
-                    "gabornorm window sample vertices",
-                    bytemuck::cast_slice(&window.sample_vertices),
+                sample_corners: init(
+                    "gabornorm window sample corners",
+                    bytemuck::cast_slice(&window.corners),
+                    read,
+                ),
+                sample_weights: init(
+                    "gabornorm window sample weights",
+                    bytemuck::cast_slice(&sample_weights),
                     read,
                 ),
                 positions: init(
@@ -346,7 +356,7 @@ impl GpuSurfaceWindow {
                     count,
                     first_pass: first_pass as u32,
                     floor: self.floor,
-                    _pad: 0,
+                    spacing: self.spacing,
                 }),
                 usage: wgpu::BufferUsages::UNIFORM,
             })
@@ -473,8 +483,9 @@ impl GpuSurfaceWindow {
                                 (0, &self.params(self.sample_count, false)),
                                 (3, &self.energies),
                                 (4, &current),
-                                (5, &self.sample_vertices),
+                                (5, &self.sample_corners),
                                 (6, &ratios),
+                                (9, &self.sample_weights),
                             ],
                         ),
                         window: None,
