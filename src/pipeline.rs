@@ -233,6 +233,15 @@ pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result
         iterations: settings.iterations,
     };
     contrast.validate()?;
+    if contrast.window == Window::Tangent && contrast.iterations > 1 {
+        // Measured on the demo boot: the largest vertex contrast grows 2.0 -> 3.1 -> 5.2 ->
+        // 17.5 over passes 1, 2, 3, 5 (the tangent-plane energies and the surface contrasts
+        // they are divided by drift apart where the surface curves); flat meshes converge.
+        log::warn!(
+            "refinement passes with the tangent window are only stable on flat meshes; the \
+             surface window (the default) refines any mesh"
+        );
+    }
     if !(0.0..=10.0).contains(&settings.tone.target_contrast)
         || !(0.0..=1.0).contains(&settings.tone.min_contrast)
     {
