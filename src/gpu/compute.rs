@@ -87,7 +87,8 @@ pub struct GpuNoise {
     scope: ErrorScopes,
 }
 
-fn storage_entry(
+/// A storage-buffer layout entry.
+pub(crate) fn storage_entry(
     binding: u32,
     visibility: wgpu::ShaderStages,
     read_only: bool,

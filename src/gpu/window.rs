@@ -8,7 +8,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::compute::GpuNoise;
+use super::compute::{GpuNoise, storage_entry};
 use super::context::{ErrorScopes, GpuContext};
 use super::params::pack_surface;
 use super::shaders;
@@ -41,21 +41,13 @@ pub fn surface_shader() -> String {
         + &shaders::compose(&[("window.wgsl", WINDOW_WGSL), ("surface.wgsl", SURFACE_WGSL)])
 }
 
+/// A storage-buffer layout entry (the helper of [`super::compute`]).
 fn storage(
     binding: u32,
     read_only: bool,
     visibility: wgpu::ShaderStages,
 ) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
+    storage_entry(binding, visibility, read_only)
 }
 
 fn uniform(binding: u32) -> wgpu::BindGroupLayoutEntry {
@@ -385,20 +377,25 @@ impl GpuSurfaceWindow {
     /// The pass that evaluates the estimator's quantity at every sample into the energies
     /// buffer (run it before every real-time frame, with the frame's noise bind group).
     pub fn energy_pass(&self) -> Result<SurfacePass> {
-        self.scope
-            .run("setting up the surface energy pass", || SurfacePass {
-                pipeline: self.pipelines[ENERGY].clone(),
-                group1: self.bind(
-                    &self.layouts[ENERGY],
-                    &[
-                        (0, &self.params(self.sample_count, true)),
-                        (1, &self.sample_points),
-                        (2, &self.energies),
-                    ],
-                ),
-                window: None,
-                groups: workgroups(self.sample_count, self.max_groups),
-            })
+        self.scope.run("setting up the surface energy pass", || {
+            self.make_energy_pass()
+        })
+    }
+
+    fn make_energy_pass(&self) -> SurfacePass {
+        SurfacePass {
+            pipeline: self.pipelines[ENERGY].clone(),
+            group1: self.bind(
+                &self.layouts[ENERGY],
+                &[
+                    (0, &self.params(self.sample_count, true)),
+                    (1, &self.sample_points),
+                    (2, &self.energies),
+                ],
+            ),
+            window: None,
+            groups: workgroups(self.sample_count, self.max_groups),
+        }
     }
 
     /// The cached per-vertex contrast with `config.iterations` passes, in a new buffer of
@@ -457,20 +454,8 @@ impl GpuSurfaceWindow {
                     groups: workgroups(n, self.max_groups),
                 };
                 let mut encoder = self.device.create_command_encoder(&Default::default());
-                let energy = SurfacePass {
-                    pipeline: self.pipelines[ENERGY].clone(),
-                    group1: self.bind(
-                        &self.layouts[ENERGY],
-                        &[
-                            (0, &self.params(self.sample_count, true)),
-                            (1, &self.sample_points),
-                            (2, &self.energies),
-                        ],
-                    ),
-                    window: None,
-                    groups: workgroups(self.sample_count, self.max_groups),
-                };
-                energy.encode(&mut encoder, &group.bind_group);
+                self.make_energy_pass()
+                    .encode(&mut encoder, &group.bind_group);
                 // `previous` is unused on the first pass; any vertex-sized buffer binds.
                 gather(true, &next, &current, &energy_window)
                     .encode(&mut encoder, &group.bind_group);
