@@ -393,6 +393,12 @@ pub fn surface_vertex_contrast(
         config.stationarity,
         spacing * config.stationarity,
     )?;
+    log::info!(
+        "surface window: {} samples {:.4} apart, {:.0} neighbours per vertex",
+        window.samples.len(),
+        window.spacing,
+        window.mean_neighbours()
+    );
     let energies = window.energies(noise, config.estimator);
     let floor = FLOOR * noise.variance_3d().sqrt();
     Ok(window.contrast(points, &energies, config.iterations, floor))
