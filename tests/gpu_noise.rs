@@ -579,3 +579,70 @@ fn missing_adapter_is_an_error_not_a_panic() {
     assert!(err.starts_with("GPU: no usable GPU adapter"), "{err}");
     assert!(!err.contains('\n'), "{err}");
 }
+
+/// The surface window's passes (`gpu::window`: stencil energies, gather, refinement with
+/// interpolated sample contrasts) equal the CPU's `SurfaceWindow::contrast` for both
+/// estimators, on a sphere (curved: normals vary, the 60-degree cut matters).
+#[test]
+fn surface_window_contrast_matches_cpu() {
+    use gabornorm::contrast::surface::{FLOOR, SurfaceWindow};
+    use gabornorm::gpu::window::GpuSurfaceWindow;
+    let Some(context) = gpu() else { return };
+    let noise = noise(
+        bilobe(),
+        16.0,
+        ImpulseCount::Fixed,
+        WeightDistribution::Bernoulli,
+    );
+    let gpu_noise = GpuNoise::new(context, &noise).unwrap();
+    let wavelength = 1.0 / noise.table().mean_frequency();
+    let stationarity = 2.0 * wavelength;
+    // A sphere a few windows across, with edges below L / 2.
+    let mesh = gabornorm::mesh::generate::sphere(6.0 * stationarity, 5);
+    let points: Vec<SurfacePoint> = mesh
+        .positions
+        .iter()
+        .zip(&mesh.normals)
+        .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
+        .collect();
+    let window =
+        SurfaceWindow::build(&points, &mesh.triangles, stationarity, stationarity / 6.0).unwrap();
+    let floor = FLOOR * noise.variance_3d().sqrt();
+    let gpu_window = GpuSurfaceWindow::new(context, &gpu_noise, &window, &points, floor).unwrap();
+    for estimator in [Estimator::Squared, Estimator::Envelope] {
+        for iterations in [1, 4] {
+            let config = ContrastConfig {
+                estimator,
+                window: Window::Surface { spacing: 1.0 / 6.0 },
+                samples: 1,
+                stationarity,
+                iterations,
+            };
+            let energies = window.energies(&noise, estimator);
+            let cpu = window
+                .contrast(&points, &energies, iterations, floor)
+                .contrast;
+            let buffer = gpu_window.contrast_buffer(&gpu_noise, &config).unwrap();
+            let gpu = gpu_noise.read_f32_buffer(&buffer).unwrap();
+            assert_eq!(gpu.len(), cpu.len());
+            let worst = cpu
+                .iter()
+                .zip(&gpu)
+                .map(|(&c, &g)| (g as f64 - c as f64).abs() / (c as f64).max(1e-6))
+                .fold(0.0, f64::max);
+            println!(
+                "{estimator:?}, {iterations} passes, {} vertices, {} samples, {:.0} neighbours: \
+                 max relative |C_gpu - C_cpu| {worst:.2e}",
+                points.len(),
+                window.samples.len(),
+                window.mean_neighbours()
+            );
+            // Each energy sums four noise values of relative error ~1e-5 (surface_noise_matches_cpu);
+            // the gather and passes only average and rescale them.
+            assert!(
+                worst <= 1e-3,
+                "{estimator:?}, {iterations} passes: {worst:.3e}"
+            );
+        }
+    }
+}
