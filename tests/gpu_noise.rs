@@ -637,10 +637,12 @@ fn surface_window_contrast_matches_cpu() {
                 window.samples.len(),
                 window.mean_neighbours()
             );
-            // Each energy sums four noise values of relative error ~1e-5 (surface_noise_matches_cpu);
-            // the gather and passes only average and rescale them.
+            // Each energy averages four squared noise values whose error is bounded as in
+            // surface_noise_matches_cpu (~1e-5 of sigma at most); the gather and passes only
+            // average and rescale them, so 1e-4 relative leaves a 50x margin over the ~2e-6
+            // measured on lavapipe.
             assert!(
-                worst <= 1e-3,
+                worst <= 1e-4,
                 "{estimator:?}, {iterations} passes: {worst:.3e}"
             );
         }
