@@ -5,8 +5,9 @@
 // 1. `surface_energy_main` (every frame in real-time mode, once for the cached contrast):
 //    the estimator's quantity (n^2 or 0.5 |n_c|^2) averaged over the 4-point stencil around
 //    each sample's shading point.
-// 2. `surface_gather_main`: C(v) = scale(v) sqrt(max(G_L * values, 0)), scale = 1 on the
-//    first pass, the previous contrast (floored) on refinement passes.
+// 2. `surface_gather_main`: C(v) = sqrt(max(G_L * values, 0)) on the first pass;
+//    C(v) = max(C(v), floor) max(G_L * values, 0)^e on refinement passes, e =
+//    `surface_refinement_exponent` (a half where the samples cover a full window).
 // 3. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample, C(s_k) the
 //    vertex contrast interpolated at the sample.
 //
@@ -48,6 +49,13 @@ struct SurfaceParams {
 // Per sample: its barycentric weights (xyz).
 @group(1) @binding(9) var<storage, read> surface_sample_weights: array<vec4<f32>>;
 
+// `contrast::surface::refinement_exponent`: 0.5 min(1, weights / (2 pi L^2)).
+fn surface_refinement_exponent(weights: f32) -> f32 {
+    let l = gabor.contrast.stationarity;
+    let full = 2.0 * 3.14159265 * l * l;
+    return 0.5 * clamp(weights / full, 0.0, 1.0);
+}
+
 fn thread_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {
     return id.x + id.y * groups.x * SURFACE_WORKGROUP_SIZE;
 }
@@ -81,11 +89,21 @@ fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
     if v >= surface.count {
         return;
     }
-    var scale = 1.0;
-    if surface.first_pass == 0u {
-        scale = max(surface_contrast[v], surface.floor);
+    let sums = surface_window_sums(v, surface_positions[v].xyz);
+    var mean = 0.0;
+    if sums.y > 0.0 {
+        mean = max(sums.x / sums.y, 0.0);
     }
-    surface_contrast_out[v] = scale * sqrt(max(surface_window_mean(v, surface_positions[v].xyz), 0.0));
+    if surface.first_pass != 0u {
+        surface_contrast_out[v] = sqrt(mean);
+        return;
+    }
+    let e = surface_refinement_exponent(sums.y);
+    var step = 1.0;
+    if e > 0.0 {
+        step = pow(mean, e);
+    }
+    surface_contrast_out[v] = max(surface_contrast[v], surface.floor) * step;
 }
 
 @compute @workgroup_size(SURFACE_WORKGROUP_SIZE)

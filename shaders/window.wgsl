@@ -16,9 +16,9 @@
 // One value per sample.
 @group(2) @binding(3) var<storage, read> window_values: array<f32>;
 
-// The Gaussian-weighted mean of `window_values` over vertex `vertex`'s window (`p`: the
-// vertex's position); 0 for an empty window.
-fn surface_window_mean(vertex: u32, p: vec3<f32>) -> f32 {
+// The weighted sum of `window_values` over vertex `vertex`'s window (`p`: the vertex's
+// position) and the sum of the weights a_k exp(-|p - s_k|^2 / (2 L^2)).
+fn surface_window_sums(vertex: u32, p: vec3<f32>) -> vec2<f32> {
     let l = gabor.contrast.stationarity;
     let inv_two_l2 = 1.0 / (2.0 * l * l);
     var sum = 0.0;
@@ -32,8 +32,15 @@ fn surface_window_mean(vertex: u32, p: vec3<f32>) -> f32 {
         sum += w * window_values[s];
         weights += w;
     }
-    if weights > 0.0 {
-        return sum / weights;
+    return vec2<f32>(sum, weights);
+}
+
+// The Gaussian-weighted mean of `window_values` over vertex `vertex`'s window; 0 for an
+// empty window.
+fn surface_window_mean(vertex: u32, p: vec3<f32>) -> f32 {
+    let sums = surface_window_sums(vertex, p);
+    if sums.y > 0.0 {
+        return sums.x / sums.y;
     }
     return 0.0;
 }

@@ -290,10 +290,10 @@ impl SurfaceWindow {
         self.neighbours.len() as f64 / self.vertex_count().max(1) as f64
     }
 
-    /// The Gaussian-weighted mean of the per-sample `values` over vertex `vertex`'s window
-    /// (`position` is the vertex's position); 0 for an empty window. Mirrors WGSL
-    /// `surface_window_mean`.
-    pub fn mean(&self, vertex: usize, position: Vec3, values: &[f32]) -> f32 {
+    /// The weighted sum of the per-sample `values` over vertex `vertex`'s window
+    /// (`position` is the vertex's position) and the sum of the weights
+    /// `a_k exp(-|p - s_k|^2 / (2 L^2))`. Mirrors WGSL `surface_window_sums`.
+    pub fn sums(&self, vertex: usize, position: Vec3, values: &[f32]) -> (f32, f32) {
         let inv_two_l2 = 1.0 / (2.0 * self.stationarity * self.stationarity);
         let (mut sum, mut weights) = (0.0f32, 0.0f32);
         for &s in &self.neighbours[self.offsets[vertex] as usize..self.offsets[vertex + 1] as usize]
@@ -304,6 +304,13 @@ impl SurfaceWindow {
             sum += w * values[s as usize];
             weights += w;
         }
+        (sum, weights)
+    }
+
+    /// The Gaussian-weighted mean of the per-sample `values` over vertex `vertex`'s window;
+    /// 0 for an empty window. Mirrors WGSL `surface_window_mean`.
+    pub fn mean(&self, vertex: usize, position: Vec3, values: &[f32]) -> f32 {
+        let (sum, weights) = self.sums(vertex, position, values);
         if weights > 0.0 { sum / weights } else { 0.0 }
     }
 
@@ -341,7 +348,10 @@ impl SurfaceWindow {
     }
 
     /// The per-vertex contrast from the sample `energies`: a first pass `sqrt(G_L * e)`, then
-    /// `iterations - 1` refinement passes, with contrasts floored at `floor`.
+    /// `iterations - 1` refinement passes, with contrasts floored at `floor`. A refinement
+    /// pass moves a vertex by the fraction of a full window its samples cover
+    /// ([`refinement_exponent`]): where the surface offers little window (thin or fast-turning
+    /// features) the estimate is noisy, and the passes would otherwise amplify it.
     pub fn contrast(
         &self,
         points: &[SurfacePoint],
@@ -354,8 +364,17 @@ impl SurfaceWindow {
             (0..self.vertex_count())
                 .into_par_iter()
                 .map(|v| {
-                    let scale = previous.map_or(1.0, |c| c[v].max(floor));
-                    scale * self.mean(v, points[v].position, values).max(0.0).sqrt()
+                    let (sum, weights) = self.sums(v, points[v].position, values);
+                    let mean = if weights > 0.0 { sum / weights } else { 0.0 }.max(0.0);
+                    match previous {
+                        None => mean.sqrt(),
+                        Some(c) => {
+                            let e = refinement_exponent(weights, self.stationarity);
+                            // e = 0 leaves the contrast as it is (0^0 is 1 here, undefined in WGSL).
+                            let step = if e > 0.0 { mean.powf(e) } else { 1.0 };
+                            c[v].max(floor) * step
+                        }
+                    }
                 })
                 .collect()
         };
@@ -377,6 +396,15 @@ impl SurfaceWindow {
             first_pass,
         }
     }
+}
+
+/// The exponent of a refinement pass's ratio at a vertex whose window weights sum to
+/// `weights`: `0.5 min(1, weights / (2 pi L^2))`, the full square root where the samples
+/// cover a whole flat window (area-weighted Gaussian of integral `2 pi L^2`). Mirrors WGSL
+/// `surface_refinement_exponent`.
+pub fn refinement_exponent(weights: f32, stationarity: f32) -> f32 {
+    let full = 2.0 * std::f32::consts::PI * stationarity * stationarity;
+    0.5 * (weights / full).clamp(0.0, 1.0)
 }
 
 /// The per-vertex contrast with the surface window of `config` (see the module docs).
