@@ -5,6 +5,7 @@
 
 use glam::Vec3;
 
+use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::mesh::Mesh;
@@ -91,6 +92,8 @@ pub struct ShadedMesh {
     pub sigma: f32,
     /// Per-vertex contrast `sqrt(V)`, when computed.
     pub vertex_contrast: Option<Vec<f32>>,
+    /// The surface window the contrast was computed with, if any (the GPU path reuses it).
+    pub surface_window: Option<SurfaceWindow>,
 }
 
 impl ShadedMesh {
@@ -102,6 +105,7 @@ impl ShadedMesh {
             noise,
             tangents,
             vertex_contrast: None,
+            surface_window: None,
         }
     }
 
@@ -136,7 +140,7 @@ impl ShadedMesh {
             .map(|i| self.vertex_point(i))
             .collect();
         let projector = scene.map(|s| s as &dyn SurfaceProjector);
-        let result = mesh_contrast(
+        let (result, window) = mesh_contrast(
             &self.noise,
             &points,
             &self.mesh.triangles,
@@ -145,6 +149,7 @@ impl ShadedMesh {
             progress,
         )?;
         self.vertex_contrast = Some(result.contrast);
+        self.surface_window = window;
         Ok(())
     }
 

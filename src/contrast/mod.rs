@@ -223,7 +223,7 @@ pub fn contrast_at_points(
 
 /// The contrast at the vertices of a mesh (shading `points`, `triangles`) with the window
 /// of `config`: [`vertex_contrast`] for the tangent window (refined through `projector`),
-/// [`surface::surface_vertex_contrast`] for the surface window.
+/// [`surface::surface_vertex_contrast`] for the surface window, which is returned too.
 pub fn mesh_contrast(
     noise: &GaborNoise,
     points: &[SurfacePoint],
@@ -231,12 +231,17 @@ pub fn mesh_contrast(
     config: &ContrastConfig,
     projector: Option<&dyn SurfaceProjector>,
     progress: bool,
-) -> Result<VertexContrast> {
+) -> Result<(VertexContrast, Option<surface::SurfaceWindow>)> {
     config.validate()?;
     match config.window {
-        Window::Tangent => vertex_contrast(noise, points, config, projector, progress),
+        Window::Tangent => Ok((
+            vertex_contrast(noise, points, config, projector, progress)?,
+            None,
+        )),
         Window::Surface { spacing } => {
-            surface::surface_vertex_contrast(noise, points, triangles, config, spacing)
+            let (contrast, window) =
+                surface::surface_vertex_contrast(noise, points, triangles, config, spacing)?;
+            Ok((contrast, Some(window)))
         }
     }
 }

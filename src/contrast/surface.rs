@@ -280,6 +280,12 @@ impl SurfaceWindow {
         })
     }
 
+    /// Whether this window was built for standard deviation `stationarity` and spacing
+    /// `spacing` (world units).
+    pub fn built_for(&self, stationarity: f32, spacing: f32) -> bool {
+        self.stationarity == stationarity && self.spacing == spacing
+    }
+
     /// Number of vertices the window was built for.
     pub fn vertex_count(&self) -> usize {
         self.offsets.len().saturating_sub(1)
@@ -407,14 +413,15 @@ pub fn refinement_exponent(weights: f32, stationarity: f32) -> f32 {
     0.5 * (weights / full).clamp(0.0, 1.0)
 }
 
-/// The per-vertex contrast with the surface window of `config` (see the module docs).
+/// The per-vertex contrast with the surface window of `config` (see the module docs), and
+/// the window, for reuse (the GPU path uploads it rather than building it again).
 pub fn surface_vertex_contrast(
     noise: &GaborNoise,
     points: &[SurfacePoint],
     triangles: &[[u32; 3]],
     config: &ContrastConfig,
     spacing: f32,
-) -> Result<VertexContrast> {
+) -> Result<(VertexContrast, SurfaceWindow)> {
     let window = SurfaceWindow::build(
         points,
         triangles,
@@ -429,7 +436,8 @@ pub fn surface_vertex_contrast(
     );
     let energies = window.energies(noise, config.estimator);
     let floor = FLOOR * noise.variance_3d().sqrt();
-    Ok(window.contrast(points, &energies, config.iterations, floor))
+    let contrast = window.contrast(points, &energies, config.iterations, floor);
+    Ok((contrast, window))
 }
 
 #[cfg(test)]

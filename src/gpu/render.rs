@@ -523,14 +523,28 @@ impl<'a> GpuRenderer<'a> {
                 let points: Vec<SurfacePoint> = (0..mesh.positions.len())
                     .map(|i| shaded.vertex_point(i))
                     .collect();
-                let cpu = SurfaceWindow::build(
-                    &points,
-                    &mesh.triangles,
-                    contrast.stationarity,
-                    spacing * contrast.stationarity,
-                )?;
+                let spacing = spacing * contrast.stationarity;
+                // The window the CPU contrast was computed with, when it fits these settings.
+                let built;
+                let cpu = match &shaded.surface_window {
+                    Some(w)
+                        if w.built_for(contrast.stationarity, spacing)
+                            && w.vertex_count() == points.len() =>
+                    {
+                        w
+                    }
+                    _ => {
+                        built = SurfaceWindow::build(
+                            &points,
+                            &mesh.triangles,
+                            contrast.stationarity,
+                            spacing,
+                        )?;
+                        &built
+                    }
+                };
                 let floor = surface_window::FLOOR * shaded.sigma;
-                let gpu = GpuSurfaceWindow::new(context, &noise, &cpu, &points, floor)?;
+                let gpu = GpuSurfaceWindow::new(context, &noise, cpu, &points, floor)?;
                 let layout = scope.run("building the surface-window pipeline layout", || {
                     device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                         label: Some("gabornorm real-time surface-window pipeline layout"),
