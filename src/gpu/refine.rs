@@ -12,7 +12,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
-use super::compute::GpuNoise;
+use super::compute::{GpuNoise, compute_pipeline};
 use super::context::{ErrorScopes, GpuContext};
 use super::params::pack_surface;
 use super::shaders;
@@ -204,20 +204,12 @@ pub fn refined_contrast_buffer_with(
             .iter()
             .zip(entries)
             .map(|(l, entry)| {
-                let pipeline_layout =
-                    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                        label: Some(entry),
-                        bind_group_layouts: &[Some(noise.noise_bind_group_layout()), Some(l)],
-                        immediate_size: 0,
-                    });
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: Some(&pipeline_layout),
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
+                compute_pipeline(
+                    device,
+                    &module,
+                    entry,
+                    &[noise.noise_bind_group_layout(), l],
+                )
             })
             .collect();
         (layouts, pipelines)

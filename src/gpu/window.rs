@@ -8,7 +8,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::compute::{GpuNoise, storage_entry};
+use super::compute::{GpuNoise, compute_pipeline, storage_entry};
 use super::context::{ErrorScopes, GpuContext};
 use super::params::pack_surface;
 use super::shaders;
@@ -236,23 +236,11 @@ impl GpuSurfaceWindow {
                 source: wgpu::ShaderSource::Wgsl(surface_shader().into()),
             });
             let pipeline = |entry: &str, group1: &wgpu::BindGroupLayout, with_window: bool| {
-                let mut groups = vec![Some(noise.noise_bind_group_layout()), Some(group1)];
+                let mut groups = vec![noise.noise_bind_group_layout(), group1];
                 if with_window {
-                    groups.push(Some(&window_layout));
+                    groups.push(&window_layout);
                 }
-                let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some(entry),
-                    bind_group_layouts: &groups,
-                    immediate_size: 0,
-                });
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: Some(&layout),
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
+                compute_pipeline(device, &module, entry, &groups)
             };
             let pipelines = [
                 pipeline("surface_energy_main", &layouts[ENERGY], false),
