@@ -3,10 +3,12 @@
 //!
 //! Three ways to get the per-vertex contrast `C = sqrt(V)` to the rasterizer ([`GpuMode`]):
 //! none (raw noise divided by the analytic sigma), estimated in the vertex stage every frame
-//! (real-time, single pass), or read from a buffer a compute pass wrote once (cached; with the
-//! refinement passes of [`crate::contrast::vertex_contrast`] when `iterations > 1`, see
-//! [`super::refine`]). The real-time vertex stage and the cached compute pass call the same
-//! WGSL `windowed_variance` (`shaders/contrast.wgsl`).
+//! (real-time, single pass), or read from a buffer a compute pass wrote once (cached, with
+//! the configured refinement passes). The real-time vertex stage and the cached compute pass
+//! call the same WGSL function: `surface_window_mean` (`shaders/window.wgsl`, after a
+//! per-frame pass over the shared samples, [`super::window`]) for the surface window,
+//! `windowed_variance` (`shaders/contrast.wgsl`; refinement in [`super::refine`]) for the
+//! tangent window.
 //!
 //! The fragment stage shades like the CPU renderer: the interpolated normal turned to the
 //! viewer's side of the triangle, the interpolated tangent direction projected onto it
