@@ -392,13 +392,11 @@ fn tiles_and_padded_rows_give_the_same_image() {
 #[test]
 fn bad_inputs_fail_before_any_gpu_work() {
     // Draco-compressed glTF: a mesh error naming the extension.
-    let draco = root().join("../shared/meshes/gltf/unsupported/box_draco/BoxDraco.gltf");
-    if draco.is_file() {
-        let e = Mesh::load(&draco).unwrap_err();
-        println!("{e}");
-        assert!(matches!(e, Error::Mesh { .. }), "{e}");
-        assert!(e.to_string().contains("Draco"), "{e}");
-    }
+    let draco = common::data("gltf/unsupported/box_draco/BoxDraco.gltf");
+    let e = Mesh::load(&draco).unwrap_err();
+    println!("{e}");
+    assert!(matches!(e, Error::Mesh { .. }), "{e}");
+    assert!(e.to_string().contains("Draco"), "{e}");
     // Zero window samples: rejected by prepare.
     let mesh = generate::plane(1.0, 8);
     let mut job = plane_job(1, 1);

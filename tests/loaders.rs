@@ -1,5 +1,7 @@
 //! Mesh loading (glTF 2.0, OBJ), smooth normals and subdivision, on meshes written here and on
-//! the shared test meshes (`../shared/meshes/`, see its README.md).
+//! the real-world test meshes of `tests/data/` (see its README.md).
+
+mod common;
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -10,15 +12,7 @@ use glam::{Mat4, Quat, Vec2, Vec3};
 // ---------------------------------------------------------------------------------------------
 // Helpers
 
-fn meshes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes")
-}
-
-fn shared(rel: &str) -> PathBuf {
-    let p = meshes_dir().join(rel);
-    assert!(p.exists(), "test mesh {} is missing", p.display());
-    p
-}
+use common::data;
 
 /// A fresh, empty scratch folder for one test, removed when dropped.
 struct Scratch(PathBuf);
@@ -471,8 +465,8 @@ fn every_shared_mesh_loads_with_the_expected_triangle_count() {
     .into_iter()
     .collect();
     let mut files = Vec::new();
-    loadable_files(&meshes_dir().join("gltf"), &mut files);
-    loadable_files(&meshes_dir().join("real"), &mut files);
+    loadable_files(&data("gltf"), &mut files);
+    loadable_files(&data("real"), &mut files);
     assert!(files.len() >= 19, "only {} test meshes found", files.len());
     let mut seen = HashSet::new();
     for f in &files {
@@ -508,7 +502,7 @@ fn uvs_are_loaded_where_the_files_have_them() {
         ("real/boot.obj", false),
         ("gltf/box.glb", false),
     ] {
-        let m = Mesh::load(&shared(rel)).unwrap();
+        let m = Mesh::load(&data(rel)).unwrap();
         assert_eq!(m.uvs.is_some(), has, "{rel}");
         if let Some(t) = m.uv_tangents() {
             for (i, (t, n)) in t.iter().zip(&m.normals).enumerate() {
@@ -523,7 +517,7 @@ fn uvs_are_loaded_where_the_files_have_them() {
 fn gltf_node_transforms_and_instancing() {
     // Mesh 5 (2304 vertices) is instanced by the last two nodes, at x = +6 and x = −6; the
     // loader walks the scene in document order, so the two copies are the last vertices.
-    let m = Mesh::load(&shared("gltf/shape_collection.glb")).unwrap();
+    let m = Mesh::load(&data("gltf/shape_collection.glb")).unwrap();
     assert_eq!(m.positions.len(), 1984 + 240 + 192 + 24 + 128 + 2 * 2304);
     let n = m.positions.len();
     let (plus, minus) = (&m.positions[n - 4608..n - 2304], &m.positions[n - 2304..]);
@@ -547,7 +541,7 @@ fn gltf_node_transforms_and_instancing() {
     );
 
     // simple_meshes: one triangle, instanced at x = 0 and x = 1.
-    let m = Mesh::load(&shared("gltf/simple_meshes_embedded.gltf")).unwrap();
+    let m = Mesh::load(&data("gltf/simple_meshes_embedded.gltf")).unwrap();
     let keys: HashSet<[i64; 3]> = m.positions.iter().map(|&p| key(p)).collect();
     for p in [
         [0.0, 0.0, 0.0],
@@ -560,7 +554,7 @@ fn gltf_node_transforms_and_instancing() {
     }
 
     // two_cubes: TRS translations ±2, no normals in the file (smooth ones computed).
-    let m = Mesh::load(&shared("gltf/two_cubes.glb")).unwrap();
+    let m = Mesh::load(&data("gltf/two_cubes.glb")).unwrap();
     let (lo, hi) = m.bounds();
     assert!(
         lo.x < -1.5 && hi.x > 1.5,
@@ -572,7 +566,7 @@ fn gltf_node_transforms_and_instancing() {
     );
 
     // box.glb: a −90° rotation about X on the parent node; normals stay axis-aligned.
-    let m = Mesh::load(&shared("gltf/box.glb")).unwrap();
+    let m = Mesh::load(&data("gltf/box.glb")).unwrap();
     let (lo, hi) = m.bounds();
     let centre = (lo + hi) * 0.5;
     for n in &m.normals {
@@ -591,7 +585,7 @@ fn gltf_node_transforms_and_instancing() {
 
 #[test]
 fn sparse_accessor_values_are_applied() {
-    let m = Mesh::load(&shared("gltf/sparse_accessor_embedded.gltf")).unwrap();
+    let m = Mesh::load(&data("gltf/sparse_accessor_embedded.gltf")).unwrap();
     assert_eq!(m.positions.len(), 14);
     let keys: HashSet<[i64; 3]> = m.positions.iter().map(|&p| key(p)).collect();
     // Elements 8, 10, 12 are replaced by the sparse values.
@@ -640,7 +634,7 @@ fn unsupported_extensions_fail_with_a_clear_error() {
             &["ACME_gizmo"][..],
         ),
     ] {
-        let e = Mesh::load(&shared(rel)).expect_err(rel).to_string();
+        let e = Mesh::load(&data(rel)).expect_err(rel).to_string();
         assert!(e.contains(file), "{rel}: error does not name the file: {e}");
         for ext in exts {
             assert!(e.contains(ext), "{rel}: error does not name {ext}: {e}");
@@ -649,7 +643,7 @@ fn unsupported_extensions_fail_with_a_clear_error() {
     }
     // Every file in unsupported/ fails (new cases included).
     let mut files = Vec::new();
-    let root = meshes_dir().join("gltf/unsupported");
+    let root = data("gltf/unsupported");
     for e in std::fs::read_dir(&root).unwrap() {
         let p = e.unwrap().path();
         if p.is_dir() {
@@ -690,7 +684,7 @@ fn assert_err_names(path: &Path, what: &str) -> String {
 #[test]
 fn malformed_files_are_errors() {
     let dir = scratch("malformed");
-    let glb = std::fs::read(shared("gltf/box.glb")).unwrap();
+    let glb = std::fs::read(data("gltf/box.glb")).unwrap();
     let e = assert_err_names(
         &write(&dir, "truncated.glb", &glb[..glb.len() / 2]),
         "truncated",
@@ -964,7 +958,7 @@ fn load_checked(bytes: &[u8], dir: Option<&Path>, name: &str) {
 
 #[test]
 fn truncated_and_mutated_files_never_panic() {
-    let glb = std::fs::read(shared("gltf/box.glb")).unwrap();
+    let glb = std::fs::read(data("gltf/box.glb")).unwrap();
     for len in 0..glb.len() {
         load_checked(&glb[..len], None, "box.glb");
     }
@@ -983,7 +977,7 @@ fn truncated_and_mutated_files_never_panic() {
         "gltf/box_embedded.gltf",
         "gltf/simple_meshes_embedded.gltf",
     ] {
-        let text = std::fs::read(shared(rel)).unwrap();
+        let text = std::fs::read(data(rel)).unwrap();
         let digits: Vec<usize> = (0..text.len())
             .filter(|&i| text[i].is_ascii_digit() && !text[..i].ends_with(b"base64,"))
             .collect();
@@ -1014,7 +1008,7 @@ fn truncated_and_mutated_files_never_panic() {
 
 #[test]
 fn icosphere_smooth_normals_point_outward_and_match_the_sphere() {
-    let m = Mesh::load(&shared("real/icosphere.obj")).unwrap();
+    let m = Mesh::load(&data("real/icosphere.obj")).unwrap();
     assert_eq!(m.positions.len(), 642);
     let centre = m.positions.iter().sum::<Vec3>() / m.positions.len() as f32;
     let direct = smooth_normals(&m.positions, &m.triangles);
@@ -1032,7 +1026,7 @@ fn icosphere_smooth_normals_point_outward_and_match_the_sphere() {
 
 #[test]
 fn subdivision_bounds_edges_keeps_watertightness_and_area() {
-    let mut m = Mesh::load(&shared("real/icosphere.obj")).unwrap();
+    let mut m = Mesh::load(&data("real/icosphere.obj")).unwrap();
     let uses = edge_use(&m.triangles);
     assert!(uses.values().all(|&n| n == 2), "icosphere is not closed");
     let area = m.surface_area();
@@ -1065,7 +1059,7 @@ fn subdivision_bounds_edges_keeps_watertightness_and_area() {
     assert_eq!(v - e + f, 2);
 
     // A mesh with UVs and open boundaries: the shoe.
-    let mut shoe = Mesh::load(&shared("real/shoe_gltf/MaterialsVariantsShoe.gltf")).unwrap();
+    let mut shoe = Mesh::load(&data("real/shoe_gltf/MaterialsVariantsShoe.gltf")).unwrap();
     let area = shoe.surface_area();
     let boundary_before = open_edge_length(&shoe);
     let h = shoe.mean_edge_length() * 0.7;
@@ -1083,7 +1077,7 @@ fn subdivision_bounds_edges_keeps_watertightness_and_area() {
     assert!(shoe.uv_tangents().is_some());
 
     // Runaway growth is refused and leaves the mesh as it was.
-    let mut boot = Mesh::load(&shared("real/boot.obj")).unwrap();
+    let mut boot = Mesh::load(&data("real/boot.obj")).unwrap();
     let copy = boot.clone();
     let e = boot.subdivide_to_max_edge(boot.mean_edge_length() / 1000.0);
     assert!(e.unwrap_err().to_string().contains("triangles"));
@@ -1092,7 +1086,7 @@ fn subdivision_bounds_edges_keeps_watertightness_and_area() {
 
 #[test]
 fn subdivision_of_the_boot_is_conforming() {
-    let mut m = Mesh::load(&shared("real/boot.obj")).unwrap();
+    let mut m = Mesh::load(&data("real/boot.obj")).unwrap();
     let before = edge_use(&m.triangles);
     let closed_before = before.values().all(|&n| n == 2);
     let open_length_before = open_edge_length(&m);

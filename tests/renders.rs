@@ -1,7 +1,9 @@
 //! End-to-end renders: the demo at small size, and the real-world boot and fedora of
-//! ../shared/meshes/real with visible, normalized noise.
+//! tests/data/real with visible, normalized noise.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::PathBuf;
 
 use clap::Parser;
 use gabornorm::cli::{Cli, run};
@@ -15,10 +17,6 @@ fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gabornorm-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn shared_meshes() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes")
 }
 
 /// Pixels that differ from the background colour (the top-left corner).
@@ -118,7 +116,7 @@ fn real_boot_and_fedora_render_with_normalized_noise() {
         ("real/boot.obj", SpectrumChoice::Hexa),
         ("real/fedora_hat.obj", SpectrumChoice::Ring),
     ] {
-        let mesh = Mesh::load(&shared_meshes().join(file)).unwrap();
+        let mesh = Mesh::load(&common::data(file)).unwrap();
         let job = JobSettings {
             noise: gabornorm::pipeline::NoiseSettings {
                 spectrum,

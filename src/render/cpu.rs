@@ -982,35 +982,6 @@ mod tests {
         out
     }
 
-    /// Minimal OBJ reader (`v` and `f` only, polygons fanned) for the shared real meshes.
-    fn read_obj(path: &str) -> Option<Mesh> {
-        let text = std::fs::read_to_string(path).ok()?;
-        let mut positions = Vec::new();
-        let mut triangles = Vec::new();
-        for line in text.lines() {
-            let mut it = line.split_whitespace();
-            match it.next() {
-                Some("v") => {
-                    let v: Vec<f32> = it.take(3).filter_map(|s| s.parse().ok()).collect();
-                    if v.len() == 3 {
-                        positions.push(Vec3::new(v[0], v[1], v[2]));
-                    }
-                }
-                Some("f") => {
-                    let idx: Vec<u32> = it
-                        .filter_map(|s| s.split('/').next()?.parse::<i64>().ok())
-                        .map(|i| if i < 0 { positions.len() as i64 + i } else { i - 1 } as u32)
-                        .collect();
-                    for k in 1..idx.len().saturating_sub(1) {
-                        triangles.push([idx[0], idx[k], idx[k + 1]]);
-                    }
-                }
-                _ => {}
-            }
-        }
-        Some(with_smooth_normals(positions, triangles))
-    }
-
     /// Compares BVH hits with brute force for `count` random rays aimed at the mesh's box.
     fn check_against_brute_force(mesh: &Mesh, rng: &mut Rng, count: usize) {
         let scene = Scene::new(mesh);
@@ -1195,19 +1166,12 @@ mod tests {
     #[test]
     fn bvh_matches_brute_force_on_real_meshes() {
         let mut rng = Rng(0xb0b);
-        let mut tested = 0;
-        for path in [
-            "/work/shared/meshes/real/icosphere.obj",
-            "/work/shared/meshes/real/bunny_small.obj",
-            "/work/shared/meshes/real/suzanne.obj",
-        ] {
-            if let Some(mesh) = read_obj(path) {
-                check_against_brute_force(&mesh, &mut rng, 2000);
-                tested += 1;
-            }
-        }
-        if tested == 0 {
-            eprintln!("no shared real meshes found: skipped");
+        for file in ["icosphere.obj", "bunny_small.obj", "suzanne.obj"] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data/real")
+                .join(file);
+            let mesh = Mesh::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            check_against_brute_force(&mesh, &mut rng, 2000);
         }
     }
 

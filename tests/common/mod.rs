@@ -35,6 +35,13 @@ pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// A file of `tests/data/` (the real-world meshes, see tests/data/README.md), checked to exist.
+pub fn data(rel: &str) -> PathBuf {
+    let path = root().join("tests/data").join(rel);
+    assert!(path.exists(), "test data {} is missing", path.display());
+    path
+}
+
 /// `tests/reference/`: the committed reference images.
 pub fn reference_dir() -> PathBuf {
     root().join("tests/reference")
