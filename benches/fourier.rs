@@ -37,7 +37,7 @@ fn config() -> RenormConfig {
 
 struct Setup {
     fft: Fft2,
-    field: gabornorm::fourier::Field,
+    field: gabornorm::field::Field,
     renormalizer: Renormalizer,
 }
 

@@ -20,10 +20,14 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
-use gabornorm::contrast::{ContrastConfig, Window};
-use gabornorm::gpu::{GpuContext, GpuMode, GpuRenderOptions, GpuRenderer, refine, shared_context};
+use gabornorm::contrast::{ContrastConfig, Window, landing_points};
+use gabornorm::gpu::{
+    ContrastPass, ContrastSchedule, GpuContext, GpuMode, GpuRenderOptions, GpuRenderer,
+    NoiseMaterial, shared_context,
+};
 use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
+use gabornorm::progress::NoProgress;
 use gabornorm::shading::Normalization;
 
 fn context() -> Option<&'static GpuContext> {
@@ -41,10 +45,9 @@ fn context() -> Option<&'static GpuContext> {
 
 /// The demo's boot scene at `side`^2, one sample per pixel.
 fn boot_job(side: u32, samples: u32, iterations: u32) -> JobSettings {
-    let mut job = gabornorm::cli::demo_scenes(side, 1).unwrap().remove(0).1;
+    let mut job = gabornorm::presets::demo_scenes(side, 1).remove(0).job;
     job.samples = samples;
     job.iterations = iterations;
-    job.render.progress = false;
     job
 }
 
@@ -52,27 +55,33 @@ fn boot_mesh() -> Mesh {
     Mesh::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/boot.obj")).unwrap()
 }
 
-fn renderer<'a>(
-    context: &'a GpuContext,
-    prepared: &'a PreparedMesh,
+fn renderer(
+    context: &GpuContext,
+    prepared: &PreparedMesh,
     contrast: ContrastConfig,
     options: GpuRenderOptions,
-) -> GpuRenderer<'a> {
-    GpuRenderer::with_options(
-        context,
-        &prepared.shaded,
-        &prepared.scene,
-        contrast,
-        options,
-    )
-    .unwrap()
+) -> GpuRenderer {
+    GpuRenderer::for_prepared(context, prepared, contrast, options).unwrap()
+}
+
+/// Computes `pass` once, as a cached pass does when the parameters change: record, submit
+/// and wait for the device.
+fn run_contrast_pass(context: &GpuContext, pass: &ContrastPass, material: &NoiseMaterial) {
+    pass.invalidate();
+    let mut encoder = context.device().create_command_encoder(&Default::default());
+    pass.record(&mut encoder, material);
+    context.queue().submit([encoder.finish()]);
+    context
+        .device()
+        .poll(wgpu::PollType::wait_indefinitely())
+        .unwrap();
 }
 
 /// Times `submit(false)` of a frame built once.
 fn bench_frame(
     group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     id: BenchmarkId,
-    renderer: &GpuRenderer<'_>,
+    renderer: &GpuRenderer,
     job: &JobSettings,
     mode: GpuMode,
 ) {
@@ -93,7 +102,7 @@ fn slow_group<'a>(
 fn frames_1024(c: &mut Criterion) {
     let Some(context) = context() else { return };
     let job = boot_job(1024, 64, 5);
-    let prepared = prepare(boot_mesh(), &job, false).unwrap();
+    let prepared = prepare(boot_mesh(), &job).unwrap();
     eprintln!(
         "boot: {} vertices, {} triangles",
         prepared.shaded.mesh.positions.len(),
@@ -121,6 +130,7 @@ fn frames_1024(c: &mut Criterion) {
     for (name, mode, r) in [
         ("gpu_raw", GpuMode::Raw, &r),
         ("gpu_real_time", GpuMode::RealTime, &r),
+        ("gpu_real_time_compute", GpuMode::RealTimeCompute, &r),
         ("gpu_real_time_tangent_m64", GpuMode::RealTime, &tangent),
         ("gpu_cached", GpuMode::Cached, &r),
     ] {
@@ -144,7 +154,7 @@ fn scaling(c: &mut Criterion) {
     // Window samples M: the real-time frame (the vertex stage evaluates M samples per
     // vertex) and the cached contrast pass, at 256^2 where the vertex work dominates.
     let job = boot_job(256, 64, 1);
-    let prepared = prepare(boot_mesh(), &job, false).unwrap();
+    let prepared = prepare(boot_mesh(), &job).unwrap();
     let mut group = slow_group(c, "samples_m");
     for m in [16u32, 64] {
         let contrast = ContrastConfig {
@@ -163,42 +173,48 @@ fn scaling(c: &mut Criterion) {
         let points: Vec<_> = (0..prepared.shaded.mesh.positions.len())
             .map(|i| prepared.shaded.vertex_point(i))
             .collect();
-        r.noise()
-            .vertex_contrast_buffer(&points, &contrast)
-            .unwrap();
+        let material = NoiseMaterial::new(context, &prepared.shaded.noise, &contrast).unwrap();
+        let single = ContrastPass::tangent(
+            context,
+            &material,
+            &points,
+            &contrast,
+            None,
+            ContrastSchedule::Cached,
+        )
+        .unwrap();
         group.bench_function(BenchmarkId::new("contrast_pass", m), |b| {
-            b.iter(|| {
-                black_box(
-                    r.noise()
-                        .vertex_contrast_buffer(&points, &contrast)
-                        .unwrap(),
-                )
-            })
+            b.iter(|| run_contrast_pass(context, &single, &material))
         });
         if m == 64 {
             // Five passes: the first with its energies, four refinements (landing points
-            // computed once on the CPU beforehand; pipeline creation included).
+            // computed once on the CPU beforehand).
             let refined = ContrastConfig {
                 iterations: 5,
                 ..contrast
             };
-            let landing = refine::landing_points(&prepared.scene, &points, &refined);
+            let landing = landing_points(&prepared.scene, &points, &refined, &NoProgress);
+            let pass = ContrastPass::tangent(
+                context,
+                &material,
+                &points,
+                &refined,
+                Some(&landing),
+                ContrastSchedule::Cached,
+            )
+            .unwrap();
             group.bench_function(BenchmarkId::new("contrast_pass_refined_5", m), |b| {
-                b.iter(|| {
-                    black_box(
-                        refine::refined_contrast_buffer_with(
-                            context,
-                            r.noise(),
-                            &points,
-                            &refined,
-                            &landing,
-                        )
-                        .unwrap(),
-                    )
-                })
+                b.iter(|| run_contrast_pass(context, &pass, &material))
             });
             group.bench_function(BenchmarkId::new("cpu_landing_points", m), |b| {
-                b.iter(|| black_box(refine::landing_points(&prepared.scene, &points, &refined)))
+                b.iter(|| {
+                    black_box(landing_points(
+                        &prepared.scene,
+                        &points,
+                        &refined,
+                        &NoProgress,
+                    ))
+                })
             });
         }
     }
@@ -213,7 +229,7 @@ fn scaling(c: &mut Criterion) {
         .unwrap();
     let mut group = slow_group(c, "vertices");
     for (name, mesh) in [("boot", boot_mesh()), ("boot_subdivided", fine_mesh)] {
-        let prepared = prepare(mesh, &job16, false).unwrap();
+        let prepared = prepare(mesh, &job16).unwrap();
         let n = prepared.shaded.mesh.positions.len();
         eprintln!("{name}: {n} vertices");
         let r = renderer(
@@ -260,7 +276,7 @@ fn scaling(c: &mut Criterion) {
     // 512^2 with every sample shaded and with one shade per pixel; the CPU at supersampling
     // 2 for the same 512^2 image.
     let job = boot_job(1024, 64, 1);
-    let prepared = prepare(boot_mesh(), &job, false).unwrap();
+    let prepared = prepare(boot_mesh(), &job).unwrap();
     let r = renderer(
         context,
         &prepared,

@@ -225,7 +225,7 @@ fn bench_vertex_contrast(c: &mut Criterion) {
             iterations: 1,
         };
         group.bench_function(BenchmarkId::new("envelope_all_cores", samples), |b| {
-            b.iter(|| black_box(contrast_at_points(&noise, &points, &config, false).unwrap()))
+            b.iter(|| black_box(contrast_at_points(&noise, &points, &config).unwrap()))
         });
     }
     group.finish();

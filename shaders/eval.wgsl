@@ -1,6 +1,6 @@
-// eval.wgsl: compute entry points over arrays of points, for the GPU-vs-CPU tests and the
-// cached per-vertex contrast pass. One thread per point, WORKGROUP_SIZE threads a group,
-// 1D dispatch; the point count is the length of the output array.
+// eval.wgsl: compute entry points that evaluate the noise over arrays of points
+// (`gpu::GpuNoise`: the GPU-vs-CPU tests, tools). One thread per point, WORKGROUP_SIZE
+// threads a group, 1D dispatch; the point count is the length of the output array.
 //
 // Needs: the whole library (hash, noise, contrast, shading, bindings at group 0).
 
@@ -9,8 +9,7 @@ const WORKGROUP_SIZE: u32 = 64u;
 // Input points, vec4 each (w unused): 2D points use xy, solid points xyz; surface points are
 // three vec4s, position, normal, tangent.
 @group(1) @binding(0) var<storage, read> eval_input: array<vec4<f32>>;
-// Output: (value, quadrature) pairs for noise, one contrast C = sqrt(V) per point for
-// the contrast pass (usable as a Float32 vertex buffer).
+// Output: (value, quadrature) pairs.
 @group(1) @binding(1) var<storage, read_write> eval_output: array<f32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -44,13 +43,4 @@ fn eval_surface_main(@builtin(global_invocation_id) id: vec3<u32>) {
     let r = gabor_surface(eval_input[3u * i].xyz, eval_input[3u * i + 1u].xyz, eval_input[3u * i + 2u].xyz);
     eval_output[2u * i] = r.x;
     eval_output[2u * i + 1u] = r.y;
-}
-
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn vertex_contrast_main(@builtin(global_invocation_id) id: vec3<u32>) {
-    let i = id.x;
-    if i >= arrayLength(&eval_output) {
-        return;
-    }
-    eval_output[i] = local_contrast(eval_input[3u * i].xyz, eval_input[3u * i + 1u].xyz, eval_input[3u * i + 2u].xyz);
 }

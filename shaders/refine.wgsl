@@ -2,9 +2,9 @@
 // loop in `contrast::vertex_contrast` (iterations > 1). One thread per vertex, 1D dispatch
 // over the vertices `first .. first + count`.
 //
-// 1. `refine_energies_main`: the first pass. Stores the M window energies of every vertex
-//    (`window_energy`, the per-sample term of `windowed_variance`) and the single-pass
-//    contrast sqrt(mean).
+// 1. `refine_energies_main`: the first pass, the single-pass contrast sqrt(mean) of the M
+//    window energies (`window_energy`, the per-sample term of `windowed_variance`); with
+//    `refine.store_energies` it also stores them for the passes below.
 // 2. per further pass: `refine_max_main` (the largest contrast, for the floor 1e-3 max C)
 //    then `refine_pass_main`: C(p) <- C(p) sqrt(mean_k e_k / C(q_k)^2), C(q_k) the previous
 //    contrast interpolated at the surface point where window sample k landed (computed on the
@@ -17,17 +17,19 @@ const REFINE_WORKGROUP_SIZE: u32 = 64u;
 // `landing[6 s]` holds this where window sample s did not land on the surface.
 const REFINE_NO_LANDING: u32 = 0xFFFFFFFFu;
 
+// Mirrors `gpu::contrast::tangent::RefineParams` (16 bytes).
 struct RefineParams {
     first: u32,
     count: u32,
+    // 1: the first pass stores the energies (refinement passes follow); 0: it does not.
+    store_energies: u32,
     _pad0: u32,
-    _pad1: u32,
 }
 
 @group(1) @binding(0) var<uniform> refine: RefineParams;
 // Shading points, three vec4s per vertex: position, normal, tangent (as eval.wgsl).
 @group(1) @binding(1) var<storage, read> refine_points: array<vec4<f32>>;
-// M energies per vertex, written by the first pass.
+// M energies per vertex, written by the first pass when `store_energies` is 1.
 @group(1) @binding(2) var<storage, read_write> refine_energies_out: array<f32>;
 // The first pass's contrast.
 @group(1) @binding(3) var<storage, read_write> refine_first_out: array<f32>;
@@ -54,7 +56,9 @@ fn refine_energies_main(@builtin(global_invocation_id) id: vec3<u32>) {
     var sum = 0.0;
     for (var k = 0u; k < c.samples; k += 1u) {
         let e = window_energy(p, n, t, k, c.estimator, c.stationarity);
-        refine_energies_out[i * c.samples + k] = e;
+        if refine.store_energies != 0u {
+            refine_energies_out[i * c.samples + k] = e;
+        }
         sum += e;
     }
     refine_first_out[i] = sqrt(max(sum / f32(max(c.samples, 1u)), 0.0));

@@ -7,7 +7,7 @@
 // result exactly like the CPU renderer (src/render/cpu.rs, src/shading.rs).
 //
 // Needs: the whole library at group 0 (hash, noise, contrast, shading, bindings) and
-// window.wgsl (group 2, used by `vs_realtime_surface` only).
+// window.wgsl at group 2 (used by `vs_realtime_surface` only).
 // The token INTERPOLATION is replaced by the interpolation attribute of the varyings when the
 // shader is composed (`gpu::shaders::render_shader`): `@interpolate(perspective, sample)` for
 // per-sample shading (MSAA samples shaded like the CPU's subpixel rays), `@interpolate(perspective,
@@ -53,27 +53,6 @@ struct VertexOut {
     @location(3) INTERPOLATION contrast: f32,
 }
 
-// glam's `normalize_or`: v / |v|, or `fallback` when |v| is zero or not finite.
-fn normalize_or(v: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
-    let rcp = 1.0 / sqrt(dot(v, v));
-    // rcp is +inf for v = 0; NaN fails both comparisons.
-    if rcp > 0.0 && rcp <= 3.4028235e38 {
-        return v * rcp;
-    }
-    return fallback;
-}
-
-// `SurfacePoint::with_projected_tangent`: the unit tangent, `direction` projected onto the
-// plane of the unit normal `n` (a fixed axis projected where it is almost parallel to n).
-fn projected_tangent(n: vec3<f32>, direction: vec3<f32>) -> vec3<f32> {
-    var t = direction - n * dot(n, direction);
-    if dot(t, t) < 1e-6 {
-        let fallback = select(vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(1.0, 0.0, 0.0), abs(n.x) < 0.9);
-        t = fallback - n * dot(n, fallback);
-    }
-    return t * (1.0 / sqrt(dot(t, t)));
-}
-
 fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
     var out: VertexOut;
     out.clip = frame.view_proj * vec4<f32>(v.position, 1.0);
@@ -90,8 +69,8 @@ fn vs_raw(v: VertexIn) -> VertexOut {
     return vertex_out(v, 0.0);
 }
 
-// Real-time: the windowed variance at the vertex, estimated every frame (single pass), at the
-// vertex's shading point (`ShadedMesh::vertex_point`).
+// Real-time in the vertex stage, tangent window: the windowed variance at the vertex's
+// shading point (`ShadedMesh::vertex_point`), estimated every frame (single pass).
 @vertex
 fn vs_realtime(v: VertexIn) -> VertexOut {
     let n = normalize_or(v.normal, vec3<f32>(0.0, 1.0, 0.0));
@@ -99,37 +78,18 @@ fn vs_realtime(v: VertexIn) -> VertexOut {
     return vertex_out(v, local_contrast(v.position, n, t));
 }
 
-// Real-time with the surface window: the Gaussian-weighted mean of the sample energies a
-// compute pass evaluated before this frame (window.wgsl), gathered at the vertex.
+// Real-time in the vertex stage, surface window: the Gaussian-weighted mean of the sample
+// energies a compute pass evaluated before this frame (window.wgsl), gathered at the vertex.
 @vertex
 fn vs_realtime_surface(v: VertexIn, @builtin(vertex_index) index: u32) -> VertexOut {
     return vertex_out(v, sqrt(max(surface_window_mean(index, v.position), 0.0)));
 }
 
-// Cached: the contrast written once per vertex by a compute pass, as a vertex attribute.
+// Contrast from a buffer a compute pass wrote (cached, or every frame), as a vertex
+// attribute.
 @vertex
 fn vs_cached(v: VertexIn, @location(3) contrast: f32) -> VertexOut {
     return vertex_out(v, contrast);
-}
-
-// The CPU's `srgb_to_linear` (IEC 61966-2-1), input clamped to [0, 1].
-fn srgb_to_linear(v: f32) -> f32 {
-    let c = clamp(v, 0.0, 1.0);
-    if c <= 0.04045 {
-        return c / 12.92;
-    }
-    return pow((c + 0.055) / 1.055, 2.4);
-}
-
-// The shading normal of a `SurfaceHit`: the interpolated normal, unit, turned into the
-// hemisphere of the geometric normal `ng` that faces the viewer (`ng` itself where the
-// interpolated normals cancel out).
-fn shading_normal(interpolated: vec3<f32>, ng: vec3<f32>) -> vec3<f32> {
-    var n = normalize_or(interpolated, ng);
-    if dot(n, ng) < 0.0 {
-        n = -n;
-    }
-    return n;
 }
 
 // The unit-variance noise value and shading normal at a fragment. `dpx`, `dpy`: the screen
@@ -147,11 +107,7 @@ fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
         ng = -ng;
     }
     let n = shading_normal(in.normal, ng);
-    let t = projected_tangent(n, in.direction);
-    let value = gabor_surface(in.world, n, t).x;
-    let tone = gabor.tone;
-    let unit_value = normalize_value(value, in.contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast);
-    return Shaded(unit_value, n);
+    return Shaded(gabornorm_unit_value(in.world, n, in.direction, in.contrast), n);
 }
 
 // The LUT colour, linearized and lit (`Lighting::shade`); the Rgba8UnormSrgb target encodes

@@ -3,18 +3,19 @@
 // a mesh and L). `surface_window_mean` is the GPU twin of `SurfaceWindow::mean`: the same
 // neighbours in the same order, the same weights a_k exp(-|p - s_k|^2 / (2 L^2)).
 //
-// Needs: bindings.wgsl (for `gabor.contrast.stationarity`). Group 2 holds the window; the
-// per-sample values it averages (energies, or energies / C^2 in refinement passes) are
-// binding 3, written by a compute pass before (surface.wgsl).
+// Needs: bindings.wgsl (for `gabor.contrast.stationarity`). The token WINDOW_GROUP is
+// replaced by the window's group index when the shader is composed
+// (`gpu::shaders::window_module`); the per-sample values it averages (energies, or energies
+// / C^2 in refinement passes) are binding 3, written by a compute pass before (surface.wgsl).
 
 // Per sample: position (xyz) and the surface area it stands for (w).
-@group(2) @binding(0) var<storage, read> window_samples: array<vec4<f32>>;
+@group(WINDOW_GROUP) @binding(0) var<storage, read> window_samples: array<vec4<f32>>;
 // Vertex v's neighbours are window_neighbours[window_offsets[v] .. window_offsets[v + 1]].
-@group(2) @binding(1) var<storage, read> window_offsets: array<u32>;
+@group(WINDOW_GROUP) @binding(1) var<storage, read> window_offsets: array<u32>;
 // Sample indices.
-@group(2) @binding(2) var<storage, read> window_neighbours: array<u32>;
+@group(WINDOW_GROUP) @binding(2) var<storage, read> window_neighbours: array<u32>;
 // One value per sample.
-@group(2) @binding(3) var<storage, read> window_values: array<f32>;
+@group(WINDOW_GROUP) @binding(3) var<storage, read> window_values: array<f32>;
 
 // The weighted sum of `window_values` over vertex `vertex`'s window (`p`: the vertex's
 // position) and the sum of the weights a_k exp(-|p - s_k|^2 / (2 L^2)).

@@ -27,10 +27,11 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::field::Field;
 use crate::fourier::fft::Complex32;
 use crate::fourier::variance::{filter, gaussian_filter};
 use crate::fourier::{
-    Fft2, Field, RenormConfig, RenormMode, Renormalized, Renormalizer, SpectralMask, amplitude,
+    Fft2, RenormConfig, RenormMode, Renormalized, Renormalizer, SpectralMask, amplitude,
     contrast_field, renormalize_with_amplitude, synthesize,
 };
 use crate::hash::pcg;
@@ -151,10 +152,7 @@ pub fn resample(field: &Field, width: usize, height: usize) -> Field {
 
 /// Reads an image (PNG, JPEG) as luma in `[0, 1]`, resampled to `width x height`.
 pub fn read_map(path: &Path, width: usize, height: usize) -> Result<Field> {
-    let gray = crate::image_io::read_gray(path)?;
-    let field = Field::from_vec(gray.width as usize, gray.height as usize, gray.values)
-        .map_err(|_| Error::image(path, "the image is empty"))?;
-    Ok(resample(&field, width, height))
+    Ok(resample(&crate::image_io::read_gray(path)?, width, height))
 }
 
 // ---------------------------------------------------------------- total normalization

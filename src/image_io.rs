@@ -1,4 +1,7 @@
-//! PNG input and output: 8-bit RGB, 16-bit gray, grayscale input; writes are atomic.
+//! Image files: PNG output (8-bit RGB, 16-bit gray from a [`Field`]), written atomically
+//! (a temporary file renamed into place), any decodable image as input (colour or a gray
+//! [`Field`]), the output-path check every command runs before its work, and the RGB
+//! side-by-side layout.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -8,38 +11,30 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use image::codecs::png::PngEncoder;
 use image::{ImageBuffer, Luma, Rgb, RgbImage};
 
+use crate::field::Field;
 use crate::{Error, Result};
 
-/// A grayscale image with values in [0, 1], row-major, `y` down.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GrayImage32 {
-    pub width: u32,
-    pub height: u32,
-    pub values: Vec<f32>,
-}
-
-impl GrayImage32 {
-    /// The value at `(x, y)`, `None` outside the image.
-    pub fn get(&self, x: u32, y: u32) -> Option<f32> {
-        (x < self.width && y < self.height)
-            .then(|| self.values[y as usize * self.width as usize + x as usize])
-    }
-}
-
-/// Rejects output paths that do not end in `.png` (case-insensitive).
-fn check_png_path(path: &Path) -> Result<()> {
-    let ok = path
+/// Checks an output path before any work: the name must end in `.png` (any case) and its
+/// folder must exist.
+pub fn check_png_output(path: &Path) -> Result<()> {
+    let is_png = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if ok {
-        Ok(())
-    } else {
-        Err(Error::image(
+    if !is_png {
+        return Err(Error::image(
             path,
             "output images are PNG: the file name must end in .png",
-        ))
+        ));
     }
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
+        return Err(Error::image(
+            path,
+            format!("the output folder {} does not exist", dir.display()),
+        ));
+    }
+    Ok(())
 }
 
 /// A temporary file next to `path`, removed on drop unless it was renamed into place.
@@ -92,7 +87,7 @@ fn write_atomic(
     path: &Path,
     encode: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
 ) -> Result<()> {
-    check_png_path(path)?;
+    check_png_output(path)?;
     let (mut tmp, file) = create_temp_next_to(path)?;
     let mut w = BufWriter::new(file);
     encode(&mut w)?;
@@ -112,23 +107,22 @@ pub fn write_rgb8(path: impl AsRef<Path>, img: &RgbImage) -> Result<()> {
     })
 }
 
-/// Writes a 16-bit grayscale PNG atomically from `width × height` row-major values. The path
-/// must end in `.png`; `values.len()` must be `width · height`.
-pub fn write_gray16(path: impl AsRef<Path>, width: u32, height: u32, values: &[u16]) -> Result<()> {
+/// Writes `field` as a 16-bit grayscale PNG atomically, `[lo, hi]` mapped to black..white
+/// (values outside clamped; `hi <= lo` maps `[lo, lo + 1]`). The path must end in `.png`.
+pub fn write_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> Result<()> {
     let path = path.as_ref();
-    let expected = width as u64 * height as u64;
-    if values.len() as u64 != expected {
-        return Err(Error::image(
-            path,
-            format!(
-                "{} values for a {width} × {height} image ({expected} expected)",
-                values.len()
-            ),
-        ));
-    }
-    let img: ImageBuffer<Luma<u16>, &[u16]> = ImageBuffer::from_raw(width, height, values)
-        .ok_or_else(|| Error::image(path, "image buffer size mismatch"))?;
-    check_png_path(path)?;
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let values: Vec<u16> = field
+        .data
+        .iter()
+        .map(|&v| (((v - lo) / span).clamp(0.0, 1.0) * 65535.0).round() as u16)
+        .collect();
+    let (width, height) = (
+        u32::try_from(field.width).map_err(|_| Error::image(path, "image too wide"))?,
+        u32::try_from(field.height).map_err(|_| Error::image(path, "image too tall"))?,
+    );
+    let img: ImageBuffer<Luma<u16>, Vec<u16>> = ImageBuffer::from_raw(width, height, values)
+        .ok_or_else(|| Error::image(path, "the field's size does not match its values"))?;
     write_atomic(path, |w| {
         img.write_with_encoder(PngEncoder::new(w))
             .map_err(|e| Error::image(path, format!("cannot encode PNG: {e}")))
@@ -146,17 +140,15 @@ pub fn read_image(path: &Path) -> Result<image::DynamicImage> {
         .map_err(|e| Error::image(path, format!("cannot decode image: {e}")))
 }
 
-/// Reads any image the crate decodes (PNG, JPEG; 8 or 16 bits) as luma in [0, 1]. Colour
-/// images are converted with the Rec. 709 luma weights on the stored (gamma-encoded) values;
-/// alpha is ignored.
-pub fn read_gray(path: impl AsRef<Path>) -> Result<GrayImage32> {
-    let luma = read_image(path.as_ref())?.to_luma32f();
+/// Reads any image the crate decodes (PNG, JPEG; 8 or 16 bits) as a field of luma in
+/// [0, 1]. Colour images are converted with the Rec. 709 luma weights on the stored
+/// (gamma-encoded) values; alpha is ignored. An empty image is an error.
+pub fn read_gray(path: impl AsRef<Path>) -> Result<Field> {
+    let path = path.as_ref();
+    let luma = read_image(path)?.to_luma32f();
     let (width, height) = luma.dimensions();
-    Ok(GrayImage32 {
-        width,
-        height,
-        values: luma.into_raw(),
-    })
+    Field::from_vec(width as usize, height as usize, luma.into_raw())
+        .map_err(|_| Error::image(path, "the image is empty"))
 }
 
 /// `left` and `right` next to each other, separated by a `gap`-pixel column of `gap_colour`;
@@ -213,17 +205,17 @@ mod tests {
         assert_eq!(image::open(&p).unwrap().into_rgb8().dimensions(), (2, 2));
 
         let values: Vec<u16> = (0..12).map(|i| (i * 5957) as u16).collect();
+        let field = Field::from_fn(4, 3, |x, y| 2.0 * values[y * 4 + x] as f32 / 65535.0 - 1.0);
         let p16 = dir.join("g.PNG");
-        write_gray16(&p16, 4, 3, &values).unwrap();
+        write_gray16(&p16, &field, -1.0, 1.0).unwrap();
         let back = image::open(&p16).unwrap().into_luma16();
         assert_eq!(back.into_raw(), values);
         let g = read_gray(&p16).unwrap();
         assert_eq!((g.width, g.height), (4, 3));
-        for (a, b) in g.values.iter().zip(&values) {
+        for (a, b) in g.data.iter().zip(&values) {
             assert!((a - *b as f32 / 65535.0).abs() < 1e-6);
         }
-        assert_eq!(g.get(0, 0), Some(0.0));
-        assert_eq!(g.get(4, 0), None);
+        assert_eq!(g.get(0, 0), 0.0);
 
         // Colour input becomes luma; white stays 1.
         let white = RgbImage::from_pixel(2, 2, Rgb([255, 255, 255]));
@@ -232,7 +224,7 @@ mod tests {
         assert!(
             read_gray(&pw)
                 .unwrap()
-                .values
+                .data
                 .iter()
                 .all(|v| (v - 1.0).abs() < 1e-6)
         );
@@ -245,24 +237,30 @@ mod tests {
     fn failed_writes_leave_nothing_behind() {
         let dir = temp_dir("fail");
         let img = RgbImage::new(4, 4);
-        // Missing directory.
+        // Missing directory: refused before anything is created.
         let missing = dir.join("nope").join("x.png");
-        assert!(matches!(write_rgb8(&missing, &img), Err(Error::Io { .. })));
+        let err = write_rgb8(&missing, &img).unwrap_err().to_string();
+        assert!(err.contains("does not exist"), "{err}");
         assert!(!missing.exists());
         // Wrong or missing extension.
         for name in ["x.jpg", "x", "x.png.bak"] {
             let p = dir.join(name);
             let err = write_rgb8(&p, &img).unwrap_err();
             assert!(err.to_string().contains(".png"), "{err}");
-            assert!(write_gray16(&p, 1, 1, &[0]).is_err());
+            assert!(write_gray16(&p, &Field::zeros(1, 1), 0.0, 1.0).is_err());
             assert!(!p.exists());
         }
-        // Wrong value count.
+        // A field whose values do not match its size.
         let p = dir.join("g.png");
-        assert!(write_gray16(&p, 3, 3, &[0; 8]).is_err());
+        let broken = Field {
+            width: 3,
+            height: 3,
+            data: vec![0.0; 8],
+        };
+        assert!(write_gray16(&p, &broken, 0.0, 1.0).is_err());
         // An encoder error (zero-size image) removes the temporary file.
         let _ = write_rgb8(dir.join("empty.png"), &RgbImage::new(0, 0));
-        let _ = write_gray16(dir.join("empty16.png"), 0, 0, &[]);
+        let _ = write_gray16(dir.join("empty16.png"), &Field::zeros(0, 0), 0.0, 1.0);
         let left: Vec<String> = entries(&dir)
             .into_iter()
             .filter(|n| n.ends_with(".tmp"))

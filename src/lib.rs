@@ -6,21 +6,29 @@
 //! and the noise is divided by its square root.
 
 pub mod analysis;
+#[cfg(feature = "fourier")]
 pub mod authoring;
-pub mod cli;
 pub mod contrast;
+#[cfg(feature = "diff")]
+pub mod diff;
 pub mod error;
+pub mod field;
+#[cfg(feature = "fourier")]
 pub mod figures;
+#[cfg(feature = "fourier")]
 pub mod fourier;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod hash;
 pub mod image_io;
-pub mod imgdiff;
 pub mod lut;
 pub mod mesh;
 pub mod noise;
 pub mod pipeline;
+#[cfg(feature = "fourier")]
 pub mod plots;
+pub mod presets;
+pub mod progress;
 pub mod render;
 pub mod shading;
 pub mod spectrum;

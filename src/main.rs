@@ -1,9 +1,12 @@
-//! The `gabornorm` command: see `gabornorm --help`.
+//! The `gabornorm` command: see `gabornorm --help`. A client of the library like any other
+//! application; the commands live in `src/cli/`.
+
+mod cli;
 
 use clap::Parser;
 
 fn main() {
-    let cli = gabornorm::cli::Cli::parse();
+    let cli = cli::Cli::parse();
     let level = match cli.verbose {
         0 => "warn",
         1 => "info",
@@ -12,7 +15,7 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
         .format_timestamp(None)
         .init();
-    match gabornorm::cli::run(cli) {
+    match cli::run(cli) {
         Ok(true) => {}
         Ok(false) => std::process::exit(1),
         Err(error) => {

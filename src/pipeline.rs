@@ -11,7 +11,9 @@ use crate::error::{Error, Result};
 use crate::lut::Lut;
 use crate::mesh::Mesh;
 use crate::noise::{GaborNoise, ImpulseConfig};
-use crate::render::{Camera, CameraSpec, RenderSettings, ScalarImage, Scene};
+use crate::presets;
+use crate::progress::{NoProgress, Progress};
+use crate::render::{Camera, CameraSpec, MaskedField, RenderSettings, Scene};
 use crate::shading::{Normalization, ShadedMesh, TangentField, ToneParams, lut_coordinate};
 use crate::spectrum::{PsdImage, QuadriArrangement, Spectrum};
 
@@ -67,7 +69,7 @@ impl SpectrumChoice {
 #[derive(Clone, Debug, PartialEq)]
 pub struct NoiseSettings {
     pub spectrum: SpectrumChoice,
-    /// Dominant frequency, cycles per world unit; `None`: [`DEFAULT_CYCLES_ACROSS`] cycles
+    /// Dominant frequency, cycles per world unit; `None`: [`presets::CYCLES_ACROSS`] cycles
     /// across the mesh's bounding-box diagonal.
     pub frequency: Option<f32>,
     /// Orientation of the first lobe, degrees, in the tangent frame.
@@ -80,16 +82,13 @@ pub struct NoiseSettings {
     pub force_direction: bool,
 }
 
-/// Default number of wavelengths across the bounding-box diagonal.
-pub const DEFAULT_CYCLES_ACROSS: f32 = 40.0;
-
 impl Default for NoiseSettings {
     fn default() -> Self {
         NoiseSettings {
             spectrum: SpectrumChoice::BiLobe,
             frequency: None,
             orientation_deg: 0.0,
-            relative_width: 0.125,
+            relative_width: presets::LOBE_WIDTH,
             impulses: ImpulseConfig::default(),
             tangent_direction: Vec3::X,
             force_direction: false,
@@ -177,11 +176,11 @@ impl Default for JobSettings {
     fn default() -> Self {
         JobSettings {
             noise: NoiseSettings::default(),
-            stationarity_wavelengths: 2.0,
+            stationarity_wavelengths: presets::STATIONARITY_WAVELENGTHS,
             estimator: Estimator::Envelope,
             window: Window::default(),
-            samples: 64,
-            iterations: 5,
+            samples: presets::TANGENT_SAMPLES,
+            iterations: presets::ITERATIONS,
             tone: ToneParams::default(),
             lut: Lut::gray(),
             camera: CameraSpec::default(),
@@ -203,9 +202,17 @@ pub struct PreparedMesh {
 }
 
 /// Validates `settings` against `mesh`, subdivides, builds the noise and computes the
-/// per-vertex contrast (with a progress bar when `progress`). All checks happen before any
-/// heavy work.
-pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result<PreparedMesh> {
+/// per-vertex contrast. All checks happen before any heavy work.
+pub fn prepare(mesh: Mesh, settings: &JobSettings) -> Result<PreparedMesh> {
+    prepare_with_progress(mesh, settings, &NoProgress)
+}
+
+/// [`prepare`], reporting the contrast stages to `progress`.
+pub fn prepare_with_progress(
+    mut mesh: Mesh,
+    settings: &JobSettings,
+    progress: &dyn Progress,
+) -> Result<PreparedMesh> {
     settings.render.validate()?;
     settings.camera.validate()?;
     let (lo, hi) = mesh.bounds();
@@ -216,7 +223,7 @@ pub fn prepare(mut mesh: Mesh, settings: &JobSettings, progress: bool) -> Result
     let frequency = settings
         .noise
         .frequency
-        .unwrap_or(DEFAULT_CYCLES_ACROSS / diagonal);
+        .unwrap_or(presets::CYCLES_ACROSS / diagonal);
     if !(frequency.is_finite() && frequency > 0.0) {
         return Err(Error::param(format!(
             "frequency must be positive, got {frequency}"
@@ -306,6 +313,16 @@ impl PreparedMesh {
         settings: &JobSettings,
         normalization: Normalization,
     ) -> image::RgbImage {
+        self.render_rgb_with_progress(settings, normalization, &NoProgress)
+    }
+
+    /// [`PreparedMesh::render_rgb`], reporting the rows to `progress`.
+    pub fn render_rgb_with_progress(
+        &self,
+        settings: &JobSettings,
+        normalization: Normalization,
+        progress: &dyn Progress,
+    ) -> image::RgbImage {
         let camera = self.camera(settings);
         let shaded = &self.shaded;
         let tone = settings.tone;
@@ -313,6 +330,7 @@ impl PreparedMesh {
             &self.scene,
             &camera,
             &settings.render,
+            progress,
             || shaded.noise.evaluator(),
             |evaluator, hit| {
                 let v = shaded.unit_value(evaluator, hit, normalization, tone.min_contrast);
@@ -326,7 +344,7 @@ impl PreparedMesh {
         &self,
         settings: &JobSettings,
         normalization: Normalization,
-    ) -> ScalarImage {
+    ) -> MaskedField {
         let camera = self.camera(settings);
         let shaded = &self.shaded;
         let min_contrast = settings.tone.min_contrast;

@@ -12,9 +12,10 @@ use glam::Vec2;
 use image::{Rgb, RgbImage};
 
 use crate::error::{Error, Result};
+use crate::field::Field;
 use crate::fourier::synth::psd_function;
 use crate::fourier::variance::power_spectrum;
-use crate::fourier::{Field, PowerSpectrum, variance_spectrum};
+use crate::fourier::{PowerSpectrum, variance_spectrum};
 use crate::lut::Lut;
 use crate::spectrum::Spectrum;
 

@@ -6,10 +6,11 @@
 use glam::Vec3;
 
 use crate::contrast::surface::SurfaceWindow;
-use crate::contrast::{ContrastConfig, SurfaceProjector, mesh_contrast};
+use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
+use crate::progress::Progress;
 use crate::render::{Scene, SurfaceHit};
 
 /// How tangent-frame spectra are oriented on a surface.
@@ -63,8 +64,8 @@ pub struct ToneParams {
 impl Default for ToneParams {
     fn default() -> Self {
         ToneParams {
-            target_contrast: 0.2,
-            min_contrast: 0.1,
+            target_contrast: crate::presets::TARGET_CONTRAST,
+            min_contrast: crate::presets::MIN_CONTRAST,
         }
     }
 }
@@ -127,14 +128,14 @@ impl ShadedMesh {
         )
     }
 
-    /// Estimates the contrast at every vertex (in parallel, with a progress bar if asked);
-    /// with the tangent window, refinement passes project window samples onto the surface
+    /// Estimates the contrast at every vertex (in parallel, reporting to `progress`); with
+    /// the tangent window, refinement passes project window samples onto the surface
     /// through `scene`.
     pub fn compute_vertex_contrast(
         &mut self,
         config: &ContrastConfig,
         scene: Option<&Scene>,
-        progress: bool,
+        progress: &dyn Progress,
     ) -> Result<()> {
         let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
             .map(|i| self.vertex_point(i))
@@ -175,7 +176,7 @@ impl ShadedMesh {
 /// `max_distance` above and below the sample towards it and beyond, keeping the hit
 /// nearest to the sample (starting off the surface avoids grazing self-hits).
 impl SurfaceProjector for Scene {
-    fn project(&self, sample: Vec3, normal: Vec3, max_distance: f32) -> Option<([u32; 3], Vec3)> {
+    fn project(&self, sample: Vec3, normal: Vec3, max_distance: f32) -> Landing {
         [normal, -normal]
             .into_iter()
             .filter_map(|dir| {

@@ -12,6 +12,7 @@ use std::path::Path;
 use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
+use crate::field::Field;
 
 /// Number of entries of a sampling table (a power of two: the shaders index it with the top
 /// bits of a hash).
@@ -42,9 +43,8 @@ pub enum QuadriArrangement {
 /// the image borders at `±max_frequency` cycles per unit; x to the right, y up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PsdImage {
-    pub width: u32,
-    pub height: u32,
-    pub values: Vec<f32>,
+    /// Energy per bin, row-major, `y` down (so frequencies `f.y` grow upwards).
+    pub image: Field,
     pub max_frequency: f32,
 }
 
@@ -52,24 +52,22 @@ impl PsdImage {
     /// Reads a grayscale PSD image (any format the `image` crate decodes; luma is energy).
     pub fn read(path: &Path, max_frequency: f32) -> Result<Self> {
         let gray = crate::image_io::read_gray(path)?;
-        if gray.values.iter().all(|&v| v <= 0.0) {
+        if gray.data.iter().all(|&v| v <= 0.0) {
             return Err(Error::image(
                 path,
                 "the PSD image is black: it has no energy",
             ));
         }
         Ok(PsdImage {
-            width: gray.width,
-            height: gray.height,
-            values: gray.values,
+            image: gray,
             max_frequency,
         })
     }
 
     /// The frequency at the centre of pixel `(x, y)`.
     fn frequency_of(&self, x: f32, y: f32) -> Vec2 {
-        let half_w = self.width as f32 * 0.5;
-        let half_h = self.height as f32 * 0.5;
+        let half_w = self.image.width as f32 * 0.5;
+        let half_h = self.image.height as f32 * 0.5;
         Vec2::new(
             (x - half_w) / half_w * self.max_frequency,
             (half_h - y) / half_h * self.max_frequency,
@@ -405,8 +403,9 @@ fn compile_lobes(lobes: &[Lobe]) -> Result<SamplingTable> {
 }
 
 fn compile_image(psd: &PsdImage, bandwidth: Option<f32>) -> Result<SamplingTable> {
-    let pixels = psd.width as usize * psd.height as usize;
-    if pixels == 0 || psd.values.len() != pixels {
+    let image = &psd.image;
+    let pixels = image.width * image.height;
+    if pixels == 0 || image.data.len() != pixels {
         return Err(Error::param(
             "PSD image is empty or its size does not match its data",
         ));
@@ -416,14 +415,14 @@ fn compile_image(psd: &PsdImage, bandwidth: Option<f32>) -> Result<SamplingTable
     }
     let mut cdf = Vec::with_capacity(pixels);
     let mut running = 0.0f64;
-    for &v in &psd.values {
+    for &v in &image.data {
         running += v.max(0.0) as f64;
         cdf.push(running);
     }
     if running <= 0.0 {
         return Err(Error::param("PSD image has no energy"));
     }
-    let bin = 2.0 * psd.max_frequency / psd.width.max(psd.height) as f32;
+    let bin = 2.0 * psd.max_frequency / image.width.max(image.height) as f32;
     let kernel_width = bandwidth.unwrap_or(bin);
     if !(kernel_width.is_finite() && kernel_width > 0.0) {
         return Err(Error::param("PSD bandwidth must be positive"));
@@ -433,8 +432,8 @@ fn compile_image(psd: &PsdImage, bandwidth: Option<f32>) -> Result<SamplingTable
         .map(|k| {
             let target = (k as f64 + 0.5) / TABLE_SIZE as f64 * running;
             let index = cdf.partition_point(|&c| c < target).min(pixels - 1);
-            let x = (index % psd.width as usize) as f32;
-            let y = (index / psd.width as usize) as f32;
+            let x = (index % image.width) as f32;
+            let y = (index / image.width) as f32;
             let jitter = r2(k);
             fold(psd.frequency_of(x + jitter.x, y + jitter.y).extend(0.0))
         })
@@ -529,14 +528,11 @@ mod tests {
 
     #[test]
     fn psd_image_draws_where_the_energy_is() {
-        let (w, h) = (64u32, 64u32);
-        let mut values = vec![0.0; (w * h) as usize];
-        values[(32 * w + 48) as usize] = 1.0; // pixel (48, 32): frequency (+0.5 max, 0)
+        // One bright pixel (48, 32): frequency (+0.5 max, 0).
+        let image = Field::from_fn(64, 64, |x, y| (x == 48 && y == 32) as u8 as f32);
         let table = Spectrum::Image {
             psd: PsdImage {
-                width: w,
-                height: h,
-                values,
+                image,
                 max_frequency: 0.2,
             },
             bandwidth: None,

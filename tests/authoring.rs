@@ -4,10 +4,13 @@
 //!
 //! Run: `cargo test --release --test authoring -- --nocapture` (prints the measured numbers).
 
-use gabornorm::analysis::{gaussian_blur, local_std};
+use gabornorm::analysis::local_std;
 use gabornorm::authoring::*;
+use gabornorm::field::{Edges, Field};
+use gabornorm::figures::{FigureOptions, write_figures};
 use gabornorm::fourier::variance::gaussian_filter;
 use gabornorm::fourier::*;
+use gabornorm::progress::NoProgress;
 use gabornorm::spectrum::{QuadriArrangement, Spectrum};
 use glam::Vec2;
 
@@ -83,14 +86,18 @@ fn contrast_map_is_followed() {
     // window too).
     let sigma = 24.0;
     let margin = 72;
-    let squared: Vec<f32> = map.data.iter().map(|m| m * m).collect();
-    let expected: Vec<f32> = gaussian_blur(&squared, n, n, sigma)
+    let squared = Field {
+        data: map.data.iter().map(|m| m * m).collect(),
+        ..map.clone()
+    };
+    let expected: Vec<f32> = squared
+        .gaussian_blur(sigma, Edges::Clamp)
+        .data
         .into_iter()
         .map(|v| v.sqrt())
         .collect();
     let ratio_cv = |f: &Field| -> (f64, f64) {
-        let s = local_std(&f.data, n, n, sigma);
-        let s = Field::from_vec(n, n, s).unwrap();
+        let s = local_std(f, sigma);
         let mut ratios = Vec::new();
         for y in margin..n - margin {
             for x in margin..n - margin {
@@ -243,7 +250,7 @@ fn dominance_map_selects_the_lobe() {
             "{name}: B should dominate on the right"
         );
         // Both regions at the same contrast (the final renormalization).
-        let s = Field::from_vec(n, n, local_std(&out.data, n, n, 16.0)).unwrap();
+        let s = local_std(&out, 16.0);
         let (sl, sr) = (region_mean(&s, left), region_mean(&s, right));
         println!("{name}: local std left {sl:.3}, right {sr:.3}");
         assert!((sl / sr - 1.0).abs() < 0.1);
@@ -642,7 +649,11 @@ fn figures_write_every_file_of_the_index() {
     let dir = std::env::temp_dir().join(format!("gabornorm-figures-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let start = std::time::Instant::now();
-    let entries = gabornorm::figures::write_figures(&dir, 64, false).unwrap();
+    let options = |size| FigureOptions {
+        size,
+        ..FigureOptions::default()
+    };
+    let entries = write_figures(&dir, &options(64), &NoProgress).unwrap();
     println!("figures at 64 px in {:.1} s", start.elapsed().as_secs_f32());
     let numbers: Vec<u32> = entries.iter().map(|e| e.number).collect();
     assert_eq!(numbers, (1..=17).collect::<Vec<_>>());
@@ -676,220 +687,7 @@ fn figures_write_every_file_of_the_index() {
     );
     let _ = std::fs::remove_dir_all(&dir);
     // Bad size.
-    assert!(gabornorm::figures::write_figures(&dir, 8, false).is_err());
-}
-
-// ---------------------------------------------------------------- CLI pieces
-
-mod cli {
-    use clap::Parser;
-    use gabornorm::figures::{SpectrumArgs, SynthArgs, run_spectrum, run_synth};
-
-    #[derive(Parser)]
-    struct Synth {
-        #[command(flatten)]
-        args: SynthArgs,
-    }
-
-    #[derive(Parser)]
-    struct Spec {
-        #[command(flatten)]
-        args: SpectrumArgs,
-    }
-
-    fn synth(extra: &[&str]) -> gabornorm::Result<()> {
-        let args = Synth::try_parse_from(std::iter::once("synth").chain(extra.iter().copied()))
-            .map_err(|e| gabornorm::Error::param(e.to_string()))?
-            .args;
-        run_synth(&args)
-    }
-
-    fn spectrum(extra: &[&str]) -> gabornorm::Result<()> {
-        let args = Spec::try_parse_from(std::iter::once("spectrum").chain(extra.iter().copied()))
-            .map_err(|e| gabornorm::Error::param(e.to_string()))?
-            .args;
-        run_spectrum(&args)
-    }
-
-    #[derive(Parser)]
-    struct Figs {
-        #[command(flatten)]
-        args: gabornorm::figures::FiguresArgs,
-    }
-
-    #[test]
-    fn argument_definitions_are_consistent() {
-        use clap::CommandFactory;
-        Synth::command().debug_assert();
-        Spec::command().debug_assert();
-        Figs::command().debug_assert();
-        let f = Figs::try_parse_from(["figures", "out/x", "--size", "128", "--no-meshes"]).unwrap();
-        assert_eq!((f.args.size, f.args.no_meshes), (128, true));
-        let s = Synth::try_parse_from(["synth", "-o", "a.png", "-L", "12", "--16bit"]).unwrap();
-        assert_eq!(
-            (s.args.stationarity, s.args.sixteen_bit, s.args.size),
-            (12.0, true, (1024, 1024))
-        );
-    }
-
-    #[test]
-    fn synth_and_spectrum_commands_write_what_they_promise() {
-        let dir = std::env::temp_dir().join(format!("gabornorm-cli-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = |name: &str| dir.join(name).to_string_lossy().into_owned();
-        // Normalized ring with its contrast field, raw | normalized.
-        synth(&[
-            "--psd",
-            "ring",
-            "--size",
-            "128",
-            "-L",
-            "16",
-            "--mode",
-            "quality",
-            "--iterations",
-            "3",
-            "--seed",
-            "2",
-            "-o",
-            &p("ring.png"),
-            "--contrast-out",
-            &p("c.png"),
-            "--compare",
-            "--lut",
-            "spots",
-            "--inset",
-            "--stats",
-        ])
-        .unwrap();
-        let img = image::open(p("ring.png")).unwrap();
-        assert_eq!((img.width(), img.height()), (256, 128));
-        let c = image::open(p("c.png")).unwrap();
-        assert_eq!((c.width(), c.height()), (256, 128));
-        // 16-bit raw field.
-        synth(&[
-            "--psd",
-            "bilobe",
-            "--size",
-            "96x64",
-            "--mode",
-            "raw",
-            "--16bit",
-            "-o",
-            &p("raw16.png"),
-        ])
-        .unwrap();
-        let raw16 = image::open(p("raw16.png")).unwrap();
-        assert_eq!(raw16.color(), image::ColorType::L16);
-        assert_eq!((raw16.width(), raw16.height()), (96, 64));
-        // Content constraint and contrast map from images.
-        gabornorm::image_io::write_rgb8(
-            p("drawing.png"),
-            &image::RgbImage::from_fn(64, 64, |x, _| image::Rgb([if x > 32 { 255 } else { 0 }; 3])),
-        )
-        .unwrap();
-        synth(&[
-            "--size",
-            "128",
-            "-L",
-            "16",
-            "--input",
-            &p("drawing.png"),
-            "--weight",
-            "0.4",
-            "--contrast-map",
-            &p("drawing.png"),
-            "--footprint",
-            "smooth",
-            "-o",
-            &p("content.png"),
-        ])
-        .unwrap();
-        // Lobe selection.
-        synth(&[
-            "--psd",
-            "quadri",
-            "--size",
-            "128",
-            "--select",
-            "no-interference",
-            "-o",
-            &p("sel.png"),
-        ])
-        .unwrap();
-        spectrum(&[
-            "--psd",
-            "quadri",
-            "--size",
-            "128",
-            "--select",
-            "interference-only",
-            "--window",
-            "--plot-size",
-            "96",
-            "-o",
-            &p("spec.png"),
-        ])
-        .unwrap();
-        let s = image::open(p("spec.png")).unwrap();
-        assert_eq!((s.width(), s.height()), (96 * 2 + 4, 96));
-        spectrum(&[
-            "--input",
-            &p("ring.png"),
-            "--plot",
-            "variance",
-            "--mode",
-            "simple",
-            "-o",
-            &p("in.png"),
-        ])
-        .unwrap();
-        // Bad arguments: one clear error each, nothing written.
-        for bad in [
-            vec!["--psd", "nope", "-o", &p("x.png")],
-            vec!["--psd", "solid", "-o", &p("x.png")],
-            vec![
-                "--psd",
-                "ring",
-                "--select",
-                "central",
-                "--size",
-                "64",
-                "-o",
-                &p("x.png"),
-            ],
-            vec!["--frequency", "0.7", "-o", &p("x.png")],
-            vec!["-L", "0", "-o", &p("x.png")],
-            vec!["--weight", "2", "-o", &p("x.png")],
-            vec!["--mode", "quality", "--iterations", "0", "-o", &p("x.png")],
-            vec!["--lut", "no-such-lut", "-o", &p("x.png")],
-            vec!["-o", &p("x.jpg")],
-            vec!["--size", "0", "-o", &p("x.png")],
-            vec!["--input", &p("missing.png"), "-o", &p("x.png")],
-        ] {
-            let e = synth(&bad).expect_err(&format!("{bad:?} should fail"));
-            println!("{bad:?}: {e}");
-            // One line from run_synth; clap's own (multi-line) message for unparsable values.
-            let msg = e.to_string();
-            assert!(!msg.contains('\n') || msg.starts_with("invalid parameter: error:"));
-        }
-        assert!(!dir.join("x.png").exists());
-        assert!(
-            spectrum(&[
-                "--input",
-                &p("ring.png"),
-                "--select",
-                "central",
-                "--psd",
-                "ring",
-                "-o",
-                &p("y.png")
-            ])
-            .is_err()
-        );
-        let _ = std::fs::remove_dir_all(&dir);
-    }
+    assert!(write_figures(&dir, &options(8), &NoProgress).is_err());
 }
 
 /// The full figure set at the default size into `$GABORNORM_FIGURES_DIR` (default
@@ -899,7 +697,12 @@ mod cli {
 fn figures_full_size() {
     let dir = std::env::var("GABORNORM_FIGURES_DIR").unwrap_or_else(|_| "out/figures".into());
     let start = std::time::Instant::now();
-    let entries = gabornorm::figures::write_figures(std::path::Path::new(&dir), 256, true).unwrap();
+    let entries = write_figures(
+        std::path::Path::new(&dir),
+        &FigureOptions::default(),
+        &NoProgress,
+    )
+    .unwrap();
     for e in &entries {
         println!("Fig. {:2}: {:6.2} s {:?}", e.number, e.seconds, e.files);
     }

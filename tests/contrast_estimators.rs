@@ -65,7 +65,7 @@ fn envelope_estimator_is_within_two_percent_and_squared_errors_are_reported() {
                 stationarity,
                 iterations: 1,
             };
-            let c = contrast_at_points(&noise, &points, &config, false).unwrap();
+            let c = contrast_at_points(&noise, &points, &config).unwrap();
             let (median, p95) = errors(&c, &truth);
             row += &format!(
                 "  {estimator:?} median {:.2} % p95 {:.2} %",

@@ -4,8 +4,9 @@
 //!
 //! Run: `cargo test --release --test fourier -- --nocapture` (prints the measured figures).
 
-use gabornorm::analysis::{contrast_cv, gaussian_blur};
-use gabornorm::fourier::fft::{Complex32, Fft2, Field, PowerSpectrum, dft2_direct};
+use gabornorm::analysis::contrast_cv;
+use gabornorm::field::{Edges, Field};
+use gabornorm::fourier::fft::{Complex32, Fft2, PowerSpectrum, dft2_direct};
 use gabornorm::fourier::synth::{synthesize_reference, synthesize_with};
 use gabornorm::fourier::variance::{
     gaussian_filter, local_variance, power_spectrum, squared_deviation,
@@ -168,18 +169,18 @@ fn fft_gaussian_window_matches_direct_blurs() {
     let err = max_abs_diff(&fft_blur.data, &periodic);
     println!("G_L * x: FFT vs periodic direct blur, max error {err:.2e}");
     assert!(err < 1e-5, "FFT blur vs periodic direct blur: {err}");
-    // Against analysis::gaussian_blur (clamped, 3-sigma truncated): away from the borders.
-    let clamped = gaussian_blur(&field.data, w, h, sigma);
+    // Against Field::gaussian_blur (clamped, 3-sigma truncated): away from the borders.
+    let clamped = field.gaussian_blur(sigma, Edges::Clamp);
     let margin = (3.0 * sigma).ceil() as usize;
     let mut err = 0.0f32;
     for y in margin..h - margin {
         for x in margin..w - margin {
-            err = err.max((fft_blur.get(x, y) - clamped[y * w + x]).abs());
+            err = err.max((fft_blur.get(x, y) - clamped.get(x, y)).abs());
         }
     }
     let scale = field.std() as f32;
     println!(
-        "G_L * x: FFT vs analysis::gaussian_blur (interior), max error {err:.2e} (std {scale:.3})"
+        "G_L * x: FFT vs Field::gaussian_blur (interior), max error {err:.2e} (std {scale:.3})"
     );
     // The 3-sigma truncation of the direct kernel alone accounts for a few 1e-3 of the std.
     assert!(
@@ -362,14 +363,10 @@ fn synthesis_seeds_are_uncorrelated() {
 #[test]
 fn synthesis_from_a_psd_image_and_a_ring() {
     // One bright PSD pixel at +0.5 max frequency on x: stripes of that frequency.
-    let (pw, ph) = (64u32, 64u32);
-    let mut values = vec![0.0; (pw * ph) as usize];
-    values[(32 * pw + 48) as usize] = 1.0;
+    let image = Field::from_fn(64, 64, |x, y| (x == 48 && y == 32) as u8 as f32);
     let spectrum = Spectrum::Image {
         psd: PsdImage {
-            width: pw,
-            height: ph,
-            values,
+            image,
             max_frequency: 0.2,
         },
         bandwidth: None,
@@ -701,7 +698,7 @@ fn renormalization_makes_contrast_stationary() {
             cvs(&q)
         );
         // Against the direct measurement on the returned image.
-        let direct = contrast_cv(&q.image.data, n, n, l);
+        let direct = contrast_cv(&q.image, l);
         assert!((direct - final_cv).abs() < 1e-4);
         assert!((q.image.mean()).abs() < 1e-4 && (q.image.std() - 1.0).abs() < 1e-3);
         // Without diagnostics the reprofiling skips the columns outside the footprint: the

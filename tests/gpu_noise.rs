@@ -475,7 +475,7 @@ fn vertex_contrast_matches_cpu() {
         ImpulseCount::Fixed,
         WeightDistribution::Bernoulli,
     );
-    let mut gpu_noise = GpuNoise::new(context, &noise).unwrap();
+    let gpu_noise = GpuNoise::new(context, &noise).unwrap();
     let points = surface_points(&noise, 1500, 400);
     for (estimator, samples) in [
         (Estimator::Squared, 16),
@@ -490,11 +490,8 @@ fn vertex_contrast_matches_cpu() {
             stationarity: 32.0,
             iterations: 1,
         };
-        // Batches of 512 vertices: three dispatches, the last one partial.
-        gpu_noise.set_max_batch(512);
-        let (gpu_c, gpu_ms) = timed(|| gpu_noise.vertex_contrast(&points, &config).unwrap());
-        let (cpu_c, cpu_ms) =
-            timed(|| contrast_at_points(&noise, &points, &config, false).unwrap());
+        let (gpu_c, gpu_ms) = timed(|| gpu_noise.vertex_contrast(&points, &config, None).unwrap());
+        let (cpu_c, cpu_ms) = timed(|| contrast_at_points(&noise, &points, &config).unwrap());
         assert_eq!(gpu_c.len(), points.len());
         let label = format!("contrast {estimator:?} M = {samples}");
         let mut errors = Vec::new();
@@ -528,8 +525,24 @@ fn vertex_contrast_matches_cpu() {
             points.len()
         );
     }
+}
 
-    // The cached pass: the same numbers left in a GPU buffer.
+/// The embedding API's schedules: a cached pass records once per material generation (tone
+/// changes keep it, noise and estimator changes invalidate it, an upload stands for a
+/// computation), an every-frame pass records every time, and both write the same numbers
+/// into the buffer the caller's vertex stage reads.
+#[test]
+fn contrast_pass_schedules_follow_the_material() {
+    use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
+    use gabornorm::shading::{Normalization, ToneParams};
+    let Some(context) = gpu() else { return };
+    let noise = noise(
+        bilobe(),
+        32.0,
+        ImpulseCount::Fixed,
+        WeightDistribution::Bernoulli,
+    );
+    let points = surface_points(&noise, 700, 9);
     let config = ContrastConfig {
         estimator: Estimator::Envelope,
         window: Window::Tangent,
@@ -537,10 +550,90 @@ fn vertex_contrast_matches_cpu() {
         stationarity: 32.0,
         iterations: 1,
     };
-    let buffer = gpu_noise.vertex_contrast_buffer(&points, &config).unwrap();
-    assert_eq!(buffer.size(), 4 * points.len() as u64);
-    let cached = gpu_noise.read_f32_buffer(&buffer).unwrap();
-    assert_eq!(cached, gpu_noise.vertex_contrast(&points, &config).unwrap());
+    let mut material = NoiseMaterial::new(context, &noise, &config).unwrap();
+    let pass = |schedule| {
+        ContrastPass::tangent(context, &material, &points, &config, None, schedule).unwrap()
+    };
+    let (cached, every_frame) = (
+        pass(ContrastSchedule::Cached),
+        pass(ContrastSchedule::EveryFrame),
+    );
+    let device = context.device();
+    let record = |pass: &ContrastPass, material: &NoiseMaterial| {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let recorded = pass.record(&mut encoder, material);
+        context.queue().submit([encoder.finish()]);
+        recorded
+    };
+    assert!(record(&cached, &material));
+    assert!(!record(&cached, &material), "nothing changed");
+    material.set_tone(&ToneParams::default(), Normalization::None);
+    assert!(
+        !record(&cached, &material),
+        "the tone does not change the contrast"
+    );
+    assert!(record(&every_frame, &material) && record(&every_frame, &material));
+    let read = |pass: &ContrastPass| -> Vec<f32> {
+        let bytes = context.read_buffer(pass.contrast_buffer(), "test").unwrap();
+        bytemuck::pod_collect_to_vec(&bytes)
+    };
+    assert_eq!(cached.contrast_buffer().size(), 4 * points.len() as u64);
+    let first = read(&cached);
+    assert_eq!(first, read(&every_frame));
+    let cpu = contrast_at_points(&noise, &points, &config).unwrap();
+    let worst = first
+        .iter()
+        .zip(&cpu)
+        .map(|(g, c)| ((g - c) / c).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-3, "GPU vs CPU contrast: {worst}");
+    // Another seed: the cached pass computes again, and the contrast changes.
+    let other = GaborNoise::new(
+        bilobe().compile().unwrap(),
+        ImpulseConfig {
+            seed: 77,
+            ..*noise.config()
+        },
+    )
+    .unwrap();
+    material.set_noise(&other);
+    assert!(record(&cached, &material));
+    assert_ne!(read(&cached), first);
+    // An uploaded contrast stands for the current generation.
+    cached.upload(&cpu, &material).unwrap();
+    assert!(!record(&cached, &material));
+    assert_eq!(read(&cached), cpu);
+    assert!(cached.upload(&cpu[1..], &material).is_err());
+    cached.invalidate();
+    assert!(record(&cached, &material));
+    // A vertex-stage tangent pass records nothing: the vertex stage does the work.
+    let vertex_stage = ContrastPass::tangent(
+        context,
+        &material,
+        &points,
+        &config,
+        None,
+        ContrastSchedule::VertexStage,
+    )
+    .unwrap();
+    assert!(!record(&vertex_stage, &material));
+    assert!(vertex_stage.vertex_stage_window().is_none());
+    // A material whose pattern does not match the config is refused.
+    let other_m = ContrastConfig {
+        samples: 64,
+        ..config
+    };
+    assert!(
+        ContrastPass::tangent(
+            context,
+            &material,
+            &points,
+            &other_m,
+            None,
+            ContrastSchedule::Cached
+        )
+        .is_err()
+    );
 }
 
 #[test]
@@ -563,7 +656,13 @@ fn empty_inputs_and_bad_configs() {
         iterations: 1,
     };
     let points = surface_points(&noise, 4, 1);
-    assert!(gpu_noise.vertex_contrast(&points, &bad).is_err());
+    assert!(gpu_noise.vertex_contrast(&points, &bad, None).is_err());
+    assert!(
+        gpu_noise
+            .vertex_contrast(&[], &ContrastConfig { samples: 4, ..bad }, None)
+            .unwrap()
+            .is_empty()
+    );
 }
 
 #[test]
@@ -580,13 +679,13 @@ fn missing_adapter_is_an_error_not_a_panic() {
     assert!(!err.contains('\n'), "{err}");
 }
 
-/// The surface window's passes (`gpu::window`: stencil energies, gather, refinement with
-/// interpolated sample contrasts) equal the CPU's `SurfaceWindow::contrast` for both
-/// estimators, on a sphere (curved: normals vary, the 60-degree cut matters).
+/// The surface window's passes (`gpu::contrast::surface`: stencil energies, gather,
+/// refinement with interpolated sample contrasts) equal the CPU's `SurfaceWindow::contrast`
+/// for both estimators, on a sphere (curved: normals vary, the 60-degree cut matters).
 #[test]
 fn surface_window_contrast_matches_cpu() {
     use gabornorm::contrast::surface::{FLOOR, SurfaceWindow};
-    use gabornorm::gpu::window::GpuSurfaceWindow;
+    use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
     let Some(context) = gpu() else { return };
     let noise = noise(
         bilobe(),
@@ -594,7 +693,6 @@ fn surface_window_contrast_matches_cpu() {
         ImpulseCount::Fixed,
         WeightDistribution::Bernoulli,
     );
-    let gpu_noise = GpuNoise::new(context, &noise).unwrap();
     let wavelength = 1.0 / noise.table().mean_frequency();
     let stationarity = 2.0 * wavelength;
     // A sphere a few windows across, with edges below L / 2.
@@ -608,7 +706,6 @@ fn surface_window_contrast_matches_cpu() {
     let window =
         SurfaceWindow::build(&points, &mesh.triangles, stationarity, stationarity / 6.0).unwrap();
     let floor = FLOOR * noise.variance_3d().sqrt();
-    let gpu_window = GpuSurfaceWindow::new(context, &gpu_noise, &window, &points, floor).unwrap();
     for estimator in [Estimator::Squared, Estimator::Envelope] {
         for iterations in [1, 4] {
             let config = ContrastConfig {
@@ -622,8 +719,18 @@ fn surface_window_contrast_matches_cpu() {
             let cpu = window
                 .contrast(&points, &energies, iterations, floor)
                 .contrast;
-            let buffer = gpu_window.contrast_buffer(&gpu_noise, &config).unwrap();
-            let gpu = gpu_noise.read_f32_buffer(&buffer).unwrap();
+            let material = NoiseMaterial::new(context, &noise, &config).unwrap();
+            let gpu = ContrastPass::surface(
+                context,
+                &material,
+                &mesh.positions,
+                &window,
+                &config,
+                ContrastSchedule::Cached,
+            )
+            .unwrap()
+            .compute_and_read(&material)
+            .unwrap();
             assert_eq!(gpu.len(), cpu.len());
             let worst = cpu
                 .iter()

@@ -53,13 +53,15 @@ use std::time::Instant;
 use common::{gpu, output_dir, plane_job, reference_dir, root};
 use gabornorm::analysis::contrast_cv;
 use gabornorm::contrast::Window;
+use gabornorm::diff::snapshot::check_snapshot;
+use gabornorm::diff::{Tolerance, diff_images};
 use gabornorm::gpu::{Backend, GpuMode, GpuRenderOptions, GpuRenderer, render_job, render_jobs};
-use gabornorm::imgdiff::{Tolerance, check_snapshot, diff_images};
 use gabornorm::mesh::{Mesh, generate};
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
+use gabornorm::progress::NoProgress;
 use gabornorm::render::RenderSettings;
 use gabornorm::shading::Normalization;
-use gabornorm::{Error, cli};
+use gabornorm::{Error, presets};
 
 fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     let start = Instant::now();
@@ -70,9 +72,8 @@ fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
 /// The demo's boot scene (hexa-lobe spectrum, boot LUT) at `side`^2, supersampling 2, with
 /// `iterations` contrast passes.
 fn boot_job(side: u32, iterations: u32) -> JobSettings {
-    let mut job = cli::demo_scenes(side, 2).unwrap().remove(0).1;
+    let mut job = presets::demo_scenes(side, 2).remove(0).job;
     job.iterations = iterations;
-    job.render.progress = false;
     job
 }
 
@@ -100,7 +101,7 @@ fn prepared_boot_with(iterations: u32, window: Window) -> &'static PreparedMesh 
     CELLS[index].get_or_init(|| {
         let mut job = boot_job(256, iterations);
         job.window = window;
-        prepare(boot_mesh(), &job, false).unwrap()
+        prepare(boot_mesh(), &job).unwrap()
     })
 }
 
@@ -233,16 +234,20 @@ fn real_time_and_cached_pipelines_agree() {
         let mut job = boot_job(128, 1);
         job.render.supersampling = 1;
         let (cached, cached_s) = timed(|| renderer.render(&job, GpuMode::Cached).unwrap());
-        let (real_time, real_time_s) = timed(|| renderer.render(&job, GpuMode::RealTime).unwrap());
-        let (report, _) = diff_images(&cached, &real_time).unwrap();
-        println!(
-            "boot 128^2, {window:?} window: cached {cached_s:.2} s (contrast pass included), \
-         real-time {real_time_s:.2} s ({} vertices); {report}",
-            prepared.shaded.mesh.positions.len(),
-        );
-        report
-            .check(&Tolerance::flip_mean(1e-3).with_differing_pixels(1e-3))
-            .unwrap();
+        // The vertex-stage estimate and the every-frame compute pass call the same WGSL
+        // functions as the cached pass (single pass here): the same image.
+        for mode in [GpuMode::RealTime, GpuMode::RealTimeCompute] {
+            let (real_time, real_time_s) = timed(|| renderer.render(&job, mode).unwrap());
+            let (report, _) = diff_images(&cached, &real_time).unwrap();
+            println!(
+                "boot 128^2, {window:?} window: cached {cached_s:.2} s (contrast pass \
+                 included), {mode:?} {real_time_s:.2} s ({} vertices); {report}",
+                prepared.shaded.mesh.positions.len(),
+            );
+            report
+                .check(&Tolerance::flip_mean(1e-3).with_differing_pixels(1e-3))
+                .unwrap();
+        }
     }
 }
 
@@ -253,7 +258,7 @@ fn gpu_render_of_the_plane_is_stationary() {
     for seed in [1, 2] {
         let job = plane_job(seed, passes);
         let side = job.render.width;
-        let prepared = prepare(generate::plane(1.0, 128), &job, false).unwrap();
+        let prepared = prepare(generate::plane(1.0, 128), &job).unwrap();
         let l_px = prepared.contrast.stationarity * side as f32;
         assert!((l_px - 20.0).abs() < 1e-3);
         // The GPU computes its own cached contrast (compute pass + refinement passes).
@@ -265,19 +270,17 @@ fn gpu_render_of_the_plane_is_stationary() {
                 (side * side) as usize,
                 "top view covers the image"
             );
-            (
-                contrast_cv(&field.values, side as usize, side as usize, l_px),
-                field,
-            )
+            (contrast_cv(&field.field, l_px), field)
         };
         let (raw, raw_field) = cv(GpuMode::Raw);
         let (refined, _) = cv(GpuMode::Cached);
         // The GPU field is the CPU's, up to WGSL's accuracy.
         let cpu_field = prepared.render_unit_field(&job, Normalization::None);
         let max_diff = raw_field
-            .values
+            .field
+            .data
             .iter()
-            .zip(&cpu_field.values)
+            .zip(&cpu_field.field.data)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
         let mut line = format!(
@@ -316,16 +319,16 @@ fn reference_images_of_the_demo_scenes() {
     }
     let tolerance = Tolerance::flip_mean(0.005);
     let mut failures = Vec::new();
-    for (name, mut job) in cli::demo_scenes(192, 2).unwrap() {
-        job.render.progress = false;
-        let mesh = cli::demo_mesh(&root().join("meshes"), name).unwrap();
-        let prepared = prepare(mesh, &job, false).unwrap();
+    for presets::DemoScene { name, job } in presets::demo_scenes(192, 2) {
+        let mesh = presets::demo_mesh(&root().join("meshes"), name).unwrap();
+        let prepared = prepare(mesh, &job).unwrap();
         // The command line's path: one renderer for both, the prepared contrast.
         let images = render_jobs(
             &prepared,
             &job,
             &[Normalization::None, Normalization::Vertex],
             Backend::Gpu,
+            &NoProgress,
         )
         .unwrap();
         for (suffix, image) in ["raw", "normalized"].iter().zip(&images) {
@@ -358,10 +361,9 @@ fn tiles_and_padded_rows_give_the_same_image() {
     job.render.width = 300;
     job.render.height = 200;
     let whole = GpuRenderer::new(context, prepared).unwrap();
-    let tiled = GpuRenderer::with_options(
+    let tiled = GpuRenderer::for_prepared(
         context,
-        &prepared.shaded,
-        &prepared.scene,
+        prepared,
         prepared.contrast,
         GpuRenderOptions {
             max_tile: 128,
@@ -401,13 +403,13 @@ fn bad_inputs_fail_before_any_gpu_work() {
     let mesh = generate::plane(1.0, 8);
     let mut job = plane_job(1, 1);
     job.samples = 0;
-    let e = prepare(mesh.clone(), &job, false).err().unwrap();
+    let e = prepare(mesh.clone(), &job).err().unwrap();
     println!("{e}");
     assert!(matches!(e, Error::InvalidParameter(_)), "{e}");
     // A size of 0 or supersampling 0 at render time, with the GPU backend: rejected before
     // looking for an adapter (so this holds without one).
     let job = plane_job(1, 1);
-    let prepared = prepare(mesh, &job, false).unwrap();
+    let prepared = prepare(mesh, &job).unwrap();
     for bad in [
         JobSettings {
             render: RenderSettings {
@@ -440,11 +442,12 @@ fn bad_inputs_fail_before_any_gpu_work() {
     let e = renderer.render(&bad, GpuMode::Raw).unwrap_err();
     assert!(matches!(e, Error::InvalidParameter(_)), "{e}");
     // A malformed mesh (an index out of range) is rejected before anything is uploaded.
-    let mut broken = prepare(generate::plane(1.0, 8), &job, false).unwrap();
+    let mut broken = prepare(generate::plane(1.0, 8), &job).unwrap();
     broken.shaded.mesh.triangles[3] = [0, 1, 100_000];
     let e = GpuRenderer::new(context, &broken).unwrap_err();
     println!("{e}");
-    assert!(matches!(e, Error::Mesh { .. }), "{e}");
+    assert!(matches!(e, Error::InvalidParameter(_)), "{e}");
+    assert!(e.to_string().contains("100000"), "{e}");
     // Wrong contrast length.
     assert!(renderer.set_cached_contrast(&[1.0; 3]).is_err());
 }

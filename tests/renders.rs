@@ -3,21 +3,11 @@
 
 mod common;
 
-use std::path::PathBuf;
-
-use clap::Parser;
-use gabornorm::cli::{Cli, run};
 use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::{JobSettings, SpectrumChoice, prepare};
 use gabornorm::render::RenderSettings;
 use gabornorm::shading::Normalization;
 use image::RgbImage;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gabornorm-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Pixels that differ from the background colour (the top-left corner).
 fn foreground(img: &RgbImage) -> Vec<[f32; 3]> {
@@ -66,9 +56,8 @@ fn differing_fraction(a: &RgbImage, b: &RgbImage) -> f32 {
 
 #[test]
 fn demo_renders_boot_and_hat_with_noise() {
-    let dir = temp_dir("demo");
-    let cli = Cli::parse_from([
-        "gabornorm",
+    let dir = common::scratch("demo");
+    let (status, stdout, stderr) = common::gabornorm(&[
         "demo",
         dir.to_str().unwrap(),
         "--size",
@@ -76,7 +65,8 @@ fn demo_renders_boot_and_hat_with_noise() {
         "--supersampling",
         "1",
     ]);
-    assert!(run(cli).unwrap());
+    assert!(status.success(), "{stderr}");
+    assert!(stdout.contains("boot_compare.png"), "{stdout}");
     for name in ["boot", "hat"] {
         let raw = image::open(dir.join(format!("{name}_raw.png")))
             .unwrap()
@@ -130,7 +120,7 @@ fn real_boot_and_fedora_render_with_normalized_noise() {
             },
             ..JobSettings::default()
         };
-        let prepared = prepare(mesh, &job, false).unwrap();
+        let prepared = prepare(mesh, &job).unwrap();
         let field = prepared.render_unit_field(&job, Normalization::Vertex);
         let values: Vec<f32> = field.covered_values().collect();
         let n = values.len() as f32;

@@ -14,7 +14,7 @@ use gabornorm::shading::Normalization;
 fn plane_cvs(seed: u32, iterations: u32) -> (f64, f64) {
     let side = PLANE_SIDE;
     let job = plane_job(seed, iterations);
-    let prepared = prepare(generate::plane(1.0, 128), &job, false).unwrap();
+    let prepared = prepare(generate::plane(1.0, 128), &job).unwrap();
     let l_px = prepared.contrast.stationarity * side as f32;
     assert!((l_px - 20.0).abs() < 1e-3);
     let cv = |n| {
@@ -24,7 +24,7 @@ fn plane_cvs(seed: u32, iterations: u32) -> (f64, f64) {
             (side * side) as usize,
             "top view covers the image"
         );
-        contrast_cv(&field.values, side as usize, side as usize, l_px)
+        contrast_cv(&field.field, l_px)
     };
     (cv(Normalization::None), cv(Normalization::Vertex))
 }
@@ -68,16 +68,9 @@ fn surface_window_keeps_a_hexa_lobe_plane_stationary() {
             let mut job = plane_job(1, iterations);
             job.noise.spectrum = SpectrumChoice::Hexa;
             job.window = window;
-            let prepared = prepare(generate::plane(1.0, segments), &job, false).unwrap();
+            let prepared = prepare(generate::plane(1.0, segments), &job).unwrap();
             let l_px = prepared.contrast.stationarity * side as f32;
-            let cv = |n| {
-                contrast_cv(
-                    &prepared.render_unit_field(&job, n).values,
-                    side,
-                    side,
-                    l_px,
-                )
-            };
+            let cv = |n| contrast_cv(&prepared.render_unit_field(&job, n).field, l_px);
             (cv(Normalization::None), cv(Normalization::Vertex))
         };
         let (raw, single) = measure(Window::default(), 1);

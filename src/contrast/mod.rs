@@ -18,6 +18,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
+use crate::progress::{NoProgress, Progress};
 
 /// Which quantity the window averages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -194,31 +195,45 @@ pub fn dense_variance(noise: &GaborNoise, point: &SurfacePoint, stationarity: f3
 /// Finds the surface point below a tangent-plane window sample, for the refinement passes:
 /// the vertices and barycentric weights of the surface near `sample` along `normal`.
 pub trait SurfaceProjector: Sync {
-    fn project(&self, sample: Vec3, normal: Vec3, max_distance: f32) -> Option<([u32; 3], Vec3)>;
+    fn project(&self, sample: Vec3, normal: Vec3, max_distance: f32) -> Landing;
 }
 
-fn progress_bar(len: usize, show: bool, what: &str) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len as u64);
-    let template = format!("{what} {{bar:40}} {{pos}}/{{len}} ({{eta}} left)");
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&template)
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
+/// Where a window sample landed on the surface: the vertices and barycentric weights of the
+/// surface point, `None` where the projector found no surface within `2 L`.
+pub type Landing = Option<([u32; 3], Vec3)>;
+
+/// Where every tangent-window sample of every vertex lands on the surface
+/// (`points.len() * M` entries, vertex-major): what the refinement passes interpolate the
+/// contrast at, on the CPU ([`vertex_contrast`]) and on the GPU alike.
+pub fn landing_points(
+    projector: &dyn SurfaceProjector,
+    points: &[SurfacePoint],
+    config: &ContrastConfig,
+    progress: &dyn Progress,
+) -> Vec<Landing> {
+    let pattern = window_pattern(config.samples);
+    progress.begin("projecting window samples", points.len() as u64);
+    let landing = points
+        .par_iter()
+        .flat_map_iter(|p| {
+            progress.advance(1);
+            window_samples(p, &pattern, config.stationarity)
+                .map(|q| projector.project(q, p.normal, 2.0 * config.stationarity))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    progress.end();
+    landing
 }
 
-/// The contrast `C = sqrt(V)` at every point (single pass), in parallel; a progress bar on
-/// stderr when `progress` is set.
+/// The contrast `C = sqrt(V)` at every point with the tangent window (single pass), in
+/// parallel.
 pub fn contrast_at_points(
     noise: &GaborNoise,
     points: &[SurfacePoint],
     config: &ContrastConfig,
-    progress: bool,
 ) -> Result<Vec<f32>> {
-    Ok(vertex_contrast(noise, points, config, None, progress)?.contrast)
+    Ok(vertex_contrast(noise, points, config, None, &NoProgress)?.contrast)
 }
 
 /// The contrast at the vertices of a mesh (shading `points`, `triangles`) with the window
@@ -230,7 +245,7 @@ pub fn mesh_contrast(
     triangles: &[[u32; 3]],
     config: &ContrastConfig,
     projector: Option<&dyn SurfaceProjector>,
-    progress: bool,
+    progress: &dyn Progress,
 ) -> Result<(VertexContrast, Option<surface::SurfaceWindow>)> {
     config.validate()?;
     match config.window {
@@ -265,13 +280,13 @@ pub fn vertex_contrast(
     points: &[SurfacePoint],
     config: &ContrastConfig,
     projector: Option<&dyn SurfaceProjector>,
-    progress: bool,
+    progress: &dyn Progress,
 ) -> Result<VertexContrast> {
     config.validate()?;
     let pattern = window_pattern(config.samples);
     let m = pattern.len();
     let refine = config.iterations > 1 && projector.is_some();
-    let bar = progress_bar(points.len(), progress, "contrast");
+    progress.begin("contrast", points.len() as u64);
     // Energies are kept per sample only when refinement passes will reuse them.
     let mut energies = vec![0.0f32; if refine { points.len() * m } else { 0 }];
     let variance: Vec<f32> = if refine {
@@ -281,7 +296,7 @@ pub fn vertex_contrast(
             .map_init(
                 || noise.evaluator(),
                 |evaluator, (stored, p)| {
-                    bar.inc(1);
+                    progress.advance(1);
                     window_energies(evaluator, p, &pattern, config, stored)
                 },
             )
@@ -292,13 +307,13 @@ pub fn vertex_contrast(
             .map_init(
                 || (noise.evaluator(), vec![0.0f32; m]),
                 |(evaluator, scratch), p| {
-                    bar.inc(1);
+                    progress.advance(1);
                     window_energies(evaluator, p, &pattern, config, scratch)
                 },
             )
             .collect()
     };
-    bar.finish_and_clear();
+    progress.end();
     let first_pass: Vec<f32> = variance.iter().map(|v| v.max(0.0).sqrt()).collect();
     let Some(projector) = projector.filter(|_| refine) else {
         return Ok(VertexContrast {
@@ -308,17 +323,7 @@ pub fn vertex_contrast(
     };
 
     // Where each window sample lands on the surface (computed once for all passes).
-    let bar = progress_bar(points.len(), progress, "project ");
-    let landing: Vec<Option<([u32; 3], Vec3)>> = points
-        .par_iter()
-        .flat_map_iter(|p| {
-            bar.inc(1);
-            window_samples(p, &pattern, config.stationarity)
-                .map(|q| projector.project(q, p.normal, 2.0 * config.stationarity))
-                .collect::<Vec<_>>()
-        })
-        .collect();
-    bar.finish_and_clear();
+    let landing = landing_points(projector, points, config, progress);
     let mut contrast = first_pass.clone();
     for _ in 1..config.iterations {
         let previous = contrast.clone();

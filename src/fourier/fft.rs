@@ -28,144 +28,7 @@ use rustfft::{Fft, FftPlanner};
 pub use rustfft::num_complex::Complex32;
 
 use crate::error::{Error, Result};
-
-/// A scalar image: `width x height` values, row-major.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Field {
-    pub width: usize,
-    pub height: usize,
-    pub data: Vec<f32>,
-}
-
-impl Field {
-    /// A field of zeros.
-    pub fn zeros(width: usize, height: usize) -> Field {
-        Field {
-            width,
-            height,
-            data: vec![0.0; width * height],
-        }
-    }
-
-    /// Wraps row-major `data`; fails when its length is not `width * height` or a side is 0.
-    pub fn from_vec(width: usize, height: usize, data: Vec<f32>) -> Result<Field> {
-        if width == 0 || height == 0 || data.len() != width * height {
-            return Err(Error::param(format!(
-                "a {width}x{height} field needs {} values, got {}",
-                width * height,
-                data.len()
-            )));
-        }
-        Ok(Field {
-            width,
-            height,
-            data,
-        })
-    }
-
-    /// A field whose value at `(x, y)` is `f(x, y)`.
-    pub fn from_fn(width: usize, height: usize, f: impl Fn(usize, usize) -> f32) -> Field {
-        let data = (0..width * height)
-            .map(|i| f(i % width, i / width))
-            .collect();
-        Field {
-            width,
-            height,
-            data,
-        }
-    }
-
-    /// The value at column `x`, row `y`.
-    pub fn get(&self, x: usize, y: usize) -> f32 {
-        self.data[y * self.width + x]
-    }
-
-    /// Mean of the values (accumulated in f64).
-    pub fn mean(&self) -> f64 {
-        mean(&self.data)
-    }
-
-    /// Standard deviation of the values (population, accumulated in f64).
-    pub fn std(&self) -> f64 {
-        let m = self.mean();
-        variance_about(&self.data, m).sqrt()
-    }
-
-    /// Shifts and scales the values to zero mean and unit standard deviation (a constant
-    /// field becomes all zeros).
-    pub fn standardize(&mut self) {
-        standardize(&mut self.data);
-    }
-
-    /// The seed's display convention (Fig. 10, last line): `0.5 + 0.5 x / max |x|` after
-    /// removing the mean, so the values span at most `[0, 1]`.
-    pub fn to_unit_range(&self) -> Field {
-        let m = self.mean() as f32;
-        let peak = self
-            .data
-            .iter()
-            .fold(0.0f32, |acc, &v| acc.max((v - m).abs()));
-        let scale = if peak > 0.0 { 0.5 / peak } else { 0.0 };
-        Field {
-            width: self.width,
-            height: self.height,
-            data: self.data.iter().map(|&v| 0.5 + (v - m) * scale).collect(),
-        }
-    }
-
-    /// Writes the field as a 16-bit grayscale PNG, mapping `[lo, hi]` to black..white.
-    pub fn write_png16(&self, path: impl AsRef<std::path::Path>, lo: f32, hi: f32) -> Result<()> {
-        let span = if hi > lo { hi - lo } else { 1.0 };
-        let values: Vec<u16> = self
-            .data
-            .iter()
-            .map(|&v| (((v - lo) / span).clamp(0.0, 1.0) * 65535.0).round() as u16)
-            .collect();
-        crate::image_io::write_gray16(path, self.width as u32, self.height as u32, &values)
-    }
-}
-
-/// Mean of a slice, accumulated in f64 in parallel.
-pub(crate) fn mean(values: &[f32]) -> f64 {
-    let sum: f64 = values
-        .par_chunks(1 << 14)
-        .map(|c| c.iter().map(|&v| v as f64).sum::<f64>())
-        .sum();
-    sum / values.len().max(1) as f64
-}
-
-/// Mean squared deviation from `m`, accumulated in f64 in parallel.
-pub(crate) fn variance_about(values: &[f32], m: f64) -> f64 {
-    let sum: f64 = values
-        .par_chunks(1 << 14)
-        .map(|c| c.iter().map(|&v| (v as f64 - m).powi(2)).sum::<f64>())
-        .sum();
-    sum / values.len().max(1) as f64
-}
-
-/// Zero mean, unit std in place (constant input becomes zeros): one reduction, one write.
-pub(crate) fn standardize(values: &mut [f32]) {
-    let (s1, s2) = values
-        .par_chunks(1 << 14)
-        .map(|c| {
-            c.iter().fold((0.0f64, 0.0f64), |(a, b), &v| {
-                (a + v as f64, b + (v as f64) * (v as f64))
-            })
-        })
-        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let n = values.len().max(1) as f64;
-    let m = s1 / n;
-    let var = (s2 / n - m * m).max(0.0);
-    let scale = if var > 0.0 {
-        (1.0 / var.sqrt()) as f32
-    } else {
-        0.0
-    };
-    let m = m as f32;
-    values
-        .par_chunks_mut(1 << 14)
-        .for_each(|c| c.iter_mut().for_each(|v| *v = (*v - m) * scale));
-}
+use crate::field::{Edges, Field};
 
 /// The signed frequency, in cycles per sample, of DFT bin `k` of a length-`n` transform
 /// (`k <= n / 2` maps to `k / n`, the others to `(k - n) / n`).
@@ -427,45 +290,15 @@ impl PowerSpectrum {
     /// The spectrum blurred by a periodic Gaussian of `sigma` bins (to find lobes in a noisy
     /// periodogram); `sigma <= 0` returns a copy.
     pub fn smoothed(&self, sigma: f32) -> PowerSpectrum {
-        if sigma <= 0.0 {
-            return self.clone();
-        }
-        let radius = (3.0 * sigma).ceil() as isize;
-        let kernel: Vec<f32> = (-radius..=radius)
-            .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-            .collect();
-        let total: f32 = kernel.iter().sum();
-        let (w, h) = (self.width as isize, self.height as isize);
-        let mut rows = vec![0.0f32; self.data.len()];
-        rows.par_chunks_mut(self.width)
-            .enumerate()
-            .for_each(|(y, row)| {
-                for (x, out) in row.iter_mut().enumerate() {
-                    let mut acc = 0.0;
-                    for (k, g) in kernel.iter().enumerate() {
-                        let xx = (x as isize + k as isize - radius).rem_euclid(w) as usize;
-                        acc += g * self.data[y * self.width + xx];
-                    }
-                    *out = acc / total;
-                }
-            });
-        let mut data = vec![0.0f32; self.data.len()];
-        data.par_chunks_mut(self.width)
-            .enumerate()
-            .for_each(|(y, row)| {
-                for (x, out) in row.iter_mut().enumerate() {
-                    let mut acc = 0.0;
-                    for (k, g) in kernel.iter().enumerate() {
-                        let yy = (y as isize + k as isize - radius).rem_euclid(h) as usize;
-                        acc += g * rows[yy * self.width + x];
-                    }
-                    *out = acc / total;
-                }
-            });
+        let field = Field {
+            width: self.width,
+            height: self.height,
+            data: self.data.clone(),
+        };
         PowerSpectrum {
             width: self.width,
             height: self.height,
-            data,
+            data: field.gaussian_blur(sigma, Edges::Wrap).data,
         }
     }
 

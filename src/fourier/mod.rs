@@ -2,7 +2,7 @@
 //! the spectrum of variance, FFT-based renormalization (simple and quality modes) and
 //! lobe-selection filters, on images of any size.
 //!
-//! - [`fft`]: [`Field`], spectra and the planner-caching parallel 2D FFT.
+//! - [`fft`]: spectra and the planner-caching parallel 2D FFT (on [`crate::field::Field`]s).
 //! - [`synth`]: random-phase synthesis from any [`crate::spectrum::Spectrum`].
 //! - [`variance`]: spectrum of variance, stationarity low-pass, local variance and contrast,
 //!   and where the variance lobes of a lobe spectrum lie.
@@ -15,7 +15,7 @@ pub mod renorm;
 pub mod synth;
 pub mod variance;
 
-pub use fft::{Fft2, Field, HalfSpectrum, Peak, PowerSpectrum, SpectralMask};
+pub use fft::{Fft2, HalfSpectrum, Peak, PowerSpectrum, SpectralMask};
 pub use lobes::{BumpWidth, LobeFilter, LobeSelection};
 pub use renorm::{
     Footprint, IterationStats, RenormConfig, RenormFilter, RenormMode, Renormalized, Renormalizer,

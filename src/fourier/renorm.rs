@@ -22,12 +22,13 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::fft::{Fft2, Field, HalfSpectrum, SpectralMask, column_multiplicity};
+use super::fft::{Fft2, HalfSpectrum, SpectralMask, column_multiplicity};
 use super::lobes::LobeFilter;
 use super::synth::amplitude;
 use super::variance::low_pass;
 use crate::analysis::contrast_cv;
 use crate::error::{Error, Result};
+use crate::field::{self, Field};
 use crate::spectrum::Spectrum;
 
 /// Filter and footprint values below this fraction of their maximum are set to zero.
@@ -102,10 +103,10 @@ impl RenormConfig {
         RenormConfig {
             stationarity,
             mode: RenormMode::Quality {
-                iterations: 5,
+                iterations: crate::presets::RENORM_ITERATIONS,
                 footprint: Footprint::Binary,
             },
-            min_contrast: 1e-2,
+            min_contrast: crate::presets::RENORM_MIN_CONTRAST,
             target_mean: 0.0,
             target_contrast: 1.0,
             filter: RenormFilter::LowPass,
@@ -316,8 +317,17 @@ impl Renormalizer {
         let n = (w * h) as f64;
         let config = self.config.clone();
         let diagnostics = config.diagnostics;
-        let cv =
-            |values: &[f32]| diagnostics.then(|| contrast_cv(values, w, h, config.stationarity));
+        // Diagnostics only: the measure copies the image into a field of its own.
+        let cv = |values: &[f32]| {
+            diagnostics.then(|| {
+                let field = Field {
+                    width: w,
+                    height: h,
+                    data: values.to_vec(),
+                };
+                contrast_cv(&field, config.stationarity)
+            })
+        };
         let initial_cv = cv(&input.data);
         let passes = match config.mode {
             RenormMode::Simple => 1,
@@ -446,7 +456,7 @@ impl Renormalizer {
                 mean = (p_stats.sum / n) as f32;
                 moments = Some((p_stats.sum, p_stats.sum_sq));
             } else {
-                mean = super::fft::mean(im) as f32;
+                mean = field::mean(im) as f32;
                 moments = None;
             }
             stats.contrast_cv = cv(im);

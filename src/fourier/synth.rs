@@ -12,8 +12,9 @@ use glam::Vec2;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
-use super::fft::{Fft2, Field, HalfSpectrum, SpectralMask, bin_frequency};
+use super::fft::{Fft2, HalfSpectrum, SpectralMask, bin_frequency};
 use crate::error::{Error, Result};
+use crate::field::Field;
 use crate::hash::{pcg, stream, unit_float};
 use crate::spectrum::{Lobe, PsdImage, Spectrum};
 
@@ -64,9 +65,9 @@ fn lobe_psd(lobes: Vec<Lobe>) -> Box<dyn Fn(Vec2) -> f32 + Send + Sync> {
 /// Bilinear sample of a PSD image at frequency `f` (pixel `i` covers the frequencies of
 /// `PsdImage`'s `[i, i + 1)` coordinates, as in its sampling table), zero outside.
 fn sample_psd(psd: &PsdImage, f: Vec2) -> f32 {
-    let (w, h) = (psd.width as usize, psd.height as usize);
-    let half_w = psd.width as f32 * 0.5;
-    let half_h = psd.height as f32 * 0.5;
+    let (w, h) = (psd.image.width, psd.image.height);
+    let half_w = w as f32 * 0.5;
+    let half_h = h as f32 * 0.5;
     // Continuous pixel coordinates, pixel centres at integers.
     let u = f.x / psd.max_frequency * half_w + half_w - 0.5;
     let v = half_h - f.y / psd.max_frequency * half_h - 0.5;
@@ -79,7 +80,7 @@ fn sample_psd(psd: &PsdImage, f: Vec2) -> f32 {
         if x < 0.0 || y < 0.0 || x >= w as f32 || y >= h as f32 {
             0.0
         } else {
-            psd.values[y as usize * w + x as usize].max(0.0)
+            psd.image.get(x as usize, y as usize).max(0.0)
         }
     };
     (1.0 - ty) * ((1.0 - tx) * at(x0, y0) + tx * at(x0 + 1.0, y0))

@@ -11,8 +11,9 @@ use std::f32::consts::PI;
 use glam::Vec2;
 use rayon::prelude::*;
 
-use super::fft::{Fft2, Field, PowerSpectrum, SpectralMask, mean};
+use super::fft::{Fft2, PowerSpectrum, SpectralMask};
 use crate::error::{Error, Result};
+use crate::field::{Field, mean};
 use crate::spectrum::Lobe;
 
 /// The transfer function of the window `G_L` at frequency `f`: `exp(-2 pi^2 L^2 |f|^2)`.

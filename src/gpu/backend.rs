@@ -7,14 +7,16 @@
 use std::sync::OnceLock;
 
 use super::context::{GpuContext, GpuOptions};
-use super::render::{GpuMode, GpuRenderer};
+use super::mesh::MeshData;
+use super::render::{GpuMode, GpuRenderOptions, GpuRenderer, RenderInputs};
 use crate::error::{Error, Result};
 use crate::pipeline::{JobSettings, PreparedMesh};
-use crate::render::ScalarImage;
+use crate::progress::{NoProgress, Progress};
+use crate::render::MaskedField;
 use crate::shading::Normalization;
 
 /// Where images are rendered.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Backend {
     /// A hardware GPU when one is usable, else the CPU (with a one-line warning).
     #[default]
@@ -72,11 +74,25 @@ pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
 /// A renderer for `prepared` that uses the per-vertex contrast the CPU already computed
 /// (`prepare` always computes it), so the GPU and CPU images agree; the GPU computes it
 /// (cached compute pass with the refinement passes) only where it is missing.
-fn renderer<'a>(context: &'a GpuContext, prepared: &'a PreparedMesh) -> Result<GpuRenderer<'a>> {
-    let renderer = GpuRenderer::new(context, prepared)?;
-    if let Some(contrast) = &prepared.shaded.vertex_contrast {
-        renderer.set_cached_contrast(contrast)?;
-    }
+fn renderer(context: &GpuContext, prepared: &PreparedMesh) -> Result<GpuRenderer> {
+    let shaded = &prepared.shaded;
+    let Some(contrast) = &shaded.vertex_contrast else {
+        return GpuRenderer::new(context, prepared);
+    };
+    // The landing points only serve the GPU's own cached pass, which the CPU's contrast
+    // replaces here.
+    let renderer = GpuRenderer::with_options(
+        context,
+        RenderInputs {
+            mesh: MeshData::of(&shaded.mesh, &shaded.tangents),
+            noise: &shaded.noise,
+            contrast: prepared.contrast,
+            surface_window: shaded.surface_window.as_ref(),
+            landing: None,
+        },
+        GpuRenderOptions::default(),
+    )?;
+    renderer.set_cached_contrast(contrast)?;
     Ok(renderer)
 }
 
@@ -87,14 +103,14 @@ pub fn render_job(
     normalization: Normalization,
     backend: Backend,
 ) -> Result<image::RgbImage> {
-    let mut images = render_jobs(prepared, job, &[normalization], backend)?;
+    let mut images = render_jobs(prepared, job, &[normalization], backend, &NoProgress)?;
     Ok(images.remove(0))
 }
 
 /// Renders `job` once per entry of `normalizations` (e.g. raw and normalized for a
 /// side-by-side) on `backend`, reusing one GPU renderer (pipelines, uploaded mesh).
 ///
-/// - `Cpu`: [`PreparedMesh::render_rgb`].
+/// - `Cpu`: [`PreparedMesh::render_rgb_with_progress`] (the rows go to `progress`).
 /// - `Gpu`: [`GpuRenderer::render`] (raw: [`GpuMode::Raw`]; vertex: [`GpuMode::Cached`] with
 ///   the prepared per-vertex contrast); an [`Error::Gpu`] when no adapter is usable.
 /// - `Auto`: the GPU when an adapter is usable, else one warning and the CPU; a GPU failure
@@ -106,13 +122,14 @@ pub fn render_jobs(
     job: &JobSettings,
     normalizations: &[Normalization],
     backend: Backend,
+    progress: &dyn Progress,
 ) -> Result<Vec<image::RgbImage>> {
     job.render.validate()?;
     job.camera.validate()?;
     let cpu = || {
         normalizations
             .iter()
-            .map(|&n| prepared.render_rgb(job, n))
+            .map(|&n| prepared.render_rgb_with_progress(job, n, progress))
             .collect::<Vec<_>>()
     };
     let Some(context) = select(backend)? else {
@@ -142,7 +159,7 @@ pub fn render_unit_field_job(
     job: &JobSettings,
     normalization: Normalization,
     backend: Backend,
-) -> Result<ScalarImage> {
+) -> Result<MaskedField> {
     job.render.validate()?;
     job.camera.validate()?;
     let Some(context) = select(backend)? else {

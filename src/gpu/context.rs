@@ -1,4 +1,6 @@
-//! A headless wgpu context: adapter selection, capability checks, device and queue.
+//! [`GpuContext`]: the device and queue every GPU pass of gabornorm records on, either the
+//! caller's ([`GpuContext::from_device`], [`GpuContext::from_adapter`]) or one gabornorm
+//! opens headless ([`GpuContext::new`]), with the capabilities the passes depend on.
 
 use std::sync::Arc;
 
@@ -15,49 +17,118 @@ pub struct GpuOptions {
     pub adapter_name: Option<String>,
 }
 
-/// What the noise passes need from an adapter beyond the WebGPU baseline.
+/// What the noise passes need from a device beyond the WebGPU baseline: the bind groups,
+/// storage buffers per stage and compute workgroup size they use.
 struct Requirement {
     name: &'static str,
-    ok: fn(&wgpu::Limits, &wgpu::DownlevelCapabilities) -> bool,
+    ok: fn(&wgpu::Limits) -> bool,
 }
 
 const REQUIREMENTS: &[Requirement] = &[
     Requirement {
-        name: "compute shaders",
-        ok: |_, d| d.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS),
+        name: "3 bind groups",
+        ok: |l| l.max_bind_groups >= 3,
     },
     Requirement {
-        name: "2 bind groups",
-        ok: |l, _| l.max_bind_groups >= 2,
-    },
-    Requirement {
-        name: "4 storage buffers per stage",
-        ok: |l, _| l.max_storage_buffers_per_shader_stage >= 4,
+        name: "6 storage buffers per stage",
+        ok: |l| l.max_storage_buffers_per_shader_stage >= 6,
     },
     Requirement {
         name: "64 KiB storage bindings",
-        ok: |l, _| l.max_storage_buffer_binding_size >= 65536,
+        ok: |l| l.max_storage_buffer_binding_size >= 65536,
     },
     Requirement {
         name: "64-thread workgroups",
-        ok: |l, _| {
+        ok: |l| {
             l.max_compute_invocations_per_workgroup >= 64 && l.max_compute_workgroup_size_x >= 64
         },
     },
 ];
 
-/// The device and queue every GPU pass of gabornorm runs on.
+/// The missing requirements of a device with `limits` (and, where known, `downlevel`).
+fn missing_requirements(
+    limits: &wgpu::Limits,
+    downlevel: Option<&wgpu::DownlevelCapabilities>,
+) -> Vec<&'static str> {
+    let mut missing: Vec<&str> = REQUIREMENTS
+        .iter()
+        .filter(|r| !(r.ok)(limits))
+        .map(|r| r.name)
+        .collect();
+    if downlevel.is_some_and(|d| !d.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)) {
+        missing.insert(0, "compute shaders");
+    }
+    missing
+}
+
+/// What the render and contrast passes may use on a device. Exact when the adapter is known
+/// ([`GpuContext::new`], [`GpuContext::from_adapter`]); from the device alone
+/// ([`GpuContext::from_device`]) the WebGPU guarantees are assumed, except on GL backends,
+/// where vertex-stage storage buffers and per-sample shading are taken as absent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GpuCapabilities {
+    /// Storage buffers readable in vertex shaders (the vertex-stage contrast estimate).
+    pub vertex_storage: bool,
+    /// 4x MSAA for `Rgba8UnormSrgb` colour and `Depth32Float` depth.
+    pub msaa4: bool,
+    /// `@interpolate(perspective, sample)`: every MSAA sample shaded.
+    pub sample_shading: bool,
+    /// `Rg32Float` as a render target (the unit-field renders).
+    pub rg32float_target: bool,
+    /// Largest 2D texture side.
+    pub max_texture_side: u32,
+}
+
+impl GpuCapabilities {
+    fn of_adapter(adapter: &wgpu::Adapter, device: &wgpu::Device) -> GpuCapabilities {
+        let features = |f| adapter.get_texture_format_features(f);
+        let downlevel = adapter.get_downlevel_capabilities().flags;
+        let limits = device.limits();
+        GpuCapabilities {
+            vertex_storage: downlevel.contains(wgpu::DownlevelFlags::VERTEX_STORAGE)
+                && limits.max_storage_buffers_per_shader_stage > 0,
+            msaa4: features(wgpu::TextureFormat::Rgba8UnormSrgb)
+                .flags
+                .sample_count_supported(4)
+                && features(wgpu::TextureFormat::Depth32Float)
+                    .flags
+                    .sample_count_supported(4),
+            sample_shading: downlevel.contains(wgpu::DownlevelFlags::MULTISAMPLED_SHADING),
+            rg32float_target: features(wgpu::TextureFormat::Rg32Float)
+                .allowed_usages
+                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT),
+            max_texture_side: limits.max_texture_dimension_2d,
+        }
+    }
+
+    fn of_device(device: &wgpu::Device) -> GpuCapabilities {
+        let limits = device.limits();
+        let full = device.adapter_info().backend != wgpu::Backend::Gl;
+        GpuCapabilities {
+            vertex_storage: full && limits.max_storage_buffers_per_shader_stage > 0,
+            msaa4: true,
+            sample_shading: full,
+            rg32float_target: true,
+            max_texture_side: limits.max_texture_dimension_2d,
+        }
+    }
+}
+
+/// The device and queue every GPU pass of gabornorm records on (cheap to clone: wgpu's
+/// handles are reference-counted).
+#[derive(Clone)]
 pub struct GpuContext {
-    adapter: wgpu::Adapter,
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
+    capabilities: GpuCapabilities,
 }
 
 impl std::fmt::Debug for GpuContext {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("GpuContext")
             .field("adapter", &self.describe())
+            .field("capabilities", &self.capabilities)
             .finish()
     }
 }
@@ -130,13 +201,8 @@ impl GpuContext {
             } else if options.require_hardware && info.device_type == wgpu::DeviceType::Cpu {
                 Some("software adapter".to_string())
             } else {
-                let limits = adapter.limits();
                 let downlevel = adapter.get_downlevel_capabilities();
-                let missing: Vec<&str> = REQUIREMENTS
-                    .iter()
-                    .filter(|r| !(r.ok)(&limits, &downlevel))
-                    .map(|r| r.name)
-                    .collect();
+                let missing = missing_requirements(&adapter.limits(), Some(&downlevel));
                 (!missing.is_empty()).then(|| format!("lacks {}", missing.join(", ")))
             };
             match reason {
@@ -184,8 +250,9 @@ impl GpuContext {
                     describe_info(&info)
                 ))
             })?;
-        // Errors outside an error scope are logged rather than panicking; every pass of
-        // gabornorm runs inside scopes and reports its own errors as `Error::Gpu`.
+        // This device is gabornorm's own: errors outside an error scope are logged rather
+        // than panicking (every pass runs inside scopes and reports its own errors as
+        // `Error::Gpu`). A caller's device keeps the handlers its owner installed.
         device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
             log::error!("uncaptured GPU error: {e}");
         }));
@@ -193,13 +260,56 @@ impl GpuContext {
             log::error!("GPU device lost ({reason:?}): {message}");
         });
         let context = GpuContext {
-            adapter,
+            capabilities: GpuCapabilities::of_adapter(&adapter, &device),
             device,
             queue,
             info,
         };
         log::info!("GPU adapter: {}", context.describe());
         Ok(context)
+    }
+
+    /// Records on the caller's `device` and `queue` (clones of the handles; nothing is
+    /// installed on the device). Capabilities are inferred from the device (see
+    /// [`GpuCapabilities`]); [`GpuContext::from_adapter`] knows them exactly. Fails when the
+    /// device's limits are below what the passes need.
+    pub fn from_device(device: &wgpu::Device, queue: &wgpu::Queue) -> Result<GpuContext> {
+        Self::checked(device, queue, GpuCapabilities::of_device(device), None)
+    }
+
+    /// [`GpuContext::from_device`] with the `adapter` the device was requested from, for
+    /// exact capabilities (vertex-stage storage, MSAA, render formats).
+    pub fn from_adapter(
+        adapter: &wgpu::Adapter,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<GpuContext> {
+        let downlevel = adapter.get_downlevel_capabilities();
+        let capabilities = GpuCapabilities::of_adapter(adapter, device);
+        Self::checked(device, queue, capabilities, Some(&downlevel))
+    }
+
+    fn checked(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        capabilities: GpuCapabilities,
+        downlevel: Option<&wgpu::DownlevelCapabilities>,
+    ) -> Result<GpuContext> {
+        let info = device.adapter_info();
+        let missing = missing_requirements(&device.limits(), downlevel);
+        if !missing.is_empty() {
+            return Err(Error::Gpu(format!(
+                "the device on {} lacks {} (request the adapter's limits,                  `adapter.limits()`, when creating it)",
+                describe_info(&info),
+                missing.join(", ")
+            )));
+        }
+        Ok(GpuContext {
+            device: device.clone(),
+            queue: queue.clone(),
+            info,
+            capabilities,
+        })
     }
 
     /// The chosen adapter's information (name, backend, device type, driver).
@@ -217,24 +327,17 @@ impl GpuContext {
         self.info.device_type == wgpu::DeviceType::Cpu
     }
 
-    /// Whether vertex shaders may read storage buffers (the real-time contrast path does;
-    /// some GL adapters cannot).
-    pub fn supports_vertex_storage(&self) -> bool {
-        self.adapter
-            .get_downlevel_capabilities()
-            .flags
-            .contains(wgpu::DownlevelFlags::VERTEX_STORAGE)
-            && self.device.limits().max_storage_buffers_per_shader_stage > 0
+    /// What the passes may use on this device.
+    pub fn capabilities(&self) -> GpuCapabilities {
+        self.capabilities
     }
 
-    pub fn adapter(&self) -> &wgpu::Adapter {
-        &self.adapter
-    }
-
+    /// The device the passes are recorded for.
     pub fn device(&self) -> &wgpu::Device {
         &self.device
     }
 
+    /// The queue uploads and readbacks go through.
     pub fn queue(&self) -> &wgpu::Queue {
         &self.queue
     }
@@ -242,6 +345,64 @@ impl GpuContext {
     /// The device's limits (the adapter's, as requested).
     pub fn limits(&self) -> wgpu::Limits {
         self.device.limits()
+    }
+
+    /// The largest storage binding (and buffer) the device allows, bytes.
+    pub fn max_storage_binding(&self) -> u64 {
+        let limits = self.device.limits();
+        limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size)
+    }
+
+    /// Waits until the device has finished all submitted work.
+    pub(crate) fn wait(&self, what: &str) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| Error::Gpu(format!("{what}: {e}")))
+    }
+
+    /// Copies `buffer` (usage `COPY_SRC`) into a staging buffer, waits for the device and
+    /// returns its bytes: the one blocking readback of gabornorm, used where a caller asks
+    /// for the data on the CPU.
+    pub fn read_buffer(&self, buffer: &wgpu::Buffer, what: &str) -> Result<Vec<u8>> {
+        let size = buffer.size();
+        let staging = self.scoped(what, || {
+            let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gabornorm readback"),
+                size,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("gabornorm readback"),
+                });
+            encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+            self.queue.submit([encoder.finish()]);
+            staging
+        })?;
+        self.map_staging(&staging, what)
+    }
+
+    /// Maps `staging` (after the submitted copy into it), waits, and returns its bytes.
+    pub(crate) fn map_staging(&self, staging: &wgpu::Buffer, what: &str) -> Result<Vec<u8>> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait(what)?;
+        rx.recv()
+            .map_err(|_| Error::Gpu(format!("{what}: the readback was dropped")))?
+            .map_err(|e| Error::Gpu(format!("{what}: mapping the results: {e}")))?;
+        let data = staging
+            .get_mapped_range(..)
+            .map_err(|e| Error::Gpu(format!("{what}: reading the results: {e}")))?
+            .to_vec();
+        staging.unmap();
+        Ok(data)
     }
 
     /// Runs `f` inside validation and out-of-memory error scopes; an error in either becomes

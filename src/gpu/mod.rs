@@ -1,34 +1,42 @@
-//! The GPU path: a headless wgpu context, the WGSL port of the noise, contrast and shading
-//! code, and compute passes that evaluate the noise and the per-vertex contrast.
+//! The GPU path (wgpu): the noise, its contrast estimate and its shading in WGSL, as a
+//! library another wgpu application embeds, and the offline renderer built on it.
 //!
-//! Every GPU stage has its CPU reference (`noise`, `contrast`, `shading`); the tests in
-//! `tests/gpu_noise.rs` check that both agree within WGSL's accuracy rules. The shader
-//! sources live in `shaders/` and are composed by plain concatenation ([`shaders`]); the
-//! uniform that configures them is [`GpuParams`], shared by the compute passes here and by
-//! the render pipelines.
+//! Embedding, with the application's own device and render pass:
 //!
-//! - [`GpuContext`]: adapter selection (honours `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`),
-//!   capability checks, device and queue.
-//! - [`GpuNoise`]: one [`crate::noise::GaborNoise`] uploaded (parameters and sampling
-//!   table), with `eval_2d`, `eval_solid`, `eval_surface` and `vertex_contrast`.
-//! - [`refine`]: the cached contrast with refinement passes (`iterations > 1`), tangent window.
-//! - [`window`]: the surface window (shared samples): per-frame energies, gather and
-//!   refinement passes.
-//! - [`GpuRenderer`] ([`render`]): the render pipelines (raw, real-time, cached), MSAA,
-//!   tiling and readback; [`backend`]: `--backend auto|gpu|cpu` for the command line.
+//! - [`GpuContext::from_device`] (or [`GpuContext::from_adapter`]): the caller's device and
+//!   queue; nothing is installed on them. [`GpuContext::new`] opens a headless device of
+//!   gabornorm's own.
+//! - [`NoiseMaterial`]: a [`crate::noise::GaborNoise`] uploaded, the WGSL library the
+//!   caller's shaders include ([`NoiseMaterial::wgsl`]), its bind group layout and bind
+//!   group, cheap per-frame updates ([`NoiseMaterial::set_tone`], `set_noise`,
+//!   `set_contrast`).
+//! - [`GpuMesh`]: vertex and index buffers from slices ([`MeshData`]) or a
+//!   [`crate::mesh::Mesh`].
+//! - [`ContrastPass`]: records the per-vertex contrast into the caller's command encoder,
+//!   every frame or cached ([`ContrastSchedule`]), for both windows; the caller's vertex
+//!   stage reads [`ContrastPass::contrast_buffer`].
+//!
+//! Every GPU stage has its CPU reference (`noise`, `contrast`, `shading`): the WGSL makes the
+//! same integer decisions and the tests compare them point by point (`tests/gpu_noise.rs`).
+//! The rest: [`GpuNoise`] evaluates the noise at given points; [`GpuRenderer`] ([`render`])
+//! renders a [`crate::pipeline::PreparedMesh`] offscreen (raw, real-time, cached; MSAA,
+//! tiling, readback); [`backend`] picks the GPU or the CPU for the command line.
 
 pub mod backend;
-pub mod compute;
 pub mod context;
+pub mod contrast;
+pub mod eval;
+pub mod material;
+pub mod mesh;
 pub mod params;
-pub mod refine;
 pub mod render;
 pub mod shaders;
-pub mod window;
 
 pub use backend::{Backend, render_job, render_jobs, render_unit_field_job, shared_context};
-
-pub use compute::{GpuNoise, NoiseBindGroup};
-pub use context::{GpuContext, GpuOptions};
+pub use context::{GpuCapabilities, GpuContext, GpuOptions};
+pub use contrast::{ContrastPass, ContrastSchedule};
+pub use eval::GpuNoise;
+pub use material::{MaterialBinding, NoiseMaterial};
+pub use mesh::{GpuMesh, GpuVertex, MeshData};
 pub use params::{GpuContrastParams, GpuNoiseParams, GpuParams, GpuToneParams};
-pub use render::{GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer};
+pub use render::{GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer, RenderInputs};

@@ -1,53 +1,54 @@
-//! Render pipelines: the noise-shaded mesh rasterized with wgpu (`shaders/render.wgsl`), the
-//! GPU twin of [`PreparedMesh::render_rgb`] and [`PreparedMesh::render_unit_field`].
+//! The offline renderer: the noise-shaded mesh rasterized with wgpu (`shaders/render.wgsl`),
+//! the GPU twin of [`PreparedMesh::render_rgb`] and [`PreparedMesh::render_unit_field`],
+//! built on the embeddable API like any other application: a [`GpuMesh`], a
+//! [`NoiseMaterial`] and [`ContrastPass`]es, with its own pipelines and targets.
 //!
-//! Three ways to get the per-vertex contrast `C = sqrt(V)` to the rasterizer ([`GpuMode`]):
+//! Four ways to get the per-vertex contrast `C = sqrt(V)` to the rasterizer ([`GpuMode`]):
 //! none (raw noise divided by the analytic sigma), estimated in the vertex stage every frame
-//! (real-time, single pass), or read from a buffer a compute pass wrote once (cached, with
-//! the configured refinement passes). The real-time vertex stage and the cached compute pass
-//! call the same WGSL function: `surface_window_mean` (`shaders/window.wgsl`, after a
-//! per-frame pass over the shared samples, [`super::window`]) for the surface window,
-//! `windowed_variance` (`shaders/contrast.wgsl`; refinement in [`super::refine`]) for the
-//! tangent window.
+//! (the seed's Fig. 4: `local_contrast` for the tangent window, `surface_window_mean` after
+//! a compute pass over the surface window's samples), written by a compute pass every frame,
+//! or written once by the cached compute pass with the configured refinement passes. The
+//! vertex stage and the compute passes call the same WGSL functions.
 //!
-//! The fragment stage shades like the CPU renderer: the interpolated normal turned to the
-//! viewer's side of the triangle, the interpolated tangent direction projected onto it
-//! (`SurfacePoint::with_projected_tangent`), `n / max(C, minC sigma)`, target contrast, LUT
-//! (a 256 x 1 Rgba8Unorm texture, linear filtering), sRGB albedo to linear, Lambert with
-//! ambient, into an Rgba8UnormSrgb target so MSAA resolves average in linear light as the CPU
-//! averages its subpixel rays.
+//! The fragment stage shades like the CPU renderer (`gabornorm_unit_value` of
+//! `shaders/shading.wgsl`): the interpolated normal turned to the viewer's side of the
+//! triangle, the interpolated tangent direction projected onto it, `n / max(C, minC sigma)`,
+//! target contrast, LUT (a 256 x 1 Rgba8Unorm texture, linear filtering), sRGB albedo to
+//! linear, Lambert with ambient, into an Rgba8UnormSrgb target so MSAA resolves average in
+//! linear light as the CPU averages its subpixel rays.
 //!
-//! Framing: the view-projection matrix is built from the CPU [`Camera`], so pixel centres
-//! `(x + 0.5, y + 0.5)` (y down) see the same points as the CPU's rays. Images larger than a
-//! tile (at most `max_texture_dimension_2d`) are rendered tile by tile with an adjusted
-//! projection. Supersampling `N >= 2` maps to 4x MSAA (where the formats support it) with
-//! every sample shaded (sample-rate shading, like the CPU's `N x N` rays per pixel; see
-//! [`GpuRenderOptions::sample_shading`]); `N = 1` to one sample at the pixel centre.
+//! Framing: the view-projection matrix is built from the CPU [`Camera`] framed on the
+//! renderable triangles' bounds ([`crate::mesh::renderable_bounds`], as the CPU's scene), so
+//! pixel centres `(x + 0.5, y + 0.5)` (y down) see the same points as the CPU's rays.
+//! Images larger than a tile (at most `max_texture_dimension_2d`) are rendered tile by tile
+//! with an adjusted projection. Supersampling `N >= 2` maps to 4x MSAA (where the formats
+//! support it) with every sample shaded (sample-rate shading, like the CPU's `N x N` rays
+//! per pixel; see [`GpuRenderOptions::sample_shading`]); `N = 1` to one sample at the pixel
+//! centre.
 
 use std::collections::HashMap;
-use std::path::Path;
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 use wgpu::util::DeviceExt;
 
-use super::compute::{GpuNoise, NoiseBindGroup};
-use super::context::{ErrorScopes, GpuContext};
-use super::params::GpuToneParams;
-use super::window::{self, GpuSurfaceWindow, SurfacePass};
-use super::{refine, shaders};
-use crate::contrast::surface::{self as surface_window, SurfaceWindow};
-use crate::contrast::{ContrastConfig, Window};
+use super::context::{ErrorScopes, GpuCapabilities, GpuContext};
+use super::contrast::{ContrastPass, ContrastSchedule};
+use super::material::{MaterialBinding, NoiseMaterial};
+use super::mesh::{GpuMesh, MeshData};
+use super::params::{GpuParams, GpuToneParams};
+use super::shaders;
+use crate::contrast::surface::SurfaceWindow;
+use crate::contrast::{ContrastConfig, Landing, Window, landing_points};
 use crate::error::{Error, Result};
-use crate::noise::SurfacePoint;
+use crate::field::Field;
+use crate::noise::{GaborNoise, SurfacePoint};
 use crate::pipeline::{JobSettings, PreparedMesh};
-use crate::render::{Camera, Lighting, ScalarImage, Scene, srgb_to_linear_vec3};
-use crate::shading::{Normalization, ShadedMesh, TangentField};
-
-/// `shaders/render.wgsl` (with the `INTERPOLATION` token; see [`render_shader`]).
-pub const RENDER_WGSL: &str = include_str!("../../shaders/render.wgsl");
+use crate::progress::NoProgress;
+use crate::render::{Camera, Lighting, MaskedField, srgb_to_linear_vec3};
+use crate::shading::Normalization;
 
 /// Where the vertex contrast comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -55,10 +56,13 @@ pub enum GpuMode {
     /// No normalization: the noise divided by the analytic global sigma.
     Raw,
     /// The vertex stage estimates the windowed variance every frame (single pass; the
-    /// configured iterations are not used).
+    /// configured iterations are not used): [`ContrastSchedule::VertexStage`].
     RealTime,
+    /// A compute pass writes the contrast every frame, with the configured passes; the
+    /// vertex stage reads it as a vertex attribute: [`ContrastSchedule::EveryFrame`].
+    RealTimeCompute,
     /// A compute pass writes the contrast once (with the configured refinement passes), the
-    /// vertex stage reads it as a vertex attribute.
+    /// vertex stage reads it as a vertex attribute: [`ContrastSchedule::Cached`].
     Cached,
 }
 
@@ -71,12 +75,9 @@ impl GpuMode {
         }
     }
 
-    fn entry(self) -> &'static str {
-        match self {
-            GpuMode::Raw => "vs_raw",
-            GpuMode::RealTime => "vs_realtime",
-            GpuMode::Cached => "vs_cached",
-        }
+    /// Whether the contrast reaches the vertex stage as a vertex buffer.
+    fn reads_contrast_buffer(self) -> bool {
+        matches!(self, GpuMode::RealTimeCompute | GpuMode::Cached)
     }
 }
 
@@ -247,17 +248,6 @@ impl Interpolation {
 /// The render shader: the library at group 0 and `render.wgsl` with the varyings'
 /// interpolation (`""`, `"@interpolate(perspective, centroid)"` or `"@interpolate(perspective,
 /// sample)"`).
-pub fn render_shader(interpolation: &str) -> String {
-    shaders::library(0)
-        + &shaders::compose(&[
-            ("window.wgsl", window::WINDOW_WGSL),
-            (
-                "render.wgsl",
-                &RENDER_WGSL.replace("INTERPOLATION", interpolation),
-            ),
-        ])
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum Target {
     /// Lit colour, Rgba8UnormSrgb.
@@ -299,298 +289,208 @@ struct PipelineKey {
     interpolation: Interpolation,
 }
 
-/// One vertex: position, normal, tangent direction (36 bytes).
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Vertex {
-    position: [f32; 3],
-    normal: [f32; 3],
-    direction: [f32; 3],
+/// What a [`GpuRenderer`] draws: the mesh as slices, its noise and contrast settings, and the
+/// data the CPU precomputes for the contrast passes (handed over, never a BVH).
+pub struct RenderInputs<'a> {
+    pub mesh: MeshData<'a>,
+    pub noise: &'a GaborNoise,
+    pub contrast: ContrastConfig,
+    /// The surface window the CPU built for this mesh and `contrast` (built here when
+    /// `None` and the window is the surface one).
+    pub surface_window: Option<&'a SurfaceWindow>,
+    /// Where the tangent window's samples land on the surface
+    /// ([`crate::contrast::landing_points`]); without them the tangent window's cached
+    /// contrast is the single pass.
+    pub landing: Option<&'a [Landing]>,
 }
 
-/// What the adapter allows.
-#[derive(Clone, Copy, Debug)]
-struct Capabilities {
-    msaa: bool,
-    sample_shading: bool,
-    vertex_storage: bool,
-    unit_target: bool,
-    max_side: u32,
-}
-
-/// A prepared mesh on the GPU: vertex and index buffers, the noise, the render pipelines
-/// (built on first use) and the cached contrast (computed on first use).
-pub struct GpuRenderer<'a> {
-    context: &'a GpuContext,
-    shaded: &'a ShadedMesh,
-    scene: &'a Scene,
-    contrast: ContrastConfig,
+/// A mesh on the GPU with its noise, render pipelines (built on first use), contrast passes
+/// (built on first use) and the cached contrast (computed on first use, or uploaded).
+pub struct GpuRenderer {
+    context: GpuContext,
     options: GpuRenderOptions,
-    caps: Capabilities,
-    noise: GpuNoise,
-    vertices: wgpu::Buffer,
-    indices: wgpu::Buffer,
-    index_count: u32,
+    caps: GpuCapabilities,
+    mesh: GpuMesh,
+    material: NoiseMaterial,
+    contrast: ContrastConfig,
+    positions: Vec<Vec3>,
+    points: Vec<SurfacePoint>,
+    window: Option<SurfaceWindow>,
+    landing: Option<Vec<Landing>>,
     frame_layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
     sampler: wgpu::Sampler,
     modules: Mutex<HashMap<Interpolation, wgpu::ShaderModule>>,
     pipelines: Mutex<HashMap<PipelineKey, wgpu::RenderPipeline>>,
+    passes: Mutex<HashMap<ContrastSchedule, Arc<ContrastPass>>>,
     cached: Mutex<Option<wgpu::Buffer>>,
-    /// The surface window and the layout of the real-time pipelines that read it (group 2),
-    /// when the contrast uses the surface window.
-    surface: Option<(GpuSurfaceWindow, wgpu::PipelineLayout)>,
     scope: ErrorScopes,
 }
 
-impl std::fmt::Debug for GpuRenderer<'_> {
+impl std::fmt::Debug for GpuRenderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("GpuRenderer")
             .field("adapter", &self.context.describe())
-            .field("vertices", &self.shaded.mesh.positions.len())
-            .field("triangles", &(self.index_count / 3))
+            .field("vertices", &self.mesh.vertex_count())
+            .field("triangles", &(self.mesh.index_count() / 3))
             .field("options", &self.options)
             .finish_non_exhaustive()
     }
 }
 
-/// The tangent direction of vertex `i`, as `ShadedMesh::vertex_point` uses it.
-fn vertex_direction(tangents: &TangentField, i: usize) -> Vec3 {
-    match tangents {
-        TangentField::Direction(d) => *d,
-        TangentField::Vertex(t) => t[i],
-    }
-}
-
-impl<'a> GpuRenderer<'a> {
-    /// Uploads `prepared` (mesh, noise, contrast settings) with the default options.
-    pub fn new(context: &'a GpuContext, prepared: &'a PreparedMesh) -> Result<Self> {
-        Self::with_options(
+impl GpuRenderer {
+    /// Uploads `prepared` (mesh, noise, contrast settings, its surface window; for the
+    /// tangent window's refinement passes the landing points, found with its scene) with
+    /// the default options.
+    pub fn new(context: &GpuContext, prepared: &PreparedMesh) -> Result<Self> {
+        Self::for_prepared(
             context,
-            &prepared.shaded,
-            &prepared.scene,
+            prepared,
             prepared.contrast,
             GpuRenderOptions::default(),
         )
     }
 
-    /// Uploads a shaded mesh; `scene` (its ray caster) frames the camera and lands the
-    /// window samples of the refinement passes. Checks the mesh, the tangent field and the
-    /// contrast settings before any GPU work.
-    pub fn with_options(
-        context: &'a GpuContext,
-        shaded: &'a ShadedMesh,
-        scene: &'a Scene,
+    /// [`GpuRenderer::new`] with other contrast settings (same stationarity scale) and
+    /// options, e.g. the tangent window for comparison.
+    pub fn for_prepared(
+        context: &GpuContext,
+        prepared: &PreparedMesh,
         contrast: ContrastConfig,
         options: GpuRenderOptions,
     ) -> Result<Self> {
-        let mesh = &shaded.mesh;
-        mesh.validate(Path::new("<gpu mesh>"))?;
-        contrast.validate()?;
-        if let TangentField::Vertex(t) = &shaded.tangents
-            && t.len() != mesh.positions.len()
-        {
-            return Err(Error::param(format!(
-                "{} tangents for {} vertices",
-                t.len(),
-                mesh.positions.len()
-            )));
-        }
-        if !(shaded.sigma.is_finite() && shaded.sigma > 0.0) {
-            return Err(Error::param(format!(
-                "the noise's sigma must be positive, got {}",
-                shaded.sigma
-            )));
-        }
-        let index_count = mesh.triangles.len() * 3;
-        if index_count > u32::MAX as usize {
-            return Err(Error::param("too many triangles for one draw"));
-        }
-        let device = context.device();
-        let limits = device.limits();
-        let vertex_bytes = (mesh.positions.len() * size_of::<Vertex>()) as u64;
-        if vertex_bytes > limits.max_buffer_size {
-            return Err(Error::Gpu(format!(
-                "{} vertices need a {vertex_bytes}-byte vertex buffer, over the device's {}-byte \
-                 limit",
-                mesh.positions.len(),
-                limits.max_buffer_size
-            )));
-        }
+        let shaded = &prepared.shaded;
+        let landing = (contrast.window == Window::Tangent && contrast.iterations > 1).then(|| {
+            let points: Vec<SurfacePoint> = (0..shaded.mesh.positions.len())
+                .map(|i| shaded.vertex_point(i))
+                .collect();
+            landing_points(&prepared.scene, &points, &contrast, &NoProgress)
+        });
+        Self::with_options(
+            context,
+            RenderInputs {
+                mesh: MeshData::of(&shaded.mesh, &shaded.tangents),
+                noise: &shaded.noise,
+                contrast,
+                surface_window: shaded.surface_window.as_ref(),
+                landing: landing.as_deref(),
+            },
+            options,
+        )
+    }
 
-        let adapter = context.adapter();
-        let features = |f| adapter.get_texture_format_features(f);
-        let downlevel = adapter.get_downlevel_capabilities().flags;
-        let caps = Capabilities {
-            msaa: features(Target::Rgb.format())
-                .flags
-                .sample_count_supported(MSAA_SAMPLES)
-                && features(DEPTH_FORMAT)
-                    .flags
-                    .sample_count_supported(MSAA_SAMPLES),
-            sample_shading: downlevel.contains(wgpu::DownlevelFlags::MULTISAMPLED_SHADING),
-            vertex_storage: context.supports_vertex_storage(),
-            unit_target: features(Target::Unit.format())
-                .allowed_usages
-                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT),
-            max_side: limits.max_texture_dimension_2d,
-        };
-
-        let noise = GpuNoise::new(context, &shaded.noise)?;
-        let scope = ErrorScopes::new(device);
-        let vertices: Vec<Vertex> = (0..mesh.positions.len())
-            .map(|i| Vertex {
-                position: mesh.positions[i].into(),
-                normal: mesh.normals[i].into(),
-                direction: vertex_direction(&shaded.tangents, i).into(),
-            })
-            .collect();
-        let (vertex_buffer, index_buffer, frame_layout, pipeline_layout, sampler) =
-            scope.run("uploading the mesh", || {
-                let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("gabornorm vertices"),
-                    contents: bytemuck::cast_slice(&vertices),
-                    usage: wgpu::BufferUsages::VERTEX,
-                });
-                let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("gabornorm indices"),
-                    contents: bytemuck::cast_slice(&mesh.triangles),
-                    usage: wgpu::BufferUsages::INDEX,
-                });
-                let frame_layout =
-                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                        label: Some("gabornorm frame bind group"),
-                        entries: &[
-                            wgpu::BindGroupLayoutEntry {
-                                binding: 0,
-                                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                                ty: wgpu::BindingType::Buffer {
-                                    ty: wgpu::BufferBindingType::Uniform,
-                                    has_dynamic_offset: false,
-                                    min_binding_size: wgpu::BufferSize::new(
-                                        size_of::<GpuFrameParams>() as u64,
-                                    ),
-                                },
-                                count: None,
-                            },
-                            wgpu::BindGroupLayoutEntry {
-                                binding: 1,
-                                visibility: wgpu::ShaderStages::FRAGMENT,
-                                ty: wgpu::BindingType::Texture {
-                                    sample_type: wgpu::TextureSampleType::Float {
-                                        filterable: true,
-                                    },
-                                    view_dimension: wgpu::TextureViewDimension::D2,
-                                    multisampled: false,
-                                },
-                                count: None,
-                            },
-                            wgpu::BindGroupLayoutEntry {
-                                binding: 2,
-                                visibility: wgpu::ShaderStages::FRAGMENT,
-                                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                                count: None,
-                            },
-                        ],
-                    });
-                let pipeline_layout =
-                    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                        label: Some("gabornorm render pipeline layout"),
-                        bind_group_layouts: &[
-                            Some(noise.noise_bind_group_layout()),
-                            Some(&frame_layout),
-                        ],
-                        immediate_size: 0,
-                    });
-                let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-                    label: Some("gabornorm LUT sampler"),
-                    address_mode_u: wgpu::AddressMode::ClampToEdge,
-                    address_mode_v: wgpu::AddressMode::ClampToEdge,
-                    address_mode_w: wgpu::AddressMode::ClampToEdge,
-                    mag_filter: wgpu::FilterMode::Linear,
-                    min_filter: wgpu::FilterMode::Linear,
-                    ..Default::default()
-                });
-                (
-                    vertex_buffer,
-                    index_buffer,
-                    frame_layout,
-                    pipeline_layout,
-                    sampler,
-                )
-            })?;
-        let surface = match contrast.window {
+    /// Uploads `inputs`. Checks the mesh and the contrast settings before any GPU work.
+    pub fn with_options(
+        context: &GpuContext,
+        inputs: RenderInputs<'_>,
+        options: GpuRenderOptions,
+    ) -> Result<Self> {
+        inputs.mesh.validate()?;
+        inputs.contrast.validate()?;
+        let sigma = inputs.noise.variance_3d().sqrt();
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Err(Error::param(format!(
+                "the noise's sigma must be positive, got {sigma}"
+            )));
+        }
+        let points = inputs.mesh.shading_points();
+        let window = match inputs.contrast.window {
             Window::Tangent => None,
             Window::Surface { spacing } => {
-                let points: Vec<SurfacePoint> = (0..mesh.positions.len())
-                    .map(|i| shaded.vertex_point(i))
-                    .collect();
-                let spacing = spacing * contrast.stationarity;
-                // The window the CPU contrast was computed with, when it fits these settings.
-                let built;
-                let cpu = match &shaded.surface_window {
+                let spacing = spacing * inputs.contrast.stationarity;
+                match inputs.surface_window {
                     Some(w)
-                        if w.built_for(contrast.stationarity, spacing)
+                        if w.built_for(inputs.contrast.stationarity, spacing)
                             && w.vertex_count() == points.len() =>
                     {
-                        w
+                        Some(w.clone())
                     }
-                    _ => {
-                        built = SurfaceWindow::build(
-                            &points,
-                            &mesh.triangles,
-                            contrast.stationarity,
-                            spacing,
-                        )?;
-                        &built
-                    }
-                };
-                let floor = surface_window::FLOOR * shaded.sigma;
-                let gpu = GpuSurfaceWindow::new(context, &noise, cpu, &points, floor)?;
-                let layout = scope.run("building the surface-window pipeline layout", || {
-                    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                        label: Some("gabornorm real-time surface-window pipeline layout"),
-                        bind_group_layouts: &[
-                            Some(noise.noise_bind_group_layout()),
-                            Some(&frame_layout),
-                            Some(gpu.window_layout()),
-                        ],
-                        immediate_size: 0,
-                    })
-                })?;
-                Some((gpu, layout))
+                    _ => Some(SurfaceWindow::build(
+                        &points,
+                        inputs.mesh.triangles,
+                        inputs.contrast.stationarity,
+                        spacing,
+                    )?),
+                }
             }
         };
+        let mesh = GpuMesh::new(context, inputs.mesh)?;
+        let material = NoiseMaterial::new(context, inputs.noise, &inputs.contrast)?;
+        let device = context.device();
+        let scope = ErrorScopes::new(device);
+        let (frame_layout, sampler) = scope.run("setting up the renderer", || {
+            let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("gabornorm frame bind group"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(
+                                size_of::<GpuFrameParams>() as u64
+                            ),
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 2,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                        count: None,
+                    },
+                ],
+            });
+            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("gabornorm LUT sampler"),
+                address_mode_u: wgpu::AddressMode::ClampToEdge,
+                address_mode_v: wgpu::AddressMode::ClampToEdge,
+                address_mode_w: wgpu::AddressMode::ClampToEdge,
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                ..Default::default()
+            });
+            (frame_layout, sampler)
+        })?;
         Ok(GpuRenderer {
-            context,
-            shaded,
-            scene,
-            contrast,
+            context: context.clone(),
             options,
-            caps,
-            noise,
-            vertices: vertex_buffer,
-            indices: index_buffer,
-            index_count: index_count as u32,
+            caps: context.capabilities(),
+            mesh,
+            material,
+            contrast: inputs.contrast,
+            positions: inputs.mesh.positions.to_vec(),
+            points,
+            window,
+            landing: inputs.landing.map(<[Landing]>::to_vec),
             frame_layout,
-            pipeline_layout,
             sampler,
             modules: Mutex::new(HashMap::new()),
             pipelines: Mutex::new(HashMap::new()),
+            passes: Mutex::new(HashMap::new()),
             cached: Mutex::new(None),
-            surface,
             scope,
         })
     }
 
-    /// The contrast settings the renderer uses (those of the prepared mesh).
+    /// The contrast settings the renderer uses.
     pub fn contrast_config(&self) -> &ContrastConfig {
         &self.contrast
     }
 
-    /// The uploaded noise (for further compute passes).
-    pub fn noise(&self) -> &GpuNoise {
-        &self.noise
+    /// The uploaded noise.
+    pub fn material(&self) -> &NoiseMaterial {
+        &self.material
     }
 
     /// Whether this adapter can run [`GpuMode::RealTime`] (storage buffers in vertex shaders).
@@ -600,37 +500,59 @@ impl<'a> GpuRenderer<'a> {
 
     /// The MSAA sample count a render with `supersampling` uses.
     pub fn sample_count(&self, supersampling: u32) -> u32 {
-        if supersampling >= 2 && self.options.msaa && self.caps.msaa {
+        if supersampling >= 2 && self.options.msaa && self.caps.msaa4 {
             MSAA_SAMPLES
         } else {
             1
         }
     }
 
-    fn vertex_points(&self) -> Vec<SurfacePoint> {
-        (0..self.shaded.mesh.positions.len())
-            .map(|i| self.shaded.vertex_point(i))
-            .collect()
+    /// The contrast pass of `schedule`, built on first use.
+    pub fn contrast_pass(&self, schedule: ContrastSchedule) -> Result<Arc<ContrastPass>> {
+        let mut passes = self.passes.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = passes.get(&schedule) {
+            return Ok(p.clone());
+        }
+        let pass = Arc::new(match &self.window {
+            Some(window) => ContrastPass::surface(
+                &self.context,
+                &self.material,
+                &self.positions,
+                window,
+                &self.contrast,
+                schedule,
+            )?,
+            None => ContrastPass::tangent(
+                &self.context,
+                &self.material,
+                &self.points,
+                &self.contrast,
+                self.landing.as_deref(),
+                schedule,
+            )?,
+        });
+        passes.insert(schedule, pass.clone());
+        Ok(pass)
     }
 
-    /// The cached contrast buffer, computed on first use: for the tangent window the compute
-    /// pass of [`GpuNoise::vertex_contrast_buffer`], plus the refinement passes when
-    /// `iterations > 1`; for the surface window [`GpuSurfaceWindow::contrast_buffer`].
+    /// The cached contrast buffer: uploaded, or computed on first use by the cached contrast
+    /// pass (submitted, waited for).
     fn cached_buffer(&self) -> Result<wgpu::Buffer> {
         let mut cached = self.cached.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(buffer) = &*cached {
             return Ok(buffer.clone());
         }
-        let buffer = match &self.surface {
-            Some((window, _)) => window.contrast_buffer(&self.noise, &self.contrast)?,
-            None => refine::refined_contrast_buffer(
-                self.context,
-                &self.noise,
-                &self.vertex_points(),
-                &self.contrast,
-                self.scene,
-            )?,
-        };
+        let pass = self.contrast_pass(ContrastSchedule::Cached)?;
+        let device = self.context.device();
+        self.scope.run("computing the cached contrast", || {
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("gabornorm cached contrast"),
+            });
+            pass.record(&mut encoder, &self.material);
+            self.context.queue().submit([encoder.finish()]);
+        })?;
+        self.context.wait("computing the cached contrast")?;
+        let buffer = pass.contrast_buffer().clone();
         *cached = Some(buffer.clone());
         Ok(buffer)
     }
@@ -644,13 +566,19 @@ impl<'a> GpuRenderer<'a> {
     /// The cached per-vertex contrast, read back (computed first if needed).
     pub fn cached_contrast(&self) -> Result<Vec<f32>> {
         let buffer = self.cached_buffer()?;
-        self.noise.read_f32_buffer(&buffer)
+        let bytes = self
+            .context
+            .read_buffer(&buffer, "reading the contrast back")?;
+        let mut values: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
+        values.truncate(self.mesh.vertex_count() as usize);
+        Ok(values)
     }
 
     /// Replaces the cached contrast by `contrast` (one value per vertex), e.g. the CPU's
-    /// [`ShadedMesh::vertex_contrast`], so that [`GpuMode::Cached`] renders use it.
+    /// [`crate::shading::ShadedMesh::vertex_contrast`], so that [`GpuMode::Cached`] renders
+    /// use it.
     pub fn set_cached_contrast(&self, contrast: &[f32]) -> Result<()> {
-        let n = self.shaded.mesh.positions.len();
+        let n = self.mesh.vertex_count() as usize;
         if contrast.len() != n {
             return Err(Error::param(format!(
                 "{} contrast values for {n} vertices",
@@ -663,10 +591,7 @@ impl<'a> GpuRenderer<'a> {
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("gabornorm vertex contrast"),
                     contents: bytemuck::cast_slice(contrast),
-                    usage: wgpu::BufferUsages::STORAGE
-                        | wgpu::BufferUsages::VERTEX
-                        | wgpu::BufferUsages::COPY_SRC
-                        | wgpu::BufferUsages::COPY_DST,
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC,
                 })
         })?;
         *self.cached.lock().unwrap_or_else(|e| e.into_inner()) = Some(buffer);
@@ -678,7 +603,7 @@ impl<'a> GpuRenderer<'a> {
         if let Some(m) = modules.get(&interpolation) {
             return Ok(m.clone());
         }
-        let source = render_shader(interpolation.attribute());
+        let source = shaders::render_shader(interpolation.attribute());
         let module = self.scope.run("compiling shaders/render.wgsl", || {
             self.context
                 .device()
@@ -691,6 +616,31 @@ impl<'a> GpuRenderer<'a> {
         Ok(module)
     }
 
+    /// The vertex entry point of `mode` and, for the vertex-stage surface window, the layout
+    /// of its window group.
+    fn vertex_stage(
+        &self,
+        mode: GpuMode,
+    ) -> Result<(
+        &'static str,
+        Option<(wgpu::BindGroupLayout, wgpu::BindGroup)>,
+    )> {
+        Ok(match mode {
+            GpuMode::Raw => ("vs_raw", None),
+            GpuMode::RealTimeCompute | GpuMode::Cached => ("vs_cached", None),
+            GpuMode::RealTime => match &self.window {
+                None => ("vs_realtime", None),
+                Some(_) => {
+                    let pass = self.contrast_pass(ContrastSchedule::VertexStage)?;
+                    let (layout, group) = pass
+                        .vertex_stage_window()
+                        .ok_or_else(|| Error::Gpu("no vertex-stage window".into()))?;
+                    ("vs_realtime_surface", Some((layout.clone(), group.clone())))
+                }
+            },
+        })
+    }
+
     fn pipeline(&self, key: PipelineKey) -> Result<wgpu::RenderPipeline> {
         if let Some(p) = self
             .pipelines
@@ -701,78 +651,70 @@ impl<'a> GpuRenderer<'a> {
             return Ok(p.clone());
         }
         let module = self.module(key.interpolation)?;
-        let vertex_attributes = wgpu::vertex_attr_array![
-            0 => Float32x3,
-            1 => Float32x3,
-            2 => Float32x3,
-        ];
-        let contrast_attributes = wgpu::vertex_attr_array![3 => Float32];
-        let mut buffers = vec![Some(wgpu::VertexBufferLayout {
-            array_stride: size_of::<Vertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &vertex_attributes,
-        })];
-        if key.mode == GpuMode::Cached {
+        let (entry, window) = self.vertex_stage(key.mode)?;
+        let contrast_attribute = [ContrastPass::vertex_attribute(3)];
+        let mut buffers = vec![Some(GpuMesh::vertex_layout())];
+        if key.mode.reads_contrast_buffer() {
             buffers.push(Some(wgpu::VertexBufferLayout {
                 array_stride: 4,
                 step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &contrast_attributes,
+                attributes: &contrast_attribute,
             }));
         }
-        let surface_layout = match (&self.surface, key.mode) {
-            (Some((_, layout)), GpuMode::RealTime) => Some(layout),
-            _ => None,
-        };
-        let entry = match surface_layout {
-            Some(_) => "vs_realtime_surface",
-            None => key.mode.entry(),
-        };
         let label = format!("gabornorm {entry} {:?} x{}", key.target, key.samples);
+        let device = self.context.device();
         let pipeline = self
             .scope
             .run(&format!("building the {label} pipeline"), || {
-                self.context
-                    .device()
-                    .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                        label: Some(&label),
-                        layout: Some(surface_layout.unwrap_or(&self.pipeline_layout)),
-                        vertex: wgpu::VertexState {
-                            module: &module,
-                            entry_point: Some(entry),
-                            compilation_options: Default::default(),
-                            buffers: &buffers,
-                        },
-                        primitive: wgpu::PrimitiveState {
-                            topology: wgpu::PrimitiveTopology::TriangleList,
-                            // The CPU ray caster sees both sides of every triangle.
-                            cull_mode: None,
-                            ..Default::default()
-                        },
-                        depth_stencil: Some(wgpu::DepthStencilState {
-                            format: DEPTH_FORMAT,
-                            depth_write_enabled: Some(true),
-                            depth_compare: Some(wgpu::CompareFunction::Less),
-                            stencil: Default::default(),
-                            bias: Default::default(),
-                        }),
-                        multisample: wgpu::MultisampleState {
-                            count: key.samples,
-                            mask: !0,
-                            alpha_to_coverage_enabled: false,
-                        },
-                        fragment: Some(wgpu::FragmentState {
-                            module: &module,
-                            entry_point: Some(key.target.entry()),
-                            compilation_options: Default::default(),
-                            targets: &[Some(wgpu::ColorTargetState {
-                                format: key.target.format(),
-                                blend: None,
-                                write_mask: wgpu::ColorWrites::ALL,
-                            })],
-                        }),
-                        multiview_mask: None,
-                        cache: None,
-                    })
+                let mut groups = vec![Some(self.material.layout()), Some(&self.frame_layout)];
+                if let Some((layout, _)) = &window {
+                    groups.push(Some(layout));
+                }
+                let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(&label),
+                    bind_group_layouts: &groups,
+                    immediate_size: 0,
+                });
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(&label),
+                    layout: Some(&layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        buffers: &buffers,
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        topology: wgpu::PrimitiveTopology::TriangleList,
+                        // The CPU ray caster sees both sides of every triangle.
+                        cull_mode: None,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: DEPTH_FORMAT,
+                        depth_write_enabled: Some(true),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: wgpu::MultisampleState {
+                        count: key.samples,
+                        mask: !0,
+                        alpha_to_coverage_enabled: false,
+                    },
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some(key.target.entry()),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: key.target.format(),
+                            blend: None,
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
             })?;
         self.pipelines
             .lock()
@@ -782,7 +724,7 @@ impl<'a> GpuRenderer<'a> {
     }
 
     /// Renders the LUT-coloured, lit image of `job` (camera, size, supersampling, background,
-    /// lighting, tone, LUT; the contrast settings are the prepared mesh's).
+    /// lighting, tone, LUT; the contrast settings are the renderer's).
     pub fn render(&self, job: &JobSettings, mode: GpuMode) -> Result<image::RgbImage> {
         let frame = self.frame(job, mode)?;
         frame.submit(true)?;
@@ -791,7 +733,7 @@ impl<'a> GpuRenderer<'a> {
 
     /// The unit-variance noise field, one sample per pixel centre, unlit (the GPU twin of
     /// [`PreparedMesh::render_unit_field`]).
-    pub fn render_unit_field(&self, job: &JobSettings, mode: GpuMode) -> Result<ScalarImage> {
+    pub fn render_unit_field(&self, job: &JobSettings, mode: GpuMode) -> Result<MaskedField> {
         let frame = self.build_frame(job, mode, Target::Unit)?;
         frame.submit(true)?;
         frame.read_unit()
@@ -818,12 +760,12 @@ impl<'a> GpuRenderer<'a> {
         }
         if mode == GpuMode::RealTime && !self.caps.vertex_storage {
             return Err(Error::Gpu(format!(
-                "{} cannot read storage buffers in vertex shaders: the real-time mode needs \
-                 them (use the cached mode)",
+                "{} cannot read storage buffers in vertex shaders: the vertex-stage real-time \
+                 mode needs them (use the compute real-time or the cached mode)",
                 self.context.describe()
             )));
         }
-        if target == Target::Unit && !self.caps.unit_target {
+        if target == Target::Unit && !self.caps.rg32float_target {
             return Err(Error::Gpu(format!(
                 "{} cannot render to Rg32Float",
                 self.context.describe()
@@ -853,29 +795,29 @@ impl<'a> GpuRenderer<'a> {
             samples,
             interpolation,
         })?;
-        let contrast = match mode {
-            GpuMode::Cached => Some(self.cached_buffer()?),
-            _ => None,
-        };
-        // Real-time with the surface window: the sample energies are evaluated before every
-        // frame and the vertex stage gathers them.
-        let (energy_pass, window_group) = match (&self.surface, mode) {
-            (Some((window, _)), GpuMode::RealTime) => (
-                Some(window.energy_pass()?),
-                Some(window.energies_window_group()?),
+        let (contrast, contrast_pass) = match mode {
+            GpuMode::Raw => (None, None),
+            GpuMode::Cached => (Some(self.cached_buffer()?), None),
+            GpuMode::RealTimeCompute => {
+                let pass = self.contrast_pass(ContrastSchedule::EveryFrame)?;
+                (Some(pass.contrast_buffer().clone()), Some(pass))
+            }
+            GpuMode::RealTime => (
+                None,
+                Some(self.contrast_pass(ContrastSchedule::VertexStage)?),
             ),
-            _ => (None, None),
         };
+        let window_group = self.vertex_stage(mode)?.1.map(|(_, group)| group);
         let normalization = match mode {
             GpuMode::Raw => Normalization::None,
             _ => Normalization::Vertex,
         };
-        let noise_group = self.noise.create_bind_group(
-            &self.contrast,
-            GpuToneParams::new(self.shaded.sigma, &tone, normalization),
-        )?;
+        let noise = self.material.binding(&GpuParams {
+            tone: GpuToneParams::new(self.material.sigma(), &tone, normalization),
+            ..*self.material.params()
+        })?;
 
-        let bounds = self.scene.bounds();
+        let bounds = self.mesh.bounds();
         let camera = Camera::frame(job.camera, bounds.0, bounds.1, width, height);
         let view_proj = view_projection(&camera, bounds);
         let (light, mode_bits) = match job.render.lighting {
@@ -885,7 +827,10 @@ impl<'a> GpuRenderer<'a> {
             }
         };
         let perspective = camera.pixel_size_world().is_none();
-        let side = self.options.max_tile.clamp(1, self.caps.max_side.max(1));
+        let side = self
+            .options
+            .max_tile
+            .clamp(1, self.caps.max_texture_side.max(1));
         let tile_list = tiles(width, height, side);
         let (target_w, target_h) = (width.min(side), height.min(side));
         let bpp = target.bytes_per_pixel();
@@ -1014,16 +959,21 @@ impl<'a> GpuRenderer<'a> {
                 Target::Unit => wgpu::Color::TRANSPARENT,
             };
             GpuFrame {
-                device: device.clone(),
-                queue: self.context.queue().clone(),
+                context: self.context.clone(),
                 scope: ErrorScopes::new(device),
                 pipeline,
-                noise_group,
-                vertices: self.vertices.clone(),
-                indices: self.indices.clone(),
-                index_count: self.index_count,
+                noise,
+                vertices: self.mesh.vertex_buffer().clone(),
+                indices: self.mesh.index_buffer().clone(),
+                index_count: self.mesh.index_count(),
                 contrast,
-                energy_pass,
+                contrast_pass: contrast_pass.map(|p| {
+                    (
+                        p,
+                        self.material.bind_group().clone(),
+                        self.material.generation(),
+                    )
+                }),
                 window_group,
                 resolve,
                 msaa,
@@ -1049,18 +999,20 @@ struct TileTarget {
 /// One prepared frame: pipeline, bind groups, targets and readback buffers. Owns (clones
 /// of) every GPU object it uses.
 pub struct GpuFrame {
-    device: wgpu::Device,
-    queue: wgpu::Queue,
+    context: GpuContext,
     scope: ErrorScopes,
     pipeline: wgpu::RenderPipeline,
-    noise_group: NoiseBindGroup,
+    /// The material bound with this frame's tone (group 0 of the draw).
+    noise: MaterialBinding,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    /// The contrast vertex buffer (cached and compute real-time modes).
     contrast: Option<wgpu::Buffer>,
-    /// Run before the first tile: the surface window's per-frame energies.
-    energy_pass: Option<SurfacePass>,
-    /// Group 2 of the real-time surface-window pipeline.
+    /// Recorded before the first tile of every submission (the real-time modes), with the
+    /// material's own bind group and generation.
+    contrast_pass: Option<(Arc<ContrastPass>, wgpu::BindGroup, u64)>,
+    /// The window bind group of the vertex-stage surface-window pipeline.
     window_group: Option<wgpu::BindGroup>,
     resolve: wgpu::Texture,
     msaa: Option<wgpu::TextureView>,
@@ -1096,12 +1048,15 @@ impl GpuFrame {
             );
             self.scope.run(&what, || {
                 let mut encoder =
-                    self.device
+                    self.context
+                        .device()
                         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                             label: Some("gabornorm frame"),
                         });
-                if let Some(energies) = self.energy_pass.as_ref().filter(|_| index == 0) {
-                    energies.encode(&mut encoder, &self.noise_group.bind_group);
+                if let Some((pass, noise, generation)) =
+                    self.contrast_pass.as_ref().filter(|_| index == 0)
+                {
+                    pass.encode(&mut encoder, noise, *generation);
                 }
                 {
                     let (view, resolve_target, store) = match &self.msaa {
@@ -1141,10 +1096,10 @@ impl GpuFrame {
                     );
                     pass.set_scissor_rect(0, 0, t.tile.width, t.tile.height);
                     pass.set_pipeline(&self.pipeline);
-                    pass.set_bind_group(0, &self.noise_group.bind_group, &[]);
+                    pass.set_bind_group(0, self.noise.bind_group(), &[]);
                     pass.set_bind_group(1, &t.bind_group, &[]);
                     if let Some(window) = &self.window_group {
-                        pass.set_bind_group(window::WINDOW_GROUP, window, &[]);
+                        pass.set_bind_group(shaders::WINDOW_GROUP, window, &[]);
                     }
                     pass.set_vertex_buffer(0, self.vertices.slice(..));
                     if let Some(contrast) = &self.contrast {
@@ -1176,11 +1131,9 @@ impl GpuFrame {
                         },
                     );
                 }
-                self.queue.submit([encoder.finish()]);
+                self.context.queue().submit([encoder.finish()]);
             })?;
-            self.device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| Error::Gpu(format!("{what}: {e}")))?;
+            self.context.wait(&what)?;
         }
         self.copied.store(copy, Ordering::Release);
         Ok(())
@@ -1203,9 +1156,7 @@ impl GpuFrame {
             });
         }
         drop(tx);
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("reading the frame back: {e}")))?;
+        self.context.wait("reading the frame back")?;
         for (i, r) in rx.iter() {
             r.map_err(|e| Error::Gpu(format!("mapping tile {i} of the frame: {e}")))?;
         }
@@ -1243,7 +1194,7 @@ impl GpuFrame {
             .ok_or_else(|| Error::Gpu("readback size mismatch".into()))
     }
 
-    fn read_unit(&self) -> Result<ScalarImage> {
+    fn read_unit(&self) -> Result<MaskedField> {
         let bytes = self.read_bytes()?;
         let pairs: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
         let (values, covered) = pairs
@@ -1256,10 +1207,12 @@ impl GpuFrame {
                 }
             })
             .unzip();
-        Ok(ScalarImage {
-            width: self.width,
-            height: self.height,
-            values,
+        Ok(MaskedField {
+            field: Field {
+                width: self.width as usize,
+                height: self.height as usize,
+                data: values,
+            },
             covered,
         })
     }
@@ -1271,32 +1224,9 @@ mod tests {
     use crate::render::CameraSpec;
     use glam::Vec2;
 
-    fn validate(source: &str) {
-        let module = wgpu::naga::front::wgsl::parse_str(source)
-            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)));
-        wgpu::naga::valid::Validator::new(
-            wgpu::naga::valid::ValidationFlags::all(),
-            wgpu::naga::valid::Capabilities::all(),
-        )
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)));
-    }
-
-    #[test]
-    fn render_shader_validates_for_every_interpolation() {
-        for i in [
-            Interpolation::Center,
-            Interpolation::Centroid,
-            Interpolation::Sample,
-        ] {
-            validate(&render_shader(i.attribute()));
-        }
-    }
-
     #[test]
     fn frame_params_are_128_bytes() {
         assert_eq!(size_of::<GpuFrameParams>(), 128);
-        assert_eq!(size_of::<Vertex>(), 36);
     }
 
     /// NDC of `p` through `m`, as continuous pixel coordinates of a `w x h` image (y down).

@@ -6,8 +6,10 @@
 //! The glTF loader converts from glTF's top-left origin (`v ← 1 − v`).
 
 pub mod generate;
+#[cfg(feature = "loaders")]
 pub mod gltf;
 pub mod normals;
+#[cfg(feature = "loaders")]
 pub mod obj;
 pub mod subdivide;
 
@@ -17,8 +19,10 @@ use glam::{Vec2, Vec3};
 
 use crate::{Error, Result};
 
+#[cfg(feature = "loaders")]
 pub use self::gltf::load_gltf;
 pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_normals};
+#[cfg(feature = "loaders")]
 pub use self::obj::load_obj;
 pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport};
 
@@ -33,12 +37,35 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// The corners of triangle `t` when it can be rendered: indices in range, finite corners and
+/// a non-zero, finite area. The CPU ray caster and the GPU path skip the others alike.
+pub fn renderable_triangle(positions: &[Vec3], t: [u32; 3]) -> Option<[Vec3; 3]> {
+    let corner = |i: u32| positions.get(i as usize).copied().filter(|p| p.is_finite());
+    let corners = [corner(t[0])?, corner(t[1])?, corner(t[2])?];
+    let cross = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+    (cross.is_finite() && cross.length_squared() > 0.0).then_some(corners)
+}
+
+/// Bounding box `(min, max)` of the renderable triangles ([`renderable_triangle`]);
+/// inverted (`min = +inf`, `max = -inf`) when there are none. Both renderers frame their
+/// camera on it.
+pub fn renderable_bounds(positions: &[Vec3], triangles: &[[u32; 3]]) -> (Vec3, Vec3) {
+    triangles
+        .iter()
+        .filter_map(|&t| renderable_triangle(positions, t))
+        .fold(
+            (Vec3::INFINITY, Vec3::NEG_INFINITY),
+            |(lo, hi), [a, b, c]| (lo.min(a.min(b).min(c)), hi.max(a.max(b).max(c))),
+        )
+}
+
 /// How far a normal's length may be from 1 and still count as unit length.
 const UNIT_TOLERANCE: f32 = 1e-3;
 
 impl Mesh {
     /// Loads a mesh file, choosing the loader by extension (`.obj`, `.gltf`, `.glb`, any
     /// case), and [validates](Mesh::validate) the result.
+    #[cfg(feature = "loaders")]
     pub fn load(path: &Path) -> Result<Mesh> {
         let ext = path
             .extension()

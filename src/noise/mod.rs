@@ -52,10 +52,10 @@ pub struct ImpulseConfig {
 impl Default for ImpulseConfig {
     fn default() -> Self {
         ImpulseConfig {
-            impulses_per_kernel: 32.0,
+            impulses_per_kernel: crate::presets::IMPULSES_PER_KERNEL,
             count: ImpulseCount::Fixed,
             weights: WeightDistribution::Bernoulli,
-            seed: 0,
+            seed: crate::presets::SEED,
         }
     }
 }

@@ -34,9 +34,9 @@ pub enum CameraSpec {
 impl Default for CameraSpec {
     fn default() -> Self {
         CameraSpec::Orbit {
-            yaw_deg: 30.0,
-            pitch_deg: 25.0,
-            fov_deg: 35.0,
+            yaw_deg: crate::presets::ORBIT_YAW_DEG,
+            pitch_deg: crate::presets::ORBIT_PITCH_DEG,
+            fov_deg: crate::presets::ORBIT_FOV_DEG,
         }
     }
 }

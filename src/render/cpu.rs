@@ -7,7 +7,6 @@
 use std::time::Duration;
 
 use glam::{Vec2, Vec3, Vec3A};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use obvhs::{
     Boundable, BvhBuildParams,
     aabb::Aabb,
@@ -18,7 +17,9 @@ use obvhs::{
 use rayon::prelude::*;
 
 use super::camera::Camera;
-use crate::mesh::Mesh;
+use crate::field::Field;
+use crate::mesh::{Mesh, renderable_bounds, renderable_triangle};
+use crate::progress::{NoProgress, Progress};
 use crate::{Error, Result};
 
 /// Largest image side [`RenderSettings::validate`] accepts.
@@ -269,31 +270,16 @@ impl SurfaceHit {
     }
 }
 
-fn vertex_ok(positions: &[Vec3], i: u32) -> Option<Vec3> {
-    positions.get(i as usize).copied().filter(|p| p.is_finite())
-}
-
 impl Scene {
     /// Builds the scene and its BVH from `mesh` (PLOC, obvhs' medium preset).
     pub fn new(mesh: &Mesh) -> Scene {
         let mut tris = Vec::with_capacity(mesh.triangles.len());
         let mut ids = Vec::with_capacity(mesh.triangles.len());
-        let mut bounds_min = Vec3::splat(f32::INFINITY);
-        let mut bounds_max = Vec3::splat(f32::NEG_INFINITY);
-        for (i, t) in mesh.triangles.iter().enumerate() {
-            let (Some(p0), Some(p1), Some(p2)) = (
-                vertex_ok(&mesh.positions, t[0]),
-                vertex_ok(&mesh.positions, t[1]),
-                vertex_ok(&mesh.positions, t[2]),
-            ) else {
+        let (bounds_min, bounds_max) = renderable_bounds(&mesh.positions, &mesh.triangles);
+        for (i, &t) in mesh.triangles.iter().enumerate() {
+            let Some([p0, p1, p2]) = renderable_triangle(&mesh.positions, t) else {
                 continue;
             };
-            let cross = (p1 - p0).cross(p2 - p0);
-            if !cross.is_finite() || cross.length_squared() <= 0.0 {
-                continue;
-            }
-            bounds_min = bounds_min.min(p0.min(p1).min(p2));
-            bounds_max = bounds_max.max(p0.max(p1).max(p2));
             tris.push(Triangle {
                 v0: p0.into(),
                 v1: p1.into(),
@@ -502,19 +488,16 @@ pub struct RenderSettings {
     /// Background colour, sRGB in [0, 1]; counts as the sample where a ray misses.
     pub background: Vec3,
     pub lighting: Lighting,
-    /// Show a progress bar over rows on stderr.
-    pub progress: bool,
 }
 
 impl Default for RenderSettings {
     fn default() -> Self {
         RenderSettings {
-            width: 1024,
-            height: 1024,
-            supersampling: 3,
+            width: crate::presets::IMAGE_SIDE,
+            height: crate::presets::IMAGE_SIDE,
+            supersampling: crate::presets::SUPERSAMPLING,
             background: Vec3::splat(0.8),
             lighting: Lighting::default(),
-            progress: false,
         }
     }
 }
@@ -559,20 +542,6 @@ impl RenderSettings {
     }
 }
 
-fn progress_bar(enabled: bool, rows: u32, what: &str) -> ProgressBar {
-    if !enabled {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::with_draw_target(Some(rows as u64), ProgressDrawTarget::stderr());
-    if let Ok(style) =
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} rows ({elapsed}, eta {eta})")
-    {
-        pb.set_style(style.progress_chars("=> "));
-    }
-    pb.set_message(what.to_string());
-    pb
-}
-
 /// Scale from output pixel coordinates to the camera's pixel coordinates (the camera may have
 /// been framed for another resolution; its framing is then stretched to the output size).
 fn pixel_scale(camera: &Camera, width: u32, height: u32) -> (f32, f32) {
@@ -598,16 +567,25 @@ pub fn render_rgb<F: Fn(&SurfaceHit) -> Vec3 + Sync>(
     settings: &RenderSettings,
     albedo: F,
 ) -> image::RgbImage {
-    render_rgb_with(scene, camera, settings, || (), |_, hit| albedo(hit))
+    render_rgb_with(
+        scene,
+        camera,
+        settings,
+        &NoProgress,
+        || (),
+        |_, hit| albedo(hit),
+    )
 }
 
-/// [`render_rgb`] with per-worker mutable state: `init` makes a state (e.g. a noise evaluator
-/// with its caches) for each rayon work item, and `albedo` gets it with each hit. The state must
-/// not change the results (a cache), since how pixels are split among states is unspecified.
+/// [`render_rgb`] with per-worker mutable state and progress: `init` makes a state (e.g. a
+/// noise evaluator with its caches) for each rayon work item, and `albedo` gets it with each
+/// hit. The state must not change the results (a cache), since how pixels are split among
+/// states is unspecified. `progress` gets one stage, `rendering`, counted in rows.
 pub fn render_rgb_with<S, I, F>(
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
+    progress: &dyn Progress,
     init: I,
     albedo: F,
 ) -> image::RgbImage
@@ -625,7 +603,7 @@ where
     let (kx, ky) = pixel_scale(camera, w, h);
     let background = srgb_to_linear_vec3(settings.background);
     let lighting = settings.lighting;
-    let pb = progress_bar(settings.progress, h, "rendering");
+    progress.begin("rendering", h as u64);
     let row_len = w as usize * 3;
     let mut buf = vec![0u8; row_len * h as usize];
     buf.par_chunks_mut(row_len)
@@ -649,31 +627,29 @@ where
                 }
                 px.copy_from_slice(&encode_srgb8(sum * inv_samples));
             }
-            pb.inc(1);
+            progress.advance(1);
         });
-    pb.finish_and_clear();
+    progress.end();
     image::RgbImage::from_raw(w, h, buf).unwrap_or_else(|| image::RgbImage::new(w, h))
 }
 
-/// Raw per-pixel values of [`render_scalar`], row-major, `y` down.
+/// Per-pixel values of [`render_scalar`] and which pixels the surface covers.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ScalarImage {
-    pub width: u32,
-    pub height: u32,
+pub struct MaskedField {
     /// `f(hit)` where the pixel centre's ray hits the surface, 0 elsewhere.
-    pub values: Vec<f32>,
-    /// Whether the pixel centre's ray hit the surface.
+    pub field: Field,
+    /// Whether the pixel centre's ray hit the surface, row-major like `field`.
     pub covered: Vec<bool>,
 }
 
-impl ScalarImage {
+impl MaskedField {
     /// The value at pixel `(x, y)`, `None` outside the image or where the surface is not hit.
-    pub fn get(&self, x: u32, y: u32) -> Option<f32> {
-        if x >= self.width || y >= self.height {
+    pub fn get(&self, x: usize, y: usize) -> Option<f32> {
+        if x >= self.field.width || y >= self.field.height {
             return None;
         }
-        let i = y as usize * self.width as usize + x as usize;
-        self.covered[i].then_some(self.values[i])
+        let i = y * self.field.width + x;
+        self.covered[i].then_some(self.field.data[i])
     }
 
     /// Number of covered pixels.
@@ -683,7 +659,8 @@ impl ScalarImage {
 
     /// The values of the covered pixels, in row-major order.
     pub fn covered_values(&self) -> impl Iterator<Item = f32> + '_ {
-        self.values
+        self.field
+            .data
             .iter()
             .zip(&self.covered)
             .filter(|(_, c)| **c)
@@ -700,7 +677,7 @@ pub fn render_scalar<F: Fn(&SurfaceHit) -> f32 + Sync>(
     width: u32,
     height: u32,
     f: F,
-) -> ScalarImage {
+) -> MaskedField {
     render_scalar_with(scene, camera, width, height, || (), |_, hit| f(hit))
 }
 
@@ -712,7 +689,7 @@ pub fn render_scalar_with<S, I, F>(
     height: u32,
     init: I,
     f: F,
-) -> ScalarImage
+) -> MaskedField
 where
     I: Fn() -> S + Sync,
     F: Fn(&mut S, &SurfaceHit) -> f32 + Sync,
@@ -736,10 +713,12 @@ where
                 }
             });
     }
-    ScalarImage {
-        width,
-        height,
-        values,
+    MaskedField {
+        field: Field {
+            width: width as usize,
+            height: height as usize,
+            data: values,
+        },
         covered,
     }
 }
@@ -1326,7 +1305,6 @@ mod tests {
             supersampling: 4,
             background: bg,
             lighting: Lighting::Unlit,
-            progress: false,
         };
         assert!(settings.validate().is_ok());
         let img = render_rgb(&scene, &cam, &settings, |_| albedo);
@@ -1367,7 +1345,7 @@ mod tests {
             img.get_pixel(1, 1).0,
             encode_srgb8(srgb_to_linear_vec3(albedo) * ambient)
         );
-        // Progress bar and a camera framed at another resolution do not break anything.
+        // A camera framed at another resolution is stretched to the image.
         let img = render_rgb(
             &scene,
             &Camera::frame(
@@ -1377,10 +1355,7 @@ mod tests {
                 16,
                 16,
             ),
-            &RenderSettings {
-                progress: true,
-                ..settings
-            },
+            &settings,
             |_| albedo,
         );
         assert_close(img.get_pixel(4, 4).0, half);
@@ -1440,6 +1415,7 @@ mod tests {
             &scene,
             &cam,
             &settings,
+            &NoProgress,
             || 0u64,
             |count, h| {
                 *count += 1;
@@ -1511,6 +1487,6 @@ mod tests {
         );
         assert_eq!(img.width(), 0);
         let s = render_scalar(&scene, &cam, 0, 5, |_| 1.0);
-        assert!(s.values.is_empty());
+        assert!(s.field.data.is_empty());
     }
 }

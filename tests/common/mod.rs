@@ -42,6 +42,29 @@ pub fn data(rel: &str) -> PathBuf {
     path
 }
 
+/// Runs the `gabornorm` binary with `args`; returns its exit status, stdout and stderr.
+pub fn gabornorm<S: AsRef<std::ffi::OsStr>>(
+    args: &[S],
+) -> (std::process::ExitStatus, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gabornorm"))
+        .args(args)
+        .output()
+        .expect("the gabornorm binary runs");
+    (
+        out.status,
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A fresh, empty scratch folder for one test (under the system's temp folder).
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gabornorm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// `tests/reference/`: the committed reference images.
 pub fn reference_dir() -> PathBuf {
     root().join("tests/reference")

@@ -1,446 +1,16 @@
-//! Regenerates every figure of the seed (Neyret & Heitz 2016, supplemental: Fig. 1-17) as
-//! PNG sheets laid out like the originals, plus an index page (`index.md` and `index.html`)
-//! with captions paraphrasing the seed's; and the image-space commands `synth`, `spectrum`
-//! and `figures` (their clap [`Args`] and run functions, wired into [`crate::cli`]).
-//!
-//! Everything is image space (FFT synthesis, [`crate::fourier`], [`crate::authoring`])
-//! except Fig. 4's mesh renders, which go through [`crate::pipeline`] like `gabornorm demo`.
-//! The look does not depend on the panel size: the wavelength is `size / 16` pixels
-//! (at least 8), every length scales with it.
+//! The seventeen figure sheets of the seed's supplemental material, one function each.
 
 use std::f32::consts::{PI, TAU};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use clap::{Args, ValueEnum};
 use glam::Vec2;
 use image::RgbImage;
 
-use crate::authoring::{self, Map, Pattern, VaryingConfig};
-use crate::error::{Error, Result};
-use crate::fourier::variance::{low_pass_value, squared_deviation};
-use crate::fourier::{
-    BumpWidth, Field, Footprint, LobeFilter, LobeSelection, PowerSpectrum, RenormConfig,
-    RenormFilter, RenormMode, Renormalizer, amplitude, contrast_field, local_variance, renormalize,
-    renormalize_with_amplitude, synthesize, variance_spectrum,
-};
-use crate::hash::{pcg, stream, unit_float};
-use crate::image_io::write_rgb8;
-use crate::lut::Lut;
-use crate::plots::{self, Range, SpectrumPlot, WHITE};
-use crate::spectrum::{Lobe, QuadriArrangement, Spectrum};
-
-/// One figure written by [`write_figures`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct FigureEntry {
-    /// The seed's figure number.
-    pub number: u32,
-    /// Short title.
-    pub title: String,
-    /// Caption (Markdown), paraphrasing the seed's and saying what each panel is.
-    pub caption: String,
-    /// Files written, relative to the output folder.
-    pub files: Vec<String>,
-    /// Seconds it took.
-    pub seconds: f64,
-}
-
-/// Options of [`write_figures_with`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct FigureOptions {
-    /// Side of one panel, pixels (at least 32).
-    pub size: usize,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
-    /// Render Fig. 4's meshes (boot and hat, raw vs normalized; a few seconds).
-    pub meshes: bool,
-    /// Folder with `boot.obj` and `hat.obj` (generated in memory where missing).
-    pub mesh_dir: PathBuf,
-    /// Base seed.
-    pub seed: u32,
-}
-
-impl Default for FigureOptions {
-    fn default() -> Self {
-        FigureOptions {
-            size: 256,
-            progress: true,
-            meshes: true,
-            mesh_dir: PathBuf::from("meshes"),
-            seed: 1,
-        }
-    }
-}
-
-/// Writes every figure of the seed into `out_dir` (created if needed) at `size` pixels per
-/// panel, with a progress bar when `progress`, then `index.md` and `index.html`. Returns
-/// the entries in figure order.
-pub fn write_figures(out_dir: &Path, size: usize, progress: bool) -> Result<Vec<FigureEntry>> {
-    write_figures_with(
-        out_dir,
-        &FigureOptions {
-            size,
-            progress,
-            ..FigureOptions::default()
-        },
-    )
-}
-
-type FigureFn = fn(&Ctx) -> Result<FigureEntry>;
-
-/// [`write_figures`] with every option.
-pub fn write_figures_with(out_dir: &Path, options: &FigureOptions) -> Result<Vec<FigureEntry>> {
-    if options.size < 32 || options.size > 4096 {
-        return Err(Error::param(format!(
-            "figure panel size must be in [32, 4096], got {}",
-            options.size
-        )));
-    }
-    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
-    let ctx = Ctx::new(out_dir, options);
-    let figures: Vec<(u32, FigureFn)> = vec![
-        (1, fig01),
-        (2, fig02),
-        (3, fig03),
-        (4, fig04),
-        (5, fig05),
-        (6, fig06),
-        (7, fig07),
-        (8, fig08),
-        (9, fig09),
-        (10, fig10),
-        (11, fig11),
-        (12, fig12),
-        (13, fig13),
-        (14, fig14),
-        (15, fig15),
-        (16, fig16),
-        (17, fig17),
-    ];
-    let bar = if options.progress {
-        let bar = indicatif::ProgressBar::new(figures.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "figures [{bar:30}] {pos}/{len} {msg} ({elapsed})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    let mut entries = Vec::with_capacity(figures.len());
-    for (number, f) in figures {
-        bar.set_message(format!("Fig. {number}"));
-        let start = Instant::now();
-        let mut entry = f(&ctx)?;
-        entry.seconds = start.elapsed().as_secs_f64();
-        entries.push(entry);
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    write_index(out_dir, &entries, options)?;
-    Ok(entries)
-}
-
-/// The Markdown and HTML index pages.
-fn write_index(out_dir: &Path, entries: &[FigureEntry], options: &FigureOptions) -> Result<()> {
-    let total: f64 = entries.iter().map(|e| e.seconds).sum();
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# Figures of Neyret & Heitz 2016, regenerated by gabornorm\n\n\
-         *Understanding and controlling contrast oscillations in stochastic texture algorithms \
-         using Spectrum of Variance* (supplemental material). Panels of {s}x{s} pixels, \
-         generated by `gabornorm figures` in {total:.1} s. Spectra are drawn on a log scale \
-         with DC at the centre (f_y up); contrast fields use the heat LUT.\n",
-        s = options.size
-    );
-    let mut html = String::from(
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>gabornorm figures</title>\
-         <style>body{font-family:sans-serif;max-width:1100px;margin:auto}img{max-width:100%}\
-         figure{margin:2em 0}pre{background:#f4f4f4;padding:.5em}</style></head><body>\n\
-         <h1>Figures of Neyret &amp; Heitz 2016, regenerated by gabornorm</h1>\n",
-    );
-    for e in entries {
-        let _ = writeln!(md, "## Figure {}: {}\n", e.number, e.title);
-        for f in &e.files {
-            if f.ends_with(".png") {
-                let _ = writeln!(md, "![Figure {} ({f})]({f})\n", e.number);
-            } else {
-                let _ = writeln!(md, "File: [{f}]({f})\n");
-            }
-        }
-        let _ = writeln!(md, "{}\n", e.caption.trim());
-        let _ = writeln!(
-            html,
-            "<figure><h2>Figure {}: {}</h2>",
-            e.number,
-            escape(&e.title)
-        );
-        for f in &e.files {
-            if f.ends_with(".png") {
-                let _ = writeln!(html, "<img src=\"{f}\" alt=\"Figure {}\">", e.number);
-            } else {
-                let _ = writeln!(html, "<p><a href=\"{f}\">{f}</a></p>");
-            }
-        }
-        let _ = writeln!(
-            html,
-            "<figcaption>{}</figcaption></figure>",
-            markdown_to_html(&e.caption)
-        );
-    }
-    html.push_str("</body></html>\n");
-    write_text(&out_dir.join("index.md"), &md)?;
-    write_text(&out_dir.join("index.html"), &html)
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// Just enough Markdown for the captions: paragraphs, ``` code blocks, `code`, *emphasis*.
-fn markdown_to_html(md: &str) -> String {
-    let mut out = String::new();
-    let mut in_code = false;
-    let mut para = String::new();
-    let flush = |para: &mut String, out: &mut String| {
-        if !para.trim().is_empty() {
-            let mut p = String::new();
-            for (i, part) in escape(para.trim()).split('`').enumerate() {
-                if i % 2 == 1 {
-                    let _ = write!(p, "<code>{part}</code>");
-                } else {
-                    p.push_str(part);
-                }
-            }
-            let _ = writeln!(out, "<p>{p}</p>");
-        }
-        para.clear();
-    };
-    for line in md.lines() {
-        if line.trim_start().starts_with("```") {
-            if in_code {
-                out.push_str("</pre>\n");
-            } else {
-                flush(&mut para, &mut out);
-                out.push_str("<pre>");
-            }
-            in_code = !in_code;
-        } else if in_code {
-            let _ = writeln!(out, "{}", escape(line));
-        } else if line.trim().is_empty() {
-            flush(&mut para, &mut out);
-        } else {
-            para.push_str(line);
-            para.push(' ');
-        }
-    }
-    if in_code {
-        out.push_str("</pre>\n");
-    }
-    flush(&mut para, &mut out);
-    out
-}
-
-fn write_text(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(path, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
-}
-
-// ---------------------------------------------------------------- shared settings
-
-/// Light background and dark spots for the peak LUTs.
-const CREAM: [u8; 3] = [236, 222, 190];
-const BROWN: [u8; 3] = [48, 32, 24];
-
-struct Ctx<'a> {
-    dir: &'a Path,
-    options: &'a FigureOptions,
-    /// Panel side.
-    s: usize,
-    /// Dominant frequency, cycles per pixel.
-    f0: f32,
-    /// Wavelength, pixels.
-    lambda: f32,
-    seed: u32,
-}
-
-impl Ctx<'_> {
-    fn new<'a>(dir: &'a Path, options: &'a FigureOptions) -> Ctx<'a> {
-        let lambda = (options.size as f32 / 16.0).max(8.0);
-        Ctx {
-            dir,
-            options,
-            s: options.size,
-            f0: 1.0 / lambda,
-            lambda,
-            seed: options.seed,
-        }
-    }
-
-    fn seed(&self, k: u32) -> u32 {
-        pcg(self.seed.wrapping_mul(0x9e37_79b9) ^ k)
-    }
-
-    fn bilobe(&self, orientation: f32) -> Spectrum {
-        Spectrum::BiLobe {
-            frequency: self.f0,
-            orientation,
-            width: self.f0 / 8.0,
-        }
-    }
-
-    fn ring(&self) -> Spectrum {
-        Spectrum::Ring {
-            frequency: self.f0,
-            width: self.f0 / 8.0,
-        }
-    }
-
-    fn hexa(&self, frequencies: Vec<f32>) -> Spectrum {
-        Spectrum::HexaLobe {
-            frequencies,
-            orientation: 0.0,
-            width: self.f0 / 8.0,
-        }
-    }
-
-    fn quadri(&self, arrangement: QuadriArrangement) -> Spectrum {
-        Spectrum::QuadriLobe {
-            frequency: self.f0,
-            orientation: 0.3,
-            width: self.f0 / 8.0,
-            arrangement,
-        }
-    }
-
-    fn noise(&self, spectrum: &Spectrum, k: u32) -> Result<Field> {
-        synthesize(spectrum, self.s, self.s, self.seed(k))
-    }
-
-    /// Quality mode, 5 iterations, binary footprint, no diagnostics.
-    fn quality(&self, stationarity: f32) -> RenormConfig {
-        RenormConfig {
-            diagnostics: false,
-            ..RenormConfig::new(stationarity)
-        }
-    }
-
-    fn simple(&self, stationarity: f32) -> RenormConfig {
-        RenormConfig {
-            mode: RenormMode::Simple,
-            ..self.quality(stationarity)
-        }
-    }
-
-    /// The default stationarity scale, 1.5 wavelengths.
-    fn l(&self) -> f32 {
-        1.5 * self.lambda
-    }
-
-    fn plot(&self, max_frequency: f32) -> SpectrumPlot {
-        SpectrumPlot::new(self.s as u32, max_frequency)
-    }
-
-    fn save(&self, name: &str, image: &RgbImage) -> Result<String> {
-        write_rgb8(self.dir.join(name), image)?;
-        Ok(name.to_string())
-    }
-
-    fn gap(&self) -> u32 {
-        (self.s as u32 / 64).max(2)
-    }
-
-    fn sheet(&self, panels: &[RgbImage], columns: usize) -> RgbImage {
-        plots::grid(panels, columns, self.gap(), WHITE)
-    }
-
-    fn inset(&self, image: &RgbImage, spectrum: &Spectrum) -> Result<RgbImage> {
-        plots::with_psd_inset(image, spectrum, 3.0 * self.f0, 0.25)
-    }
-}
-
-fn entry(number: u32, title: &str, caption: String, files: Vec<String>) -> FigureEntry {
-    FigureEntry {
-        number,
-        title: title.to_string(),
-        caption,
-        files,
-        seconds: 0.0,
-    }
-}
-
-fn lab(image: RgbImage, text: &str) -> RgbImage {
-    plots::labelled(image, text)
-}
-
-fn peaks(threshold: f32) -> Lut {
-    authoring::peaks_lut(threshold, 0.08, 0.2, CREAM, BROWN)
-}
-
-fn terrain() -> Lut {
-    Lut::from_stops(&[
-        (0.0, [60, 80, 55]),
-        (0.45, [120, 130, 80]),
-        (0.7, [200, 190, 150]),
-        (1.0, [238, 230, 208]),
-    ])
-    .unwrap_or_else(|_| Lut::gray())
-}
-
-fn cells_lut() -> Lut {
-    Lut::from_stops(&[
-        (0.0, [30, 40, 25]),
-        (0.14, [30, 40, 25]),
-        (0.26, [150, 190, 110]),
-        (1.0, [225, 245, 190]),
-    ])
-    .unwrap_or_else(|_| Lut::gray())
-}
-
-/// A smiley drawn with strokes `stroke` pixels wide (1 on the strokes, 0 elsewhere): the
-/// drawing of Fig. 13.
-pub fn smiley_drawing(size: usize, stroke: f32) -> Field {
-    let s = size as f32;
-    Field::from_fn(size, size, |x, y| {
-        let (x, y) = (x as f32 + 0.5 - s / 2.0, y as f32 + 0.5 - s / 2.0);
-        let r = (x * x + y * y).sqrt();
-        let face = (r - 0.38 * s).abs() < stroke / 2.0;
-        let eye = |ex: f32| ((x - ex).powi(2) + (y + 0.12 * s).powi(2)).sqrt() < 0.05 * s;
-        let mouth = (r - 0.22 * s).abs() < stroke / 2.0 && y > 0.08 * s;
-        if face || eye(-0.14 * s) || eye(0.14 * s) || mouth {
-            1.0
-        } else {
-            0.0
-        }
-    })
-}
-
-/// Mean of the variance spectra of `seeds` realizations, DC zeroed.
-fn mean_variance_spectrum(c: &Ctx, spectrum: &Spectrum, seeds: u32) -> Result<PowerSpectrum> {
-    let mut acc: Option<PowerSpectrum> = None;
-    for k in 0..seeds {
-        let p = variance_spectrum(&c.noise(spectrum, 800 + k)?)?;
-        match &mut acc {
-            None => acc = Some(p),
-            Some(a) => a.data.iter_mut().zip(&p.data).for_each(|(a, b)| *a += b),
-        }
-    }
-    let mut p = acc.ok_or_else(|| Error::param("no realization"))?;
-    p.data[0] = 0.0;
-    Ok(p)
-}
+use super::*;
 
 // ---------------------------------------------------------------- Fig. 1
 
-fn fig01(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig01(c: &Ctx) -> Result<FigureEntry> {
     let (bi, ring) = (c.bilobe(0.5), c.ring());
     let l = c.l();
     let raw = c.noise(&bi, 1)?;
@@ -517,7 +87,7 @@ fn fig01(c: &Ctx) -> Result<FigureEntry> {
 
 // ---------------------------------------------------------------- Fig. 2, 3
 
-fn fig02(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig02(c: &Ctx) -> Result<FigureEntry> {
     let bi = c.bilobe(0.3);
     let hexa = c.hexa(vec![c.f0]);
     let ring = c.ring();
@@ -544,7 +114,7 @@ fn fig02(c: &Ctx) -> Result<FigureEntry> {
     ))
 }
 
-fn fig03(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig03(c: &Ctx) -> Result<FigureEntry> {
     let (bi, ring) = (c.bilobe(0.0), c.ring());
     let a = c.noise(&bi, 31)?;
     let b = c.noise(&ring, 32)?;
@@ -571,7 +141,7 @@ fn fig03(c: &Ctx) -> Result<FigureEntry> {
 
 // ---------------------------------------------------------------- Fig. 4
 
-fn fig04(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig04(c: &Ctx) -> Result<FigureEntry> {
     let hexa = c.hexa(vec![c.f0]);
     let raw = c.noise(&hexa, 41)?;
     let norm = renormalize(&raw, &hexa, &c.quality(c.l()))?.image;
@@ -617,10 +187,9 @@ fn fig04(c: &Ctx) -> Result<FigureEntry> {
 fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
     let side = (c.s as u32).clamp(64, 512);
     let mut panels = Vec::new();
-    for (name, mut job) in crate::cli::demo_scenes(side, 1)? {
-        job.render.progress = false;
-        let mesh = crate::cli::demo_mesh(&c.options.mesh_dir, name)?;
-        let prepared = crate::pipeline::prepare(mesh, &job, false)?;
+    for presets::DemoScene { name, job } in presets::demo_scenes(side, 1) {
+        let mesh = presets::demo_mesh(&c.options.mesh_dir, name)?;
+        let prepared = crate::pipeline::prepare(mesh, &job)?;
         for (n, what) in [
             (crate::shading::Normalization::None, "raw"),
             (crate::shading::Normalization::Vertex, "normalized"),
@@ -633,7 +202,7 @@ fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
 
 // ---------------------------------------------------------------- Fig. 5
 
-fn fig05(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig05(c: &Ctx) -> Result<FigureEntry> {
     let s = c.s;
     let n = s as f32;
     // Left: an inharmonic sinus (non-integer number of periods), windowed so it wraps C1.
@@ -739,7 +308,7 @@ fn fig05(c: &Ctx) -> Result<FigureEntry> {
 
 // ---------------------------------------------------------------- Fig. 6, 7, 8
 
-fn fig06(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig06(c: &Ctx) -> Result<FigureEntry> {
     let bi = c.bilobe(0.5);
     let n = c.noise(&bi, 61)?;
     let sq = squared_deviation(&n);
@@ -772,7 +341,7 @@ fn fig06(c: &Ctx) -> Result<FigureEntry> {
     ))
 }
 
-fn fig07(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig07(c: &Ctx) -> Result<FigureEntry> {
     let ring = c.ring();
     let raw = c.noise(&ring, 71)?;
     let scales = [2.0 * c.lambda, c.lambda, c.lambda / 3.0, c.lambda / 10.0];
@@ -811,7 +380,7 @@ fn fig07(c: &Ctx) -> Result<FigureEntry> {
     ))
 }
 
-fn fig08(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig08(c: &Ctx) -> Result<FigureEntry> {
     let ring = c.ring();
     let pairs = 4;
     let lobes = Spectrum::Lobes(
@@ -869,7 +438,7 @@ fn fig08(c: &Ctx) -> Result<FigureEntry> {
 
 // ---------------------------------------------------------------- Fig. 9, 10
 
-fn fig09(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig09(c: &Ctx) -> Result<FigureEntry> {
     let bi = c.bilobe(0.5);
     let l = c.l();
     let raw = c.noise(&bi, 91)?;
@@ -954,7 +523,7 @@ for i = 1:N % --- iterations (for Quality mode)
     im = .5+.5*im/max(abs(im)(:)); % normalize image to [0,1]
 end";
 
-fn fig10(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig10(c: &Ctx) -> Result<FigureEntry> {
     let bi = c.bilobe(0.5);
     let l = c.l();
     let raw = c.noise(&bi, 101)?;
@@ -1041,7 +610,7 @@ fn fig10(c: &Ctx) -> Result<FigureEntry> {
 
 // ---------------------------------------------------------------- Fig. 11, 12, 13
 
-fn fig11(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig11(c: &Ctx) -> Result<FigureEntry> {
     let thresholds = [1.0f32, 1.3, 1.6];
     let rows = [
         (None, "raw"),
@@ -1090,7 +659,7 @@ fn fig11(c: &Ctx) -> Result<FigureEntry> {
     ))
 }
 
-fn fig12(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig12(c: &Ctx) -> Result<FigureEntry> {
     let s = c.s;
     let n = s as f32;
     let f0 = c.f0;
@@ -1230,7 +799,7 @@ fn fig12(c: &Ctx) -> Result<FigureEntry> {
     ))
 }
 
-fn fig13(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig13(c: &Ctx) -> Result<FigureEntry> {
     let drawing = smiley_drawing(c.s, 0.5 * c.lambda);
     let l = c.l();
     let weights = [0.3f32, 0.5, 0.7];
@@ -1378,11 +947,11 @@ fn lobe_selection_figure(
     ))
 }
 
-fn fig14(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig14(c: &Ctx) -> Result<FigureEntry> {
     lobe_selection_figure(c, 14, QuadriArrangement::Orthogonal, "fig14.png")
 }
 
-fn fig15(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig15(c: &Ctx) -> Result<FigureEntry> {
     lobe_selection_figure(
         c,
         15,
@@ -1393,7 +962,7 @@ fn fig15(c: &Ctx) -> Result<FigureEntry> {
 
 // ---------------------------------------------------------------- Fig. 16, 17
 
-fn fig16(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig16(c: &Ctx) -> Result<FigureEntry> {
     let s = c.s;
     let n = s as f32;
     let l = c.l();
@@ -1464,7 +1033,7 @@ fn fig16(c: &Ctx) -> Result<FigureEntry> {
     ))
 }
 
-fn fig17(c: &Ctx) -> Result<FigureEntry> {
+pub(super) fn fig17(c: &Ctx) -> Result<FigureEntry> {
     let spectrum = c.hexa(vec![c.f0, 2.0 * c.f0]);
     let layers = authoring::bilobe_layers(&spectrum, c.s, c.s, c.seed(170), 1.5)?;
     let sum = authoring::sum_layers(&layers)?;
@@ -1522,605 +1091,4 @@ fn fig17(c: &Ctx) -> Result<FigureEntry> {
         ),
         vec![file],
     ))
-}
-
-// ---------------------------------------------------------------- CLI pieces
-
-/// Normalization of `synth` and `spectrum`.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum ModeArg {
-    /// No normalization.
-    Raw,
-    /// One renormalization pass (seed Fig. 9b).
-    Simple,
-    /// Iterated renormalization with spectrum reprofiling (seed Fig. 9c).
-    Quality,
-}
-
-/// Footprint of the quality mode's spectrum reprofiling.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum FootprintArg {
-    /// `K > 0` (the seed's).
-    Binary,
-    /// `1 - exp(-K / softness)`.
-    Smooth,
-}
-
-/// Lobe selection in the spectrum of variance (seed Fig. 14, 15).
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum SelectArg {
-    /// Collect the central lobe only (the plain low-pass, as bumps).
-    Central,
-    /// Collect the central and interference lobes: removes the interferences.
-    NoInterference,
-    /// Collect the central and harmonic lobes: only the interferences remain.
-    InterferenceOnly,
-}
-
-impl SelectArg {
-    fn selection(self) -> LobeSelection {
-        match self {
-            SelectArg::Central => LobeSelection::CENTRAL,
-            SelectArg::NoInterference => LobeSelection::REMOVE_INTERFERENCES,
-            SelectArg::InterferenceOnly => LobeSelection::KEEP_ONLY_INTERFERENCES,
-        }
-    }
-}
-
-/// What `spectrum` plots.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-pub enum PlotArg {
-    /// The power spectrum.
-    Psd,
-    /// The spectrum of variance.
-    Variance,
-    /// Both, side by side.
-    Both,
-}
-
-fn parse_size(text: &str) -> std::result::Result<(usize, usize), String> {
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<usize>()
-            .ok()
-            .filter(|&v| (1..=16384).contains(&v))
-            .ok_or_else(|| format!("'{text}' is not a size like 1024 or 512x256 (1..16384)"))
-    };
-    match text.split_once(['x', 'X']) {
-        Some((w, h)) => Ok((parse(w)?, parse(h)?)),
-        None => {
-            let side = parse(text)?;
-            Ok((side, side))
-        }
-    }
-}
-
-/// Options of `gabornorm synth`: image-space noise, raw or renormalized.
-#[derive(Args, Debug, Clone)]
-pub struct SynthArgs {
-    /// Output PNG.
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// Spectrum: bilobe, ring, quadri, quadri-aligned, hexa, hexa-multiscale, or a PSD image
-    /// (grayscale, DC at the centre, borders at twice the frequency).
-    #[arg(long, default_value = "ring")]
-    pub psd: String,
-    /// Image size, WIDTHxHEIGHT or one number for a square.
-    #[arg(long, default_value = "1024", value_parser = parse_size)]
-    pub size: (usize, usize),
-    /// Dominant frequency, cycles per pixel.
-    #[arg(long, default_value_t = 0.0625)]
-    pub frequency: f32,
-    /// Lobe width (frequency std) relative to the frequency.
-    #[arg(long, default_value_t = 0.125)]
-    pub lobe_width: f32,
-    /// Orientation of the first lobe, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub orientation: f32,
-    /// Stationarity scale L (std of the Gaussian window), pixels.
-    #[arg(short = 'L', long = "stationarity", default_value_t = 32.0)]
-    pub stationarity: f32,
-    /// Normalization.
-    #[arg(long, value_enum, default_value_t = ModeArg::Quality)]
-    pub mode: ModeArg,
-    /// Quality-mode iterations.
-    #[arg(long, default_value_t = 5)]
-    pub iterations: usize,
-    /// Quality-mode footprint.
-    #[arg(long, value_enum, default_value_t = FootprintArg::Binary)]
-    pub footprint: FootprintArg,
-    /// Softness of the smooth footprint.
-    #[arg(long, default_value_t = 0.05)]
-    pub softness: f32,
-    /// Lobe selection filter instead of the low-pass (lobe spectra only).
-    #[arg(long, value_enum)]
-    pub select: Option<SelectArg>,
-    /// The seed's minC: contrast floor relative to the maximum contrast.
-    #[arg(long, default_value_t = 1e-2)]
-    pub min_contrast: f32,
-    /// Colour LUT (gray, boot, spots, stripes, hat, heat, or a PNG strip) [default: gray].
-    #[arg(long)]
-    pub lut: Option<String>,
-    /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
-    #[arg(long = "contrast", default_value_t = 0.2)]
-    pub target_contrast: f32,
-    /// Also write the contrast field (local std at L) of the output (with --compare: raw |
-    /// output) to this PNG (heat LUT; 16-bit gray with --16bit).
-    #[arg(long, value_name = "C.png")]
-    pub contrast_out: Option<PathBuf>,
-    /// Write the field as 16-bit gray (LUT coordinate) instead of through the LUT.
-    #[arg(long = "16bit")]
-    pub sixteen_bit: bool,
-    /// A drawing (image) for the content constraint: normalizes lerp(drawing, noise, w).
-    #[arg(long, value_name = "IMG")]
-    pub input: Option<PathBuf>,
-    /// The noise's weight w in lerp(drawing, noise, w).
-    #[arg(long, default_value_t = 0.5)]
-    pub weight: f32,
-    /// Target contrast map (image, luma in [0, 1]) multiplying the normalized noise.
-    #[arg(long, value_name = "IMG")]
-    pub contrast_map: Option<PathBuf>,
-    /// Write the raw noise and the result side by side.
-    #[arg(long)]
-    pub compare: bool,
-    /// Add a PSD snippet in the bottom right corner.
-    #[arg(long)]
-    pub inset: bool,
-    /// Print the contrast CV before and after (a direct measurement: slow on big images).
-    #[arg(long)]
-    pub stats: bool,
-    /// Random seed.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u32,
-}
-
-/// Options of `gabornorm spectrum`: PSD and spectrum-of-variance plots of a spectrum's noise
-/// or of an image.
-#[derive(Args, Debug, Clone)]
-pub struct SpectrumArgs {
-    /// Output PNG.
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// Spectrum (as for `synth`); with --input it only serves --select.
-    #[arg(long, default_value = "bilobe")]
-    pub psd: String,
-    /// Analyse this image instead of a synthesized noise.
-    #[arg(long, value_name = "IMG")]
-    pub input: Option<PathBuf>,
-    /// Size of the synthesized noise, WIDTHxHEIGHT or one number.
-    #[arg(long, default_value = "512", value_parser = parse_size)]
-    pub size: (usize, usize),
-    /// Dominant frequency, cycles per pixel.
-    #[arg(long, default_value_t = 0.0625)]
-    pub frequency: f32,
-    /// Lobe width relative to the frequency.
-    #[arg(long, default_value_t = 0.125)]
-    pub lobe_width: f32,
-    /// Orientation of the first lobe, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub orientation: f32,
-    /// Random seed.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u32,
-    /// What to plot.
-    #[arg(long, value_enum, default_value_t = PlotArg::Both)]
-    pub plot: PlotArg,
-    /// Overlay this lobe-selection filter (red) on the variance spectrum.
-    #[arg(long, value_enum)]
-    pub select: Option<SelectArg>,
-    /// Overlay the low-pass window of the stationarity scale (green) on the variance spectrum.
-    #[arg(long)]
-    pub window: bool,
-    /// Stationarity scale L, pixels (window overlay, normalization).
-    #[arg(short = 'L', long = "stationarity", default_value_t = 32.0)]
-    pub stationarity: f32,
-    /// Normalize the noise first (then the plots show the result's spectra).
-    #[arg(long, value_enum, default_value_t = ModeArg::Raw)]
-    pub mode: ModeArg,
-    /// Largest frequency shown, cycles per pixel [default: 4 x frequency, 0.5 for --input].
-    #[arg(long)]
-    pub max_frequency: Option<f32>,
-    /// Log-scale range, decades.
-    #[arg(long, default_value_t = 4.0)]
-    pub decades: f32,
-    /// Side of each plot, pixels.
-    #[arg(long, default_value_t = 384)]
-    pub plot_size: u32,
-    /// Heat colour map instead of gray.
-    #[arg(long)]
-    pub heat: bool,
-}
-
-/// Options of `gabornorm figures`.
-#[derive(Args, Debug, Clone)]
-pub struct FiguresArgs {
-    /// Output folder (PNG figures, index.md, index.html).
-    #[arg(default_value = "out/figures")]
-    pub dir: PathBuf,
-    /// Side of one panel, pixels.
-    #[arg(long, default_value_t = 256)]
-    pub size: usize,
-    /// Skip Fig. 4's mesh renders.
-    #[arg(long)]
-    pub no_meshes: bool,
-    /// Folder with boot.obj and hat.obj (generated in memory where missing).
-    #[arg(long, default_value = "meshes")]
-    pub meshes: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Random seed.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u32,
-}
-
-fn check_png(path: &Path) -> Result<()> {
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-    {
-        Ok(())
-    } else {
-        Err(Error::image(path, "the output must be a .png file"))
-    }
-}
-
-/// The 2D spectrum named by `psd` at `frequency` cycles per pixel.
-fn cli_spectrum(psd: &str, frequency: f32, lobe_width: f32, orientation: f32) -> Result<Spectrum> {
-    if !(frequency.is_finite() && frequency > 0.0 && frequency < 0.5) {
-        return Err(Error::param(format!(
-            "frequency must be in (0, 0.5) cycles per pixel, got {frequency}"
-        )));
-    }
-    let choice = crate::pipeline::SpectrumChoice::parse(psd)?;
-    if choice == crate::pipeline::SpectrumChoice::Solid {
-        return Err(Error::param(
-            "'solid' is a 3D spectrum: image-space noise needs a 2D one",
-        ));
-    }
-    crate::pipeline::NoiseSettings {
-        spectrum: choice,
-        orientation_deg: orientation,
-        relative_width: lobe_width,
-        ..crate::pipeline::NoiseSettings::default()
-    }
-    .spectrum(frequency)
-}
-
-/// The normalization options shared by `synth` and `spectrum`.
-struct RenormChoice {
-    mode: ModeArg,
-    stationarity: f32,
-    iterations: usize,
-    footprint: FootprintArg,
-    softness: f32,
-    min_contrast: f32,
-    select: Option<SelectArg>,
-}
-
-impl RenormChoice {
-    /// The renormalization config (diagnostics off); `spectrum` serves the lobe selection.
-    fn config(&self, spectrum: Option<&Spectrum>) -> Result<RenormConfig> {
-        if !(self.stationarity.is_finite() && self.stationarity > 0.0) {
-            return Err(Error::param(format!(
-                "stationarity scale L must be positive, got {}",
-                self.stationarity
-            )));
-        }
-        if self.mode == ModeArg::Quality && self.iterations == 0 {
-            return Err(Error::param("--iterations must be at least 1"));
-        }
-        let mut config = RenormConfig::new(self.stationarity);
-        config.diagnostics = false;
-        config.min_contrast = self.min_contrast;
-        config.mode = match self.mode {
-            ModeArg::Raw | ModeArg::Simple => RenormMode::Simple,
-            ModeArg::Quality => RenormMode::Quality {
-                iterations: self.iterations,
-                footprint: match self.footprint {
-                    FootprintArg::Binary => Footprint::Binary,
-                    FootprintArg::Smooth => Footprint::Smooth {
-                        softness: self.softness,
-                    },
-                },
-            },
-        };
-        if let Some(sel) = self.select {
-            let spectrum =
-                spectrum.ok_or_else(|| Error::param("--select needs a lobe spectrum (--psd)"))?;
-            config.filter = RenormFilter::Lobes(LobeFilter::new(
-                spectrum,
-                sel.selection(),
-                BumpWidth::LobeScale(2.0),
-            )?);
-        }
-        Ok(config)
-    }
-}
-
-/// `gabornorm synth`: synthesizes an image-space noise (random-phase Fourier synthesis),
-/// optionally under a content constraint (`--input`, `--weight`), renormalizes it (`--mode`),
-/// applies a contrast map, and writes it through a LUT (or as 16-bit gray), plus optionally
-/// its contrast field.
-pub fn run_synth(args: &SynthArgs) -> Result<()> {
-    check_png(&args.output)?;
-    if let Some(p) = &args.contrast_out {
-        check_png(p)?;
-    }
-    if !(0.0..=1.0).contains(&args.weight) {
-        return Err(Error::param(format!(
-            "--weight must be in [0, 1], got {}",
-            args.weight
-        )));
-    }
-    if !(args.target_contrast.is_finite() && args.target_contrast > 0.0) {
-        return Err(Error::param("--contrast must be positive"));
-    }
-    let (w, h) = args.size;
-    let spectrum = cli_spectrum(&args.psd, args.frequency, args.lobe_width, args.orientation)?;
-    let config = RenormChoice {
-        mode: args.mode,
-        stationarity: args.stationarity,
-        iterations: args.iterations,
-        footprint: args.footprint,
-        softness: args.softness,
-        min_contrast: args.min_contrast,
-        select: args.select,
-    }
-    .config(Some(&spectrum))?;
-    let lut = match &args.lut {
-        Some(name) => Lut::parse(name)?,
-        None => Lut::gray(),
-    };
-    let drawing = args
-        .input
-        .as_deref()
-        .map(|p| authoring::read_map(p, w, h))
-        .transpose()?;
-    let map = args
-        .contrast_map
-        .as_deref()
-        .map(|p| authoring::read_map(p, w, h))
-        .transpose()?;
-    let start = Instant::now();
-    let raw = synthesize(&spectrum, w, h, args.seed)?;
-    let k = amplitude(&spectrum, w, h)?;
-    let mut out = match (&drawing, args.mode) {
-        (Some(d), ModeArg::Raw) => {
-            let mut d = d.clone();
-            d.standardize();
-            let mut m = Field {
-                data: d
-                    .data
-                    .iter()
-                    .zip(&raw.data)
-                    .map(|(&d, &n)| (1.0 - args.weight) * d + args.weight * n)
-                    .collect(),
-                ..raw.clone()
-            };
-            m.standardize();
-            m
-        }
-        (Some(d), _) => authoring::content_constraint(d, &raw, args.weight, &k, &config)?.image,
-        (None, ModeArg::Raw) => raw.clone(),
-        (None, _) => renormalize_with_amplitude(&raw, Some(&k), &config)?.image,
-    };
-    if let Some(m) = &map {
-        out = authoring::apply_contrast_map(&out, m)?;
-    }
-    let stats = args.stats.then(|| {
-        let cv = |f: &Field| crate::analysis::contrast_cv(&f.data, w, h, args.stationarity);
-        (cv(&raw), cv(&out))
-    });
-    let width = if args.compare { 2 * w } else { w };
-    if args.sixteen_bit {
-        // The LUT coordinate 0.5 + contrast * v over 16 bits (v standardized, except for a
-        // contrast-mapped output, whose scale is the map's).
-        let coord = |f: &Field, absolute: bool| -> Vec<u16> {
-            let mut v = f.clone();
-            if !absolute {
-                v.standardize();
-            }
-            v.data
-                .iter()
-                .map(|&v| {
-                    ((0.5 + args.target_contrast * v).clamp(0.0, 1.0) * 65535.0).round() as u16
-                })
-                .collect()
-        };
-        let result = coord(&out, map.is_some());
-        let values = if args.compare {
-            interleave(&coord(&raw, false), &result, w, h)
-        } else {
-            result
-        };
-        crate::image_io::write_gray16(&args.output, width as u32, h as u32, &values)?;
-    } else {
-        let result = colour(&out, &lut, args.target_contrast, map.is_some());
-        let img = if args.compare {
-            plots::before_after(
-                &plots::lut_image(&raw, &lut, args.target_contrast),
-                &result,
-                0,
-            )
-        } else {
-            result
-        };
-        let img = if args.inset {
-            plots::with_psd_inset(&img, &spectrum, 3.0 * args.frequency, 0.2)?
-        } else {
-            img
-        };
-        write_rgb8(&args.output, &img)?;
-    }
-    if let Some(path) = &args.contrast_out {
-        let c_out = contrast_field(&out, args.stationarity)?;
-        let c_field = if args.compare {
-            side_by_side_fields(&contrast_field(&raw, args.stationarity)?, &c_out)?
-        } else {
-            c_out
-        };
-        if args.sixteen_bit {
-            let (_, hi) = plots::range_of(&c_field, Range::MinMax);
-            c_field.write_png16(path, 0.0, hi)?;
-        } else {
-            write_rgb8(path, &plots::contrast_image_from_zero(&c_field))?;
-        }
-        println!("wrote {}", path.display());
-    }
-    let mut line = format!(
-        "wrote {} ({w}x{h}, {:?}) in {:.2} s",
-        args.output.display(),
-        args.mode,
-        start.elapsed().as_secs_f32()
-    );
-    if let Some((a, b)) = stats {
-        let _ = write!(
-            line,
-            "; contrast CV at L = {}: {a:.4} -> {b:.4}",
-            args.stationarity
-        );
-    }
-    println!("{line}");
-    Ok(())
-}
-
-/// Through the LUT: a contrast-mapped field keeps its absolute scale (the map is the
-/// contrast), others are standardized by [`plots::lut_image`].
-fn colour(field: &Field, lut: &Lut, contrast: f32, absolute: bool) -> RgbImage {
-    if absolute {
-        let k = 0.5 / contrast.max(1e-6);
-        plots::field_image(field, Range::Fixed(-k, k), lut)
-    } else {
-        plots::lut_image(field, lut, contrast)
-    }
-}
-
-fn side_by_side_fields(a: &Field, b: &Field) -> Result<Field> {
-    if (a.width, a.height) != (b.width, b.height) {
-        return Err(Error::param("side by side fields differ in size"));
-    }
-    let (w, h) = (a.width, a.height);
-    let data = interleave(&a.data, &b.data, w, h);
-    Field::from_vec(2 * w, h, data)
-}
-
-fn interleave<T: Copy>(a: &[T], b: &[T], w: usize, h: usize) -> Vec<T> {
-    let mut out = Vec::with_capacity(2 * w * h);
-    for y in 0..h {
-        out.extend_from_slice(&a[y * w..(y + 1) * w]);
-        out.extend_from_slice(&b[y * w..(y + 1) * w]);
-    }
-    out
-}
-
-/// `gabornorm spectrum`: PSD and spectrum-of-variance plots (log scale, DC at the centre) of
-/// a spectrum's noise or of an input image, with an optional lobe filter (red) or
-/// stationarity window (green) overlaid on the variance spectrum.
-pub fn run_spectrum(args: &SpectrumArgs) -> Result<()> {
-    check_png(&args.output)?;
-    if args.plot_size < 16 || args.plot_size > 4096 {
-        return Err(Error::param("--plot-size must be in [16, 4096]"));
-    }
-    let needs_spectrum =
-        args.input.is_none() || args.select.is_some() || args.mode == ModeArg::Quality;
-    let spectrum = if needs_spectrum {
-        Some(cli_spectrum(
-            &args.psd,
-            args.frequency,
-            args.lobe_width,
-            args.orientation,
-        )?)
-    } else {
-        None
-    };
-    let field = match &args.input {
-        Some(path) => {
-            let g = crate::image_io::read_gray(path)?;
-            Field::from_vec(g.width as usize, g.height as usize, g.values)
-                .map_err(|_| Error::image(path, "the image is empty"))?
-        }
-        None => {
-            let s = spectrum
-                .as_ref()
-                .ok_or_else(|| Error::param("no spectrum"))?;
-            synthesize(s, args.size.0, args.size.1, args.seed)?
-        }
-    };
-    let field = if args.mode == ModeArg::Raw {
-        field
-    } else {
-        let config = RenormChoice {
-            mode: args.mode,
-            stationarity: args.stationarity,
-            iterations: 5,
-            footprint: FootprintArg::Binary,
-            softness: 0.05,
-            min_contrast: 1e-2,
-            select: args.select,
-        }
-        .config(spectrum.as_ref())?;
-        let k = match &spectrum {
-            Some(s) => Some(amplitude(s, field.width, field.height)?),
-            None => None,
-        };
-        renormalize_with_amplitude(&field, k.as_ref(), &config)?.image
-    };
-    let max_f = args.max_frequency.unwrap_or(if args.input.is_some() {
-        0.5
-    } else {
-        4.0 * args.frequency
-    });
-    let mut plot = SpectrumPlot::new(args.plot_size, max_f);
-    plot.decades = args.decades;
-    if args.heat {
-        plot.lut = Lut::heat();
-    }
-    let mut panels = Vec::new();
-    if matches!(args.plot, PlotArg::Psd | PlotArg::Both) {
-        panels.push(lab(plots::psd_plot(&field, &plot)?, "psd"));
-    }
-    if matches!(args.plot, PlotArg::Variance | PlotArg::Both) {
-        let mut v = plots::variance_spectrum_plot(&field, &plot)?;
-        if args.window {
-            let l = args.stationarity;
-            plots::overlay_filter(&mut v, &plot, |f| low_pass_value(f, l), plots::GREEN, 0.5);
-        }
-        if let (Some(sel), Some(s)) = (args.select, &spectrum) {
-            let filter = LobeFilter::new(s, sel.selection(), BumpWidth::LobeScale(2.0))?;
-            plots::overlay_filter(&mut v, &plot, |f| filter.value(f), plots::RED, 0.5);
-        }
-        panels.push(lab(v, "variance"));
-    }
-    write_rgb8(&args.output, &plots::row(&panels, 4))?;
-    println!(
-        "wrote {} ({}x{} field, frequencies up to {max_f} cycles/px)",
-        args.output.display(),
-        field.width,
-        field.height
-    );
-    Ok(())
-}
-
-/// `gabornorm figures OUTDIR`: every figure of the seed, plus `index.md` and `index.html`.
-pub fn run_figures(args: &FiguresArgs) -> Result<()> {
-    let start = Instant::now();
-    let entries = write_figures_with(
-        &args.dir,
-        &FigureOptions {
-            size: args.size,
-            progress: !args.quiet,
-            meshes: !args.no_meshes,
-            mesh_dir: args.meshes.clone(),
-            seed: args.seed,
-        },
-    )?;
-    let files: usize = entries.iter().map(|e| e.files.len()).sum();
-    println!(
-        "wrote {} figures ({files} files) and {} in {:.1} s",
-        entries.len(),
-        args.dir.join("index.md").display(),
-        start.elapsed().as_secs_f32()
-    );
-    Ok(())
 }

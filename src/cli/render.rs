@@ -1,57 +1,26 @@
-//! The command-line interface: argument parsing and the `render`, `demo`, `diff`, `synth`,
-//! `spectrum`, `figures` and `generate-meshes` commands. Every failure becomes one line on stderr and a non-zero exit.
+//! `gabornorm render` and `gabornorm demo`: mesh renders through
+//! [`gabornorm::pipeline`] and [`gabornorm::gpu::render_jobs`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, ValueEnum};
+use gabornorm::contrast::{Estimator, Window};
+use gabornorm::error::{Error, Result};
+use gabornorm::field::Field;
+use gabornorm::gpu::{self, Backend};
+use gabornorm::image_io;
+use gabornorm::lut::Lut;
+use gabornorm::mesh::Mesh;
+use gabornorm::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
+use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice};
+use gabornorm::presets;
+use gabornorm::render::{CameraSpec, Lighting, MaskedField, RenderSettings};
+use gabornorm::shading::{Normalization, ToneParams, lut_coordinate};
 use glam::Vec3;
 use log::info;
 
-use crate::contrast::{Estimator, Window};
-use crate::error::{Error, Result};
-use crate::gpu::{Backend, render_jobs, render_unit_field_job};
-use crate::image_io;
-use crate::lut::Lut;
-use crate::mesh::{Mesh, generate};
-use crate::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
-use crate::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice, prepare};
-use crate::render::{CameraSpec, Lighting, RenderSettings, ScalarImage};
-use crate::shading::{Normalization, ToneParams, lut_coordinate};
-
-/// Stationary procedural Gabor noise on meshes (Neyret & Heitz 2016).
-#[derive(Parser, Debug)]
-#[command(name = "gabornorm", version, about, long_about = None)]
-pub struct Cli {
-    /// Log more (-v: info, -vv: debug).
-    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
-    pub verbose: u8,
-    #[command(subcommand)]
-    pub command: Command,
-}
-
-#[derive(Subcommand, Debug)]
-pub enum Command {
-    /// Render a mesh (OBJ, glTF, GLB) with surface Gabor noise.
-    Render(RenderArgs),
-    /// Render the boot and the hat, raw vs normalized, into a folder.
-    Demo(DemoArgs),
-    /// Compare two images (FLIP and per-pixel statistics); exits non-zero above the
-    /// threshold.
-    Diff(crate::imgdiff::DiffArgs),
-    /// Synthesize an image-space noise (random-phase Fourier), raw or renormalized.
-    Synth(crate::figures::SynthArgs),
-    /// Plot the power spectrum and the spectrum of variance of a noise or an image.
-    Spectrum(crate::figures::SpectrumArgs),
-    /// Regenerate every figure of the seed (PNG + index.md/index.html).
-    Figures(crate::figures::FiguresArgs),
-    /// Regenerate the procedural meshes (boot, hat, plane, sphere) as OBJ files.
-    GenerateMeshes {
-        /// Output folder.
-        #[arg(default_value = "meshes")]
-        dir: PathBuf,
-    },
-}
+use super::{Bars, Size};
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum NormalizeArg {
@@ -91,7 +60,29 @@ pub enum WeightsArg {
     Uniform,
 }
 
-/// Options shared by `render` and `demo`.
+/// Where images are rendered.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum BackendArg {
+    /// A hardware GPU when one is usable, else the CPU (with a one-line warning).
+    Auto,
+    /// The GPU (any adapter, software included); an error when none is usable.
+    Gpu,
+    /// The CPU reference ray tracer.
+    Cpu,
+}
+
+impl BackendArg {
+    fn backend(self) -> Backend {
+        match self {
+            BackendArg::Auto => Backend::Auto,
+            BackendArg::Gpu => Backend::Gpu,
+            BackendArg::Cpu => Backend::Cpu,
+        }
+    }
+}
+
+/// Options of `gabornorm render` shared by nothing else but kept apart for readability:
+/// the noise, contrast and tone settings.
 #[derive(Args, Debug, Clone)]
 pub struct NoiseArgs {
     /// Dominant frequency in cycles per world unit [default: 40 cycles across the bounding-box
@@ -102,11 +93,11 @@ pub struct NoiseArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Lobe width (frequency standard deviation) relative to the frequency.
-    #[arg(long, default_value_t = 0.125)]
+    #[arg(long, default_value_t = presets::LOBE_WIDTH)]
     pub lobe_width: f32,
     /// Stationarity scale L (std of the Gaussian window), in wavelengths of the dominant
     /// frequency.
-    #[arg(short = 'L', long = "stationarity", default_value_t = 2.0)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = presets::STATIONARITY_WAVELENGTHS)]
     pub stationarity: f32,
     /// Contrast estimator.
     #[arg(long, value_enum, default_value_t = EstimatorArg::Envelope)]
@@ -119,14 +110,14 @@ pub struct NoiseArgs {
     #[arg(long, default_value_t = Window::DEFAULT_SPACING)]
     pub window_spacing: f32,
     /// Tangent window: samples M per vertex.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = presets::TANGENT_SAMPLES)]
     pub samples: u32,
     /// Contrast passes: 1 is the paper's real-time single pass; each further pass
     /// re-estimates the variance of the normalized noise (closer to stationary).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = presets::ITERATIONS)]
     pub iterations: u32,
     /// Expected impulses per kernel.
-    #[arg(long, default_value_t = 32.0)]
+    #[arg(long, default_value_t = presets::IMPULSES_PER_KERNEL)]
     pub impulses: f32,
     /// Poisson impulse counts per cell (default: a fixed count per cell).
     #[arg(long)]
@@ -135,13 +126,13 @@ pub struct NoiseArgs {
     #[arg(long, value_enum, default_value_t = WeightsArg::Bernoulli)]
     pub weights: WeightsArg,
     /// Random seed.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = presets::SEED)]
     pub seed: u32,
     /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
-    #[arg(long = "contrast", default_value_t = 0.2)]
+    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST)]
     pub target_contrast: f32,
     /// Contrast floor as a fraction of the global sigma (the paper's minC).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = presets::MIN_CONTRAST)]
     pub min_contrast: f32,
     /// Tangent field: "uv" (mesh UVs when present, else x), or an axis x, y, z, or "X,Y,Z".
     #[arg(long, default_value = "uv")]
@@ -170,22 +161,22 @@ pub struct RenderArgs {
     #[arg(long, default_value = "gray")]
     pub lut: String,
     /// Image size, WIDTHxHEIGHT or one number for a square.
-    #[arg(long, default_value = "512x512", value_parser = parse_size)]
-    pub size: (u32, u32),
+    #[arg(long, default_value_t = Size::square(presets::IMAGE_SIDE))]
+    pub size: Size,
     /// Camera.
     #[arg(long, value_enum, default_value_t = CameraArg::Orbit)]
     pub camera: CameraArg,
     /// Orbit yaw, degrees.
-    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = presets::ORBIT_YAW_DEG, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Orbit pitch, degrees.
-    #[arg(long, default_value_t = 25.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = presets::ORBIT_PITCH_DEG, allow_negative_numbers = true)]
     pub pitch: f32,
     /// Orbit field of view, degrees.
-    #[arg(long, default_value_t = 35.0)]
+    #[arg(long, default_value_t = presets::ORBIT_FOV_DEG)]
     pub fov: f32,
     /// Supersampling: N x N samples per pixel.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = presets::SUPERSAMPLING)]
     pub supersampling: u32,
     /// No lighting: the LUT colour as is.
     #[arg(long)]
@@ -198,8 +189,8 @@ pub struct RenderArgs {
     pub sixteen_bit: bool,
     /// Renderer: auto (a hardware GPU if present, else the CPU), gpu (any adapter, software
     /// included), cpu (the reference ray tracer).
-    #[arg(long, value_enum, default_value_t = Backend::Auto)]
-    pub backend: Backend,
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
     #[command(flatten)]
     pub noise: NoiseArgs,
 }
@@ -211,32 +202,17 @@ pub struct DemoArgs {
     #[arg(default_value = "out/demo")]
     pub dir: PathBuf,
     /// Image side (each half of the side-by-side images).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = presets::IMAGE_SIDE)]
     pub size: u32,
     /// Folder with boot.obj and hat.obj (generated in memory where missing).
     #[arg(long, default_value = "meshes")]
     pub meshes: PathBuf,
     /// Supersampling: N x N samples per pixel.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = presets::SUPERSAMPLING)]
     pub supersampling: u32,
     /// Renderer (see `render --help`).
-    #[arg(long, value_enum, default_value_t = Backend::Auto)]
-    pub backend: Backend,
-}
-
-fn parse_size(text: &str) -> std::result::Result<(u32, u32), String> {
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("'{text}' is not a size like 512x512"))
-    };
-    match text.split_once(['x', 'X']) {
-        Some((w, h)) => Ok((parse(w)?, parse(h)?)),
-        None => {
-            let side = parse(text)?;
-            Ok((side, side))
-        }
-    }
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
 }
 
 fn parse_tangent(text: &str) -> Result<(Vec3, bool)> {
@@ -265,6 +241,7 @@ fn parse_tangent(text: &str) -> Result<(Vec3, bool)> {
 }
 
 impl NoiseArgs {
+    /// The noise, contrast and tone of a job (the rest at its defaults).
     fn job(&self, spectrum: SpectrumChoice) -> Result<JobSettings> {
         let (tangent_direction, force_direction) = parse_tangent(&self.tangent)?;
         Ok(JobSettings {
@@ -312,74 +289,62 @@ impl NoiseArgs {
     }
 }
 
-/// Runs a parsed command line. `Ok(false)` means the command ran but its check failed
-/// (`diff` above the tolerance, already reported): exit non-zero without another message.
-pub fn run(cli: Cli) -> Result<bool> {
-    match cli.command {
-        Command::Render(args) => render(&args).map(|()| true),
-        Command::Demo(args) => demo(&args).map(|()| true),
-        Command::Diff(args) => crate::imgdiff::run_diff(&args),
-        Command::Synth(args) => crate::figures::run_synth(&args).map(|()| true),
-        Command::Spectrum(args) => crate::figures::run_spectrum(&args).map(|()| true),
-        Command::Figures(args) => crate::figures::run_figures(&args).map(|()| true),
-        Command::GenerateMeshes { dir } => {
-            std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-            for path in generate::write_all(&dir)? {
-                println!("wrote {}", path.display());
-            }
-            Ok(true)
-        }
+impl RenderArgs {
+    /// The job these arguments describe (validated where cheap).
+    pub fn job(&self) -> Result<JobSettings> {
+        let mut job = self.noise.job(SpectrumChoice::parse(&self.psd)?)?;
+        job.lut = Lut::parse(&self.lut)?;
+        job.camera = match self.camera {
+            CameraArg::Orbit => CameraSpec::Orbit {
+                yaw_deg: self.yaw,
+                pitch_deg: self.pitch,
+                fov_deg: self.fov,
+            },
+            CameraArg::Top => CameraSpec::Top,
+        };
+        job.render = RenderSettings {
+            width: self.size.width,
+            height: self.size.height,
+            supersampling: self.supersampling,
+            lighting: if self.unlit {
+                Lighting::Unlit
+            } else {
+                Lighting::default()
+            },
+            ..RenderSettings::default()
+        };
+        job.render.validate()?;
+        Ok(job)
     }
 }
 
-fn check_png_output(path: &Path) -> Result<()> {
-    let is_png = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if !is_png {
-        return Err(Error::image(path, "the output must be a .png file"));
+/// The LUT coordinate of a unit-variance field, 0 where the surface is not seen.
+fn lut_coordinates(unit: &MaskedField, target_contrast: f32) -> Field {
+    Field {
+        data: unit
+            .field
+            .data
+            .iter()
+            .zip(&unit.covered)
+            .map(|(&v, &covered)| {
+                if covered {
+                    lut_coordinate(v, target_contrast)
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+        ..unit.field.clone()
     }
-    // Fail before any work when the output folder does not exist.
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
-        return Err(Error::image(
-            path,
-            format!("the output folder {} does not exist", dir.display()),
-        ));
-    }
-    Ok(())
 }
 
-fn render(args: &RenderArgs) -> Result<()> {
+pub fn render(args: &RenderArgs) -> Result<()> {
     // Everything that can be checked cheaply is checked before loading or computing.
-    check_png_output(&args.output)?;
-    let spectrum = SpectrumChoice::parse(&args.psd)?;
-    let mut job = args.noise.job(spectrum)?;
-    job.lut = Lut::parse(&args.lut)?;
-    job.camera = match args.camera {
-        CameraArg::Orbit => CameraSpec::Orbit {
-            yaw_deg: args.yaw,
-            pitch_deg: args.pitch,
-            fov_deg: args.fov,
-        },
-        CameraArg::Top => CameraSpec::Top,
-    };
-    job.render = RenderSettings {
-        width: args.size.0,
-        height: args.size.1,
-        supersampling: args.supersampling,
-        lighting: if args.unlit {
-            Lighting::Unlit
-        } else {
-            Lighting::default()
-        },
-        progress: true,
-        ..RenderSettings::default()
-    };
-    job.render.validate()?;
-
+    image_io::check_png_output(&args.output)?;
+    let job = args.job()?;
+    let backend = args.backend.backend();
     // Fail fast on `--backend gpu` without an adapter, before the heavy preparation.
-    crate::gpu::backend::select(args.backend)?;
+    gpu::backend::select(backend)?;
     let start = Instant::now();
     let mesh = Mesh::load(&args.mesh)?;
     info!(
@@ -388,48 +353,38 @@ fn render(args: &RenderArgs) -> Result<()> {
         mesh.positions.len(),
         mesh.triangles.len()
     );
-    let prepared = prepare(mesh, &job, true)?;
+    let bars = Bars::new();
+    let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)?;
     report_prepared(&args.mesh, &prepared);
     let normalization = match args.normalize {
         NormalizeArg::None => Normalization::None,
         NormalizeArg::Vertex => Normalization::Vertex,
     };
-    if args.sixteen_bit {
-        let to_u16 = |field: ScalarImage| -> Vec<u16> {
-            field
-                .values
-                .iter()
-                .zip(&field.covered)
-                .map(|(&v, &covered)| {
-                    if covered {
-                        (lut_coordinate(v, job.tone.target_contrast) * 65535.0).round() as u16
-                    } else {
-                        0
-                    }
-                })
-                .collect()
-        };
-        let field = |n| render_unit_field_job(&prepared, &job, n, args.backend).map(to_u16);
-        let (w, h) = (job.render.width, job.render.height);
-        let (width, values) = if args.compare {
-            let raw = field(Normalization::None)?;
-            let normalized = field(Normalization::Vertex)?;
-            (2 * w, side_by_side_gray(&raw, &normalized, w, h))
-        } else {
-            (w, field(normalization)?)
-        };
-        image_io::write_gray16(&args.output, width, h, &values)?;
+    let normalizations = if args.compare {
+        vec![Normalization::None, Normalization::Vertex]
     } else {
-        let image = if args.compare {
-            let images = render_jobs(
-                &prepared,
-                &job,
-                &[Normalization::None, Normalization::Vertex],
-                args.backend,
-            )?;
-            image_io::side_by_side(&images[0], &images[1], 0, image::Rgb([0, 0, 0]))
-        } else {
-            render_jobs(&prepared, &job, &[normalization], args.backend)?.remove(0)
+        vec![normalization]
+    };
+    if args.sixteen_bit {
+        let fields = normalizations
+            .iter()
+            .map(|&n| {
+                gpu::render_unit_field_job(&prepared, &job, n, backend)
+                    .map(|unit| lut_coordinates(&unit, job.tone.target_contrast))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let field = match &fields[..] {
+            [raw, normalized] => Field::side_by_side(raw, normalized),
+            [one] => one.clone(),
+            _ => unreachable!("one or two normalizations"),
+        };
+        image_io::write_gray16(&args.output, &field, 0.0, 1.0)?;
+    } else {
+        let images = gpu::render_jobs(&prepared, &job, &normalizations, backend, &bars)?;
+        let image = match &images[..] {
+            [raw, normalized] => image_io::side_by_side(raw, normalized, 0, ::image::Rgb([0; 3])),
+            [one] => one.clone(),
+            _ => unreachable!("one or two normalizations"),
         };
         image_io::write_rgb8(&args.output, &image)?;
     }
@@ -439,16 +394,6 @@ fn render(args: &RenderArgs) -> Result<()> {
         start.elapsed().as_secs_f32()
     );
     Ok(())
-}
-
-fn side_by_side_gray(left: &[u16], right: &[u16], w: u32, h: u32) -> Vec<u16> {
-    let w = w as usize;
-    let mut out = Vec::with_capacity(2 * w * h as usize);
-    for y in 0..h as usize {
-        out.extend_from_slice(&left[y * w..(y + 1) * w]);
-        out.extend_from_slice(&right[y * w..(y + 1) * w]);
-    }
-    out
 }
 
 fn report_prepared(path: &Path, prepared: &PreparedMesh) {
@@ -472,73 +417,29 @@ fn report_prepared(path: &Path, prepared: &PreparedMesh) {
     );
 }
 
-/// The demo's two scenes (the seed's Figure 4, middle and right): mesh name and job.
-/// Narrow lobes (1/12.5 of the frequency) make the raw contrast oscillations plain to see.
-pub fn demo_scenes(size: u32, supersampling: u32) -> Result<Vec<(&'static str, JobSettings)>> {
-    let scene = |spectrum, lut, yaw_deg, pitch_deg| -> Result<JobSettings> {
-        let mut job = NoiseArgs::defaults().job(spectrum)?;
-        job.noise.frequency = Some(30.0);
-        job.noise.relative_width = 0.08;
-        job.stationarity_wavelengths = 1.5;
-        job.lut = lut;
-        job.camera = CameraSpec::Orbit {
-            yaw_deg,
-            pitch_deg,
-            fov_deg: 27.0,
-        };
-        job.render = RenderSettings {
-            width: size,
-            height: size,
-            supersampling,
-            progress: true,
-            ..RenderSettings::default()
-        };
-        Ok(job)
-    };
-    Ok(vec![
-        (
-            "boot",
-            scene(SpectrumChoice::Hexa, Lut::boot(), 120.0, 20.0)?,
-        ),
-        ("hat", scene(SpectrumChoice::Ring, Lut::hat(), 20.0, 30.0)?),
-    ])
-}
-
-/// Loads `dir/NAME.obj`, or generates the procedural model in memory when it is missing.
-pub fn demo_mesh(dir: &Path, name: &str) -> Result<Mesh> {
-    let path = dir.join(format!("{name}.obj"));
-    if path.is_file() {
-        return Mesh::load(&path);
-    }
-    info!(
-        "{} not found: generating the {name} in memory",
-        path.display()
-    );
-    Ok(match name {
-        "boot" => generate::boot(generate::DEFAULT_BOOT_RESOLUTION),
-        _ => generate::hat(generate::DEFAULT_HAT_RESOLUTION),
-    })
-}
-
-fn demo(args: &DemoArgs) -> Result<()> {
+pub fn demo(args: &DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&args.dir).map_err(|e| Error::io(&args.dir, e))?;
-    crate::gpu::backend::select(args.backend)?;
-    for (name, job) in demo_scenes(args.size, args.supersampling)? {
+    let backend = args.backend.backend();
+    gpu::backend::select(backend)?;
+    let bars = Bars::new();
+    for presets::DemoScene { name, job } in presets::demo_scenes(args.size, args.supersampling) {
         let start = Instant::now();
-        let mesh = demo_mesh(&args.meshes, name)?;
-        let prepared = prepare(mesh, &job, true)?;
-        let mut images = render_jobs(
+        let mesh = presets::demo_mesh(&args.meshes, name)?;
+        let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)?;
+        let images = gpu::render_jobs(
             &prepared,
             &job,
             &[Normalization::None, Normalization::Vertex],
-            args.backend,
+            backend,
+            &bars,
         )?;
-        let normalized = images.pop().unwrap_or_default();
-        let raw = images.pop().unwrap_or_default();
-        for (suffix, image) in [("raw", &raw), ("normalized", &normalized)] {
+        let [raw, normalized] = &images[..] else {
+            unreachable!("two normalizations, two images")
+        };
+        for (suffix, image) in [("raw", raw), ("normalized", normalized)] {
             image_io::write_rgb8(args.dir.join(format!("{name}_{suffix}.png")), image)?;
         }
-        let compare = image_io::side_by_side(&raw, &normalized, 0, image::Rgb([0, 0, 0]));
+        let compare = image_io::side_by_side(raw, normalized, 0, ::image::Rgb([0; 3]));
         let path = args.dir.join(format!("{name}_compare.png"));
         image_io::write_rgb8(&path, &compare)?;
         println!(
@@ -548,16 +449,4 @@ fn demo(args: &DemoArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-impl NoiseArgs {
-    /// The defaults of every noise option (what `demo` uses).
-    pub fn defaults() -> NoiseArgs {
-        #[derive(Parser)]
-        struct Wrapper {
-            #[command(flatten)]
-            noise: NoiseArgs,
-        }
-        Wrapper::parse_from(["gabornorm"]).noise
-    }
 }

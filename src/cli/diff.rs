@@ -1,0 +1,66 @@
+//! `gabornorm diff`: FLIP and per-pixel statistics of two images
+//! ([`gabornorm::diff::diff_files`]).
+
+use std::path::PathBuf;
+
+use clap::Args;
+use gabornorm::diff::{Tolerance, diff_files};
+use gabornorm::error::Result;
+use gabornorm::image_io;
+
+/// Arguments of `gabornorm diff`.
+#[derive(Args, Debug, Clone)]
+pub struct DiffArgs {
+    /// Reference image (any PNG or JPEG; 16-bit gray keeps full precision for the statistics).
+    pub a: PathBuf,
+    /// Test image, same size as the reference.
+    pub b: PathBuf,
+    /// Write FLIP's error heat-map (magma colour map) to this PNG.
+    #[arg(long, value_name = "D.png")]
+    pub heatmap: Option<PathBuf>,
+    /// Fail when the mean FLIP error exceeds this.
+    #[arg(long, default_value_t = 0.05)]
+    pub threshold: f32,
+    /// Fail when the largest per-pixel FLIP error exceeds this.
+    #[arg(long, value_name = "FLIP")]
+    pub max_flip: Option<f32>,
+    /// Fail when more than this fraction of pixels have a channel differing by more than 2/255.
+    #[arg(long, value_name = "FRACTION")]
+    pub max_differing: Option<f64>,
+}
+
+impl DiffArgs {
+    /// The tolerance these arguments ask for.
+    fn tolerance(&self) -> Tolerance {
+        Tolerance {
+            flip_mean: self.threshold,
+            flip_max: self.max_flip,
+            differing_pixels: self.max_differing,
+        }
+    }
+}
+
+/// `gabornorm diff A B`: prints the report line on stdout, writes the heat-map when asked
+/// (also on failure) and returns whether the report is within the tolerance; when it is
+/// not, says which bound failed on stderr. Unreadable files, different sizes and invalid
+/// thresholds are errors.
+pub fn run(args: &DiffArgs) -> Result<bool> {
+    let tolerance = args.tolerance();
+    tolerance.validate()?;
+    let (report, heatmap) = diff_files(&args.a, &args.b)?;
+    println!("{report}");
+    if let Some(path) = &args.heatmap {
+        image_io::write_rgb8(path, &heatmap)?;
+    }
+    match report.check(&tolerance) {
+        Ok(()) => Ok(true),
+        Err(why) => {
+            eprintln!(
+                "{} differs from {}: {why}",
+                args.b.display(),
+                args.a.display()
+            );
+            Ok(false)
+        }
+    }
+}

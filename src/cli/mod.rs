@@ -1,0 +1,168 @@
+//! The `gabornorm` command line: argument parsing (clap, defaults from
+//! [`gabornorm::presets`]) and the subcommands, each a thin client of the library. Every
+//! failure becomes one line on stderr and a non-zero exit; progress bars (indicatif) and
+//! "wrote ..." lines are drawn here, never by the library.
+
+mod diff;
+mod image;
+mod progress;
+mod render;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+use gabornorm::error::{Error, Result};
+use gabornorm::mesh::generate;
+use gabornorm::render::MAX_IMAGE_SIDE;
+
+pub use progress::Bars;
+
+/// Stationary procedural Gabor noise on meshes (Neyret & Heitz 2016).
+#[derive(Parser, Debug)]
+#[command(name = "gabornorm", version, about, long_about = None)]
+pub struct Cli {
+    /// Log more (-v: info, -vv: debug).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a mesh (OBJ, glTF, GLB) with surface Gabor noise.
+    Render(render::RenderArgs),
+    /// Render the boot and the hat, raw vs normalized, into a folder.
+    Demo(render::DemoArgs),
+    /// Compare two images (FLIP and per-pixel statistics); exits non-zero above the
+    /// threshold.
+    Diff(diff::DiffArgs),
+    /// Synthesize an image-space noise (random-phase Fourier), raw or renormalized.
+    Synth(image::SynthArgs),
+    /// Plot the power spectrum and the spectrum of variance of a noise or an image.
+    Spectrum(image::SpectrumArgs),
+    /// Regenerate every figure of the seed (PNG + index.md/index.html).
+    Figures(image::FiguresArgs),
+    /// Regenerate the procedural meshes (boot, hat, plane, sphere) as OBJ files.
+    GenerateMeshes {
+        /// Output folder.
+        #[arg(default_value = "meshes")]
+        dir: PathBuf,
+    },
+}
+
+/// Runs a parsed command line. `Ok(false)` means the command ran but its check failed
+/// (`diff` above the tolerance, already reported): exit non-zero without another message.
+pub fn run(cli: Cli) -> Result<bool> {
+    match cli.command {
+        Command::Render(args) => render::render(&args).map(|()| true),
+        Command::Demo(args) => render::demo(&args).map(|()| true),
+        Command::Diff(args) => diff::run(&args),
+        Command::Synth(args) => image::synth(&args).map(|()| true),
+        Command::Spectrum(args) => image::spectrum(&args).map(|()| true),
+        Command::Figures(args) => image::figures(&args).map(|()| true),
+        Command::GenerateMeshes { dir } => {
+            std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            for path in generate::write_all(&dir)? {
+                println!("wrote {}", path.display());
+            }
+            Ok(true)
+        }
+    }
+}
+
+/// An image size on the command line: `WIDTHxHEIGHT`, or one number for a square, each
+/// side in `1..=MAX_IMAGE_SIDE`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Size {
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Size {
+    pub const fn square(side: u32) -> Size {
+        Size {
+            width: side,
+            height: side,
+        }
+    }
+}
+
+impl std::fmt::Display for Size {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
+    }
+}
+
+impl std::str::FromStr for Size {
+    type Err = String;
+
+    fn from_str(text: &str) -> std::result::Result<Size, String> {
+        let parse = |s: &str| {
+            s.trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|&v| (1..=MAX_IMAGE_SIDE).contains(&v))
+                .ok_or_else(|| {
+                    format!("'{text}' is not a size like 512 or 512x256 (1..{MAX_IMAGE_SIDE})")
+                })
+        };
+        match text.split_once(['x', 'X']) {
+            Some((w, h)) => Ok(Size {
+                width: parse(w)?,
+                height: parse(h)?,
+            }),
+            None => parse(text).map(Size::square),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn argument_definitions_are_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn sizes_parse_as_squares_or_rectangles_within_the_limit() {
+        let size = |text: &str| text.parse::<Size>();
+        assert_eq!(size("512"), Ok(Size::square(512)));
+        assert_eq!(size("300x200").map(|s| (s.width, s.height)), Ok((300, 200)));
+        assert_eq!(size(" 8 X 9 ").map(|s| (s.width, s.height)), Ok((8, 9)));
+        assert_eq!(
+            Size::square(7).to_string().parse::<Size>(),
+            Ok(Size::square(7))
+        );
+        for bad in ["0", "x", "12x", "-3", "99999", "1.5"] {
+            assert!(size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn defaults_come_from_the_presets() {
+        use gabornorm::pipeline::JobSettings;
+        let cli = Cli::try_parse_from(["gabornorm", "render", "m.obj", "-o", "o.png"]).unwrap();
+        let Command::Render(args) = cli.command else {
+            panic!("not a render")
+        };
+        let job = args.job().unwrap();
+        let default = JobSettings::default();
+        assert_eq!(job.noise, default.noise);
+        assert_eq!(
+            job.stationarity_wavelengths,
+            default.stationarity_wavelengths
+        );
+        assert_eq!(job.estimator, default.estimator);
+        assert_eq!(job.window, default.window);
+        assert_eq!(job.samples, default.samples);
+        assert_eq!(job.iterations, default.iterations);
+        assert_eq!(job.tone, default.tone);
+        assert_eq!(job.camera, default.camera);
+        assert_eq!(job.render, default.render);
+        assert_eq!(job.subdivide, default.subdivide);
+    }
+}

@@ -1,0 +1,333 @@
+//! The tangent window's passes (`shaders/refine.wgsl`), the GPU twin of
+//! [`crate::contrast::vertex_contrast`]: `M` window samples per vertex in its tangent plane.
+//!
+//! 1. `refine_energies_main`: the single-pass contrast `sqrt(mean_k e_k)`, the same
+//!    `window_energy` a vertex stage's `local_contrast` sums; with refinement passes to follow
+//!    it also stores the `M` energies of every vertex.
+//! 2. per refinement pass, `refine_max_main` (the largest contrast: the floor is `1e-3` of
+//!    it) then `refine_pass_main`: `C(p) <- C(p) sqrt(mean_k e_k / C(q_k)^2)`, `C(q_k)` the
+//!    contrast interpolated where window sample `k` landed on the surface (computed once by
+//!    the CPU, [`crate::contrast::landing_points`]).
+//!
+//! Vertices are dispatched in ranges that keep each dispatch under a work budget (`M` noise
+//! evaluations per vertex) and the dispatch size limit.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{
+    Dispatch, READ, UNIFORM, WRITE, bind, buffer_entry, compute_pipeline, storage_init, uniform,
+};
+use crate::contrast::Landing;
+use crate::error::{Error, Result};
+use crate::gpu::context::{ErrorScopes, GpuContext};
+use crate::gpu::material::NoiseMaterial;
+use crate::gpu::params::pack_surface;
+use crate::gpu::shaders::{self, WORKGROUP_SIZE};
+use crate::noise::SurfacePoint;
+
+/// Window-sample evaluations per energies dispatch: keeps one dispatch well under a second
+/// on a mid-range GPU (driver watchdogs) while amortizing the dispatch.
+const WORK_PER_DISPATCH: usize = 1 << 21;
+/// `REFINE_NO_LANDING` of `refine.wgsl`: the first word of a sample that did not land.
+pub(crate) const NO_LANDING: u32 = u32::MAX;
+
+/// WGSL `RefineParams` (16 bytes): the vertex range of one dispatch.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct RefineParams {
+    first: u32,
+    count: u32,
+    store_energies: u32,
+    _pad: u32,
+}
+
+/// Size of the WGSL `RefineParams` (checked by reflection).
+#[cfg(test)]
+pub(crate) const REFINE_PARAMS_SIZE: usize = size_of::<RefineParams>();
+
+/// Six words per landing: three indices then the three weights' bits; [`NO_LANDING`] in the
+/// first word where the sample did not land.
+fn pack_landing(landing: &[Landing]) -> Vec<u32> {
+    landing
+        .iter()
+        .flat_map(|l| match l {
+            Some((v, b)) => [
+                v[0],
+                v[1],
+                v[2],
+                b.x.to_bits(),
+                b.y.to_bits(),
+                b.z.to_bits(),
+            ],
+            None => [NO_LANDING, 0, 0, 0, 0, 0],
+        })
+        .collect()
+}
+
+/// The dispatches of one tangent-window contrast.
+pub(crate) struct TangentPasses {
+    /// The first pass, one dispatch per vertex range.
+    energies: Vec<Dispatch>,
+    /// Per refinement pass: the dispatches of the maximum, then of the update.
+    refinements: Vec<(Vec<Dispatch>, Vec<Dispatch>)>,
+    /// The atomic maximum, cleared before each refinement pass.
+    max: Option<wgpu::Buffer>,
+    copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
+}
+
+impl TangentPasses {
+    /// No dispatches (the vertex stage estimates the contrast itself).
+    pub(crate) fn empty() -> TangentPasses {
+        TangentPasses {
+            energies: Vec::new(),
+            refinements: Vec::new(),
+            max: None,
+            copy_back: None,
+        }
+    }
+
+    /// The dispatches of `iterations` passes over the vertices' shading `points` with `m`
+    /// window samples each, writing into `result`; `landing` (required for `iterations >
+    /// 1`) holds `points.len() * m` entries.
+    pub(crate) fn new(
+        context: &GpuContext,
+        material: &NoiseMaterial,
+        points: &[SurfacePoint],
+        m: u32,
+        iterations: u32,
+        landing: Option<&[Landing]>,
+        result: &wgpu::Buffer,
+    ) -> Result<TangentPasses> {
+        let n = points.len();
+        let m = m as usize;
+        let refine = iterations > 1;
+        let landing = match (refine, landing) {
+            (false, _) => &[][..],
+            (true, Some(l)) => l,
+            (true, None) => {
+                return Err(Error::param(
+                    "refinement passes of the tangent window need the landing points",
+                ));
+            }
+        };
+        if refine && landing.len() != n * m {
+            return Err(Error::param(format!(
+                "{} landing points for {n} vertices x {m} samples",
+                landing.len()
+            )));
+        }
+        if let Some((i, v)) = landing.iter().enumerate().find_map(|(i, l)| {
+            l.and_then(|(v, _)| v.iter().any(|&v| v as usize >= n).then_some((i, v)))
+        }) {
+            return Err(Error::param(format!(
+                "landing point {i} names vertices {v:?}, but there are {n}"
+            )));
+        }
+        let largest = context.max_storage_binding();
+        let stored = if refine { n * m } else { 0 };
+        for (what, bytes) in [
+            ("window energies", stored as u64 * 4),
+            ("landing points", stored as u64 * 24),
+            ("shading points", n as u64 * 48),
+        ] {
+            if bytes > largest {
+                return Err(Error::Gpu(format!(
+                    "tangent window: {n} vertices x {m} samples need {bytes} bytes of {what}, \
+                     over the device's {largest}-byte storage binding limit (use fewer samples, \
+                     or the surface window)"
+                )));
+            }
+        }
+        let device = context.device();
+        let max_groups = device.limits().max_compute_workgroups_per_dimension as usize;
+        let packed_points: Vec<[f32; 4]> = points.iter().flat_map(pack_surface).collect();
+        let packed_landing = pack_landing(landing);
+        ErrorScopes::new(device).run("setting up the tangent-window passes", || {
+            let c = wgpu::ShaderStages::COMPUTE;
+            let layout = |entries: &[wgpu::BindGroupLayoutEntry]| {
+                device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("gabornorm tangent window"),
+                    entries,
+                })
+            };
+            let first_layout = layout(&[
+                buffer_entry(0, UNIFORM, c),
+                buffer_entry(1, READ, c),
+                buffer_entry(2, WRITE, c),
+                buffer_entry(3, WRITE, c),
+            ]);
+            let max_layout = layout(&[
+                buffer_entry(0, UNIFORM, c),
+                buffer_entry(4, READ, c),
+                buffer_entry(5, WRITE, c),
+            ]);
+            let pass_layout = layout(&[
+                buffer_entry(0, UNIFORM, c),
+                buffer_entry(4, READ, c),
+                buffer_entry(6, READ, c),
+                buffer_entry(7, READ, c),
+                buffer_entry(8, READ, c),
+                buffer_entry(9, WRITE, c),
+            ]);
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("gabornorm refine.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(shaders::refine_shader().into()),
+            });
+            let pipeline = |entry, group1| {
+                compute_pipeline(device, &module, entry, &[material.layout(), group1])
+            };
+            let first_pipeline = pipeline("refine_energies_main", &first_layout);
+            let max_pipeline = pipeline("refine_max_main", &max_layout);
+            let pass_pipeline = pipeline("refine_pass_main", &pass_layout);
+
+            let points_buffer = storage_init(
+                device,
+                "gabornorm tangent window points",
+                bytemuck::cast_slice(&packed_points),
+            );
+            let energies = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gabornorm tangent window energies"),
+                size: (stored.max(4) * 4) as u64,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            let landing_buffer = storage_init(
+                device,
+                "gabornorm landing points",
+                bytemuck::cast_slice(&packed_landing),
+            );
+            let max = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gabornorm contrast max"),
+                size: 4,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let scratch = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gabornorm vertex contrast (scratch)"),
+                size: result.size(),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            // Vertex ranges: the energies pass is heavy (M noise evaluations per vertex).
+            let heavy = (WORK_PER_DISPATCH / m.max(1)).clamp(
+                WORKGROUP_SIZE as usize,
+                max_groups * WORKGROUP_SIZE as usize,
+            );
+            let light = max_groups * WORKGROUP_SIZE as usize;
+            let ranges = |batch: usize| -> Vec<(u32, u32)> {
+                (0..n)
+                    .step_by(batch)
+                    .map(|s| (s as u32, batch.min(n - s) as u32))
+                    .collect()
+            };
+            let dispatches = |batch: usize,
+                              pipeline: &wgpu::ComputePipeline,
+                              group1: &dyn Fn(&wgpu::Buffer) -> wgpu::BindGroup|
+             -> Vec<Dispatch> {
+                ranges(batch)
+                    .into_iter()
+                    .map(|(first, count)| {
+                        let params = uniform(
+                            device,
+                            "gabornorm refine params",
+                            &RefineParams {
+                                first,
+                                count,
+                                store_energies: refine as u32,
+                                _pad: 0,
+                            },
+                        );
+                        Dispatch {
+                            pipeline: pipeline.clone(),
+                            group1: group1(&params),
+                            group2: None,
+                            workgroups: (count.div_ceil(WORKGROUP_SIZE), 1),
+                        }
+                    })
+                    .collect()
+            };
+            let energies_dispatches = dispatches(heavy, &first_pipeline, &|params| {
+                bind(
+                    device,
+                    &first_layout,
+                    &[
+                        (0, params),
+                        (1, &points_buffer),
+                        (2, &energies),
+                        (3, result),
+                    ],
+                )
+            });
+            let mut refinements = Vec::new();
+            let (mut current, mut next) = (result, &scratch);
+            for _ in 1..iterations {
+                let maximum = dispatches(light, &max_pipeline, &|params| {
+                    bind(device, &max_layout, &[(0, params), (4, current), (5, &max)])
+                });
+                let update = dispatches(heavy, &pass_pipeline, &|params| {
+                    bind(
+                        device,
+                        &pass_layout,
+                        &[
+                            (0, params),
+                            (4, current),
+                            (6, &energies),
+                            (7, &landing_buffer),
+                            (8, &max),
+                            (9, next),
+                        ],
+                    )
+                });
+                refinements.push((maximum, update));
+                std::mem::swap(&mut current, &mut next);
+            }
+            TangentPasses {
+                energies: energies_dispatches,
+                refinements,
+                max: refine.then_some(max),
+                copy_back: iterations
+                    .is_multiple_of(2)
+                    .then(|| (scratch.clone(), result.clone(), result.size())),
+            }
+        })
+    }
+
+    /// Every pass, ending with the contrast in the result buffer.
+    pub(crate) fn encode(&self, encoder: &mut wgpu::CommandEncoder, noise: &wgpu::BindGroup) {
+        let run = |encoder: &mut wgpu::CommandEncoder, dispatches: &[Dispatch]| {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("gabornorm tangent window"),
+                timestamp_writes: None,
+            });
+            for d in dispatches {
+                d.encode(&mut pass, noise);
+            }
+        };
+        run(encoder, &self.energies);
+        for (maximum, update) in &self.refinements {
+            if let Some(max) = &self.max {
+                encoder.clear_buffer(max, 0, None);
+            }
+            run(encoder, maximum);
+            run(encoder, update);
+        }
+        if let Some((scratch, result, size)) = &self.copy_back {
+            encoder.copy_buffer_to_buffer(scratch, 0, result, 0, *size);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn landing_packs_six_words() {
+        let packed = pack_landing(&[Some(([1, 2, 3], Vec3::new(0.25, 0.5, 0.25))), None]);
+        assert_eq!(packed.len(), 12);
+        assert_eq!(&packed[..3], &[1, 2, 3]);
+        assert_eq!(f32::from_bits(packed[4]), 0.5);
+        assert_eq!(packed[6], NO_LANDING);
+    }
+}

@@ -1,0 +1,284 @@
+//! [`NoiseMaterial`]: a [`GaborNoise`] on the GPU for the caller's own pipelines: the WGSL
+//! library their shaders include ([`NoiseMaterial::wgsl`]), the bind group layout and bind
+//! group that feed it (the `bindings.wgsl` layout: the [`GpuParams`] uniform, the sampling
+//! table, the tangent window's pattern), and cheap updates of the parameters between frames.
+//!
+//! ```text
+//! let material = NoiseMaterial::new(&context, &noise, &contrast)?;
+//! let source = NoiseMaterial::wgsl(0) + MY_SHADER;         // the library at group 0
+//! // pipeline layout: [material.layout(), ...]; pass: set_bind_group(0, material.bind_group())
+//! material.set_tone(&tone, Normalization::Vertex);           // any frame: 16 bytes
+//! ```
+
+use wgpu::util::DeviceExt;
+
+use super::context::{ErrorScopes, GpuContext};
+use super::params::{GpuContrastParams, GpuParams, GpuToneParams, pattern_data, table_data};
+use super::shaders;
+use crate::contrast::ContrastConfig;
+use crate::error::{Error, Result};
+use crate::noise::GaborNoise;
+use crate::shading::{Normalization, ToneParams};
+
+/// The bindings of a material bind group (`bindings.wgsl`).
+pub mod binding {
+    /// The [`super::GpuParams`] uniform (`gabor`).
+    pub const PARAMS: u32 = 0;
+    /// The sampling table, `vec4<f32>` frequencies in cycles per cell (`noise_table`).
+    pub const TABLE: u32 = 1;
+    /// The tangent window's sample pattern, `vec2<f32>` in units of `L` (`window_pattern`).
+    pub const PATTERN: u32 = 2;
+}
+
+/// A noise and its contrast estimator on the GPU, bound for the caller's pipelines. All its
+/// buffers belong to it; [`NoiseMaterial::binding`] makes further bind groups that share
+/// the table and pattern with their own parameters (e.g. one per view or per tone).
+pub struct NoiseMaterial {
+    context: GpuContext,
+    layout: wgpu::BindGroupLayout,
+    table: wgpu::Buffer,
+    pattern: wgpu::Buffer,
+    pattern_samples: u32,
+    main: MaterialBinding,
+    params: GpuParams,
+    generation: u64,
+}
+
+/// One bind group of a [`NoiseMaterial`] with its own parameters uniform.
+pub struct MaterialBinding {
+    bind_group: wgpu::BindGroup,
+    params: wgpu::Buffer,
+}
+
+impl MaterialBinding {
+    /// The bind group (the `bindings.wgsl` layout).
+    pub fn bind_group(&self) -> &wgpu::BindGroup {
+        &self.bind_group
+    }
+
+    /// Rewrites the parameters (80 bytes through the queue; takes effect at the next
+    /// submission).
+    pub fn write(&self, queue: &wgpu::Queue, params: &GpuParams) {
+        queue.write_buffer(&self.params, 0, bytemuck::bytes_of(params));
+    }
+}
+
+impl NoiseMaterial {
+    /// Uploads `noise` with the estimator of `contrast` (its window pattern) and the default
+    /// tone (vertex normalization). The bind group is visible to the compute and fragment
+    /// stages, and to the vertex stage where the device allows storage buffers there.
+    pub fn new(
+        context: &GpuContext,
+        noise: &GaborNoise,
+        contrast: &ContrastConfig,
+    ) -> Result<NoiseMaterial> {
+        contrast.validate()?;
+        let device = context.device();
+        let scope = ErrorScopes::new(device);
+        let mut visibility = wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT;
+        if context.capabilities().vertex_storage {
+            visibility |= wgpu::ShaderStages::VERTEX;
+        }
+        let params = GpuParams {
+            contrast: GpuContrastParams::new(contrast),
+            tone: GpuToneParams::new(
+                noise.variance_3d().sqrt(),
+                &ToneParams::default(),
+                Normalization::Vertex,
+            ),
+            ..GpuParams::new(noise)
+        };
+        let (layout, table, pattern) = scope.run("uploading the noise", || {
+            let storage = |binding| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            };
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("gabornorm noise material"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: binding::PARAMS,
+                        visibility,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(size_of::<GpuParams>() as u64),
+                        },
+                        count: None,
+                    },
+                    storage(binding::TABLE),
+                    storage(binding::PATTERN),
+                ],
+            });
+            let table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("gabornorm noise table"),
+                contents: bytemuck::cast_slice(&table_data(noise)),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            });
+            (layout, table, pattern_buffer(device, contrast.samples))
+        })?;
+        let main = make_binding(&scope, device, &layout, &table, &pattern, &params)?;
+        Ok(NoiseMaterial {
+            context: context.clone(),
+            layout,
+            table,
+            pattern,
+            pattern_samples: contrast.samples,
+            main,
+            params,
+            generation: 0,
+        })
+    }
+
+    /// The WGSL library a shader using the material starts with: the integer hashes, the
+    /// noise (`gabor_2d`, `gabor_solid`, `gabor_surface`), the tangent window's estimator
+    /// (`local_contrast`), the fragment logic (`gabornorm_unit_value`, `lut_coordinate`,
+    /// `sample_lut`) and the material's bindings at `group`. Append the shader's own code.
+    pub fn wgsl(group: u32) -> String {
+        shaders::library(group)
+    }
+
+    /// The layout of the material's bind groups.
+    pub fn layout(&self) -> &wgpu::BindGroupLayout {
+        &self.layout
+    }
+
+    /// The material's own bind group.
+    pub fn bind_group(&self) -> &wgpu::BindGroup {
+        &self.main.bind_group
+    }
+
+    /// The parameters as last written.
+    pub fn params(&self) -> &GpuParams {
+        &self.params
+    }
+
+    /// Analytic global standard deviation of the surface noise.
+    pub fn sigma(&self) -> f32 {
+        self.params.tone.sigma
+    }
+
+    /// A counter that changes whenever the noise or the estimator changes (not the tone):
+    /// a cached contrast computed at another generation is stale.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Sets the tone (target contrast, contrast floor, normalization on or off): 16 bytes
+    /// through the queue, cheap enough for every frame; the contrast stays valid.
+    pub fn set_tone(&mut self, tone: &ToneParams, normalization: Normalization) {
+        self.params.tone = GpuToneParams::new(self.params.tone.sigma, tone, normalization);
+        self.main.write(self.context.queue(), &self.params);
+    }
+
+    /// Replaces the noise (spectrum, frequency, orientation, seed, impulses): the parameters
+    /// and the fixed-size sampling table are rewritten in place, no allocation.
+    pub fn set_noise(&mut self, noise: &GaborNoise) {
+        self.params.noise = GpuParams::new(noise).noise;
+        self.params.tone.sigma = noise.variance_3d().sqrt();
+        let queue = self.context.queue();
+        queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table_data(noise)));
+        self.main.write(queue, &self.params);
+        self.generation += 1;
+    }
+
+    /// Replaces the estimator (squared or envelope, `L`, tangent samples `M`). A new `M`
+    /// reallocates the pattern buffer and the bind group (bind groups from
+    /// [`NoiseMaterial::binding`] then need making again); other changes are a uniform write.
+    pub fn set_contrast(&mut self, contrast: &ContrastConfig) -> Result<()> {
+        contrast.validate()?;
+        self.params.contrast = GpuContrastParams::new(contrast);
+        if contrast.samples != self.pattern_samples {
+            let device = self.context.device();
+            let scope = ErrorScopes::new(device);
+            self.pattern = scope.run("uploading the window pattern", || {
+                pattern_buffer(device, contrast.samples)
+            })?;
+            self.pattern_samples = contrast.samples;
+            self.main = make_binding(
+                &scope,
+                device,
+                &self.layout,
+                &self.table,
+                &self.pattern,
+                &self.params,
+            )?;
+        } else {
+            self.main.write(self.context.queue(), &self.params);
+        }
+        self.generation += 1;
+        Ok(())
+    }
+
+    /// A new bind group sharing the table and pattern, with its own uniform holding
+    /// `params` (for example the material's parameters with another tone:
+    /// `GpuParams { tone, ..*material.params() }`).
+    pub fn binding(&self, params: &GpuParams) -> Result<MaterialBinding> {
+        if params.contrast.samples != self.pattern_samples {
+            return Err(Error::param(format!(
+                "a binding for {} window samples, but the material's pattern has {}",
+                params.contrast.samples, self.pattern_samples
+            )));
+        }
+        let device = self.context.device();
+        make_binding(
+            &ErrorScopes::new(device),
+            device,
+            &self.layout,
+            &self.table,
+            &self.pattern,
+            params,
+        )
+    }
+}
+
+/// The window pattern of `samples` points (`contrast::window_pattern`).
+fn pattern_buffer(device: &wgpu::Device, samples: u32) -> wgpu::Buffer {
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("gabornorm window pattern"),
+        contents: bytemuck::cast_slice(&pattern_data(samples)),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+fn make_binding(
+    scope: &ErrorScopes,
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    table: &wgpu::Buffer,
+    pattern: &wgpu::Buffer,
+    params: &GpuParams,
+) -> Result<MaterialBinding> {
+    scope.run("creating the noise bind group", || {
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("gabornorm params"),
+            contents: bytemuck::bytes_of(params),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("gabornorm noise material"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: binding::PARAMS,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: binding::TABLE,
+                    resource: table.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: binding::PATTERN,
+                    resource: pattern.as_entire_binding(),
+                },
+            ],
+        });
+        MaterialBinding { bind_group, params }
+    })
+}
