@@ -190,6 +190,19 @@ impl Default for JobSettings {
     }
 }
 
+/// A mesh configured for `settings`: subdivided, with its noise and tangent field, and the
+/// contrast settings in world units; no contrast computed yet, no BVH. What a GPU
+/// application needs before its own passes ([`configure`]).
+pub struct ConfiguredMesh {
+    /// The mesh, noise and tangent field (`vertex_contrast` still `None`).
+    pub shaded: ShadedMesh,
+    pub contrast: ContrastConfig,
+    /// Dominant frequency used, cycles per world unit.
+    pub frequency: f32,
+    /// Triangles added by subdivision.
+    pub added_triangles: usize,
+}
+
 /// A mesh prepared for rendering: subdivided, with its noise, per-vertex contrast and BVH.
 pub struct PreparedMesh {
     pub shaded: ShadedMesh,
@@ -209,10 +222,31 @@ pub fn prepare(mesh: Mesh, settings: &JobSettings) -> Result<PreparedMesh> {
 
 /// [`prepare`], reporting the contrast stages to `progress`.
 pub fn prepare_with_progress(
-    mut mesh: Mesh,
+    mesh: Mesh,
     settings: &JobSettings,
     progress: &dyn Progress,
 ) -> Result<PreparedMesh> {
+    let ConfiguredMesh {
+        mut shaded,
+        contrast,
+        frequency,
+        added_triangles,
+    } = configure(mesh, settings)?;
+    let scene = Scene::new(&shaded.mesh);
+    shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
+    Ok(PreparedMesh {
+        shaded,
+        scene,
+        contrast,
+        frequency,
+        added_triangles,
+    })
+}
+
+/// Validates `settings` against `mesh`, subdivides edges longer than `L / 2` (or warns),
+/// builds the noise and the tangent field: everything [`prepare`] does before computing the
+/// contrast. All checks happen before any heavy work.
+pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMesh> {
     settings.render.validate()?;
     settings.camera.validate()?;
     let (lo, hi) = mesh.bounds();
@@ -282,12 +316,8 @@ pub fn prepare_with_progress(
     } else {
         TangentField::for_mesh(&mesh, settings.noise.tangent_direction)
     };
-    let scene = Scene::new(&mesh);
-    let mut shaded = ShadedMesh::new(mesh, noise, tangents);
-    shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
-    Ok(PreparedMesh {
-        shaded,
-        scene,
+    Ok(ConfiguredMesh {
+        shaded: ShadedMesh::new(mesh, noise, tangents),
         contrast,
         frequency,
         added_triangles,

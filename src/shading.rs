@@ -172,6 +172,22 @@ impl ShadedMesh {
     }
 }
 
+/// The per-vertex contrast `C = sqrt(V)` of `mesh` in one call: the shading points from the
+/// mesh's normals and the tangent field `tangents`, the window and passes of `config` (the
+/// tangent window's refinement passes project their samples through a BVH built here).
+pub fn vertex_contrast(
+    mesh: &Mesh,
+    noise: &GaborNoise,
+    tangents: &TangentField,
+    config: &ContrastConfig,
+) -> Result<Vec<f32>> {
+    let mut shaded = ShadedMesh::new(mesh.clone(), noise.clone(), tangents.clone());
+    let scene = (config.window == crate::contrast::Window::Tangent && config.iterations > 1)
+        .then(|| Scene::new(mesh));
+    shaded.compute_vertex_contrast(config, scene.as_ref(), &crate::progress::NoProgress)?;
+    Ok(shaded.vertex_contrast.unwrap_or_default())
+}
+
 /// Window samples land on the surface by casting rays along the normal, from
 /// `max_distance` above and below the sample towards it and beyond, keeping the hit
 /// nearest to the sample (starting off the surface avoids grazing self-hits).

@@ -167,6 +167,87 @@ pub fn windowed_variance(
     window_energies(evaluator, point, pattern, config, &mut energies)
 }
 
+/// 2D Gabor noise divided by its local contrast at every point: the paper's single pass with
+/// the tangent window in the plane (`M` pattern samples at scale `L`, squared or envelope
+/// estimator, contrast floored at `minC sigma`), a unit-variance field whose contrast no
+/// longer drifts at scale `L`. For point-by-point use where there is no mesh (noise-rs style;
+/// with the `noise` feature it is a `noise::NoiseFn<f64, 2>`); each point costs `M + 1`
+/// evaluations of the noise.
+#[derive(Clone, Debug)]
+pub struct StationaryNoise2d {
+    noise: GaborNoise,
+    pattern: Vec<Vec2>,
+    estimator: Estimator,
+    stationarity: f32,
+    floor: f32,
+}
+
+impl StationaryNoise2d {
+    /// `noise` normalized at stationarity scale `stationarity` (world units) with `samples`
+    /// window samples and `estimator`; `min_contrast` is the floor as a fraction of sigma.
+    pub fn new(
+        noise: GaborNoise,
+        stationarity: f32,
+        samples: u32,
+        estimator: Estimator,
+        min_contrast: f32,
+    ) -> Result<StationaryNoise2d> {
+        ContrastConfig {
+            estimator,
+            window: Window::Tangent,
+            samples,
+            stationarity,
+            iterations: 1,
+        }
+        .validate()?;
+        if !(0.0..=1.0).contains(&min_contrast) {
+            return Err(Error::param(format!(
+                "min contrast must be in [0, 1], got {min_contrast}"
+            )));
+        }
+        Ok(StationaryNoise2d {
+            floor: min_contrast * noise.variance_2d().sqrt(),
+            noise,
+            pattern: window_pattern(samples),
+            estimator,
+            stationarity,
+        })
+    }
+
+    /// The noise being normalized.
+    pub fn noise(&self) -> &GaborNoise {
+        &self.noise
+    }
+
+    /// The local contrast `C = sqrt(V)` at `p`.
+    pub fn contrast(&self, p: Vec2) -> f32 {
+        self.noise.with_evaluator(|e| self.contrast_with(e, p))
+    }
+
+    fn contrast_with(&self, evaluator: &mut Evaluator<'_>, p: Vec2) -> f32 {
+        let sum: f32 = self
+            .pattern
+            .iter()
+            .map(|&uv| {
+                let s = evaluator.eval_2d(p + uv * self.stationarity);
+                match self.estimator {
+                    Estimator::Squared => s.value * s.value,
+                    Estimator::Envelope => s.energy(),
+                }
+            })
+            .sum();
+        (sum / self.pattern.len() as f32).max(0.0).sqrt()
+    }
+
+    /// The normalized, unit-variance value at `p`: `n(p) / max(C(p), minC sigma)`.
+    pub fn eval(&self, p: Vec2) -> f32 {
+        self.noise.with_evaluator(|e| {
+            let c = self.contrast_with(e, p);
+            e.eval_2d(p).value / c.max(self.floor)
+        })
+    }
+}
+
 /// Ground truth for tests: the Gaussian-weighted mean of `n^2` over a regular grid in the
 /// tangent plane, spacing at most an eighth of the shortest wavelength (and `L / 4`),
 /// out to `+-3 L`.

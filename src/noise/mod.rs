@@ -7,6 +7,8 @@
 //! [`crate::hash`], which the WGSL shaders reproduce bit for bit.
 
 pub mod kernel;
+#[cfg(feature = "noise")]
+mod noise_fn;
 
 use glam::{IVec3, Vec2, Vec3};
 use rayon::prelude::*;
@@ -112,8 +114,28 @@ impl SurfacePoint {
 
 /// Gabor noise ready to evaluate: the spectrum's table in cell units and the impulse
 /// process. Plain data, cheap to clone; the GPU path uploads the same numbers.
+///
+/// Points are evaluated one at a time like a noise-rs source ([`GaborNoise::eval_2d`],
+/// `eval_solid`, `eval_surface`; with the `noise` feature it is a `noise::NoiseFn`), in
+/// parallel batches (`eval_2d_batch`, ...), or through an [`Evaluator`] that keeps the
+/// generated cells between calls.
+///
+/// ```
+/// use gabornorm::noise::{GaborNoise, ImpulseConfig};
+/// use gabornorm::spectrum::Spectrum;
+///
+/// // Stripes with a 16-unit wavelength, at 30 degrees.
+/// let spectrum = Spectrum::BiLobe { frequency: 1.0 / 16.0, orientation: 0.5, width: 1.0 / 128.0 };
+/// let noise = GaborNoise::new(spectrum.compile()?, ImpulseConfig::default())?;
+/// let v = noise.eval_2d(glam::Vec2::new(3.0, 4.0)).value / noise.variance_2d().sqrt();
+/// assert!(v.is_finite() && v.abs() < 10.0);
+/// # Ok::<(), gabornorm::Error>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct GaborNoise {
+    /// Identifies this noise's cells in the thread-local evaluator scratch (clones share
+    /// it: they make the same cells).
+    id: u64,
     table: SamplingTable,
     config: ImpulseConfig,
     /// Kernel radius = cell size, world units.
@@ -124,6 +146,8 @@ pub struct GaborNoise {
     cell_frequencies: Vec<Vec3>,
     /// Mean impulses per cell in 2D and in 3D.
     mean_per_cell: [f32; 2],
+    /// The analytic variances of 2D and of solid/surface noise.
+    variance: [f32; 2],
 }
 
 /// Largest number of impulses a cell may hold (bounds the Poisson loop and memory).
@@ -154,14 +178,19 @@ impl GaborNoise {
         if mean_2d > MAX_IMPULSES_PER_CELL as f32 / 2.0 {
             return Err(Error::param("too many impulses per kernel"));
         }
-        Ok(GaborNoise {
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let mut noise = GaborNoise {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             table,
             config,
             radius,
             inv_radius: 1.0 / radius,
             cell_frequencies,
             mean_per_cell,
-        })
+            variance: [0.0; 2],
+        };
+        noise.variance = [noise.analytic_variance_2d(), noise.analytic_variance_3d()];
+        Ok(noise)
     }
 
     /// The spectrum's sampling table (world units).
@@ -222,6 +251,17 @@ impl GaborNoise {
     /// the squared kernel inside the truncation disc (`1 - 0.05^2`); `m` is the table's mean
     /// `exp(-2 pi |f|^2 / a^2)` (Lagae et al. 2009, generalized to a PSD).
     pub fn variance_2d(&self) -> f32 {
+        self.variance[0]
+    }
+
+    /// Analytic variance of solid and surface noise (the 3D Gaussian envelope, harmonic in
+    /// the tangent plane for surfaces): `lambda E[w^2] (1 + m) / (4 sqrt(2) a^3)` times the
+    /// share of the squared kernel inside the truncation ball.
+    pub fn variance_3d(&self) -> f32 {
+        self.variance[1]
+    }
+
+    fn analytic_variance_2d(&self) -> f32 {
         let a = self.table.kernel_a() as f64;
         let lambda = self.effective_mean(2) as f64 / (self.radius as f64).powi(2);
         let m = self.table.mean_self_interference() as f64;
@@ -229,10 +269,7 @@ impl GaborNoise {
         (lambda * self.mean_weight_squared() as f64 * (1.0 + m) / (4.0 * a * a) * inside) as f32
     }
 
-    /// Analytic variance of solid and surface noise (the 3D Gaussian envelope, harmonic in
-    /// the tangent plane for surfaces): `lambda E[w^2] (1 + m) / (4 sqrt(2) a^3)` times the
-    /// share of the squared kernel inside the truncation ball.
-    pub fn variance_3d(&self) -> f32 {
+    fn analytic_variance_3d(&self) -> f32 {
         let a = self.table.kernel_a() as f64;
         let lambda = self.effective_mean(3) as f64 / (self.radius as f64).powi(3);
         let m = self.table.mean_self_interference() as f64;
@@ -255,19 +292,65 @@ impl GaborNoise {
         }
     }
 
+    /// Runs `f` with this thread's evaluator scratch (buffers and generated cells), kept
+    /// between calls: single-point evaluation in raster order then costs what a batch
+    /// costs. The cells are kept while the same noise (or a clone) is evaluated.
+    pub fn with_evaluator<R>(&self, f: impl FnOnce(&mut Evaluator<'_>) -> R) -> R {
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<Option<Scratch>> =
+                const { std::cell::RefCell::new(None) };
+        }
+        // Nested use (an `f` that evaluates again) finds no scratch and starts its own.
+        let scratch = SCRATCH.with(|s| s.borrow_mut().take());
+        let mut evaluator = match scratch {
+            Some(s) if s.noise_id == self.id => Evaluator {
+                noise: self,
+                batch: s.batch,
+                cached: s.cached,
+                cells: s.cells,
+            },
+            Some(mut s) => {
+                s.cells.clear();
+                Evaluator {
+                    noise: self,
+                    batch: s.batch,
+                    cached: None,
+                    cells: s.cells,
+                }
+            }
+            None => self.evaluator(),
+        };
+        let value = f(&mut evaluator);
+        let Evaluator {
+            batch,
+            cached,
+            cells,
+            ..
+        } = evaluator;
+        SCRATCH.with(|s| {
+            *s.borrow_mut() = Some(Scratch {
+                noise_id: self.id,
+                batch,
+                cached,
+                cells,
+            })
+        });
+        value
+    }
+
     /// 2D noise at `p` (world units).
     pub fn eval_2d(&self, p: Vec2) -> NoiseSample {
-        self.evaluator().eval_2d(p)
+        self.with_evaluator(|e| e.eval_2d(p))
     }
 
     /// Solid 3D noise at `p`.
     pub fn eval_solid(&self, p: Vec3) -> NoiseSample {
-        self.evaluator().eval_solid(p)
+        self.with_evaluator(|e| e.eval_solid(p))
     }
 
     /// Surface noise at a shading point.
     pub fn eval_surface(&self, point: &SurfacePoint) -> NoiseSample {
-        self.evaluator().eval_surface(point)
+        self.with_evaluator(|e| e.eval_surface(point))
     }
 
     /// 2D noise at many points, in parallel (nearby consecutive points share impulses).
@@ -336,6 +419,15 @@ impl GaborNoise {
     }
 }
 
+/// An evaluator's buffers, kept per thread between single-point evaluations
+/// ([`GaborNoise::with_evaluator`]).
+struct Scratch {
+    noise_id: u64,
+    batch: ImpulseBatch,
+    cached: Option<(IVec3, usize)>,
+    cells: CellCache,
+}
+
 /// One generated impulse, as kept by an evaluator's cell cache.
 #[derive(Clone, Copy, Debug)]
 struct CachedImpulse {
@@ -357,6 +449,17 @@ impl CellCache {
     fn new() -> Self {
         CellCache {
             slots: vec![None; CACHE_SLOTS],
+        }
+    }
+
+    /// Forgets every cell (they belong to another noise), keeping the allocations.
+    fn clear(&mut self) {
+        for slot in &mut self.slots {
+            if let Some((cell, dims, _)) = slot {
+                // An impossible key: the next lookup regenerates into the same vector.
+                *cell = IVec3::MIN;
+                *dims = 0;
+            }
         }
     }
 
