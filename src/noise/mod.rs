@@ -454,12 +454,10 @@ impl CellCache {
 
     /// Forgets every cell (they belong to another noise), keeping the allocations.
     fn clear(&mut self) {
-        for slot in &mut self.slots {
-            if let Some((cell, dims, _)) = slot {
-                // An impossible key: the next lookup regenerates into the same vector.
-                *cell = IVec3::MIN;
-                *dims = 0;
-            }
+        // An impossible key: the next lookup regenerates into the same vector.
+        for (cell, dims, _) in self.slots.iter_mut().flatten() {
+            *cell = IVec3::MIN;
+            *dims = 0;
         }
     }
 
