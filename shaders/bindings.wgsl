@@ -1,10 +1,10 @@
 // bindings.wgsl: the noise bind group shared by every pipeline that evaluates the noise (the
 // eval/contrast compute passes and the render pipelines). `NOISE_GROUP` is replaced by the
-// group index when the shader is composed (`gpu::shaders::bindings`).
+// group index when the shader is composed (`gpu::shaders::library`).
 //
 // Needs: noise.wgsl, contrast.wgsl, shading.wgsl (for the three parameter structs).
 
-// Mirrors `gpu::GaborParams` (80 bytes): one uniform for noise, contrast and tone.
+// Mirrors `gpu::GpuParams` (80 bytes): one uniform for noise, contrast and tone.
 struct GaborParams {
     noise: NoiseParams,
     contrast: ContrastParams,

@@ -1,13 +1,13 @@
-// contrast.wgsl: the windowed variance of surface noise, the GPU port of
-// `contrast::windowed_variance` (DESIGN.md section 3). Both the cached compute pass
-// (eval.wgsl) and the real-time vertex stage (render.wgsl) call `windowed_variance`; the
-// refinement passes (refine.wgsl) call its per-sample term `window_energy`.
+// contrast.wgsl: the tangent window's windowed variance of surface noise, the GPU port of
+// the first pass of `contrast::vertex_contrast` (DESIGN.md section 3). The vertex-stage
+// estimate (`vs_realtime` in render.wgsl) calls `local_contrast`; the compute passes
+// (refine.wgsl) sum the same per-sample term `window_energy`.
 //
 // Needs: noise.wgsl, and the module-scope binding (bindings.wgsl declares it)
 //   var<storage, read> window_pattern: array<vec2<f32>>;  // contrast::window_pattern(M)
 // The pattern depends on M, so the buffer must hold exactly `window_pattern(samples)`.
 
-// Mirrors `gpu::ContrastParams` (16 bytes).
+// Mirrors `gpu::GpuContrastParams` (16 bytes).
 struct ContrastParams {
     // CONTRAST_SQUARED or CONTRAST_ENVELOPE.
     estimator: u32,

@@ -11,7 +11,7 @@
 // exp(-LN_20 s) with s = |d|^2, truncated to s < 1. The operation order of every quantity
 // that feeds a decision (cell, impulse offset, s) follows the CPU reference.
 
-// Mirrors `gpu::NoiseParams` (48 bytes, no implicit padding).
+// Mirrors `gpu::GpuNoiseParams` (48 bytes, no implicit padding).
 struct NoiseParams {
     // 1 / kernel radius: world units to cell units.
     inv_radius: f32,

@@ -1,8 +1,8 @@
 // render.wgsl: the render pipelines of `gpu::render` (DESIGN.md section 3, the seed's
 // Figure 4): a vertex stage that delivers the per-vertex contrast C = sqrt(V) to the
-// rasterizer (raw: none; real-time: estimated here, every frame, with the same
-// `local_contrast` as the compute pass; cached: read from a vertex buffer written by a compute
-// pass), and a fragment stage that evaluates the surface noise at the interpolated point,
+// rasterizer (raw: none; vertex-stage real-time: estimated here every frame, with the same
+// `window_energy` / `surface_window_mean` as the compute passes; otherwise read from the
+// vertex buffer a compute pass wrote, every frame or cached), and a fragment stage that evaluates the surface noise at the interpolated point,
 // divides by max(C, minC sigma), applies the target contrast and the LUT, and lights the
 // result exactly like the CPU renderer (src/render/cpu.rs, src/shading.rs).
 //
@@ -13,7 +13,7 @@
 // per-sample shading (MSAA samples shaded like the CPU's subpixel rays), `@interpolate(perspective,
 // centroid)` for per-pixel MSAA, nothing (pixel centres) without MSAA.
 
-// Mirrors `gpu::render::GpuFrame` (128 bytes).
+// Mirrors `gpu::render::GpuFrameParams` (128 bytes).
 struct Frame {
     // World to clip space (wgpu conventions: y up, depth in [0, 1]), adjusted to the tile.
     view_proj: mat4x4<f32>,

@@ -5,7 +5,7 @@
 //
 // Needs: noise.wgsl and bindings.wgsl (`gabornorm_unit_value` reads `gabor.tone`).
 
-// Mirrors `gpu::ToneParams` (16 bytes).
+// Mirrors `gpu::GpuToneParams` (16 bytes).
 struct ToneParams {
     // Analytic global standard deviation of the noise.
     sigma: f32,

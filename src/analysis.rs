@@ -18,7 +18,7 @@ pub fn local_std(field: &Field, sigma: f32) -> Field {
 
 /// Coefficient of variation (std / mean) of the values inside the rectangle that excludes
 /// a `margin`-pixel border.
-pub fn interior_cv(field: &Field, margin: usize) -> f64 {
+fn interior_cv(field: &Field, margin: usize) -> f64 {
     let mut samples = Vec::new();
     for y in margin..field.height.saturating_sub(margin) {
         for x in margin..field.width.saturating_sub(margin) {

@@ -17,7 +17,7 @@
 //!   multiscale layers keeping their hierarchy (Fig. 17).
 //! - [`local_amplitude`], [`relative_height`], [`height_profile`]: height maps relative to
 //!   the local extrema (Fig. 1f).
-//! - [`total_normalize`], [`total_normalize_varying`]: simple-mode passes at a small
+//! - [`total_normalize_varying`]: simple-mode passes at a small
 //!   stationarity scale, the "total" normalization several features build on.
 
 use std::f32::consts::{FRAC_PI_2, PI};
@@ -157,29 +157,9 @@ pub fn read_map(path: &Path, width: usize, height: usize) -> Result<Field> {
 
 // ---------------------------------------------------------------- total normalization
 
-/// "Total" normalization: `passes` simple-mode renormalization passes (no spectrum
-/// reprofiling) at a small stationarity scale `L` pixels, output standardized. With `L`
-/// about half a wavelength, each wave is divided by its own amplitude and saturates the
-/// dynamics (seed Fig. 7, third column), which is what thresholds and LUTs need.
-pub fn total_normalize(field: &Field, stationarity: f32, passes: usize) -> Result<Field> {
-    positive("stationarity scale", stationarity)?;
-    if passes == 0 {
-        return Err(Error::param("total normalization needs at least one pass"));
-    }
-    let config = RenormConfig {
-        mode: RenormMode::Simple,
-        diagnostics: false,
-        ..RenormConfig::new(stationarity)
-    };
-    let mut r = Renormalizer::new(field.width, field.height, None, &config)?;
-    let mut im = field.clone();
-    for _ in 0..passes {
-        im = r.run(&im)?.image;
-    }
-    Ok(im)
-}
-
-/// [`total_normalize`] with a spatially varying stationarity scale: `scales` are
+/// "Total" normalization (seed Fig. 7, third column; Fig. 12) with a spatially varying
+/// stationarity scale: simple-mode renormalization passes at small scales `L` (about half a
+/// wavelength, each wave divided by its own amplitude, saturating the dynamics). `scales` are
 /// `(L_j, w_j)` pairs, the weights `w_j` a partition of unity over the image; each pass
 /// estimates the contrast `C_j` at every `L_j` and divides by `sum_j w_j C_j` (the seed's
 /// gain `(minC + 1) / (minC + C / max C)`, `minC = 1e-2`).

@@ -174,7 +174,7 @@ pub(crate) fn mean(values: &[f32]) -> f64 {
 }
 
 /// Mean squared deviation from `m`, accumulated in f64 in parallel.
-pub(crate) fn variance_about(values: &[f32], m: f64) -> f64 {
+fn variance_about(values: &[f32], m: f64) -> f64 {
     let sum: f64 = values
         .par_chunks(1 << 14)
         .map(|c| c.iter().map(|&v| (v as f64 - m).powi(2)).sum::<f64>())

@@ -3,7 +3,70 @@
 //! Sparse-convolution Gabor noise (Lagae et al. 2009) with any power spectrum (Galerne et al.
 //! 2012), made stationary by the Spectrum-of-Variance renormalization of Neyret & Heitz 2016:
 //! the local variance of the noise is estimated over a window of the stationarity scale `L`
-//! and the noise is divided by its square root.
+//! and the noise is divided by its square root. On a mesh the estimate is made per vertex and
+//! interpolated (the seed's Fig. 4), on the CPU or in wgpu passes an application records
+//! into its own frames; in image space the whole renormalization loop runs on FFTs.
+//!
+//! # The CPU API
+//!
+//! A noise evaluates points one at a time (noise-rs style; with the `noise` feature it is a
+//! `noise::NoiseFn`), and [`contrast::StationaryNoise2d`] divides it by its local contrast:
+//!
+//! ```
+//! use gabornorm::contrast::{Estimator, StationaryNoise2d};
+//! use gabornorm::noise::{GaborNoise, ImpulseConfig};
+//! use gabornorm::spectrum::Spectrum;
+//! use glam::Vec2;
+//!
+//! // Stripes of wavelength 16 (world units), a narrow lobe: strong contrast oscillations.
+//! let spectrum = Spectrum::BiLobe { frequency: 1.0 / 16.0, orientation: 0.5, width: 1.0 / 192.0 };
+//! let noise = GaborNoise::new(spectrum.compile()?, ImpulseConfig::default())?;
+//! let raw = noise.eval_2d(Vec2::new(10.0, 20.0)).value / noise.variance_2d().sqrt();
+//!
+//! // Normalized at L = 2 wavelengths with 32 window samples: unit variance everywhere.
+//! let stationary = StationaryNoise2d::new(noise.clone(), 32.0, 32, Estimator::Envelope, 0.1)?;
+//! let value = stationary.eval(Vec2::new(10.0, 20.0));
+//! let contrast = stationary.contrast(Vec2::new(10.0, 20.0)) / noise.variance_2d().sqrt();
+//! assert!(raw.is_finite() && value.is_finite() && contrast > 0.0);
+//!
+//! // On a mesh: the per-vertex contrast in one call.
+//! let sphere = gabornorm::mesh::generate::sphere(64.0, 3);
+//! let tangents = gabornorm::shading::TangentField::Direction(glam::Vec3::X);
+//! let config = gabornorm::contrast::ContrastConfig {
+//!     estimator: Estimator::Envelope,
+//!     window: gabornorm::contrast::Window::default(),
+//!     samples: 64,
+//!     stationarity: 32.0,
+//!     iterations: 1,
+//! };
+//! let c = gabornorm::shading::vertex_contrast(&sphere, &noise, &tangents, &config)?;
+//! assert_eq!(c.len(), sphere.positions.len());
+//! # Ok::<(), gabornorm::Error>(())
+//! ```
+//!
+//! # The GPU API
+//!
+//! [`gpu`] (feature `gpu`): a [`gpu::NoiseMaterial`] (WGSL library, bind group), a
+//! [`gpu::GpuMesh`] and a [`gpu::ContrastPass`] on the caller's own device
+//! ([`gpu::GpuContext::from_device`]); `examples/embed_wgpu.rs` draws a mesh with them.
+//!
+//! # The crate
+//!
+//! The surface side: [`hash`] (integer hashes, bit for bit in WGSL), [`spectrum`] (spectra
+//! and sampling tables), [`noise`] (the sparse-convolution noise), [`contrast`] (windows,
+//! estimators, per-vertex passes), [`shading`] (normalization and LUT coordinate: the
+//! fragment logic), [`mesh`] (meshes, loaders with `loaders`, subdivision, the procedural
+//! models), [`render`] (camera and the CPU reference ray tracer), [`gpu`] (the same on
+//! wgpu) and [`pipeline`] (a mesh and user settings in, images out). The image side (feature
+//! `fourier`): [`fourier`] (FFT synthesis, spectrum of variance, the Fig. 10 loop),
+//! [`authoring`], [`plots`] and [`figures`]. Shared: [`field`] (the scalar-image type),
+//! [`image_io`], [`lut`], [`analysis`] (stationarity measures), [`diff`] (FLIP, feature
+//! `diff`), [`presets`] (every default), [`progress`] and [`error`].
+//!
+//! Features: `default` is everything the `gabornorm` command uses (`cli`) plus `noise`;
+//! `default-features = false` leaves the CPU noise, contrast, meshes and CPU renderer, with
+//! no command-line, progress-bar, logger, FLIP or FFT crates; add `gpu`, `loaders`,
+//! `fourier`, `diff`, `noise` as needed.
 
 pub mod analysis;
 #[cfg(feature = "fourier")]

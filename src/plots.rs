@@ -400,7 +400,7 @@ pub fn draw_circle(
 }
 
 /// Draws a filled axis-aligned rectangle (clipped).
-pub fn fill_rect(image: &mut RgbImage, x: u32, y: u32, w: u32, h: u32, colour: Rgb<u8>) {
+fn fill_rect(image: &mut RgbImage, x: u32, y: u32, w: u32, h: u32, colour: Rgb<u8>) {
     for yy in y..(y + h).min(image.height()) {
         for xx in x..(x + w).min(image.width()) {
             image.put_pixel(xx, yy, colour);
@@ -503,11 +503,6 @@ pub fn column(panels: &[RgbImage], gap: u32) -> RgbImage {
     grid(panels, 1, gap, WHITE)
 }
 
-/// Before (left) and after (right), `gap` white pixels apart.
-pub fn before_after(before: &RgbImage, after: &RgbImage, gap: u32) -> RgbImage {
-    row(&[before.clone(), after.clone()], gap)
-}
-
 /// Nearest-neighbour rescale to `width x height`.
 pub fn resize(image: &RgbImage, width: u32, height: u32) -> RgbImage {
     image::imageops::resize(
@@ -596,7 +591,7 @@ pub fn line_plot(series: &[Series], width: u32, height: u32, log_y: bool) -> Rgb
 }
 
 /// A 1-pixel line from `a` to `b` (clipped), by uniform stepping.
-pub fn draw_line(image: &mut RgbImage, a: (f32, f32), b: (f32, f32), colour: Rgb<u8>) {
+fn draw_line(image: &mut RgbImage, a: (f32, f32), b: (f32, f32), colour: Rgb<u8>) {
     let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
     for k in 0..=steps {
         let t = k as f32 / steps as f32;
@@ -798,7 +793,7 @@ fn glyph(c: char) -> Option<[u8; 7]> {
 }
 
 /// Width in pixels of `text` drawn at `scale` by [`draw_text`].
-pub fn text_width(text: &str, scale: u32) -> u32 {
+fn text_width(text: &str, scale: u32) -> u32 {
     (text.chars().count() as u32 * 6).saturating_sub(1) * scale
 }
 
@@ -842,16 +837,6 @@ pub fn label(image: &mut RgbImage, text: &str) {
 pub fn labelled(mut image: RgbImage, text: &str) -> RgbImage {
     label(&mut image, text);
     image
-}
-
-/// A white strip `width` wide with `text` centred in black: a caption row above panels.
-pub fn title_strip(text: &str, width: u32) -> RgbImage {
-    let scale = 2;
-    let mut img = RgbImage::from_pixel(width.max(1), 7 * scale + 8, WHITE);
-    let tw = text_width(text, scale);
-    let x = width.saturating_sub(tw) / 2;
-    draw_text(&mut img, x, 4, text, scale, BLACK);
-    img
 }
 
 #[cfg(test)]

@@ -120,7 +120,7 @@ impl ShadedMesh {
     }
 
     /// The shading point at a hit (interpolated normal and tangent).
-    pub fn hit_point(&self, hit: &SurfaceHit) -> SurfacePoint {
+    fn hit_point(&self, hit: &SurfaceHit) -> SurfacePoint {
         SurfacePoint::with_projected_tangent(
             hit.position,
             hit.normal,

@@ -170,12 +170,6 @@ impl SamplingTable {
 }
 
 impl Spectrum {
-    /// The dominant frequency of the spectrum, cycles per unit (for defaults such as the
-    /// stationarity scale in wavelengths).
-    pub fn dominant_frequency(&self) -> Result<f32> {
-        Ok(self.compile()?.mean_frequency())
-    }
-
     /// Returns the same spectrum with every frequency and width multiplied by `factor`
     /// (e.g. to go from cycles per pixel to cycles per world unit).
     pub fn scaled(&self, factor: f32) -> Spectrum {

@@ -39,7 +39,7 @@ use std::time::Instant;
 use gabornorm::contrast::{ContrastConfig, Estimator, Window, contrast_at_points};
 use gabornorm::gpu::{GpuContext, GpuNoise, GpuOptions};
 use gabornorm::hash::{cell_key, pcg, stream, unit_float};
-use gabornorm::noise::kernel::LN_20;
+use gabornorm::noise::LN_20;
 use gabornorm::noise::{
     GaborNoise, ImpulseConfig, ImpulseCount, NoiseSample, SurfacePoint, WeightDistribution,
     impulse_count, impulse_weight,

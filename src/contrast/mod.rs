@@ -135,7 +135,7 @@ pub fn window_samples<'p>(
 
 /// The estimator's quantity (`n^2` or `0.5 |n_c|^2`) at each window sample, into `out`
 /// (one entry per pattern entry). Returns their mean, the windowed variance.
-pub fn window_energies(
+fn window_energies(
     evaluator: &mut Evaluator<'_>,
     point: &SurfacePoint,
     pattern: &[Vec2],
@@ -153,18 +153,6 @@ pub fn window_energies(
         };
     }
     out.iter().sum::<f32>() / out.len().max(1) as f32
-}
-
-/// The windowed variance at `point` with a precomputed `pattern` (from [`window_pattern`]):
-/// the mean of [`window_energies`]. This single pass is what the GPU mirrors.
-pub fn windowed_variance(
-    evaluator: &mut Evaluator<'_>,
-    point: &SurfacePoint,
-    pattern: &[Vec2],
-    config: &ContrastConfig,
-) -> f32 {
-    let mut energies = vec![0.0; pattern.len()];
-    window_energies(evaluator, point, pattern, config, &mut energies)
 }
 
 /// 2D Gabor noise divided by its local contrast at every point: the paper's single pass with
@@ -352,7 +340,7 @@ pub struct VertexContrast {
 }
 
 /// The contrast at the vertices `points` of a mesh with the tangent window (whatever
-/// `config.window` says). Pass 1 is [`windowed_variance`]; when
+/// `config.window` says). Pass 1 is the mean of the window energies; when
 /// `config.iterations > 1` and a `projector` is given, each further pass divides every
 /// window sample's energy by the current contrast interpolated at the sample's surface
 /// point and rescales: `C^2(p) <- C^2(p) mean_k e_k / C^2(q_k)`.

@@ -1,6 +1,6 @@
 //! Regenerates every figure of the seed (Neyret & Heitz 2016, supplemental: Fig. 1-17) as
-//! PNG sheets laid out like the originals ([`sheets`]), plus an index page (`index.md` and
-//! `index.html`, [`index`]) with captions paraphrasing the seed's.
+//! PNG sheets laid out like the originals (`sheets.rs`), plus an index page (`index.md` and
+//! `index.html`, `index.rs`) with captions paraphrasing the seed's.
 //!
 //! Everything is image space (FFT synthesis, [`crate::fourier`], [`crate::authoring`])
 //! except Fig. 4's mesh renders, which go through [`crate::pipeline`] like `gabornorm demo`.
@@ -47,7 +47,7 @@ pub struct FigureEntry {
     pub seconds: f64,
 }
 
-/// Options of [`write_figures_with`].
+/// Options of [`write_figures`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct FigureOptions {
     /// Side of one panel, pixels (at least 32).

@@ -92,7 +92,7 @@ impl HalfSpectrum {
     }
 
     /// Like [`HalfSpectrum::energy`], each bin weighted by `weight(kx, ky)`.
-    pub fn weighted_energy(&self, weight: impl Fn(usize, usize) -> f64 + Sync) -> f64 {
+    fn weighted_energy(&self, weight: impl Fn(usize, usize) -> f64 + Sync) -> f64 {
         let h = self.height;
         self.data
             .par_chunks(h)

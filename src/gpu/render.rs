@@ -122,7 +122,7 @@ pub struct GpuFrameParams {
 
 /// A rectangle of the image, in pixels (y down).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Tile {
+struct Tile {
     pub x: u32,
     pub y: u32,
     pub width: u32,
@@ -130,7 +130,7 @@ pub struct Tile {
 }
 
 /// The tiles of side at most `side` covering a `width x height` image, row by row.
-pub fn tiles(width: u32, height: u32, side: u32) -> Vec<Tile> {
+fn tiles(width: u32, height: u32, side: u32) -> Vec<Tile> {
     let side = side.max(1);
     let mut out = Vec::new();
     for y in (0..height).step_by(side as usize) {
@@ -207,7 +207,7 @@ pub fn view_projection(camera: &Camera, bounds: (Vec3, Vec3)) -> Mat4 {
 
 /// The matrix that maps the clip space of a `width x height` image to that of `tile`: the
 /// tile's pixels fill its own viewport, with the same pixel centres.
-pub fn tile_matrix(width: u32, height: u32, tile: Tile) -> Mat4 {
+fn tile_matrix(width: u32, height: u32, tile: Tile) -> Mat4 {
     let (w, h) = (width as f32, height as f32);
     let (x0, y0, tw, th) = (
         tile.x as f32,
@@ -481,11 +481,6 @@ impl GpuRenderer {
             cached: Mutex::new(None),
             scope,
         })
-    }
-
-    /// The contrast settings the renderer uses.
-    pub fn contrast_config(&self) -> &ContrastConfig {
-        &self.contrast
     }
 
     /// The uploaded noise.

@@ -260,7 +260,7 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
     fn constants_shared_with_rust_agree() {
         use crate::contrast::surface::STENCIL;
         use crate::gpu::material::binding as material;
-        use crate::noise::kernel::LN_20;
+        use crate::noise::LN_20;
         let render = validate(&render_shader(""));
         assert_eq!(constant(&render, "LN_20"), [LN_20 as f64]);
         let surface = validate(&surface_shader());

@@ -396,7 +396,7 @@ fn percent_decode(s: &str) -> Vec<u8> {
 }
 
 /// Decodes standard or URL-safe base64, ignoring whitespace; padding is optional.
-pub(crate) fn base64_decode(s: &str) -> std::result::Result<Vec<u8>, String> {
+fn base64_decode(s: &str) -> std::result::Result<Vec<u8>, String> {
     let mut out = Vec::with_capacity(s.len() / 4 * 3 + 3);
     let mut acc = 0u32;
     let mut bits = 0u32;

@@ -8,10 +8,10 @@
 pub mod generate;
 #[cfg(feature = "loaders")]
 pub mod gltf;
-pub mod normals;
+mod normals;
 #[cfg(feature = "loaders")]
 pub mod obj;
-pub mod subdivide;
+mod subdivide;
 
 use std::path::Path;
 

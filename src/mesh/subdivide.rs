@@ -100,7 +100,7 @@ fn split(t: [u32; 3], m: [Option<u32>; 3], positions: &[Vec3]) -> ([[u32; 3]; 4]
 
 impl Mesh {
     /// Subdivides until no edge is longer than `max_edge`, producing at most
-    /// [`MAX_SUBDIVIDED_TRIANGLES`] triangles. See [`Mesh::subdivide_to_max_edge_limited`].
+    /// [`MAX_SUBDIVIDED_TRIANGLES`] triangles (the rounds, limits and errors of `subdivide_to_max_edge_limited`).
     pub fn subdivide_to_max_edge(&mut self, max_edge: f32) -> Result<SubdivisionReport> {
         self.subdivide_to_max_edge_limited(max_edge, MAX_SUBDIVIDED_TRIANGLES)
     }
@@ -112,7 +112,7 @@ impl Mesh {
     /// length), or when the result would have more than `max_triangles` triangles (checked
     /// before allocating each round, and up front from the surface area). On error the
     /// mesh is left unchanged.
-    pub fn subdivide_to_max_edge_limited(
+    fn subdivide_to_max_edge_limited(
         &mut self,
         max_edge: f32,
         max_triangles: usize,

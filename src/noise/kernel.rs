@@ -49,11 +49,6 @@ impl ImpulseBatch {
         self.x.len()
     }
 
-    /// Whether the batch holds no impulse.
-    pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
-    }
-
     /// Appends one impulse.
     #[inline(always)]
     pub fn push(&mut self, position: Vec3, weight: f32, frequency: Vec3) {
@@ -213,7 +208,7 @@ fn has_avx2() -> bool {
     }
 }
 
-/// Kernel sum for tangent-frame frequencies (see [`sum_tangent_lanes`]); picks the AVX2
+/// Kernel sum for tangent-frame frequencies (see `sum_tangent_lanes`); picks the AVX2
 /// build at run time where the CPU has it.
 pub fn sum_tangent(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
@@ -224,7 +219,7 @@ pub fn sum_tangent(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
     sum_tangent_lanes(batch, q, t, b)
 }
 
-/// Kernel sum for world-space frequencies (see [`sum_world_lanes`]).
+/// Kernel sum for world-space frequencies (see `sum_world_lanes`).
 pub fn sum_world(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
@@ -232,11 +227,6 @@ pub fn sum_world(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
         return unsafe { sum_world_avx2(batch, q, n) };
     }
     sum_world_lanes(batch, q, n)
-}
-
-/// The portable (non-AVX2) kernel sum, exposed so tests can compare both builds.
-pub fn sum_tangent_portable(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
-    sum_tangent_lanes(batch, q, t, b)
 }
 
 #[cfg(test)]
@@ -281,7 +271,7 @@ mod tests {
         batch.pad();
         let q = Vec3::new(0.3, 0.7, 0.0);
         let (a, b) = sum_tangent(&batch, q, Vec3::X, Vec3::Y);
-        let (c, d) = sum_tangent_portable(&batch, q, Vec3::X, Vec3::Y);
+        let (c, d) = sum_tangent_lanes(&batch, q, Vec3::X, Vec3::Y);
         assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
     }
 }

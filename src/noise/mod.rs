@@ -6,9 +6,11 @@
 //! 3x3 (2D) or 3x3x3 (3D) cells around its own. Every random decision comes from
 //! [`crate::hash`], which the WGSL shaders reproduce bit for bit.
 
-pub mod kernel;
+mod kernel;
 #[cfg(feature = "noise")]
 mod noise_fn;
+
+pub use kernel::LN_20;
 
 use glam::{IVec3, Vec2, Vec3};
 use rayon::prelude::*;

@@ -1,7 +1,7 @@
 //! The CPU reference renderer: camera framing, ray casting through an obvhs BVH, shading.
 
-pub mod camera;
-pub mod cpu;
+mod camera;
+mod cpu;
 
 pub use camera::{Camera, CameraSpec};
 pub use cpu::{
