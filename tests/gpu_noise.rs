@@ -755,3 +755,96 @@ fn surface_window_contrast_matches_cpu() {
         }
     }
 }
+
+/// The embedding entry point: gabornorm on a device the test opened itself. The caller's
+/// uncaptured-error handler stays in place (gabornorm installs none on a device it did not
+/// create), the material and a contrast pass run on it, a new window pattern size
+/// reallocates the material's pattern, and a device below the passes' limits is refused with
+/// one line.
+#[test]
+fn a_caller_owned_device_runs_the_material_and_keeps_its_handlers() {
+    use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    if gpu().is_none() {
+        return;
+    }
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
+        &instance, None,
+    ))
+    .unwrap();
+    let open = |limits: wgpu::Limits| {
+        pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .unwrap()
+    };
+    let (device, queue) = open(adapter.limits());
+    let errors = Arc::new(AtomicUsize::new(0));
+    let seen = errors.clone();
+    device.on_uncaptured_error(Arc::new(move |_: wgpu::Error| {
+        seen.fetch_add(1, Ordering::SeqCst);
+    }));
+    let context = GpuContext::from_device(&device, &queue).unwrap();
+    println!("caller's device: {context:?}");
+    let noise = noise(
+        bilobe(),
+        32.0,
+        ImpulseCount::Fixed,
+        WeightDistribution::Bernoulli,
+    );
+    let points = surface_points(&noise, 300, 5);
+    let config = ContrastConfig {
+        estimator: Estimator::Envelope,
+        window: Window::Tangent,
+        samples: 16,
+        stationarity: 32.0,
+        iterations: 1,
+    };
+    let mut material = NoiseMaterial::new(&context, &noise, &config).unwrap();
+    let wider = ContrastConfig {
+        samples: 64,
+        ..config
+    };
+    let generation = material.generation();
+    material.set_contrast(&wider).unwrap();
+    assert!(material.generation() > generation);
+    assert_eq!(material.params().contrast.samples, 64);
+    let gpu_c = ContrastPass::tangent(
+        &context,
+        &material,
+        &points,
+        &wider,
+        None,
+        ContrastSchedule::Cached,
+    )
+    .unwrap()
+    .compute_and_read(&material)
+    .unwrap();
+    let cpu_c = contrast_at_points(&noise, &points, &wider).unwrap();
+    let worst = gpu_c
+        .iter()
+        .zip(&cpu_c)
+        .map(|(g, c)| ((g - c) / c).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-3, "GPU vs CPU on the caller's device: {worst}");
+    assert_eq!(errors.load(Ordering::SeqCst), 0, "no error so far");
+    // An error outside gabornorm's scopes reaches the caller's own handler.
+    let _ = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("invalid on purpose"),
+        size: 16,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    assert_eq!(errors.load(Ordering::SeqCst), 1, "the caller's handler ran");
+    // A device with WebGL2's limits (no storage buffers) is refused in one line.
+    let (small, small_queue) = open(wgpu::Limits::downlevel_webgl2_defaults());
+    let e = GpuContext::from_device(&small, &small_queue)
+        .unwrap_err()
+        .to_string();
+    println!("{e}");
+    assert!(e.contains("storage buffers") && !e.contains('\n'), "{e}");
+}

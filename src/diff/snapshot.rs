@@ -59,7 +59,7 @@ fn write_all(files: &[(&Path, &RgbImage)]) -> Result<(), String> {
 /// [`check_snapshot`] with accept mode given explicitly instead of read from the environment.
 ///
 /// * `accept`: writes `reference_dir/NAME.png` from `actual` (creating `reference_dir`),
-///   prints what it did and passes. The report compares `actual` against the previous
+///   logs what it did (a warning) and passes. The report compares `actual` against the previous
 ///   reference when there was one of the same size, and against itself otherwise.
 /// * Otherwise a missing reference fails with a hint to set `GABORNORM_ACCEPT_SNAPSHOTS=1`.
 ///   A mismatch (a bound of `tolerance` fails, or the sizes differ) writes

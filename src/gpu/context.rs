@@ -299,7 +299,8 @@ impl GpuContext {
         let missing = missing_requirements(&device.limits(), downlevel);
         if !missing.is_empty() {
             return Err(Error::Gpu(format!(
-                "the device on {} lacks {} (request the adapter's limits,                  `adapter.limits()`, when creating it)",
+                "the device on {} lacks {} (request the adapter's limits, `adapter.limits()`, \
+                 when creating it)",
                 describe_info(&info),
                 missing.join(", ")
             )));
