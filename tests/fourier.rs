@@ -6,7 +6,8 @@
 
 use gabornorm::analysis::contrast_cv;
 use gabornorm::field::{Edges, Field};
-use gabornorm::fourier::fft::{Complex32, Fft2, PowerSpectrum, dft2_direct};
+use gabornorm::fourier::fft::{Complex32, Fft2, dft2_direct};
+use gabornorm::fourier::spectra::PowerSpectrum;
 use gabornorm::fourier::synth::{synthesize_reference, synthesize_with};
 use gabornorm::fourier::variance::{
     gaussian_filter, local_variance, power_spectrum, squared_deviation,
@@ -219,7 +220,7 @@ fn fused_filter_pass_equals_forward_mask_inverse() {
             |_, row, dst| dst.iter_mut().zip(row).for_each(|(d, &v)| *d = v * v),
             0..w / 2 + 1,
             |kx, col| {
-                let m = gabornorm::fourier::fft::column_multiplicity(kx, w);
+                let m = gabornorm::fourier::spectra::column_multiplicity(kx, w);
                 let e: f64 = col.iter().map(|c| m * c.norm_sqr() as f64).sum();
                 col.iter_mut()
                     .enumerate()

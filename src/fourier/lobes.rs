@@ -11,7 +11,7 @@
 
 use glam::Vec2;
 
-use super::fft::SpectralMask;
+use super::spectra::SpectralMask;
 use super::variance::{VarianceLobe, VarianceLobeKind, low_pass_width, variance_lobes};
 use crate::error::{Error, Result};
 use crate::spectrum::{Lobe, Spectrum};

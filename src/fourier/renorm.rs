@@ -22,8 +22,9 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::fft::{Fft2, HalfSpectrum, SpectralMask, column_multiplicity};
+use super::fft::Fft2;
 use super::lobes::LobeFilter;
+use super::spectra::{HalfSpectrum, SpectralMask, column_multiplicity};
 use super::synth::amplitude;
 use super::variance::low_pass;
 use crate::analysis::contrast_cv;

@@ -12,7 +12,8 @@ use glam::Vec2;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
-use super::fft::{Fft2, HalfSpectrum, SpectralMask, bin_frequency};
+use super::fft::Fft2;
+use super::spectra::{HalfSpectrum, SpectralMask, bin_frequency};
 use crate::error::{Error, Result};
 use crate::field::Field;
 use crate::hash::{pcg, stream, unit_float};

@@ -11,7 +11,8 @@ use std::f32::consts::PI;
 use glam::Vec2;
 use rayon::prelude::*;
 
-use super::fft::{Fft2, PowerSpectrum, SpectralMask};
+use super::fft::Fft2;
+use super::spectra::{PowerSpectrum, SpectralMask};
 use crate::error::{Error, Result};
 use crate::field::{Field, mean};
 use crate::spectrum::Lobe;
