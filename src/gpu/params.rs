@@ -150,7 +150,7 @@ impl GpuParams {
 }
 
 /// The sampling table as the shader reads it: cycles per cell in xyz, w = 0.
-pub fn table_data(noise: &GaborNoise) -> Vec<[f32; 4]> {
+pub(crate) fn table_data(noise: &GaborNoise) -> Vec<[f32; 4]> {
     noise
         .cell_frequencies()
         .iter()
@@ -159,7 +159,7 @@ pub fn table_data(noise: &GaborNoise) -> Vec<[f32; 4]> {
 }
 
 /// The window pattern of `samples` points (`contrast::window_pattern`), as vec2s.
-pub fn pattern_data(samples: u32) -> Vec<[f32; 2]> {
+pub(crate) fn pattern_data(samples: u32) -> Vec<[f32; 2]> {
     window_pattern(samples)
         .into_iter()
         .map(|p: Vec2| [p.x, p.y])
@@ -167,17 +167,17 @@ pub fn pattern_data(samples: u32) -> Vec<[f32; 2]> {
 }
 
 /// A 2D point as the `eval_input` vec4 (xy).
-pub fn pack_2d(p: Vec2) -> [f32; 4] {
+pub(crate) fn pack_2d(p: Vec2) -> [f32; 4] {
     [p.x, p.y, 0.0, 0.0]
 }
 
 /// A 3D point as the `eval_input` vec4 (xyz).
-pub fn pack_3d(p: Vec3) -> [f32; 4] {
+pub(crate) fn pack_3d(p: Vec3) -> [f32; 4] {
     [p.x, p.y, p.z, 0.0]
 }
 
 /// A surface point as three `eval_input` vec4s: position, normal, tangent.
-pub fn pack_surface(p: &SurfacePoint) -> [[f32; 4]; 3] {
+pub(crate) fn pack_surface(p: &SurfacePoint) -> [[f32; 4]; 3] {
     [pack_3d(p.position), pack_3d(p.normal), pack_3d(p.tangent)]
 }
 
