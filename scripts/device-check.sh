@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The real-GPU check, run on a lent device machine with .device and .gl carried (prepared
-# here by scripts/device-prepare.sh): the GPU noise and render tests against the CPU
+# here by scripts/device-prepare.sh): the GPU noise, render and embedding tests against the CPU
 # reference, then the 1024^2 boot frame benchmark (raw, real-time, cached, CPU). Outputs go
 # to $OUT (the device tool's folder) or out/device.
 set -uo pipefail
@@ -26,5 +26,6 @@ mkdir -p "$out"
 status=0
 .device/gpu_noise --nocapture 2>&1 | tee "$out/gpu_noise.txt" || status=1
 .device/gpu_render --nocapture 2>&1 | tee "$out/gpu_render.txt" || status=1
+.device/examples --nocapture 2>&1 | tee "$out/examples.txt" || status=1
 .device/gpu_bench --bench frame_boot_1024 2>&1 | tee "$out/bench.txt" || status=1
 exit $status

@@ -15,7 +15,7 @@ build() {
     cargo "$@" 2>&1 | sed -n 's/.*Executable .*(\(.*\))$/\1/p'
 }
 bench=$(build bench --bench gpu --no-run)
-tests=$(build test --release --test gpu_noise --test gpu_render --no-run)
+tests=$(build test --release --test gpu_noise --test gpu_render --test examples --no-run)
 strip -o .device/gpu_bench "$bench"
 for t in $tests; do
     strip -o ".device/$(basename "$t" | sed 's/-[0-9a-f]*$//')" "$t"
