@@ -52,6 +52,17 @@ impl PsdImage {
     /// Reads a grayscale PSD image (any format the `image` crate decodes; luma is energy).
     pub fn read(path: &Path, max_frequency: f32) -> Result<Self> {
         let gray = crate::image_io::read_gray(path)?;
+        // Fewer pixels than this describe no frequency but DC and the borders.
+        const MIN_SIDE: usize = 4;
+        if gray.width < MIN_SIDE || gray.height < MIN_SIDE {
+            return Err(Error::image(
+                path,
+                format!(
+                    "a PSD image needs at least {MIN_SIDE} x {MIN_SIDE} pixels, this one has {} x {}",
+                    gray.width, gray.height
+                ),
+            ));
+        }
         if gray.data.iter().all(|&v| v <= 0.0) {
             return Err(Error::image(
                 path,

@@ -885,3 +885,24 @@ fn renormalization_honours_its_targets_and_rejects_bad_input() {
         .is_err()
     );
 }
+
+/// A PSD image too small to describe a frequency is refused by name, not used.
+#[test]
+fn tiny_psd_images_are_refused() {
+    let dir = std::env::temp_dir().join(format!("gabornorm-psd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for side in [1u32, 3] {
+        let path = dir.join(format!("psd{side}.png"));
+        gabornorm::image_io::write_rgb8(
+            &path,
+            &image::RgbImage::from_pixel(side, side, image::Rgb([255; 3])),
+        )
+        .unwrap();
+        let e = PsdImage::read(&path, 0.1).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("psd{side}.png")) && e.contains("at least 4 x 4"),
+            "{e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

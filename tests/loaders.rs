@@ -945,7 +945,7 @@ fn load_checked(bytes: &[u8], dir: Option<&Path>, name: &str) {
     let r = if name.ends_with(".obj") {
         load_obj_bytes(bytes, path)
     } else {
-        load_gltf_bytes(bytes, dir, path)
+        load_gltf_bytes(bytes, dir, path, &Default::default())
     };
     // Either outcome is fine; what is loaded must be consistent, and nothing may panic.
     if let Ok(m) = r
@@ -1108,4 +1108,146 @@ fn subdivision_of_the_boot_is_conforming() {
         (oa - ob).abs() <= 1e-4 * ob.max(1e-9),
         "open edges {ob} → {oa}"
     );
+}
+
+/// External glTF buffers: by default only regular files inside the asset's folder, read up
+/// to the declared `byteLength` and refused on any other length; `Anywhere` and `Forbidden`
+/// widen or close the policy.
+#[test]
+fn external_buffers_stay_inside_the_asset_folder() {
+    use gabornorm::mesh::{ExternalFiles, LoadOptions};
+    let root = scratch("confined");
+    let assets = root.join("assets");
+    std::fs::create_dir_all(assets.join("sub")).unwrap();
+    let gltf = std::fs::read_to_string(data("gltf/box_separate/Box.gltf")).unwrap();
+    let bin = std::fs::read(data("gltf/box_separate/Box0.bin")).unwrap();
+    write(&assets, "Box0.bin", &bin);
+    write(&assets.join("sub"), "b.bin", &bin);
+    write(&root, "outside.bin", &bin);
+    std::os::unix::fs::symlink(root.join("outside.bin"), assets.join("link.bin")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", assets.join("zero.bin")).unwrap();
+    let mut long = bin.clone();
+    long.extend_from_slice(&[0; 100]);
+    write(&assets, "long.bin", &long);
+    write(&assets, "short.bin", &bin[..600]);
+    let with_uri = |name: &str, uri: &str| {
+        write(
+            &assets,
+            name,
+            gltf.replace("\"Box0.bin\"", &format!("\"{uri}\"")),
+        )
+    };
+    let load = |path: &Path, external_files| {
+        Mesh::load_with(
+            path,
+            &LoadOptions {
+                external_files,
+                ..LoadOptions::default()
+            },
+        )
+    };
+    let inside = ExternalFiles::InsideAssetFolder;
+    for (uri, ok) in [
+        ("Box0.bin", true),
+        ("sub/b.bin", true),
+        ("./sub/b.bin", true),
+        ("../outside.bin", false),
+        ("/etc/passwd", false),
+        ("/dev/zero", false),
+        ("file:///etc/passwd", false),
+        ("link.bin", false),
+        ("zero.bin", false),
+        ("sub", false),
+        ("long.bin", false),
+        ("short.bin", false),
+        ("missing.bin", false),
+    ] {
+        let path = with_uri("case.gltf", uri);
+        let result = Mesh::load(&path);
+        match (&result, ok) {
+            (Ok(m), true) => assert_eq!(m.triangles.len(), 12, "{uri}"),
+            (Err(e), false) => {
+                let e = e.to_string();
+                println!("{uri}: {e}");
+                assert!(e.contains("case.gltf") && !e.contains('\n'), "{uri}: {e}");
+            }
+            (r, _) => panic!("{uri}: expected ok = {ok}, got {r:?}"),
+        }
+    }
+    // The lengths are part of the file's contract: the messages say which.
+    let e = Mesh::load(&with_uri("long.gltf", "long.bin"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("748") && e.contains("648"), "{e}");
+    let e = Mesh::load(&with_uri("short.gltf", "short.bin"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("600") && e.contains("648"), "{e}");
+    // Trusted assets may reach outside; a closed policy refuses even the asset's own folder.
+    let outside = with_uri("outside.gltf", "../outside.bin");
+    assert_eq!(
+        load(&outside, ExternalFiles::Anywhere)
+            .unwrap()
+            .triangles
+            .len(),
+        12
+    );
+    assert!(load(&outside, inside).is_err());
+    let own = with_uri("own.gltf", "Box0.bin");
+    let e = load(&own, ExternalFiles::Forbidden)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not allowed"), "{e}");
+    // Not even `Anywhere` reads a device.
+    assert!(load(&with_uri("dev.gltf", "/dev/zero"), ExternalFiles::Anywhere).is_err());
+    // A data URI whose length disagrees with byteLength.
+    let embedded = std::fs::read_to_string(data("gltf/box_embedded.gltf")).unwrap();
+    let wrong = embedded.replacen("\"byteLength\": 648", "\"byteLength\": 640", 1);
+    assert_ne!(wrong, embedded, "the test edits the buffer's byteLength");
+    let e = Mesh::load(&write(&assets, "wrong.gltf", wrong))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("byteLength"), "{e}");
+    // A file over the size limit is refused before it is read.
+    let small = LoadOptions {
+        max_file_bytes: 100,
+        ..LoadOptions::default()
+    };
+    let e = Mesh::load_with(&own, &small).unwrap_err().to_string();
+    assert!(e.contains("more than the 100 allowed"), "{e}");
+}
+
+/// OBJ leniency decided: a UTF-8 byte order mark is skipped; a face that refers to a missing
+/// texture coordinate or normal is an error naming the line (the parser would drop them
+/// silently); negative (relative) references work.
+#[test]
+fn obj_byte_order_marks_and_face_references() {
+    let dir = scratch("obj-references");
+    let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n";
+    let bom = write(
+        &dir,
+        "bom.obj",
+        format!("\u{FEFF}{quad}f 1/1/1 2/2/1 3/3/1 4/4/1\n"),
+    );
+    let m = Mesh::load(&bom).unwrap();
+    assert_eq!((m.triangles.len(), m.uvs.is_some()), (2, true));
+    let relative = write(
+        &dir,
+        "relative.obj",
+        format!("{quad}f -4/-4/-1 -3/-3/-1 -2/-2/-1\n"),
+    );
+    assert_eq!(Mesh::load(&relative).unwrap().triangles.len(), 1);
+    for (name, face, what) in [
+        ("vt.obj", "f 1/1/1 2/2/1 3/9/1", "texture coordinate 9"),
+        ("vn.obj", "f 1/1/1 2/2/1 3/3/2", "normal 2"),
+        ("v.obj", "f 1 2 7", "vertex 7"),
+        ("neg.obj", "f 1/-5 2/2 3/3", "texture coordinate -5"),
+        ("zero.obj", "f 0 1 2", "vertex 0"),
+        ("word.obj", "f 1 2 x", "'x' is not a face corner"),
+    ] {
+        let path = write(&dir, name, format!("{quad}{face}\n"));
+        let e = Mesh::load(&path).unwrap_err().to_string();
+        println!("{e}");
+        assert!(e.contains("line 10") && e.contains(what), "{name}: {e}");
+    }
 }

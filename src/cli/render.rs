@@ -11,7 +11,7 @@ use gabornorm::field::Field;
 use gabornorm::gpu::{self, Backend};
 use gabornorm::image_io;
 use gabornorm::lut::Lut;
-use gabornorm::mesh::Mesh;
+use gabornorm::mesh::{ExternalFiles, LoadOptions, Mesh};
 use gabornorm::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
 use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice};
 use gabornorm::presets;
@@ -58,6 +58,17 @@ pub enum CameraArg {
 pub enum WeightsArg {
     Bernoulli,
     Uniform,
+}
+
+/// Where a glTF file's external buffers may be read from.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ExternalFilesArg {
+    /// Regular files inside the mesh's folder (relative paths, no `..`, no links out).
+    Inside,
+    /// Any readable regular file (for assets you trust).
+    Anywhere,
+    /// None: only GLB binary chunks and data URIs.
+    None,
 }
 
 /// Where images are rendered.
@@ -191,6 +202,9 @@ pub struct RenderArgs {
     /// included), cpu (the reference ray tracer).
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
+    /// Where a glTF file's external buffers may be read from.
+    #[arg(long, value_enum, default_value_t = ExternalFilesArg::Inside)]
+    pub external_files: ExternalFilesArg,
     #[command(flatten)]
     pub noise: NoiseArgs,
 }
@@ -346,7 +360,15 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     // Fail fast on `--backend gpu` without an adapter, before the heavy preparation.
     gpu::backend::select(backend)?;
     let start = Instant::now();
-    let mesh = Mesh::load(&args.mesh)?;
+    let options = LoadOptions {
+        external_files: match args.external_files {
+            ExternalFilesArg::Inside => ExternalFiles::InsideAssetFolder,
+            ExternalFilesArg::Anywhere => ExternalFiles::Anywhere,
+            ExternalFilesArg::None => ExternalFiles::Forbidden,
+        },
+        ..LoadOptions::default()
+    };
+    let mesh = Mesh::load_with(&args.mesh, &options)?;
     info!(
         "{}: {} vertices, {} triangles",
         args.mesh.display(),

@@ -38,8 +38,8 @@ use ::gltf::json::validation::Checked;
 use ::gltf::json::{self, Root, Value};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 
-use super::Mesh;
 use super::normals::{repair_normals, smooth_normals};
+use super::{ExternalFiles, LoadOptions, Mesh};
 use crate::{Error, Result};
 
 /// Most triangles a glTF file may expand to (instancing included).
@@ -81,16 +81,28 @@ const IGNORABLE_EXTENSIONS: &[&str] = &[
     "KHR_animation_pointer",
 ];
 
-/// Loads a `.gltf` or `.glb` file; external buffers are resolved relative to its folder.
-/// The result is not [validated](Mesh::validate) yet: [`Mesh::load`] does.
+/// Loads a `.gltf` or `.glb` file with the default [`LoadOptions`] (external buffers only
+/// from inside its folder). The result is not [validated](Mesh::validate) yet:
+/// [`Mesh::load`] does.
 pub fn load_gltf(path: &Path) -> Result<Mesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    load_gltf_bytes(&bytes, path.parent(), path)
+    load_gltf_with(path, &LoadOptions::default())
 }
 
-/// Loads glTF JSON or GLB bytes. External buffers are resolved relative to `base_dir` (none:
-/// external buffers are an error); `path` names the file in errors.
-pub fn load_gltf_bytes(bytes: &[u8], base_dir: Option<&Path>, path: &Path) -> Result<Mesh> {
+/// [`load_gltf`] with explicit [`LoadOptions`].
+pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
+    let bytes = super::read_bounded(path, options.max_file_bytes)?;
+    load_gltf_bytes(&bytes, path.parent(), path, options)
+}
+
+/// Loads glTF JSON or GLB bytes. External buffers are resolved relative to `base_dir` under
+/// `options.external_files` (no folder: external buffers are an error); `path` names the
+/// file in errors.
+pub fn load_gltf_bytes(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<Mesh> {
     let err = |reason: String| Error::mesh(path, reason);
     if bytes.is_empty() {
         return Err(err("file is empty".into()));
@@ -130,6 +142,7 @@ pub fn load_gltf_bytes(bytes: &[u8], base_dir: Option<&Path>, path: &Path) -> Re
         value: &value,
         path,
         base_dir,
+        options,
         bin,
         buffers: vec![None; root.buffers.len()],
         decoded: HashMap::new(),
@@ -437,6 +450,7 @@ struct Loader<'a> {
     value: &'a Value,
     path: &'a Path,
     base_dir: Option<&'a Path>,
+    options: &'a LoadOptions,
     bin: Option<&'a [u8]>,
     buffers: Vec<Option<Vec<u8>>>,
     decoded: HashMap<usize, Rc<Vec<Primitive>>>,
@@ -1040,9 +1054,23 @@ impl Loader<'_> {
                 root.buffers.len()
             ))
         })?;
+        let declared = buffer.byte_length.0;
+        if declared > self.options.max_file_bytes {
+            return Err(self.err(format!(
+                "buffer {b} declares {declared} bytes, over the limit of {} (LoadOptions::max_file_bytes)",
+                self.options.max_file_bytes
+            )));
+        }
         let data = match buffer.uri.as_deref() {
             None => match (b, self.bin) {
-                (0, Some(bin)) => bin.to_vec(),
+                // The BIN chunk is padded to 4 bytes.
+                (0, Some(bin)) if (bin.len() as u64) < declared.saturating_add(4) => bin.to_vec(),
+                (0, Some(bin)) => {
+                    return Err(self.err(format!(
+                        "buffer 0 declares {declared} bytes, but the GLB binary chunk holds {}",
+                        bin.len()
+                    )));
+                }
                 _ => {
                     let meshopt = self
                         .value
@@ -1061,9 +1089,8 @@ impl Loader<'_> {
                     }));
                 }
             },
-            Some(uri) => self.read_uri(b, uri)?,
+            Some(uri) => self.read_uri(b, uri, declared)?,
         };
-        let declared = buffer.byte_length.0;
         if (data.len() as u64) < declared {
             return Err(self.err(format!(
                 "buffer {b} has {} bytes, but the file declares {declared}",
@@ -1076,17 +1103,30 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn read_uri(&self, b: usize, uri: &str) -> Result<Vec<u8>> {
+    /// The bytes of buffer `b` at `uri` (declaring `declared` bytes): a data URI, or a file
+    /// the loader options allow, read up to `declared` bytes; any other length is an error.
+    fn read_uri(&self, b: usize, uri: &str, declared: u64) -> Result<Vec<u8>> {
+        let exact = |data: Vec<u8>, what: &str| {
+            if data.len() as u64 == declared {
+                Ok(data)
+            } else {
+                Err(self.err(format!(
+                    "buffer {b}: {what} holds {} bytes, but byteLength declares {declared}",
+                    data.len()
+                )))
+            }
+        };
         if let Some(rest) = uri.strip_prefix("data:") {
             let Some((header, payload)) = rest.split_once(',') else {
                 return Err(self.err(format!("buffer {b}: malformed data URI (no ',')")));
             };
-            return if header.ends_with(";base64") {
+            let data = if header.ends_with(";base64") {
                 base64_decode(payload)
-                    .map_err(|e| self.err(format!("buffer {b}: bad base64 data URI: {e}")))
+                    .map_err(|e| self.err(format!("buffer {b}: bad base64 data URI: {e}")))?
             } else {
-                Ok(percent_decode(payload))
+                percent_decode(payload)
             };
+            return exact(data, "the data URI");
         }
         let relative = match uri_scheme(uri) {
             Some("file") => uri
@@ -1102,21 +1142,59 @@ impl Loader<'_> {
         };
         let decoded = String::from_utf8(percent_decode(relative))
             .map_err(|_| self.err(format!("buffer {b}: URI '{uri}' is not valid UTF-8")))?;
-        let file = match self.base_dir {
-            Some(dir) => dir.join(&decoded),
-            None if Path::new(&decoded).is_absolute() => PathBuf::from(&decoded),
-            None => {
+        let file = self.external_file(b, uri, Path::new(&decoded))?;
+        let data = super::read_bounded(&file, declared)
+            .map_err(|e| self.err(format!("cannot read buffer {b} '{uri}': {e}")))?;
+        exact(data, &format!("'{uri}'"))
+    }
+
+    /// The file an external buffer's URI names, if the loader options allow it: with
+    /// [`ExternalFiles::InsideAssetFolder`], a relative path without `..` that resolves
+    /// (symlinks followed) to a regular file inside the asset's folder.
+    fn external_file(&self, b: usize, uri: &str, path: &Path) -> Result<PathBuf> {
+        let refuse = |why: &str| {
+            Err(self.err(format!(
+                "buffer {b}: external file '{uri}' refused: {why} (LoadOptions::external_files)"
+            )))
+        };
+        let file = match (self.options.external_files, self.base_dir) {
+            (ExternalFiles::Forbidden, _) => return refuse("external files are not allowed"),
+            (ExternalFiles::Anywhere, Some(dir)) => dir.join(path),
+            (ExternalFiles::Anywhere, None) if path.is_absolute() => path.to_path_buf(),
+            (_, None) => {
                 return Err(self.err(format!(
                     "buffer {b}: external file '{uri}' but no folder to resolve it in"
                 )));
             }
+            (ExternalFiles::InsideAssetFolder, Some(dir)) => {
+                use std::path::Component;
+                if path
+                    .components()
+                    .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir))
+                {
+                    return refuse("only relative paths inside the asset's folder are allowed");
+                }
+                let folder = dir
+                    .canonicalize()
+                    .map_err(|e| self.err(format!("buffer {b}: the asset's folder: {e}")))?;
+                let resolved = folder
+                    .join(path)
+                    .canonicalize()
+                    .map_err(|e| self.err(format!("cannot read buffer {b} '{uri}': {e}")))?;
+                if !resolved.starts_with(&folder) {
+                    return refuse("it resolves outside the asset's folder");
+                }
+                resolved
+            }
         };
-        std::fs::read(&file).map_err(|e| {
-            self.err(format!(
+        match std::fs::metadata(&file) {
+            Ok(m) if m.is_file() => Ok(file),
+            Ok(_) => refuse("not a regular file"),
+            Err(e) => Err(self.err(format!(
                 "cannot read buffer {b} '{uri}' ({}): {e}",
                 file.display()
-            ))
-        })
+            ))),
+        }
     }
 }
 

@@ -37,6 +37,76 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// How mesh files are read: what a service rendering uploaded files relies on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Where a glTF file's external buffers may come from.
+    pub external_files: ExternalFiles,
+    /// The largest file read, mesh or external buffer, bytes (and the largest `byteLength`
+    /// a glTF buffer may declare).
+    pub max_file_bytes: u64,
+}
+
+impl Default for LoadOptions {
+    /// External buffers inside the asset's folder; files of at most 1 GiB.
+    fn default() -> Self {
+        LoadOptions {
+            external_files: ExternalFiles::default(),
+            max_file_bytes: 1 << 30,
+        }
+    }
+}
+
+/// Where a glTF file's external buffers (`"uri": "file.bin"`) may be read from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ExternalFiles {
+    /// Regular files inside the asset's folder or below it: relative URIs without `..`,
+    /// resolved with symlinks followed and checked to stay inside (no absolute paths, no
+    /// device or special files). The default.
+    #[default]
+    InsideAssetFolder,
+    /// Any regular file the process can read, absolute paths and `..` included: for assets
+    /// you trust.
+    Anywhere,
+    /// None: only the GLB binary chunk and data URIs.
+    Forbidden,
+}
+
+/// The bytes of the regular file `path`, refused when it is longer than `max` bytes (checked
+/// before reading, and the read is capped, so a file growing meanwhile cannot exceed it).
+#[cfg(feature = "loaders")]
+pub(crate) fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(Error::mesh(path, "not a regular file"));
+    }
+    if meta.len() > max {
+        return Err(Error::mesh(
+            path,
+            format!(
+                "the file has {} bytes, more than the {max} allowed",
+                meta.len()
+            ),
+        ));
+    }
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(meta.len() as usize)
+        .map_err(|_| Error::mesh(path, format!("cannot allocate {} bytes", meta.len())))?;
+    file.take(max.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > max {
+        return Err(Error::mesh(
+            path,
+            format!("the file grew past the {max} bytes allowed while it was read"),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// The corners of triangle `t` when it can be rendered: indices in range, finite corners and
 /// a non-zero, finite area. The CPU ray caster and the GPU path skip the others alike.
 pub fn renderable_triangle(positions: &[Vec3], t: [u32; 3]) -> Option<[Vec3; 3]> {
@@ -64,16 +134,23 @@ const UNIT_TOLERANCE: f32 = 1e-3;
 
 impl Mesh {
     /// Loads a mesh file, choosing the loader by extension (`.obj`, `.gltf`, `.glb`, any
-    /// case), and [validates](Mesh::validate) the result.
+    /// case), and [validates](Mesh::validate) the result, with the default [`LoadOptions`]
+    /// (files of at most 1 GiB; a glTF's external buffers only from inside its folder).
     #[cfg(feature = "loaders")]
     pub fn load(path: &Path) -> Result<Mesh> {
+        Self::load_with(path, &LoadOptions::default())
+    }
+
+    /// [`Mesh::load`] with explicit [`LoadOptions`].
+    #[cfg(feature = "loaders")]
+    pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         let mesh = match ext.as_deref() {
-            Some("obj") => obj::load_obj(path)?,
-            Some("gltf" | "glb") => gltf::load_gltf(path)?,
+            Some("obj") => obj::load_obj_bytes(&read_bounded(path, options.max_file_bytes)?, path)?,
+            Some("gltf" | "glb") => gltf::load_gltf_with(path, options)?,
             Some(other) => {
                 return Err(Error::mesh(
                     path,

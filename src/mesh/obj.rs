@@ -18,15 +18,63 @@ use crate::{Error, Result};
 
 /// Loads an OBJ file. The result is not [validated](Mesh::validate) yet: [`Mesh::load`] does.
 pub fn load_obj(path: &Path) -> Result<Mesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = super::read_bounded(path, super::LoadOptions::default().max_file_bytes)?;
     load_obj_bytes(&bytes, path)
+}
+
+/// Checks that every face's vertex, texture-coordinate and normal references (`f v/vt/vn`,
+/// 1-based or negative, relative to the elements declared so far) exist, naming the first
+/// line that refers to a missing one: the parser would otherwise drop or misplace the
+/// texture coordinates and normals of such a face without a word.
+fn check_face_references(bytes: &[u8]) -> std::result::Result<(), String> {
+    let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
+    for (number, line) in bytes.split(|&b| b == b'\n').enumerate() {
+        let line = String::from_utf8_lossy(line);
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => v += 1,
+            Some("vt") => vt += 1,
+            Some("vn") => vn += 1,
+            Some("f") => {
+                for corner in words {
+                    for (index, (kind, count)) in corner.split('/').zip([
+                        ("vertex", v),
+                        ("texture coordinate", vt),
+                        ("normal", vn),
+                    ]) {
+                        if index.is_empty() {
+                            continue;
+                        }
+                        let Ok(i) = index.parse::<i64>() else {
+                            return Err(format!(
+                                "invalid OBJ: line {}: '{corner}' is not a face corner",
+                                number + 1
+                            ));
+                        };
+                        if i == 0 || i > count || i < -count {
+                            return Err(format!(
+                                "invalid OBJ: line {}: face corner '{corner}' refers to {kind} {i}, \
+                                 but {count} are declared before it",
+                                number + 1
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// Parses OBJ text; `path` only names the file in errors.
 pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    // A UTF-8 byte order mark (some Windows exporters write one) is not part of the text.
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     if bytes.is_empty() {
         return Err(Error::mesh(path, "file is empty"));
     }
+    check_face_references(bytes).map_err(|reason| Error::mesh(path, reason))?;
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
