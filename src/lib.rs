@@ -61,7 +61,8 @@
 //! `fourier`): [`fourier`] (FFT synthesis, spectrum of variance, the Fig. 10 loop),
 //! [`authoring`], [`plots`] and [`figures`]. Shared: [`field`] (the scalar-image type),
 //! [`image_io`], [`lut`], [`analysis`] (stationarity measures), [`diff`] (FLIP, feature
-//! `diff`), [`presets`] (every default), [`progress`] and [`error`].
+//! `diff`), [`presets`] (every default), [`budget`] (the memory budget every growing stage
+//! checks), [`progress`] and [`error`].
 //!
 //! Features: `default` is everything the `gabornorm` command uses (`cli`) plus `noise`;
 //! `default-features = false` leaves the CPU noise, contrast, meshes and CPU renderer, with
@@ -71,6 +72,7 @@
 pub mod analysis;
 #[cfg(feature = "fourier")]
 pub mod authoring;
+pub mod budget;
 pub mod contrast;
 #[cfg(feature = "diff")]
 pub mod diff;

@@ -293,7 +293,39 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
 
     let before = mesh.triangles.len();
     if settings.subdivide {
-        let report = mesh.subdivide_to_max_edge(contrast.stationarity / 2.0)?;
+        let max_edge = contrast.stationarity / 2.0;
+        let estimate = mesh.estimate_subdivided_triangles(max_edge);
+        let limit = crate::mesh::subdivision_limit() as f64;
+        if estimate > limit {
+            // The count grows as 1 / L^2: the scale that fits, with a margin.
+            let fits = settings.stationarity_wavelengths * (estimate / limit).sqrt() as f32 * 1.2;
+            return Err(Error::param(format!(
+                "subdividing to edges of L/2 would make about {estimate:.0} triangles, more than \
+                 the {limit:.0} the memory budget allows: raise the stationarity scale L from {} \
+                 to about {fits:.2} wavelengths, lower the frequency, or do not subdivide",
+                settings.stationarity_wavelengths
+            )));
+        }
+        // The surface window's neighbour lists grow with the vertex count (about 480
+        // entries per vertex at the default spacing, as 1 / spacing^2): refuse before
+        // subdividing into a mesh whose lists could not be built.
+        if let Window::Surface { spacing } = contrast.window {
+            let vertices = (estimate / 2.0).max(mesh.positions.len() as f64);
+            let per_vertex = 480.0 * f64::from(Window::DEFAULT_SPACING / spacing).powi(2);
+            let entries = vertices * per_vertex;
+            let limit = crate::contrast::surface::MAX_NEIGHBOURS as f64;
+            if entries > 1.5 * limit {
+                let fits = settings.stationarity_wavelengths * (entries / limit).sqrt() as f32;
+                return Err(Error::param(format!(
+                    "subdividing to edges of L/2 would make about {vertices:.0} vertices, whose \
+                     surface-window neighbour lists (about {entries:.0} entries) exceed the limit \
+                     of {limit:.0}: raise the stationarity scale L from {} to about {fits:.2} \
+                     wavelengths, lower the frequency, or use the tangent window",
+                    settings.stationarity_wavelengths
+                )));
+            }
+        }
+        let report = mesh.subdivide_to_max_edge(max_edge)?;
         let added = report.triangles_after - report.triangles_before;
         if added > 0 {
             info!(

@@ -27,7 +27,7 @@ use gabornorm::shading::lut_coordinate;
 use gabornorm::spectrum::Spectrum;
 use image::RgbImage;
 
-use super::{Bars, Size};
+use super::{Bars, Size, ranges};
 
 /// Normalization of `synth` and `spectrum`.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -81,6 +81,15 @@ pub enum PlotArg {
     Both,
 }
 
+/// Quality-mode iterations: 1 to 64 (the loop converges roughly as 1/k; 10 iterations reach
+/// a contrast CV of 0.010 on the test's bi-lobe).
+fn iterations(text: &str) -> std::result::Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if (1..=64).contains(&n) => Ok(n),
+        _ => Err("must be a whole number from 1 to 64".into()),
+    }
+}
+
 /// Options of `gabornorm synth`: image-space noise, raw or renormalized.
 #[derive(Args, Debug, Clone)]
 pub struct SynthArgs {
@@ -95,40 +104,40 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = Size::square(presets::SYNTH_SIDE as u32))]
     pub size: Size,
     /// Dominant frequency, cycles per pixel.
-    #[arg(long, default_value_t = presets::IMAGE_FREQUENCY)]
+    #[arg(long, default_value_t = presets::IMAGE_FREQUENCY, value_parser = ranges::pixel_frequency, allow_negative_numbers = true)]
     pub frequency: f32,
     /// Lobe width (frequency std) relative to the frequency.
-    #[arg(long, default_value_t = presets::LOBE_WIDTH)]
+    #[arg(long, default_value_t = presets::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub lobe_width: f32,
     /// Orientation of the first lobe, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Stationarity scale L (std of the Gaussian window), pixels.
-    #[arg(short = 'L', long = "stationarity", default_value_t = presets::IMAGE_STATIONARITY)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = presets::IMAGE_STATIONARITY, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub stationarity: f32,
     /// Normalization.
     #[arg(long, value_enum, default_value_t = ModeArg::Quality)]
     pub mode: ModeArg,
     /// Quality-mode iterations.
-    #[arg(long, default_value_t = presets::RENORM_ITERATIONS)]
+    #[arg(long, default_value_t = presets::RENORM_ITERATIONS, value_parser = iterations)]
     pub iterations: usize,
     /// Quality-mode footprint.
     #[arg(long, value_enum, default_value_t = FootprintArg::Binary)]
     pub footprint: FootprintArg,
     /// Softness of the smooth footprint.
-    #[arg(long, default_value_t = presets::FOOTPRINT_SOFTNESS)]
+    #[arg(long, default_value_t = presets::FOOTPRINT_SOFTNESS, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub softness: f32,
     /// Lobe selection filter instead of the low-pass (lobe spectra only).
     #[arg(long, value_enum)]
     pub select: Option<SelectArg>,
     /// The seed's minC: contrast floor relative to the maximum contrast.
-    #[arg(long, default_value_t = presets::RENORM_MIN_CONTRAST)]
+    #[arg(long, default_value_t = presets::RENORM_MIN_CONTRAST, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub min_contrast: f32,
     /// Colour LUT (gray, boot, spots, stripes, hat, heat, or a PNG strip) [default: gray].
     #[arg(long)]
     pub lut: Option<String>,
     /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
-    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST)]
+    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub target_contrast: f32,
     /// Also write the contrast field (local std at L) of the output (with --compare: raw |
     /// output) to this PNG (heat LUT; 16-bit gray with --16bit).
@@ -141,7 +150,7 @@ pub struct SynthArgs {
     #[arg(long, value_name = "IMG")]
     pub input: Option<PathBuf>,
     /// The noise's weight w in lerp(drawing, noise, w).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = ranges::unit, allow_negative_numbers = true)]
     pub weight: f32,
     /// Target contrast map (image, luma in [0, 1]) multiplying the normalized noise.
     #[arg(long, value_name = "IMG")]
@@ -177,13 +186,13 @@ pub struct SpectrumArgs {
     #[arg(long, default_value_t = Size::square(presets::SPECTRUM_SIDE as u32))]
     pub size: Size,
     /// Dominant frequency, cycles per pixel.
-    #[arg(long, default_value_t = presets::IMAGE_FREQUENCY)]
+    #[arg(long, default_value_t = presets::IMAGE_FREQUENCY, value_parser = ranges::pixel_frequency, allow_negative_numbers = true)]
     pub frequency: f32,
     /// Lobe width relative to the frequency.
-    #[arg(long, default_value_t = presets::LOBE_WIDTH)]
+    #[arg(long, default_value_t = presets::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub lobe_width: f32,
     /// Orientation of the first lobe, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Random seed.
     #[arg(long, default_value_t = presets::SEED)]
@@ -198,7 +207,7 @@ pub struct SpectrumArgs {
     #[arg(long)]
     pub window: bool,
     /// Stationarity scale L, pixels (window overlay, normalization).
-    #[arg(short = 'L', long = "stationarity", default_value_t = presets::IMAGE_STATIONARITY)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = presets::IMAGE_STATIONARITY, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub stationarity: f32,
     /// Normalize the noise first (then the plots show the result's spectra).
     #[arg(long, value_enum, default_value_t = ModeArg::Raw)]
@@ -242,11 +251,6 @@ pub struct FiguresArgs {
 
 /// The 2D spectrum named by `psd` at `frequency` cycles per pixel.
 fn cli_spectrum(psd: &str, frequency: f32, lobe_width: f32, orientation: f32) -> Result<Spectrum> {
-    if !(frequency.is_finite() && frequency > 0.0 && frequency < 0.5) {
-        return Err(Error::param(format!(
-            "frequency must be in (0, 0.5) cycles per pixel, got {frequency}"
-        )));
-    }
     let choice = SpectrumChoice::parse(psd)?;
     if choice == SpectrumChoice::Solid {
         return Err(Error::param(
@@ -276,15 +280,6 @@ struct RenormChoice {
 impl RenormChoice {
     /// The renormalization config (diagnostics off); `spectrum` serves the lobe selection.
     fn config(&self, spectrum: Option<&Spectrum>) -> Result<RenormConfig> {
-        if !(self.stationarity.is_finite() && self.stationarity > 0.0) {
-            return Err(Error::param(format!(
-                "stationarity scale L must be positive, got {}",
-                self.stationarity
-            )));
-        }
-        if self.mode == ModeArg::Quality && self.iterations == 0 {
-            return Err(Error::param("--iterations must be at least 1"));
-        }
         let mut config = RenormConfig::new(self.stationarity);
         config.diagnostics = false;
         config.min_contrast = self.min_contrast;
@@ -321,15 +316,6 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
     image_io::check_png_output(&args.output)?;
     if let Some(p) = &args.contrast_out {
         image_io::check_png_output(p)?;
-    }
-    if !(0.0..=1.0).contains(&args.weight) {
-        return Err(Error::param(format!(
-            "--weight must be in [0, 1], got {}",
-            args.weight
-        )));
-    }
-    if !(args.target_contrast.is_finite() && args.target_contrast > 0.0) {
-        return Err(Error::param("--contrast must be positive"));
     }
     let (w, h) = (args.size.width as usize, args.size.height as usize);
     let spectrum = cli_spectrum(&args.psd, args.frequency, args.lobe_width, args.orientation)?;

@@ -117,6 +117,79 @@ impl std::str::FromStr for Size {
     }
 }
 
+/// Value parsers of the ranged options: clap reports a failure as `invalid value 'TEXT' for
+/// '--option <X>': REASON`, quoting what the user typed and naming the option.
+mod ranges {
+    fn number(text: &str) -> Result<f32, String> {
+        text.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| "not a finite number".to_string())
+    }
+
+    fn within(text: &str, lo: f32, hi: f32, open: bool) -> Result<f32, String> {
+        let v = number(text)?;
+        let inside = if open {
+            v > lo && v < hi
+        } else {
+            v >= lo && v <= hi
+        };
+        if inside {
+            Ok(v)
+        } else if open {
+            Err(format!("must be between {lo} and {hi}, both excluded"))
+        } else {
+            Err(format!("must be between {lo} and {hi}"))
+        }
+    }
+
+    /// Any finite number (angles).
+    pub fn finite(text: &str) -> Result<f32, String> {
+        number(text)
+    }
+
+    /// Greater than zero.
+    pub fn positive(text: &str) -> Result<f32, String> {
+        let v = number(text)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err("must be greater than 0".into())
+        }
+    }
+
+    /// In `[0, 1]`.
+    pub fn unit(text: &str) -> Result<f32, String> {
+        within(text, 0.0, 1.0, false)
+    }
+
+    /// A LUT contrast, in `[0, 10]`.
+    pub fn contrast(text: &str) -> Result<f32, String> {
+        within(text, 0.0, 10.0, false)
+    }
+
+    /// The surface window's spacing in units of `L`, in `[0.02, 1]`.
+    pub fn spacing(text: &str) -> Result<f32, String> {
+        within(text, 0.02, 1.0, false)
+    }
+
+    /// Impulses per kernel, in `[1, 1024]`.
+    pub fn impulses(text: &str) -> Result<f32, String> {
+        within(text, 1.0, 1024.0, false)
+    }
+
+    /// A field of view in degrees, in `(0, 180)`.
+    pub fn fov(text: &str) -> Result<f32, String> {
+        within(text, 0.0, 180.0, true)
+    }
+
+    /// An image-space frequency in cycles per pixel, in `(0, 0.5)`.
+    pub fn pixel_frequency(text: &str) -> Result<f32, String> {
+        within(text, 0.0, 0.5, true)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,7 +20,7 @@ use gabornorm::shading::{Normalization, ToneParams, lut_coordinate};
 use glam::Vec3;
 use log::info;
 
-use super::{Bars, Size};
+use super::{Bars, Size, ranges};
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum NormalizeArg {
@@ -98,17 +98,17 @@ impl BackendArg {
 pub struct NoiseArgs {
     /// Dominant frequency in cycles per world unit [default: 40 cycles across the bounding-box
     /// diagonal].
-    #[arg(long)]
+    #[arg(long, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub frequency: Option<f32>,
     /// Orientation of the first lobe in the tangent frame, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Lobe width (frequency standard deviation) relative to the frequency.
-    #[arg(long, default_value_t = presets::LOBE_WIDTH)]
+    #[arg(long, default_value_t = presets::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub lobe_width: f32,
     /// Stationarity scale L (std of the Gaussian window), in wavelengths of the dominant
     /// frequency.
-    #[arg(short = 'L', long = "stationarity", default_value_t = presets::STATIONARITY_WAVELENGTHS)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = presets::STATIONARITY_WAVELENGTHS, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub stationarity: f32,
     /// Contrast estimator.
     #[arg(long, value_enum, default_value_t = EstimatorArg::Envelope)]
@@ -118,17 +118,17 @@ pub struct NoiseArgs {
     #[arg(long, value_enum, default_value_t = WindowArg::Surface)]
     pub window: WindowArg,
     /// Surface window: sample spacing, in units of L.
-    #[arg(long, default_value_t = Window::DEFAULT_SPACING)]
+    #[arg(long, default_value_t = Window::DEFAULT_SPACING, value_parser = ranges::spacing, allow_negative_numbers = true)]
     pub window_spacing: f32,
     /// Tangent window: samples M per vertex.
-    #[arg(long, default_value_t = presets::TANGENT_SAMPLES)]
+    #[arg(long, default_value_t = presets::TANGENT_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub samples: u32,
     /// Contrast passes: 1 is the paper's real-time single pass; each further pass
     /// re-estimates the variance of the normalized noise (closer to stationary).
-    #[arg(long, default_value_t = presets::ITERATIONS)]
+    #[arg(long, default_value_t = presets::ITERATIONS, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub iterations: u32,
     /// Expected impulses per kernel.
-    #[arg(long, default_value_t = presets::IMPULSES_PER_KERNEL)]
+    #[arg(long, default_value_t = presets::IMPULSES_PER_KERNEL, value_parser = ranges::impulses, allow_negative_numbers = true)]
     pub impulses: f32,
     /// Poisson impulse counts per cell (default: a fixed count per cell).
     #[arg(long)]
@@ -140,10 +140,10 @@ pub struct NoiseArgs {
     #[arg(long, default_value_t = presets::SEED)]
     pub seed: u32,
     /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
-    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST)]
+    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST, value_parser = ranges::contrast, allow_negative_numbers = true)]
     pub target_contrast: f32,
     /// Contrast floor as a fraction of the global sigma (the paper's minC).
-    #[arg(long, default_value_t = presets::MIN_CONTRAST)]
+    #[arg(long, default_value_t = presets::MIN_CONTRAST, value_parser = ranges::unit, allow_negative_numbers = true)]
     pub min_contrast: f32,
     /// Tangent field: "uv" (mesh UVs when present, else x), or an axis x, y, z, or "X,Y,Z".
     #[arg(long, default_value = "uv")]
@@ -178,16 +178,16 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = CameraArg::Orbit)]
     pub camera: CameraArg,
     /// Orbit yaw, degrees.
-    #[arg(long, default_value_t = presets::ORBIT_YAW_DEG, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = presets::ORBIT_YAW_DEG, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Orbit pitch, degrees.
-    #[arg(long, default_value_t = presets::ORBIT_PITCH_DEG, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = presets::ORBIT_PITCH_DEG, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub pitch: f32,
     /// Orbit field of view, degrees.
-    #[arg(long, default_value_t = presets::ORBIT_FOV_DEG)]
+    #[arg(long, default_value_t = presets::ORBIT_FOV_DEG, value_parser = ranges::fov, allow_negative_numbers = true)]
     pub fov: f32,
     /// Supersampling: N x N samples per pixel.
-    #[arg(long, default_value_t = presets::SUPERSAMPLING)]
+    #[arg(long, default_value_t = presets::SUPERSAMPLING, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub supersampling: u32,
     /// No lighting: the LUT colour as is.
     #[arg(long)]
@@ -216,13 +216,13 @@ pub struct DemoArgs {
     #[arg(default_value = "out/demo")]
     pub dir: PathBuf,
     /// Image side (each half of the side-by-side images).
-    #[arg(long, default_value_t = presets::IMAGE_SIDE)]
+    #[arg(long, default_value_t = presets::IMAGE_SIDE, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub size: u32,
     /// Folder with boot.obj and hat.obj (generated in memory where missing).
     #[arg(long, default_value = "meshes")]
     pub meshes: PathBuf,
     /// Supersampling: N x N samples per pixel.
-    #[arg(long, default_value_t = presets::SUPERSAMPLING)]
+    #[arg(long, default_value_t = presets::SUPERSAMPLING, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub supersampling: u32,
     /// Renderer (see `render --help`).
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]

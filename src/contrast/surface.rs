@@ -99,19 +99,44 @@ struct Candidate {
 
 /// Uniform random points on every triangle, about `CANDIDATE_DENSITY` per `spacing^2` (at
 /// least one per triangle), each carrying an equal share of its triangle's area.
-fn candidates(positions: &[Vec3], triangles: &[[u32; 3]], spacing: f32) -> Result<Vec<Candidate>> {
+fn candidates(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    spacing: f32,
+    stationarity: f32,
+) -> Result<Vec<Candidate>> {
     let per_area = CANDIDATE_DENSITY / (spacing * spacing);
-    let mut out = Vec::new();
-    for (t, tri) in triangles.iter().enumerate() {
+    let count_of = |tri: &[u32; 3]| {
         let [a, b, c] = tri.map(|v| positions[v as usize]);
         let area = 0.5 * (b - a).cross(c - a).length();
-        let count = (area * per_area).round().max(1.0);
-        if out.len() as f32 + count > MAX_NEIGHBOURS as f32 {
-            return Err(Error::param(format!(
-                "surface window: over {MAX_NEIGHBOURS} candidate samples at spacing {spacing} \
-                 (raise the window spacing, or use the tangent window)"
-            )));
-        }
+        (area, (area * per_area).round().max(1.0))
+    };
+    // Counted first: the candidates (and the selection's order and grid) are checked
+    // against the memory budget before any is made.
+    let total: f64 = triangles.par_iter().map(|t| f64::from(count_of(t).1)).sum();
+    if total > MAX_NEIGHBOURS as f64 {
+        return Err(Error::param(format!(
+            "surface window: {total:.0} candidate samples at spacing {:.3} L, over the limit of \
+             {MAX_NEIGHBOURS}: raise the window spacing to about {:.3} L, or use the tangent \
+             window",
+            spacing / stationarity,
+            spacing / stationarity * (total / MAX_NEIGHBOURS as f64).sqrt() as f32 * 1.1
+        )));
+    }
+    crate::budget::check(
+        "the surface window's candidate samples",
+        (total * (size_of::<Candidate>() + 16) as f64) as u64,
+        || {
+            format!(
+                "raise the window spacing (now {:.3} L), or use the tangent window",
+                spacing / stationarity
+            )
+        },
+    )?;
+    let mut out = Vec::with_capacity(total as usize);
+    for (t, tri) in triangles.iter().enumerate() {
+        let [a, b, c] = tri.map(|v| positions[v as usize]);
+        let (area, count) = count_of(tri);
         let key = stream(SELECTION_KEY, t as u32);
         for j in 0..count as u32 {
             let r = unit_float(stream(key, 2 * j)).sqrt();
@@ -161,7 +186,7 @@ impl SurfaceWindow {
                 "surface window: triangle {t} names a missing vertex"
             )));
         }
-        let candidates = candidates(&positions, triangles, spacing)?;
+        let candidates = candidates(&positions, triangles, spacing, stationarity)?;
 
         // Poisson-disk selection in a hashed order: a candidate becomes a sample when no
         // sample lies within `spacing`, so every candidate ends up within `spacing` of one.
@@ -235,39 +260,88 @@ impl SurfaceWindow {
                 .or_default()
                 .push(s as u32);
         }
-        let lists: Vec<Vec<u32>> = points
+        let (coarse, all_samples, all_points) = (&coarse, &samples, &sample_points);
+        let neighbours_of = |point: &SurfacePoint| {
+            let (position, normal) = (point.position, point.normal);
+            block(cell_of(position, radius))
+                .filter_map(move |c| coarse.get(&c))
+                .flatten()
+                .copied()
+                .filter(move |&s| {
+                    let s = s as usize;
+                    all_samples[s].truncate().distance_squared(position) <= radius * radius
+                        && all_points[s].normal.dot(normal) >= NORMAL_AGREEMENT
+                })
+        };
+        // Estimated from an even subset of the vertices before anything is allocated, then
+        // counted exactly, and filled into one allocation.
+        let stride = (points.len() / 512).max(1);
+        let subset: Vec<usize> = (0..points.len()).step_by(stride).collect();
+        let sampled: usize = subset
             .par_iter()
-            .map(|point| {
-                let mut list: Vec<u32> = block(cell_of(point.position, radius))
-                    .filter_map(|c| coarse.get(&c))
-                    .flatten()
-                    .copied()
-                    .filter(|&s| {
-                        let s = s as usize;
-                        samples[s].truncate().distance_squared(point.position) <= radius * radius
-                            && sample_points[s].normal.dot(point.normal) >= NORMAL_AGREEMENT
-                    })
-                    .collect();
-                list.sort_unstable();
-                list
-            })
+            .map(|&v| neighbours_of(&points[v]).count())
+            .sum();
+        let estimate = sampled as f64 / subset.len().max(1) as f64 * points.len() as f64;
+        let advice = |entries: f64| {
+            format!(
+                "raise the window spacing from {:.3} L to about {:.3} L, or use the tangent \
+                 window",
+                spacing / stationarity,
+                spacing / stationarity
+                    * (entries / MAX_NEIGHBOURS as f64).sqrt().max(1.0) as f32
+                    * 1.1
+            )
+        };
+        if estimate > 1.2 * MAX_NEIGHBOURS as f64 {
+            return Err(Error::param(format!(
+                "surface window: {} vertices x about {:.0} neighbours is over the limit of \
+                 {MAX_NEIGHBOURS} entries: {}",
+                points.len(),
+                estimate / points.len().max(1) as f64,
+                advice(estimate)
+            )));
+        }
+        crate::budget::check(
+            "the surface window's neighbour lists",
+            (estimate * 4.0) as u64 + points.len() as u64 * 8,
+            || advice(estimate.max(MAX_NEIGHBOURS as f64)),
+        )?;
+        let counts: Vec<usize> = points
+            .par_iter()
+            .map(|p| neighbours_of(p).count())
             .collect();
-        let total: usize = lists.iter().map(Vec::len).sum();
+        let total: usize = counts.iter().sum();
         if total > MAX_NEIGHBOURS {
             return Err(Error::param(format!(
                 "surface window: {} vertices x {:.0} neighbours on average is over the limit of \
-                 {MAX_NEIGHBOURS} entries (raise the window spacing, or use the tangent window)",
+                 {MAX_NEIGHBOURS} entries: {}",
                 points.len(),
-                total as f64 / points.len().max(1) as f64
+                total as f64 / points.len().max(1) as f64,
+                advice(total as f64)
             )));
         }
         let mut offsets = Vec::with_capacity(points.len() + 1);
-        let mut neighbours = Vec::with_capacity(total);
         offsets.push(0u32);
-        for list in lists {
-            neighbours.extend_from_slice(&list);
-            offsets.push(neighbours.len() as u32);
+        for &c in &counts {
+            offsets.push(offsets[offsets.len() - 1] + c as u32);
         }
+        let mut neighbours = vec![0u32; total];
+        let mut lists: Vec<&mut [u32]> = Vec::with_capacity(points.len());
+        let mut rest = neighbours.as_mut_slice();
+        for &c in &counts {
+            let (list, tail) = rest.split_at_mut(c);
+            lists.push(list);
+            rest = tail;
+        }
+        lists
+            .into_par_iter()
+            .zip(points.par_iter())
+            .for_each(|(list, point)| {
+                for (slot, s) in list.iter_mut().zip(neighbours_of(point)) {
+                    *slot = s;
+                }
+                list.sort_unstable();
+            });
         Ok(SurfaceWindow {
             samples,
             points: sample_points,

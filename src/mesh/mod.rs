@@ -24,7 +24,7 @@ pub use self::gltf::load_gltf;
 pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_normals};
 #[cfg(feature = "loaders")]
 pub use self::obj::load_obj;
-pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport};
+pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport, subdivision_limit};
 
 /// An indexed triangle mesh in world space (node transforms already applied).
 ///

@@ -16,8 +16,20 @@ use rayon::prelude::*;
 use super::Mesh;
 use crate::{Error, Result};
 
-/// Default most triangles [`Mesh::subdivide_to_max_edge`] may produce.
+/// Default most triangles [`Mesh::subdivide_to_max_edge`] may produce (the memory budget
+/// may lower it: [`subdivision_limit`]).
 pub const MAX_SUBDIVIDED_TRIANGLES: usize = 20_000_000;
+
+/// Bytes a subdivided triangle costs at its peak (the triangle, its share of vertices with
+/// normals and UVs, the edge-midpoint map of the round, the copy the next round makes).
+pub const BYTES_PER_SUBDIVIDED_TRIANGLE: u64 = 160;
+
+/// The most triangles a subdivision may produce: [`MAX_SUBDIVIDED_TRIANGLES`], or fewer
+/// where the memory budget ([`crate::budget`]) does not hold that many.
+pub fn subdivision_limit() -> usize {
+    let by_budget = crate::budget::memory_budget() / BYTES_PER_SUBDIVIDED_TRIANGLE;
+    MAX_SUBDIVIDED_TRIANGLES.min(by_budget.min(usize::MAX as u64) as usize)
+}
 
 /// Rounds after which subdivision gives up (never reached with finite positions).
 const MAX_ROUNDS: usize = 100;
@@ -100,9 +112,31 @@ fn split(t: [u32; 3], m: [Option<u32>; 3], positions: &[Vec3]) -> ([[u32; 3]; 4]
 
 impl Mesh {
     /// Subdivides until no edge is longer than `max_edge`, producing at most
-    /// [`MAX_SUBDIVIDED_TRIANGLES`] triangles (the rounds, limits and errors of `subdivide_to_max_edge_limited`).
+    /// [`subdivision_limit`] triangles (the rounds, limits and errors of
+    /// `subdivide_to_max_edge_limited`).
     pub fn subdivide_to_max_edge(&mut self, max_edge: f32) -> Result<SubdivisionReport> {
-        self.subdivide_to_max_edge_limited(max_edge, MAX_SUBDIVIDED_TRIANGLES)
+        self.subdivide_to_max_edge_limited(max_edge, subdivision_limit())
+    }
+
+    /// About how many triangles subdividing to `max_edge` makes, in one pass over the
+    /// triangles and without allocating: a triangle whose longest edge is `k` times the
+    /// limit splits into about `4^ceil(log2 k)` (its long edges halve each round, slivers
+    /// included), at least the area bound. Within a factor of about two of the result.
+    pub fn estimate_subdivided_triangles(&self, max_edge: f32) -> f64 {
+        let by_edges: f64 = self
+            .triangle_corners()
+            .map(|[a, b, c]| {
+                let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+                let ratio = f64::from(longest) / f64::from(max_edge);
+                if ratio > 1.0 {
+                    4f64.powf(ratio.log2().ceil())
+                } else {
+                    1.0
+                }
+            })
+            .sum();
+        let by_area = self.surface_area() / (3f64.sqrt() / 4.0 * f64::from(max_edge).powi(2));
+        by_edges.max(by_area)
     }
 
     /// Conforming subdivision until no edge is longer than `max_edge`.
@@ -138,13 +172,11 @@ impl Mesh {
             ));
         }
         let before = self.triangles.len();
-        // Each final triangle has edges ≤ max_edge, hence area ≤ √3/4 · max_edge².
-        let piece = 3f64.sqrt() / 4.0 * f64::from(max_edge).powi(2);
-        let lower_bound = self.surface_area() / piece;
-        if lower_bound > max_triangles as f64 {
+        let estimate = self.estimate_subdivided_triangles(max_edge);
+        if estimate > max_triangles as f64 {
             return Err(Error::param(format!(
-                "subdividing to edges ≤ {max_edge} would need at least {lower_bound:.0} \
-                 triangles, more than the limit of {max_triangles}; use a larger edge length"
+                "subdividing to edges ≤ {max_edge} would make about {estimate:.0} triangles, \
+                 more than the limit of {max_triangles} (the memory budget); allow longer edges"
             )));
         }
 
@@ -234,7 +266,7 @@ impl Mesh {
         if after > max_triangles {
             return Err(Error::param(format!(
                 "subdividing to edges ≤ {max_edge} needs more than {max_triangles} triangles \
-                 (next round alone makes {after}); use a larger edge length"
+                 (next round alone makes {after}); allow longer edges"
             )));
         }
         let base = self.positions.len();
