@@ -1,11 +1,17 @@
 //! Image files: PNG output (8-bit RGB, 16-bit gray from a [`Field`]), written atomically
-//! (a temporary file renamed into place), any decodable image as input (colour or a gray
-//! [`Field`]), the output-path check every command runs before its work, and the RGB
-//! side-by-side layout.
+//! (a temporary file renamed into place; several outputs staged and committed together,
+//! [`Staged`]), any decodable image as input (colour or a gray [`Field`]), the output-path
+//! check every command runs before its work, and the RGB side-by-side layout.
+//!
+//! Every temporary file is registered while it exists, so that an interrupted process can
+//! remove them ([`remove_temporary_files`], which the command line calls on SIGINT and
+//! SIGTERM).
 
+use std::collections::HashSet;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use image::codecs::png::PngEncoder;
@@ -14,9 +20,23 @@ use image::{ImageBuffer, Luma, Rgb, RgbImage};
 use crate::field::Field;
 use crate::{Error, Result};
 
-/// Checks an output path before any work: the name must end in `.png` (any case) and its
-/// folder must exist.
+/// Checks an output path before any work: the name must end in `.png` (any case), and its
+/// folder must exist and take a new file (a temporary file is created there and removed).
 pub fn check_png_output(path: &Path) -> Result<()> {
+    check_name_and_folder(path)?;
+    let (probe, _) = create_temp_next_to(path).map_err(|e| match e {
+        Error::Io { source, .. } => Error::image(
+            path,
+            format!("the output folder does not take new files: {source}"),
+        ),
+        other => other,
+    })?;
+    drop(probe);
+    Ok(())
+}
+
+/// The name ends in `.png` and the folder exists.
+fn check_name_and_folder(path: &Path) -> Result<()> {
     let is_png = path
         .extension()
         .and_then(|e| e.to_str())
@@ -37,16 +57,51 @@ pub fn check_png_output(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The temporary files that exist now (created, not yet renamed or removed).
+static TEMPORARY: Mutex<Option<HashSet<PathBuf>>> = Mutex::new(None);
+
+fn registry(f: impl FnOnce(&mut HashSet<PathBuf>)) {
+    let mut guard = TEMPORARY.lock().unwrap_or_else(|e| e.into_inner());
+    f(guard.get_or_insert_with(HashSet::new));
+}
+
+/// Removes every temporary file this process has not renamed into place yet: what an
+/// interrupted write would leave behind. Returns how many were removed.
+pub fn remove_temporary_files() -> usize {
+    let mut removed = 0;
+    registry(|files| {
+        for path in files.drain() {
+            removed += fs::remove_file(&path).is_ok() as usize;
+        }
+    });
+    removed
+}
+
 /// A temporary file next to `path`, removed on drop unless it was renamed into place.
 struct TempFile {
     path: PathBuf,
     keep: bool,
 }
 
+impl TempFile {
+    /// Renames the file to `target` (replacing it); it is no longer temporary.
+    fn commit(mut self, target: &Path) -> Result<()> {
+        fs::rename(&self.path, target).map_err(|e| Error::io(target, e))?;
+        self.keep = true;
+        registry(|files| {
+            files.remove(&self.path);
+        });
+        Ok(())
+    }
+}
+
 impl Drop for TempFile {
     fn drop(&mut self) {
         if !self.keep {
             let _ = fs::remove_file(&self.path);
+            registry(|files| {
+                files.remove(&self.path);
+            });
         }
     }
 }
@@ -66,6 +121,9 @@ fn create_temp_next_to(path: &Path) -> Result<(TempFile, File)> {
         let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
         match OpenOptions::new().write(true).create_new(true).open(&tmp) {
             Ok(f) => {
+                registry(|files| {
+                    files.insert(tmp.clone());
+                });
                 return Ok((
                     TempFile {
                         path: tmp,
@@ -80,36 +138,59 @@ fn create_temp_next_to(path: &Path) -> Result<(TempFile, File)> {
     }
 }
 
-/// Writes `path` atomically: `encode` writes into a temporary file in the same directory,
-/// which is then renamed over `path`. On any error the temporary file is removed and `path`
-/// is untouched.
-fn write_atomic(
-    path: &Path,
-    encode: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
-) -> Result<()> {
-    check_png_output(path)?;
-    let (mut tmp, file) = create_temp_next_to(path)?;
+/// An output written to its temporary file, not yet in place: [`Staged::commit`] renames it,
+/// dropping it removes it. Several outputs of one command are staged first and committed
+/// together, so that a failure leaves none of them.
+pub struct Staged {
+    temp: TempFile,
+    target: PathBuf,
+}
+
+impl Staged {
+    /// Puts the file in place.
+    pub fn commit(self) -> Result<()> {
+        self.temp.commit(&self.target)
+    }
+}
+
+/// Encodes into a temporary file next to `path` (checked to end in `.png`, in a folder that
+/// exists).
+fn stage(path: &Path, encode: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -> Result<Staged> {
+    check_name_and_folder(path)?;
+    let (temp, file) = create_temp_next_to(path)?;
     let mut w = BufWriter::new(file);
     encode(&mut w)?;
     w.flush().map_err(|e| Error::io(path, e))?;
     drop(w);
-    fs::rename(&tmp.path, path).map_err(|e| Error::io(path, e))?;
-    tmp.keep = true;
-    Ok(())
+    Ok(Staged {
+        temp,
+        target: path.to_path_buf(),
+    })
 }
 
-/// Writes an 8-bit RGB PNG atomically. The path must end in `.png`.
-pub fn write_rgb8(path: impl AsRef<Path>, img: &RgbImage) -> Result<()> {
+/// Stages an 8-bit RGB PNG (see [`Staged`]).
+pub fn stage_rgb8(path: impl AsRef<Path>, img: &RgbImage) -> Result<Staged> {
     let path = path.as_ref();
-    write_atomic(path, |w| {
+    stage(path, |w| {
         img.write_with_encoder(PngEncoder::new(w))
             .map_err(|e| Error::image(path, format!("cannot encode PNG: {e}")))
     })
 }
 
+/// Writes an 8-bit RGB PNG atomically (a temporary file renamed into place; on any error
+/// `path` is untouched). The path must end in `.png`.
+pub fn write_rgb8(path: impl AsRef<Path>, img: &RgbImage) -> Result<()> {
+    stage_rgb8(path, img)?.commit()
+}
+
 /// Writes `field` as a 16-bit grayscale PNG atomically, `[lo, hi]` mapped to black..white
 /// (values outside clamped; `hi <= lo` maps `[lo, lo + 1]`). The path must end in `.png`.
 pub fn write_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> Result<()> {
+    stage_gray16(path, field, lo, hi)?.commit()
+}
+
+/// Stages [`write_gray16`]'s file (see [`Staged`]).
+pub fn stage_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> Result<Staged> {
     let path = path.as_ref();
     let span = if hi > lo { hi - lo } else { 1.0 };
     let values: Vec<u16> = field
@@ -123,7 +204,7 @@ pub fn write_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> 
     );
     let img: ImageBuffer<Luma<u16>, Vec<u16>> = ImageBuffer::from_raw(width, height, values)
         .ok_or_else(|| Error::image(path, "the field's size does not match its values"))?;
-    write_atomic(path, |w| {
+    stage(path, |w| {
         img.write_with_encoder(PngEncoder::new(w))
             .map_err(|e| Error::image(path, format!("cannot encode PNG: {e}")))
     })

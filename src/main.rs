@@ -5,7 +5,27 @@ mod cli;
 
 use clap::Parser;
 
+/// Mesa's Vulkan and EGL drivers probe for a Wayland compositor when an adapter is
+/// enumerated; without `XDG_RUNTIME_DIR` libwayland prints an `error:` line for each probe,
+/// which on a headless machine is noise, not an error. Pointing it at the temporary folder
+/// (where no compositor's socket is) keeps the probe and silences the line; a session with
+/// Wayland has both variables set and is left alone.
+fn quiet_headless_wayland() {
+    let has = |name: &str| std::env::var_os(name).is_some_and(|v| !v.is_empty());
+    if !has("XDG_RUNTIME_DIR") && !has("WAYLAND_DISPLAY") {
+        // SAFETY: called first thing in `main`, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
+    }
+}
+
 fn main() {
+    quiet_headless_wayland();
+    // SIGINT and SIGTERM: remove the temporary files of the writes in progress (their
+    // outputs never appear half-written), then exit as an interrupted process does.
+    let _ = ctrlc::set_handler(|| {
+        gabornorm::image_io::remove_temporary_files();
+        std::process::exit(130);
+    });
     let cli = cli::Cli::parse();
     let level = match cli.verbose {
         0 => "warn",
@@ -15,12 +35,18 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
         .format_timestamp(None)
         .init();
+    // `diff` tells "differs" (1) from "cannot compare" (2); every other failure is 1.
+    let cannot_compare = if matches!(cli.command, cli::Command::Diff(_)) {
+        2
+    } else {
+        1
+    };
     match cli::run(cli) {
         Ok(true) => {}
         Ok(false) => std::process::exit(1),
         Err(error) => {
             eprintln!("gabornorm: {error}");
-            std::process::exit(1);
+            std::process::exit(cannot_compare);
         }
     }
 }

@@ -39,6 +39,10 @@ fn path(dir: &Path, name: &str) -> String {
     dir.join(name).to_string_lossy().into_owned()
 }
 
+fn path_str(dir: &Path, name: &str) -> &'static str {
+    path(dir, name).leak()
+}
+
 #[test]
 fn synth_and_spectrum_commands_write_what_they_promise() {
     let dir = scratch("cli-synth");
@@ -232,10 +236,49 @@ fn diff_exit_status_says_whether_the_images_agree() {
     assert!(stderr.contains("differs"), "{stderr}");
     let heatmap = image::open(&heat).unwrap();
     assert_eq!((heatmap.width(), heatmap.height()), (40, 30));
-    // Impossible comparisons are errors.
-    fails(&["diff", &a, &b, "--threshold", "-1"]);
-    fails(&["diff", &a, &path(&dir, "missing.png")]);
-    fails(&["diff", "only-one.png"]);
+    // Impossible comparisons exit with 2, apart from "differs" (1).
+    for args in [
+        vec!["diff", &a, &b, "--threshold", "-1"],
+        vec!["diff", &a, path_str(&dir, "missing.png")],
+        vec!["diff", &a, &b, "--heatmap", "/no/such/folder/h.png"],
+        vec!["diff", "only-one.png"],
+    ] {
+        let (status, _, stderr) = gabornorm(&args);
+        assert_eq!(status.code(), Some(2), "{args:?}: {stderr}");
+    }
+    let small = path(&dir, "small.png");
+    gabornorm::image_io::write_rgb8(&small, &pattern(20, 30)).unwrap();
+    let (status, _, stderr) = gabornorm(&["diff", &a, &small]);
+    assert_eq!(status.code(), Some(2), "different sizes: {stderr}");
+    // Two renders of different content on the same large background: the foreground mean
+    // tells them apart, the all-pixel mean (diluted by the background) does not.
+    let grey = Rgb([204; 3]);
+    let object = |shift: u32| {
+        let mut img = RgbImage::from_pixel(200, 200, grey);
+        for y in 90..110 {
+            for x in 90..110 {
+                let v = if ((x + shift) / 3 + y / 3).is_multiple_of(2) {
+                    30
+                } else {
+                    230
+                };
+                img.put_pixel(x, y, Rgb([v, v / 2, 255 - v]));
+            }
+        }
+        img
+    };
+    let (one, two) = (path(&dir, "one.png"), path(&dir, "two.png"));
+    gabornorm::image_io::write_rgb8(&one, &object(0)).unwrap();
+    gabornorm::image_io::write_rgb8(&two, &object(3)).unwrap();
+    let (status, stdout, _) = gabornorm(&["diff", &one, &two]);
+    assert!(stdout.contains("foreground 1.0%"), "{stdout}");
+    assert_eq!(status.code(), Some(1), "the objects differ: {stdout}");
+    let (status, stdout, _) = gabornorm(&["diff", &one, &two, "--all-pixels"]);
+    assert_eq!(
+        status.code(),
+        Some(0),
+        "diluted by the background: {stdout}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use gabornorm::diff::{Tolerance, diff_files};
+use gabornorm::diff::{Pixels, Tolerance, diff_files};
 use gabornorm::error::Result;
 use gabornorm::image_io;
 
@@ -18,9 +18,13 @@ pub struct DiffArgs {
     /// Write FLIP's error heat-map (magma colour map) to this PNG.
     #[arg(long, value_name = "D.png")]
     pub heatmap: Option<PathBuf>,
-    /// Fail when the mean FLIP error exceeds this.
-    #[arg(long, default_value_t = 0.05)]
+    /// Fail when the mean FLIP error exceeds this (over the foreground when the images
+    /// share a background colour in their corners: see --all-pixels).
+    #[arg(long, default_value_t = Tolerance::default().flip_mean)]
     pub threshold: f32,
+    /// Average the FLIP error over every pixel, background included.
+    #[arg(long)]
+    pub all_pixels: bool,
     /// Fail when the largest per-pixel FLIP error exceeds this.
     #[arg(long, value_name = "FLIP")]
     pub max_flip: Option<f32>,
@@ -34,6 +38,11 @@ impl DiffArgs {
     fn tolerance(&self) -> Tolerance {
         Tolerance {
             flip_mean: self.threshold,
+            pixels: if self.all_pixels {
+                Pixels::All
+            } else {
+                Pixels::Foreground
+            },
             flip_max: self.max_flip,
             differing_pixels: self.max_differing,
         }
@@ -42,11 +51,14 @@ impl DiffArgs {
 
 /// `gabornorm diff A B`: prints the report line on stdout, writes the heat-map when asked
 /// (also on failure) and returns whether the report is within the tolerance; when it is
-/// not, says which bound failed on stderr. Unreadable files, different sizes and invalid
-/// thresholds are errors.
+/// not, says which bound failed on stderr. Unreadable files, different sizes, invalid
+/// thresholds and an unwritable heat-map path are errors (exit status 2, `main.rs`).
 pub fn run(args: &DiffArgs) -> Result<bool> {
     let tolerance = args.tolerance();
     tolerance.validate()?;
+    if let Some(path) = &args.heatmap {
+        image_io::check_png_output(path)?;
+    }
     let (report, heatmap) = diff_files(&args.a, &args.b)?;
     println!("{report}");
     if let Some(path) = &args.heatmap {

@@ -373,7 +373,7 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
         let cv = |f: &Field| contrast_cv(f, args.stationarity);
         (cv(&raw), cv(&out))
     });
-    if args.sixteen_bit {
+    let staged = if args.sixteen_bit {
         // The LUT coordinate 0.5 + contrast * v over 16 bits (v standardized, except for a
         // contrast-mapped output, whose scale is the map's).
         let coordinates = |f: &Field, absolute: bool| -> Field {
@@ -392,7 +392,7 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
         } else {
             result
         };
-        image_io::write_gray16(&args.output, &field, 0.0, 1.0)?;
+        image_io::stage_gray16(&args.output, &field, 0.0, 1.0)?
     } else {
         let result = colour(&out, &lut, args.target_contrast, map.is_some());
         let img = if args.compare {
@@ -406,21 +406,29 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
         } else {
             img
         };
-        image_io::write_rgb8(&args.output, &img)?;
-    }
-    if let Some(path) = &args.contrast_out {
-        let c_out = contrast_field(&out, args.stationarity)?;
-        let c_field = if args.compare {
-            Field::side_by_side(&contrast_field(&raw, args.stationarity)?, &c_out)
-        } else {
-            c_out
-        };
-        if args.sixteen_bit {
-            let (_, hi) = plots::range_of(&c_field, Range::MinMax);
-            image_io::write_gray16(path, &c_field, 0.0, hi)?;
-        } else {
-            image_io::write_rgb8(path, &plots::contrast_image_from_zero(&c_field))?;
+        image_io::stage_rgb8(&args.output, &img)?
+    };
+    // Both outputs are staged before either is put in place: a failure leaves neither.
+    let contrast_staged = match &args.contrast_out {
+        None => None,
+        Some(path) => {
+            let c_out = contrast_field(&out, args.stationarity)?;
+            let c_field = if args.compare {
+                Field::side_by_side(&contrast_field(&raw, args.stationarity)?, &c_out)
+            } else {
+                c_out
+            };
+            Some(if args.sixteen_bit {
+                let (_, hi) = plots::range_of(&c_field, Range::MinMax);
+                image_io::stage_gray16(path, &c_field, 0.0, hi)?
+            } else {
+                image_io::stage_rgb8(path, &plots::contrast_image_from_zero(&c_field))?
+            })
         }
+    };
+    staged.commit()?;
+    if let (Some(staged), Some(path)) = (contrast_staged, &args.contrast_out) {
+        staged.commit()?;
         println!("wrote {}", path.display());
     }
     let mut line = format!(

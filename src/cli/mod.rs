@@ -34,8 +34,9 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Render the boot and the hat, raw vs normalized, into a folder.
     Demo(render::DemoArgs),
-    /// Compare two images (FLIP and per-pixel statistics); exits non-zero above the
-    /// threshold.
+    /// Compare two images (FLIP and per-pixel statistics). Exit status 0: within the
+    /// tolerance; 1: the images differ; 2: they cannot be compared (unreadable, different
+    /// sizes, bad options).
     Diff(diff::DiffArgs),
     /// Synthesize an image-space noise (random-phase Fourier), raw or renormalized.
     Synth(image::SynthArgs),

@@ -44,8 +44,22 @@ pub struct DiffReport {
     pub psnr_db: f32,
     /// Fraction of pixels with any channel differing by more than 2/255.
     pub differing_pixels: f64,
+    /// The same FLIP mean over the foreground only, when the images share a background:
+    /// a colour all four corners of both images have. Foreground pixels are those where
+    /// either image differs from it by more than 2/255 in a channel; a small object on a
+    /// large background no longer hides its differences in the mean.
+    pub foreground: Option<Foreground>,
     pub width: u32,
     pub height: u32,
+}
+
+/// The foreground part of a [`DiffReport`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Foreground {
+    /// Fraction of the pixels in the foreground.
+    pub fraction: f64,
+    /// Mean FLIP error over the foreground (0 when it is empty).
+    pub flip_mean: f32,
 }
 
 impl fmt::Display for DiffReport {
@@ -70,15 +84,26 @@ impl fmt::Display for DiffReport {
                 "inf dB".to_string()
             },
             self.differing_pixels * 100.0,
-        )
+        )?;
+        if let Some(fg) = self.foreground {
+            write!(
+                f,
+                " | foreground {:.1}%: FLIP mean {:.4}",
+                fg.fraction * 100.0,
+                fg.flip_mean
+            )?;
+        }
+        Ok(())
     }
 }
 
 /// Bounds a [`DiffReport`] must stay within. Every bound is inclusive; `None` is unbounded.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerance {
-    /// Largest allowed mean FLIP error.
+    /// Largest allowed mean FLIP error (over the pixels `pixels` selects).
     pub flip_mean: f32,
+    /// Which pixels `flip_mean` averages over.
+    pub pixels: Pixels,
     /// Largest allowed FLIP error of any pixel.
     pub flip_max: Option<f32>,
     /// Largest allowed fraction of differing pixels (see [`DiffReport::differing_pixels`]).
@@ -90,8 +115,18 @@ impl Tolerance {
     pub fn flip_mean(flip_mean: f32) -> Self {
         Tolerance {
             flip_mean,
+            pixels: Pixels::All,
             flip_max: None,
             differing_pixels: None,
+        }
+    }
+
+    /// This tolerance with its FLIP mean over the foreground where the images have a
+    /// background (over all pixels where they do not).
+    pub fn over_foreground(self) -> Self {
+        Tolerance {
+            pixels: Pixels::Foreground,
+            ..self
         }
     }
 
@@ -137,6 +172,17 @@ impl Tolerance {
     }
 }
 
+/// The pixels a FLIP mean bound applies to.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Pixels {
+    /// Every pixel.
+    #[default]
+    All,
+    /// The foreground ([`DiffReport::foreground`]) when there is a background, else every
+    /// pixel.
+    Foreground,
+}
+
 impl Default for Tolerance {
     /// Mean FLIP error at most 0.05, nothing else bounded.
     fn default() -> Self {
@@ -154,10 +200,14 @@ impl DiffReport {
     /// failed with the measured value. A NaN measurement fails its bound.
     pub fn check(&self, tolerance: &Tolerance) -> Result<(), String> {
         let mut failed = Vec::new();
-        if exceeds(self.flip_mean, tolerance.flip_mean) {
+        let (mean, over) = match (tolerance.pixels, self.foreground) {
+            (Pixels::Foreground, Some(fg)) => (fg.flip_mean, " over the foreground"),
+            _ => (self.flip_mean, ""),
+        };
+        if exceeds(mean, tolerance.flip_mean) {
             failed.push(format!(
-                "FLIP mean {:.5} > {}",
-                self.flip_mean, tolerance.flip_mean
+                "FLIP mean{over} {mean:.5} > {}",
+                tolerance.flip_mean
             ));
         }
         if let Some(max) = tolerance.flip_max
@@ -196,6 +246,23 @@ struct FlipStats {
     p50: f32,
     p95: f32,
     p99: f32,
+    foreground: Option<Foreground>,
+}
+
+/// The colour all four corners of both images share, if any.
+fn shared_background(reference: &RgbImage, test: &RgbImage) -> Option<image::Rgb<u8>> {
+    let (w, h) = reference.dimensions();
+    let colour = *reference.get_pixel(0, 0);
+    let corners = [(0, 0), (w - 1, 0), (0, h - 1), (w - 1, h - 1)];
+    corners
+        .iter()
+        .all(|&(x, y)| *reference.get_pixel(x, y) == colour && *test.get_pixel(x, y) == colour)
+        .then_some(colour)
+}
+
+/// Whether pixel `p` differs from `colour` by more than 2/255 in a channel.
+fn differs_from(p: &image::Rgb<u8>, colour: &image::Rgb<u8>) -> bool {
+    p.0.iter().zip(colour.0).any(|(&a, b)| a.abs_diff(b) > 2)
 }
 
 /// Simple per-sample statistics.
@@ -242,6 +309,22 @@ fn flip_rgb8(reference: &RgbImage, test: &RgbImage) -> (FlipStats, RgbImage) {
 
     let mut values = error_map.to_vec();
     let mean = (values.iter().map(|&v| v as f64).sum::<f64>() / values.len() as f64) as f32;
+    let foreground = shared_background(reference, test).map(|bg| {
+        let (sum, count) = reference
+            .pixels()
+            .zip(test.pixels())
+            .zip(&values)
+            .filter(|((a, b), _)| differs_from(a, &bg) || differs_from(b, &bg))
+            .fold((0.0f64, 0usize), |(s, n), (_, &v)| (s + v as f64, n + 1));
+        Foreground {
+            fraction: count as f64 / values.len() as f64,
+            flip_mean: if count > 0 {
+                (sum / count as f64) as f32
+            } else {
+                0.0
+            },
+        }
+    });
     values.sort_unstable_by(f32::total_cmp);
     let stats = FlipStats {
         mean,
@@ -249,6 +332,7 @@ fn flip_rgb8(reference: &RgbImage, test: &RgbImage) -> (FlipStats, RgbImage) {
         p50: percentile(&values, 0.50),
         p95: percentile(&values, 0.95),
         p99: percentile(&values, 0.99),
+        foreground,
     };
     (stats, heatmap)
 }
@@ -310,6 +394,7 @@ fn make_report(flip: FlipStats, px: PixelStats, width: u32, height: u32) -> Diff
         rmse: px.rmse as f32,
         psnr_db,
         differing_pixels: px.differing_pixels,
+        foreground: flip.foreground,
         width,
         height,
     }
@@ -415,6 +500,7 @@ mod tests {
     fn strict() -> Tolerance {
         Tolerance {
             flip_mean: 0.0,
+            pixels: Pixels::All,
             flip_max: Some(0.0),
             differing_pixels: Some(0.0),
         }

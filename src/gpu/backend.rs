@@ -41,28 +41,43 @@ pub fn shared_context() -> Result<&'static GpuContext> {
 /// The CPU-fallback line of `Auto` is said once per process, however many images follow.
 static FALLBACK_SAID: std::sync::Once = std::sync::Once::new();
 
+/// The best adapter's information, found once per process without opening a device.
+fn best_adapter() -> std::result::Result<&'static wgpu::AdapterInfo, &'static str> {
+    static BEST: OnceLock<std::result::Result<wgpu::AdapterInfo, String>> = OnceLock::new();
+    BEST.get_or_init(|| GpuContext::best_adapter(&GpuOptions::default()).map_err(|e| e.to_string()))
+        .as_ref()
+        .map_err(String::as_str)
+}
+
 /// The context `backend` renders on: `Some` for the GPU, `None` for the CPU. `Auto` takes a
 /// hardware adapter (logged at info level); with none, or only a software one (lavapipe,
-/// slower than the CPU ray tracer), it says so in one warning line and returns `None`.
+/// slower than the CPU ray tracer), it says so in one warning line and returns `None`,
+/// without opening a device.
 pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
     match backend {
         Backend::Cpu => Ok(None),
         Backend::Gpu => shared_context().map(Some),
-        Backend::Auto => match shared_context() {
-            Ok(context) if context.is_software() => {
+        Backend::Auto => match best_adapter() {
+            Ok(info) if info.device_type == wgpu::DeviceType::Cpu => {
                 FALLBACK_SAID.call_once(|| {
                     log::warn!(
                         "only a software GPU adapter ({}); rendering on the CPU, which is \
                          faster (--backend gpu forces the adapter)",
-                        context.describe()
+                        info.name
                     )
                 });
                 Ok(None)
             }
-            Ok(context) => {
-                log::info!("rendering on the GPU: {}", context.describe());
-                Ok(Some(context))
-            }
+            Ok(_) => match shared_context() {
+                Ok(context) => {
+                    log::info!("rendering on the GPU: {}", context.describe());
+                    Ok(Some(context))
+                }
+                Err(e) => {
+                    FALLBACK_SAID.call_once(|| log::warn!("{e}; rendering on the CPU"));
+                    Ok(None)
+                }
+            },
             Err(e) => {
                 FALLBACK_SAID.call_once(|| log::warn!("{e}; rendering on the CPU"));
                 Ok(None)

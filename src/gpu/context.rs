@@ -177,63 +177,15 @@ impl GpuContext {
         pollster::block_on(Self::new_async(options))
     }
 
-    async fn new_async(options: GpuOptions) -> Result<GpuContext> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
-        let adapters = instance.enumerate_adapters(backends).await;
-        let wanted_name = options
-            .adapter_name
-            .clone()
-            .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
-            .map(|n| n.trim().to_lowercase())
-            .filter(|n| !n.is_empty());
+    /// The adapter [`GpuContext::new`] would open, without opening a device: to decide
+    /// whether a run will use the GPU at all (a device costs threads and memory, even in
+    /// software).
+    pub fn best_adapter(options: &GpuOptions) -> Result<wgpu::AdapterInfo> {
+        pollster::block_on(choose_adapter(options)).map(|(_, info)| info)
+    }
 
-        let mut rejected = Vec::new();
-        let mut candidates = Vec::new();
-        for adapter in adapters {
-            let info = adapter.get_info();
-            let reason = if wanted_name
-                .as_ref()
-                .is_some_and(|n| !info.name.to_lowercase().contains(n.as_str()))
-            {
-                Some("name does not match".to_string())
-            } else if options.require_hardware && info.device_type == wgpu::DeviceType::Cpu {
-                Some("software adapter".to_string())
-            } else {
-                let downlevel = adapter.get_downlevel_capabilities();
-                let missing = missing_requirements(&adapter.limits(), Some(&downlevel));
-                (!missing.is_empty()).then(|| format!("lacks {}", missing.join(", ")))
-            };
-            match reason {
-                Some(reason) => {
-                    log::debug!("GPU adapter rejected: {}: {reason}", describe_info(&info));
-                    rejected.push(format!("{}: {reason}", describe_info(&info)));
-                }
-                None => candidates.push((adapter, info)),
-            }
-        }
-        candidates
-            .sort_by_key(|(_, info)| (type_rank(info.device_type), backend_rank(info.backend)));
-        let Some((adapter, info)) = candidates.into_iter().next() else {
-            let mut message = String::from("no usable GPU adapter");
-            if let Some(n) = &wanted_name {
-                message.push_str(&format!(" named '{n}'"));
-            }
-            if options.require_hardware {
-                message.push_str(" (hardware required)");
-            }
-            if rejected.is_empty() {
-                message.push_str(&format!(
-                    "; no adapter found on backends {backends:?} (set WGPU_BACKEND, or install a \
-                     Vulkan driver such as Mesa's lavapipe)"
-                ));
-            } else {
-                message.push_str("; rejected: ");
-                message.push_str(&rejected.join("; "));
-            }
-            return Err(Error::Gpu(message));
-        };
+    async fn new_async(options: GpuOptions) -> Result<GpuContext> {
+        let (adapter, info) = choose_adapter(&options).await?;
 
         // The adapter's own limits: the best the hardware allows (larger batches).
         let (device, queue) = adapter
@@ -411,6 +363,67 @@ impl GpuContext {
     pub fn scoped<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T> {
         ErrorScopes::new(&self.device).run(what, f)
     }
+}
+
+/// Enumerates the adapters on the backends of `WGPU_BACKEND` (default: all) and picks the
+/// best usable one for `options` (see [`GpuContext::new`]).
+async fn choose_adapter(options: &GpuOptions) -> Result<(wgpu::Adapter, wgpu::AdapterInfo)> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let adapters = instance.enumerate_adapters(backends).await;
+    let wanted_name = options
+        .adapter_name
+        .clone()
+        .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
+        .map(|n| n.trim().to_lowercase())
+        .filter(|n| !n.is_empty());
+
+    let mut rejected = Vec::new();
+    let mut candidates = Vec::new();
+    for adapter in adapters {
+        let info = adapter.get_info();
+        let reason = if wanted_name
+            .as_ref()
+            .is_some_and(|n| !info.name.to_lowercase().contains(n.as_str()))
+        {
+            Some("name does not match".to_string())
+        } else if options.require_hardware && info.device_type == wgpu::DeviceType::Cpu {
+            Some("software adapter".to_string())
+        } else {
+            let downlevel = adapter.get_downlevel_capabilities();
+            let missing = missing_requirements(&adapter.limits(), Some(&downlevel));
+            (!missing.is_empty()).then(|| format!("lacks {}", missing.join(", ")))
+        };
+        match reason {
+            Some(reason) => {
+                log::debug!("GPU adapter rejected: {}: {reason}", describe_info(&info));
+                rejected.push(format!("{}: {reason}", describe_info(&info)));
+            }
+            None => candidates.push((adapter, info)),
+        }
+    }
+    candidates.sort_by_key(|(_, info)| (type_rank(info.device_type), backend_rank(info.backend)));
+    let Some((adapter, info)) = candidates.into_iter().next() else {
+        let mut message = String::from("no usable GPU adapter");
+        if let Some(n) = &wanted_name {
+            message.push_str(&format!(" named '{n}'"));
+        }
+        if options.require_hardware {
+            message.push_str(" (hardware required)");
+        }
+        if rejected.is_empty() {
+            message.push_str(&format!(
+                "; no adapter found on backends {backends:?} (set WGPU_BACKEND, or install a \
+                 Vulkan driver such as Mesa's lavapipe)"
+            ));
+        } else {
+            message.push_str("; rejected: ");
+            message.push_str(&rejected.join("; "));
+        }
+        return Err(Error::Gpu(message));
+    };
+    Ok((adapter, info))
 }
 
 /// Runs closures inside the error scopes of one device, turning wgpu's validation and
