@@ -32,9 +32,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     let configured = configure(mesh, &job)?;
     let shaded = &configured.shaded;
     println!(
-        "frequency {:.3} cycles/unit, L = {:.4}, subdivided to {} vertices (+{} triangles)",
+        "frequency {:.3} cycles/unit, L = {:.4} units, subdivided to {} vertices (+{} triangles)",
         configured.frequency,
-        configured.contrast.stationarity,
+        // The mesh is in its local frame (diagonal 1): L in world units.
+        f64::from(configured.contrast.stationarity) * configured.frame.scale,
         shaded.mesh.positions.len(),
         configured.added_triangles
     );

@@ -3,14 +3,16 @@
 //! before allocating and refuses, naming the setting to change, when the estimate is over
 //! the budget.
 //!
-//! The budget is half the physical memory (`MemTotal` of `/proc/meminfo`; 4 GiB where it
-//! cannot be read) or half the address-space limit (`ulimit -v`) when lower, or
-//! `GABORNORM_MEMORY_BUDGET` (bytes, or with a `K`, `M` or `G` suffix, powers of 1024). Work is refused only on estimates, so a run stays under the budget by a
-//! margin, not exactly.
+//! The budget is half the physical memory (`MemTotal` of `/proc/meminfo`; 8 GiB assumed
+//! where it cannot be read) or half the address-space limit (`ulimit -v`) when that is
+//! lower, or `GABORNORM_MEMORY_BUDGET` (bytes, or with a `K`, `M` or `G` suffix, powers of
+//! 1024). Work is refused on estimates, so a run stays under the budget by a margin, not
+//! exactly; the largest allocations also go through [`try_vec`], so that an allocator's
+//! refusal is an error, not an abort.
 
 use std::sync::OnceLock;
 
-use crate::error::{Error, Result};
+use crate::error::{Change, Error, Remedy, Result, Setting};
 
 /// The environment variable that sets the budget.
 pub const BUDGET_VAR: &str = "GABORNORM_MEMORY_BUDGET";
@@ -40,6 +42,13 @@ fn physical_memory() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// The soft address-space limit (`ulimit -v`), when one is set.
+fn address_space_limit() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    line.split_whitespace().nth(3)?.parse().ok()
+}
+
 /// The run's memory budget in bytes (read once per process).
 pub fn memory_budget() -> u64 {
     static BUDGET: OnceLock<u64> = OnceLock::new();
@@ -51,23 +60,74 @@ pub fn memory_budget() -> u64 {
         {
             return bytes;
         }
-        physical_memory().map_or(4 << 30, |total| total / 2)
+        let physical = physical_memory().unwrap_or(8 << 30);
+        physical.min(address_space_limit().unwrap_or(u64::MAX)) / 2
     })
 }
 
-/// Refuses `what` when its estimated `bytes` exceed the budget; `advice` says which setting
-/// to change (and to what).
-pub fn check(what: &str, bytes: u64, advice: impl FnOnce() -> String) -> Result<()> {
+/// Refuses `what` when its estimated `bytes` exceed the budget; `remedies` say which
+/// settings to change (and to what); raising the budget is always offered last.
+pub fn check(what: &str, bytes: u64, remedies: impl FnOnce() -> Vec<Remedy>) -> Result<()> {
     let budget = memory_budget();
     if bytes <= budget {
         return Ok(());
     }
-    Err(Error::param(format!(
-        "{what} would need about {}, over the memory budget of {} ({BUDGET_VAR}); {}",
-        human(bytes),
-        human(budget),
-        advice()
-    )))
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    let mut remedies = remedies();
+    remedies.push(Remedy::new(
+        Setting::MemoryBudget,
+        Change::Raise {
+            from: gib(budget),
+            to: gib(bytes) * 1.1,
+            unit: " GiB",
+        },
+    ));
+    Err(Error::too_large(
+        format!(
+            "{what} would need about {}, over the memory budget of {}",
+            human(bytes),
+            human(budget)
+        ),
+        remedies,
+    ))
+}
+
+/// Refuses an image of `width x height` whose work takes about `bytes_per_pixel` per pixel
+/// when it does not fit the budget, offering the largest square side that would.
+pub fn check_image(what: &str, width: u32, height: u32, bytes_per_pixel: u64) -> Result<()> {
+    let pixels = u64::from(width) * u64::from(height);
+    check(
+        &format!("{what} at {width}x{height}"),
+        pixels.saturating_mul(bytes_per_pixel),
+        || {
+            let fits = (memory_budget() as f64 / bytes_per_pixel as f64).sqrt().floor();
+            vec![Remedy::new(
+                Setting::ImageSize,
+                Change::Lower {
+                    from: f64::from(width.max(height)),
+                    to: fits.min(f64::from(width.max(height))),
+                    unit: " pixels",
+                },
+            )]
+        },
+    )
+}
+
+/// Allocates a vector for `len` elements, or fails with an error naming `what` instead of
+/// aborting the process when the allocator refuses.
+pub fn try_vec<T: Clone>(what: &str, len: usize, value: T) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| {
+        Error::too_large(
+            format!(
+                "{what}: the allocation of {} failed",
+                human((len as u64).saturating_mul(size_of::<T>() as u64))
+            ),
+            vec![],
+        )
+    })?;
+    v.resize(len, value);
+    Ok(v)
 }
 
 /// `bytes` with a binary unit, e.g. `1.5 GiB`.
@@ -100,12 +160,16 @@ mod tests {
     #[test]
     fn the_budget_refuses_with_advice() {
         assert!(check("a tiny thing", 1, || unreachable!()).is_ok());
-        let e = check("everything", u64::MAX, || "ask for less".into())
-            .unwrap_err()
-            .to_string();
+        let e = check("everything", u64::MAX, || {
+            vec![Remedy::new(Setting::ImageSize, Change::Reduce)]
+        })
+        .unwrap_err()
+        .to_string();
         assert!(
-            e.contains("everything") && e.contains("ask for less"),
+            e.contains("everything")
+                && e.contains("lower the image size, or raise the memory budget"),
             "{e}"
         );
+        assert!(try_vec("a galaxy", usize::MAX / 2, 0u8).is_err());
     }
 }

@@ -98,4 +98,4 @@ pub mod render;
 pub mod shading;
 pub mod spectrum;
 
-pub use error::{Error, Result};
+pub use error::{Change, Error, Remedy, Result, Setting};

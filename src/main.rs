@@ -45,7 +45,7 @@ fn main() {
         Ok(true) => {}
         Ok(false) => std::process::exit(1),
         Err(error) => {
-            eprintln!("gabornorm: {error}");
+            eprintln!("gabornorm: {}", error.describe(cli::remedy));
             std::process::exit(cannot_compare);
         }
     }

@@ -7,9 +7,9 @@ use glam::Vec3;
 use log::info;
 
 use crate::contrast::{ContrastConfig, Estimator, Window};
-use crate::error::{Error, Result};
+use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::lut::Lut;
-use crate::mesh::Mesh;
+use crate::mesh::{LocalFrame, Mesh};
 use crate::noise::{GaborNoise, ImpulseConfig};
 use crate::presets;
 use crate::progress::{NoProgress, Progress};
@@ -194,9 +194,13 @@ impl Default for JobSettings {
 /// contrast settings in world units; no contrast computed yet, no BVH. What a GPU
 /// application needs before its own passes ([`configure`]).
 pub struct ConfiguredMesh {
-    /// The mesh, noise and tangent field (`vertex_contrast` still `None`).
+    /// The mesh in its local frame (centred, diagonal 1), noise and tangent field
+    /// (`vertex_contrast` still `None`); the noise's frequencies and the contrast's `L` are
+    /// in local units.
     pub shaded: ShadedMesh,
     pub contrast: ContrastConfig,
+    /// Where the local frame sits in the world.
+    pub frame: LocalFrame,
     /// Dominant frequency used, cycles per world unit.
     pub frequency: f32,
     /// Triangles added by subdivision.
@@ -205,9 +209,12 @@ pub struct ConfiguredMesh {
 
 /// A mesh prepared for rendering: subdivided, with its noise, per-vertex contrast and BVH.
 pub struct PreparedMesh {
+    /// The mesh in its local frame (see [`ConfiguredMesh`]).
     pub shaded: ShadedMesh,
     pub scene: Scene,
     pub contrast: ContrastConfig,
+    /// Where the local frame sits in the world.
+    pub frame: LocalFrame,
     /// Dominant frequency used, cycles per world unit.
     pub frequency: f32,
     /// Triangles added by subdivision.
@@ -229,6 +236,7 @@ pub fn prepare_with_progress(
     let ConfiguredMesh {
         mut shaded,
         contrast,
+        frame,
         frequency,
         added_triangles,
     } = configure(mesh, settings)?;
@@ -238,32 +246,36 @@ pub fn prepare_with_progress(
         shaded,
         scene,
         contrast,
+        frame,
         frequency,
         added_triangles,
     })
 }
 
-/// Validates `settings` against `mesh`, subdivides edges longer than `L / 2` (or warns),
-/// builds the noise and the tangent field: everything [`prepare`] does before computing the
-/// contrast. All checks happen before any heavy work.
+/// Validates `settings` against `mesh`, moves the mesh into its local frame (centred on its
+/// bounding box, diagonal 1: whatever its scale and position, the same noise and image),
+/// subdivides edges longer than `L / 2` (or warns), builds the noise and the tangent field:
+/// everything [`prepare`] does before computing the contrast. All checks happen before any
+/// heavy work.
 pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMesh> {
     settings.render.validate()?;
     settings.camera.validate()?;
-    let (lo, hi) = mesh.bounds();
-    let diagonal = (hi - lo).length();
-    if !(diagonal.is_finite() && diagonal > 0.0) {
-        return Err(Error::param("the mesh has an empty bounding box"));
-    }
-    let frequency = settings
-        .noise
-        .frequency
-        .unwrap_or(presets::CYCLES_ACROSS / diagonal);
-    if !(frequency.is_finite() && frequency > 0.0) {
+    let frame = LocalFrame::of(&mesh).ok_or_else(|| {
+        Error::param("the mesh's bounding box is empty (all its vertices coincide)")
+    })?;
+    frame.apply(&mut mesh);
+    // Cycles per world unit (what the user gives), then per local unit.
+    let frequency = match settings.noise.frequency {
+        Some(f) => f,
+        None => (f64::from(presets::CYCLES_ACROSS) / frame.scale) as f32,
+    };
+    let local_frequency = (f64::from(frequency) * frame.scale) as f32;
+    if !(frequency.is_finite() && frequency > 0.0 && local_frequency.is_finite()) {
         return Err(Error::param(format!(
-            "frequency must be positive, got {frequency}"
+            "frequency must be positive and finite, got {frequency}"
         )));
     }
-    let table = settings.noise.spectrum(frequency)?.compile()?;
+    let table = settings.noise.spectrum(local_frequency)?.compile()?;
     let noise = GaborNoise::new(table, settings.noise.impulses)?;
     let wavelength = 1.0 / noise.table().mean_frequency();
     let contrast = ContrastConfig {
@@ -296,15 +308,30 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         let max_edge = contrast.stationarity / 2.0;
         let estimate = mesh.estimate_subdivided_triangles(max_edge);
         let limit = crate::mesh::subdivision_limit() as f64;
+        let raise_l = |factor: f64| {
+            let from = f64::from(settings.stationarity_wavelengths);
+            vec![
+                Remedy::new(
+                    Setting::Stationarity,
+                    Change::Raise {
+                        from,
+                        to: from * factor,
+                        unit: " wavelengths",
+                    },
+                ),
+                Remedy::new(Setting::Frequency, Change::Reduce),
+                Remedy::new(Setting::Subdivision, Change::Set("off")),
+            ]
+        };
         if estimate > limit {
             // The count grows as 1 / L^2: the scale that fits, with a margin.
-            let fits = settings.stationarity_wavelengths * (estimate / limit).sqrt() as f32 * 1.2;
-            return Err(Error::param(format!(
-                "subdividing to edges of L/2 would make about {estimate:.0} triangles, more than \
-                 the {limit:.0} the memory budget allows: raise the stationarity scale L from {} \
-                 to about {fits:.2} wavelengths, lower the frequency, or do not subdivide",
-                settings.stationarity_wavelengths
-            )));
+            return Err(Error::too_large(
+                format!(
+                    "subdividing to edges of L/2 would make about {estimate:.0} triangles, more \
+                     than the {limit:.0} the memory budget allows"
+                ),
+                raise_l((estimate / limit).sqrt() * 1.2),
+            ));
         }
         // The surface window's neighbour lists grow with the vertex count (about 480
         // entries per vertex at the default spacing, as 1 / spacing^2): refuse before
@@ -315,14 +342,16 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
             let entries = vertices * per_vertex;
             let limit = crate::contrast::surface::MAX_NEIGHBOURS as f64;
             if entries > 1.5 * limit {
-                let fits = settings.stationarity_wavelengths * (entries / limit).sqrt() as f32;
-                return Err(Error::param(format!(
-                    "subdividing to edges of L/2 would make about {vertices:.0} vertices, whose \
-                     surface-window neighbour lists (about {entries:.0} entries) exceed the limit \
-                     of {limit:.0}: raise the stationarity scale L from {} to about {fits:.2} \
-                     wavelengths, lower the frequency, or use the tangent window",
-                    settings.stationarity_wavelengths
-                )));
+                let mut remedies = raise_l((entries / limit).sqrt());
+                remedies.push(Remedy::new(Setting::Window, Change::Set("tangent")));
+                return Err(Error::too_large(
+                    format!(
+                        "subdividing to edges of L/2 would make about {vertices:.0} vertices, \
+                         whose surface-window neighbour lists (about {entries:.0} entries) \
+                         exceed the limit of {limit:.0}"
+                    ),
+                    remedies,
+                ));
             }
         }
         let report = mesh.subdivide_to_max_edge(max_edge)?;
@@ -351,6 +380,7 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     Ok(ConfiguredMesh {
         shaded: ShadedMesh::new(mesh, noise, tangents),
         contrast,
+        frame,
         frequency,
         added_triangles,
     })

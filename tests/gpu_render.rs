@@ -259,7 +259,7 @@ fn gpu_render_of_the_plane_is_stationary() {
         let job = plane_job(seed, passes);
         let side = job.render.width;
         let prepared = prepare(generate::plane(1.0, 128), &job).unwrap();
-        let l_px = prepared.contrast.stationarity * side as f32;
+        let l_px = prepared.contrast.stationarity * prepared.frame.scale as f32 * side as f32;
         assert!((l_px - 20.0).abs() < 1e-3);
         // The GPU computes its own cached contrast (compute pass + refinement passes).
         let renderer = GpuRenderer::new(context, &prepared).unwrap();

@@ -288,6 +288,7 @@ fn gltf_and_obj_of_the_same_geometry_load_the_same() {
     );
     let world = Mat4::from_translation(t) * Mat4::from_scale_rotation_translation(s, r, Vec3::ZERO);
     let expected = Mesh {
+        origin: glam::DVec3::ZERO,
         positions: local
             .positions
             .iter()
@@ -316,8 +317,8 @@ fn gltf_and_obj_of_the_same_geometry_load_the_same() {
         assert_sane(&b, "gltf");
         assert_eq!(a.triangles, b.triangles, "{tag}: triangles");
         assert_eq!(a.triangles, expected.triangles, "{tag}: triangles");
-        assert_close3(&a.positions, &expected.positions, 1e-5, "obj position");
-        assert_close3(&b.positions, &expected.positions, 1e-5, "gltf position");
+        assert_close3(&a.world_positions(), &expected.positions, 1e-5, "obj position");
+        assert_close3(&b.world_positions(), &expected.positions, 1e-5, "gltf position");
         assert_close3(&a.normals, &b.normals, 1e-5, "normal (obj vs gltf)");
         if with_normals {
             assert_close3(&b.normals, &expected.normals, 1e-5, "gltf normal");
@@ -520,7 +521,8 @@ fn gltf_node_transforms_and_instancing() {
     let m = Mesh::load(&data("gltf/shape_collection.glb")).unwrap();
     assert_eq!(m.positions.len(), 1984 + 240 + 192 + 24 + 128 + 2 * 2304);
     let n = m.positions.len();
-    let (plus, minus) = (&m.positions[n - 4608..n - 2304], &m.positions[n - 2304..]);
+    let world = m.world_positions();
+    let (plus, minus) = (&world[n - 4608..n - 2304], &world[n - 2304..]);
     for (p, q) in plus.iter().zip(minus) {
         assert!(
             (*p - Vec3::new(12.0, 0.0, 0.0) - *q).length() < 1e-5,
@@ -542,7 +544,7 @@ fn gltf_node_transforms_and_instancing() {
 
     // simple_meshes: one triangle, instanced at x = 0 and x = 1.
     let m = Mesh::load(&data("gltf/simple_meshes_embedded.gltf")).unwrap();
-    let keys: HashSet<[i64; 3]> = m.positions.iter().map(|&p| key(p)).collect();
+    let keys: HashSet<[i64; 3]> = m.world_positions().iter().map(|&p| key(p)).collect();
     for p in [
         [0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0],
@@ -561,7 +563,7 @@ fn gltf_node_transforms_and_instancing() {
         "translations not applied: {lo:?} {hi:?}"
     );
     assert!(
-        m.positions.iter().all(|p| p.x.abs() > 0.5),
+        m.world_positions().iter().all(|p| p.x.abs() > 0.5),
         "a cube sits at the origin"
     );
 
@@ -587,7 +589,7 @@ fn gltf_node_transforms_and_instancing() {
 fn sparse_accessor_values_are_applied() {
     let m = Mesh::load(&data("gltf/sparse_accessor_embedded.gltf")).unwrap();
     assert_eq!(m.positions.len(), 14);
-    let keys: HashSet<[i64; 3]> = m.positions.iter().map(|&p| key(p)).collect();
+    let keys: HashSet<[i64; 3]> = m.world_positions().iter().map(|&p| key(p)).collect();
     // Elements 8, 10, 12 are replaced by the sparse values.
     for p in [[1.0, 2.0, 0.0], [3.0, 3.0, 0.0], [5.0, 4.0, 0.0]] {
         assert!(
@@ -1214,7 +1216,7 @@ fn external_buffers_stay_inside_the_asset_folder() {
         ..LoadOptions::default()
     };
     let e = Mesh::load_with(&own, &small).unwrap_err().to_string();
-    assert!(e.contains("more than the 100 allowed"), "{e}");
+    assert!(e.contains("max_file_bytes) (100)"), "{e}");
 }
 
 /// OBJ leniency decided: a UTF-8 byte order mark is skipped; a face that refers to a missing

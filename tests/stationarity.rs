@@ -15,7 +15,7 @@ fn plane_cvs(seed: u32, iterations: u32) -> (f64, f64) {
     let side = PLANE_SIDE;
     let job = plane_job(seed, iterations);
     let prepared = prepare(generate::plane(1.0, 128), &job).unwrap();
-    let l_px = prepared.contrast.stationarity * side as f32;
+    let l_px = prepared.contrast.stationarity * prepared.frame.scale as f32 * side as f32;
     assert!((l_px - 20.0).abs() < 1e-3);
     let cv = |n| {
         let field = prepared.render_unit_field(&job, n);
@@ -69,7 +69,7 @@ fn surface_window_keeps_a_hexa_lobe_plane_stationary() {
             job.noise.spectrum = SpectrumChoice::Hexa;
             job.window = window;
             let prepared = prepare(generate::plane(1.0, segments), &job).unwrap();
-            let l_px = prepared.contrast.stationarity * side as f32;
+            let l_px = prepared.contrast.stationarity * prepared.frame.scale as f32 * side as f32;
             let cv = |n| contrast_cv(&prepared.render_unit_field(&job, n).field, l_px);
             (cv(Normalization::None), cv(Normalization::Vertex))
         };

@@ -11,7 +11,7 @@ mod render;
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use gabornorm::error::{Error, Result};
+use gabornorm::error::{Error, Remedy, Result, Setting};
 use gabornorm::mesh::generate;
 use gabornorm::render::MAX_IMAGE_SIDE;
 
@@ -50,6 +50,22 @@ pub enum Command {
         #[arg(default_value = "meshes")]
         dir: PathBuf,
     },
+}
+
+/// A remedy of a [`gabornorm::Error::TooLarge`] in terms of this command line's options.
+pub fn remedy(remedy: &Remedy) -> String {
+    let flag = match remedy.setting {
+        Setting::Stationarity => "-L",
+        Setting::Frequency => "--frequency",
+        Setting::WindowSpacing => "--window-spacing",
+        Setting::ImageSize => "--size",
+        Setting::Subdivision => return "pass --no-subdivide".into(),
+        Setting::Window => return "use --window tangent".into(),
+        Setting::MemoryBudget => {
+            return remedy.describe(&format!("{} (now the memory budget)", gabornorm::budget::BUDGET_VAR));
+        }
+    };
+    remedy.describe(flag)
 }
 
 /// Runs a parsed command line. `Ok(false)` means the command ran but its check failed

@@ -15,7 +15,9 @@ use gabornorm::mesh::{ExternalFiles, LoadOptions, Mesh};
 use gabornorm::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
 use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice};
 use gabornorm::presets;
-use gabornorm::render::{CameraSpec, Lighting, MaskedField, RenderSettings};
+use gabornorm::render::{
+    CameraSpec, Lighting, MaskedField, RenderSettings, encode_srgb8, srgb_to_linear_vec3,
+};
 use gabornorm::shading::{Normalization, ToneParams, lut_coordinate};
 use glam::Vec3;
 use log::info;
@@ -376,8 +378,18 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         mesh.triangles.len()
     );
     let bars = Bars::new();
-    let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)?;
+    let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
+        .map_err(|e| e.in_file(&args.mesh))?;
     report_prepared(&args.mesh, &prepared);
+    if prepared.scene.triangle_count() == 0 {
+        return Err(Error::mesh(
+            &args.mesh,
+            format!(
+                "none of its {} triangles can be rendered (all are degenerate)",
+                prepared.shaded.mesh.triangles.len()
+            ),
+        ));
+    }
     let normalization = match args.normalize {
         NormalizeArg::None => Normalization::None,
         NormalizeArg::Vertex => Normalization::Vertex,
@@ -403,6 +415,18 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         image_io::write_gray16(&args.output, &field, 0.0, 1.0)?;
     } else {
         let images = gpu::render_jobs(&prepared, &job, &normalizations, backend, &bars)?;
+        // What a pixel where every ray misses holds (the renderers encode like this).
+        let background = encode_srgb8(srgb_to_linear_vec3(job.render.background));
+        if images
+            .iter()
+            .all(|image| image.pixels().all(|p| p.0 == background))
+        {
+            return Err(Error::mesh(
+                &args.mesh,
+                "the render covers no pixel (the mesh is seen edge-on or is degenerate); \
+                 nothing written",
+            ));
+        }
         let image = match &images[..] {
             [raw, normalized] => image_io::side_by_side(raw, normalized, 0, ::image::Rgb([0; 3])),
             [one] => one.clone(),
@@ -430,11 +454,12 @@ fn report_prepared(path: &Path, prepared: &PreparedMesh) {
             prepared.added_triangles
         );
     }
+    let scale = prepared.frame.scale as f32;
     info!(
         "frequency {:.3} cycles/unit, L = {:.4} units, kernel radius {:.4}; vertex contrast CV {:.3}",
         prepared.frequency,
-        prepared.contrast.stationarity,
-        prepared.shaded.noise.radius(),
+        prepared.contrast.stationarity * scale,
+        prepared.shaded.noise.radius() * scale,
         cv
     );
 }

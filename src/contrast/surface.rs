@@ -29,7 +29,7 @@ use glam::{IVec3, Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::{ContrastConfig, Estimator, VertexContrast};
-use crate::error::{Error, Result};
+use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::hash::{stream, unit_float};
 use crate::noise::{GaborNoise, SurfacePoint};
 
@@ -114,25 +114,26 @@ fn candidates(
     // Counted first: the candidates (and the selection's order and grid) are checked
     // against the memory budget before any is made.
     let total: f64 = triangles.par_iter().map(|t| f64::from(count_of(t).1)).sum();
+    let relative = f64::from(spacing / stationarity);
+    let remedies = |count: f64| {
+        window_remedies(
+            relative,
+            relative * (count / MAX_NEIGHBOURS as f64).sqrt().max(1.0) * 1.1,
+        )
+    };
     if total > MAX_NEIGHBOURS as f64 {
-        return Err(Error::param(format!(
-            "surface window: {total:.0} candidate samples at spacing {:.3} L, over the limit of \
-             {MAX_NEIGHBOURS}: raise the window spacing to about {:.3} L, or use the tangent \
-             window",
-            spacing / stationarity,
-            spacing / stationarity * (total / MAX_NEIGHBOURS as f64).sqrt() as f32 * 1.1
-        )));
-    }
-    crate::budget::check(
-        "the surface window's candidate samples",
-        (total * (size_of::<Candidate>() + 16) as f64) as u64,
-        || {
+        return Err(Error::too_large(
             format!(
-                "raise the window spacing (now {:.3} L), or use the tangent window",
-                spacing / stationarity
-            )
-        },
-    )?;
+                "surface window: {total:.0} candidate samples at spacing {relative:.3} L, over \
+                 the limit of {MAX_NEIGHBOURS}"
+            ),
+            remedies(total),
+        ));
+    }
+    let bytes = total * (size_of::<Candidate>() + 16) as f64;
+    crate::budget::check("the surface window's candidate samples", bytes as u64, || {
+        remedies(bytes / crate::budget::memory_budget() as f64 * MAX_NEIGHBOURS as f64)
+    })?;
     let mut out = Vec::with_capacity(total as usize);
     for (t, tri) in triangles.iter().enumerate() {
         let [a, b, c] = tri.map(|v| positions[v as usize]);
@@ -151,6 +152,22 @@ fn candidates(
         }
     }
     Ok(out)
+}
+
+/// The ways out of a surface window that is too large: a coarser spacing (from `relative` to
+/// `fits`, units of `L`) or the tangent window.
+fn window_remedies(relative: f64, fits: f64) -> Vec<Remedy> {
+    vec![
+        Remedy::new(
+            Setting::WindowSpacing,
+            Change::Raise {
+                from: relative,
+                to: fits,
+                unit: " L",
+            },
+        ),
+        Remedy::new(Setting::Window, Change::Set("tangent")),
+    ]
 }
 
 impl SurfaceWindow {
@@ -282,50 +299,50 @@ impl SurfaceWindow {
             .map(|&v| neighbours_of(&points[v]).count())
             .sum();
         let estimate = sampled as f64 / subset.len().max(1) as f64 * points.len() as f64;
+        let relative = f64::from(spacing / stationarity);
         let advice = |entries: f64| {
-            format!(
-                "raise the window spacing from {:.3} L to about {:.3} L, or use the tangent \
-                 window",
-                spacing / stationarity,
-                spacing / stationarity
-                    * (entries / MAX_NEIGHBOURS as f64).sqrt().max(1.0) as f32
-                    * 1.1
+            window_remedies(
+                relative,
+                relative * (entries / MAX_NEIGHBOURS as f64).sqrt().max(1.0) * 1.1,
             )
         };
         if estimate > 1.2 * MAX_NEIGHBOURS as f64 {
-            return Err(Error::param(format!(
-                "surface window: {} vertices x about {:.0} neighbours is over the limit of \
-                 {MAX_NEIGHBOURS} entries: {}",
-                points.len(),
-                estimate / points.len().max(1) as f64,
-                advice(estimate)
-            )));
+            return Err(Error::too_large(
+                format!(
+                    "surface window: {} vertices x about {:.0} neighbours is over the limit of \
+                     {MAX_NEIGHBOURS} entries",
+                    points.len(),
+                    estimate / points.len().max(1) as f64,
+                ),
+                advice(estimate),
+            ));
         }
-        crate::budget::check(
-            "the surface window's neighbour lists",
-            (estimate * 4.0) as u64 + points.len() as u64 * 8,
-            || advice(estimate.max(MAX_NEIGHBOURS as f64)),
-        )?;
+        let bytes = (estimate * 4.0) as u64 + points.len() as u64 * 8;
+        crate::budget::check("the surface window's neighbour lists", bytes, || {
+            advice(bytes as f64 / crate::budget::memory_budget() as f64 * MAX_NEIGHBOURS as f64)
+        })?;
         let counts: Vec<usize> = points
             .par_iter()
             .map(|p| neighbours_of(p).count())
             .collect();
         let total: usize = counts.iter().sum();
         if total > MAX_NEIGHBOURS {
-            return Err(Error::param(format!(
-                "surface window: {} vertices x {:.0} neighbours on average is over the limit of \
-                 {MAX_NEIGHBOURS} entries: {}",
-                points.len(),
-                total as f64 / points.len().max(1) as f64,
-                advice(total as f64)
-            )));
+            return Err(Error::too_large(
+                format!(
+                    "surface window: {} vertices x {:.0} neighbours on average is over the \
+                     limit of {MAX_NEIGHBOURS} entries",
+                    points.len(),
+                    total as f64 / points.len().max(1) as f64,
+                ),
+                advice(total as f64),
+            ));
         }
         let mut offsets = Vec::with_capacity(points.len() + 1);
         offsets.push(0u32);
         for &c in &counts {
             offsets.push(offsets[offsets.len() - 1] + c as u32);
         }
-        let mut neighbours = vec![0u32; total];
+        let mut neighbours = crate::budget::try_vec("the surface window's neighbour lists", total, 0u32)?;
         let mut lists: Vec<&mut [u32]> = Vec::with_capacity(points.len());
         let mut rest = neighbours.as_mut_slice();
         for &c in &counts {

@@ -106,6 +106,7 @@ pub fn plane(size: f32, segments: u32) -> Mesh {
         }
     }
     Mesh {
+        origin: glam::DVec3::ZERO,
         normals: vec![Vec3::Y; positions.len()],
         positions,
         uvs: Some(uvs),
@@ -159,6 +160,7 @@ pub fn sphere(radius: f32, subdivisions: u32) -> Mesh {
         tris = next;
     }
     let mut mesh = Mesh {
+        origin: glam::DVec3::ZERO,
         positions: dirs.iter().map(|&d| d * radius).collect(),
         normals: dirs,
         uvs: None,
@@ -800,6 +802,7 @@ fn implicit_mesh(
         })
         .collect();
     let mut mesh = Mesh {
+        origin: glam::DVec3::ZERO,
         positions,
         normals,
         uvs: None,

@@ -36,7 +36,7 @@ use ::gltf::json::accessor::{ComponentType, Type};
 use ::gltf::json::mesh::{Mode, Semantic};
 use ::gltf::json::validation::Checked;
 use ::gltf::json::{self, Root, Value};
-use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+use glam::{DMat3, DMat4, DQuat, DVec3, Vec2, Vec3};
 
 use super::normals::{repair_normals, smooth_normals};
 use super::{ExternalFiles, LoadOptions, Mesh};
@@ -90,8 +90,12 @@ pub fn load_gltf(path: &Path) -> Result<Mesh> {
 
 /// [`load_gltf`] with explicit [`LoadOptions`].
 pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
-    let bytes = super::read_bounded(path, options.max_file_bytes)?;
-    load_gltf_bytes(&bytes, path.parent(), path, options)
+    let bytes = super::read_bounded(path, options.max_file_bytes, super::FILE_LIMIT)?;
+    // A bare file name's parent is the empty path: the current folder.
+    let folder = path
+        .parent()
+        .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
+    load_gltf_bytes(&bytes, folder, path, options)
 }
 
 /// Loads glTF JSON or GLB bytes. External buffers are resolved relative to `base_dir` under
@@ -243,10 +247,11 @@ struct Primitive {
     triangles: Vec<[u32; 3]>,
 }
 
-/// The merged world-space mesh being built.
+/// The merged world-space mesh being built (positions in f64 until [`Output::finish`]
+/// centres them).
 #[derive(Default)]
 struct Output {
-    positions: Vec<Vec3>,
+    positions: Vec<DVec3>,
     normals: Vec<Vec3>,
     uvs: Vec<Vec2>,
     triangles: Vec<[u32; 3]>,
@@ -283,8 +288,19 @@ impl Output {
             }
             None
         };
+        let (origin, positions) = super::centred(&self.positions);
+        if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
+            return Err(Error::mesh(
+                path,
+                format!(
+                    "the node transforms place a vertex at {p} from the scene's centre, \
+                     outside the range of 32-bit floats"
+                ),
+            ));
+        }
         Ok(Mesh {
-            positions: self.positions,
+            origin,
+            positions,
             normals: self.normals,
             uvs,
             triangles: self.triangles,
@@ -466,7 +482,7 @@ impl Loader<'_> {
         let root = self.root;
         if root.nodes.is_empty() {
             for m in 0..root.meshes.len() {
-                self.add_instance(m, Mat4::IDENTITY)?;
+                self.add_instance(m, DMat4::IDENTITY)?;
             }
             return Ok(());
         }
@@ -495,10 +511,10 @@ impl Loader<'_> {
             }
         };
 
-        let mut stack: Vec<(usize, Mat4, usize)> = roots
+        let mut stack: Vec<(usize, DMat4, usize)> = roots
             .iter()
             .rev()
-            .map(|&n| (n, Mat4::IDENTITY, 0))
+            .map(|&n| (n, DMat4::IDENTITY, 0))
             .collect();
         let mut visits = 0usize;
         while let Some((n, parent, depth)) = stack.pop() {
@@ -524,7 +540,7 @@ impl Loader<'_> {
                 // Skinned meshes are placed by their joints; in the bind pose that is the
                 // identity, and the spec says to ignore the node's own transform.
                 let t = if node.skin.is_some() {
-                    Mat4::IDENTITY
+                    DMat4::IDENTITY
                 } else {
                     world
                 };
@@ -537,8 +553,9 @@ impl Loader<'_> {
         Ok(())
     }
 
-    /// Appends mesh `m` transformed by `world`.
-    fn add_instance(&mut self, m: usize, world: Mat4) -> Result<()> {
+    /// Appends mesh `m` transformed by `world` (composed and applied in f64, so that
+    /// extreme node scales fail as an out-of-range error instead of overflowing silently).
+    fn add_instance(&mut self, m: usize, world: DMat4) -> Result<()> {
         let prims = match self.decoded.get(&m) {
             Some(p) => Rc::clone(p),
             None => {
@@ -547,13 +564,13 @@ impl Loader<'_> {
                 p
             }
         };
-        let linear = Mat3::from_mat4(world);
+        let linear = DMat3::from_mat4(world);
         let det = linear.determinant();
         let flip = det < 0.0;
         // Cofactor matrix = det · M^-T: the inverse transpose up to scale, defined even when
         // M is singular. Its sign is fixed so that normals keep their side.
         let (a, b, c) = (linear.x_axis, linear.y_axis, linear.z_axis);
-        let cofactor = Mat3::from_cols(b.cross(c), c.cross(a), a.cross(b));
+        let cofactor = DMat3::from_cols(b.cross(c), c.cross(a), a.cross(b));
         let normal_matrix = if flip { -cofactor } else { cofactor };
 
         for prim in prims.iter() {
@@ -570,11 +587,23 @@ impl Loader<'_> {
                     ),
                 ));
             }
-            let positions: Vec<Vec3> = prim
+            let world_positions: Vec<DVec3> = prim
                 .positions
                 .iter()
-                .map(|&p| world.transform_point3(p))
+                .map(|&p| world.transform_point3(p.as_dvec3()))
                 .collect();
+            // Normals are derived from positions relative to this instance's centre, which
+            // keeps their precision wherever the node places it.
+            let (_, positions) = super::centred(&world_positions);
+            if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
+                return Err(Error::mesh(
+                    self.path,
+                    format!(
+                        "the node transforms of mesh {m} place a vertex {p} from its centre, \
+                         outside the range of 32-bit floats"
+                    ),
+                ));
+            }
             let triangles: Vec<[u32; 3]> = prim
                 .triangles
                 .iter()
@@ -582,7 +611,11 @@ impl Loader<'_> {
                 .collect();
             let normals = match &prim.normals {
                 Some(ns) => {
-                    let mut ns: Vec<Vec3> = ns.iter().map(|&n| normal_matrix * n).collect();
+                    // Normalized in f64: the cofactor of a large scale overflows f32.
+                    let mut ns: Vec<Vec3> = ns
+                        .iter()
+                        .map(|&n| (normal_matrix * n.as_dvec3()).normalize_or_zero().as_vec3())
+                        .collect();
                     out.repaired_normals += repair_normals(&mut ns, &positions, &triangles);
                     ns
                 }
@@ -601,7 +634,7 @@ impl Loader<'_> {
             let offset = base as u32;
             out.triangles
                 .extend(triangles.iter().map(|t| t.map(|i| i + offset)));
-            out.positions.extend(positions);
+            out.positions.extend(world_positions);
             out.normals.extend(normals);
         }
         Ok(())
@@ -1143,7 +1176,7 @@ impl Loader<'_> {
         let decoded = String::from_utf8(percent_decode(relative))
             .map_err(|_| self.err(format!("buffer {b}: URI '{uri}' is not valid UTF-8")))?;
         let file = self.external_file(b, uri, Path::new(&decoded))?;
-        let data = super::read_bounded(&file, declared)
+        let data = super::read_bounded(&file, declared, "the buffer's byteLength")
             .map_err(|e| self.err(format!("cannot read buffer {b} '{uri}': {e}")))?;
         exact(data, &format!("'{uri}'"))
     }
@@ -1154,7 +1187,8 @@ impl Loader<'_> {
     fn external_file(&self, b: usize, uri: &str, path: &Path) -> Result<PathBuf> {
         let refuse = |why: &str| {
             Err(self.err(format!(
-                "buffer {b}: external file '{uri}' refused: {why} (LoadOptions::external_files)"
+                "buffer {b}: external file '{uri}' refused: {why} (the loader's external-file \
+                 policy: LoadOptions::external_files, --external-files)"
             )))
         };
         let file = match (self.options.external_files, self.base_dir) {
@@ -1198,18 +1232,18 @@ impl Loader<'_> {
     }
 }
 
-fn local_transform(node: &json::Node) -> Mat4 {
+fn local_transform(node: &json::Node) -> DMat4 {
     if let Some(m) = node.matrix {
-        return Mat4::from_cols_array(&m);
+        return DMat4::from_cols_array(&m.map(f64::from));
     }
-    let t = Vec3::from_array(node.translation.unwrap_or([0.0; 3]));
-    let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
+    let t = DVec3::from_array(node.translation.unwrap_or([0.0; 3]).map(f64::from));
+    let s = DVec3::from_array(node.scale.unwrap_or([1.0; 3]).map(f64::from));
     let r = node
         .rotation
-        .map(|q| Quat::from_array(q.0))
+        .map(|q| DQuat::from_array(q.0.map(f64::from)))
         .filter(|q| q.is_finite() && q.length_squared() > 0.0)
-        .map_or(Quat::IDENTITY, Quat::normalize);
-    Mat4::from_scale_rotation_translation(s, r, t)
+        .map_or(DQuat::IDENTITY, DQuat::normalize);
+    DMat4::from_scale_rotation_translation(s, r, t)
 }
 
 #[cfg(test)]

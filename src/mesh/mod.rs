@@ -15,7 +15,7 @@ mod subdivide;
 
 use std::path::Path;
 
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 
 use crate::{Error, Result};
 
@@ -29,13 +29,84 @@ pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport, subdivisi
 /// An indexed triangle mesh in world space (node transforms already applied).
 ///
 /// `normals` always has one unit normal per position; `uvs`, when present, one per position.
+/// Positions are relative to `origin` (world = `origin` + position): the loaders put the
+/// origin at the bounding box's centre, computed in f64, so that a mesh far from the world
+/// origin keeps its f32 precision.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
+    /// Where position zero sits in the world.
+    pub origin: DVec3,
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
     pub uvs: Option<Vec<Vec2>>,
     pub triangles: Vec<[u32; 3]>,
 }
+
+/// A mesh's local frame: `world = centre + scale * local`. The pipeline moves every mesh
+/// into it before any f32 work (centred on its bounding box, diagonal 1), so that a mesh,
+/// a scaled copy and a moved copy give the same noise and the same image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalFrame {
+    pub centre: DVec3,
+    /// The bounding box's diagonal in world units.
+    pub scale: f64,
+}
+
+impl LocalFrame {
+    /// The frame of `mesh`'s bounding box (computed in f64, origin included), or `None`
+    /// when the box is empty or not finite.
+    pub fn of(mesh: &Mesh) -> Option<LocalFrame> {
+        let (lo, hi) = mesh
+            .positions
+            .iter()
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+                let p = p.as_dvec3();
+                (lo.min(p), hi.max(p))
+            });
+        let scale = (hi - lo).length();
+        (scale.is_finite() && scale > 0.0).then(|| LocalFrame {
+            centre: mesh.origin + 0.5 * (lo + hi),
+            scale,
+        })
+    }
+
+    /// Moves `mesh` into this frame: afterwards its positions are local coordinates and its
+    /// origin is zero (normals and UVs are unchanged).
+    pub fn apply(&self, mesh: &mut Mesh) {
+        let shift = mesh.origin - self.centre;
+        for p in &mut mesh.positions {
+            *p = ((p.as_dvec3() + shift) / self.scale).as_vec3();
+        }
+        mesh.origin = DVec3::ZERO;
+    }
+
+    /// A local point in world coordinates.
+    pub fn to_world(&self, local: Vec3) -> DVec3 {
+        self.centre + self.scale * local.as_dvec3()
+    }
+}
+
+/// Splits f64 world positions into an origin (the bounding box's centre) and f32 positions
+/// relative to it: what the loaders store, so that far-off geometry keeps its precision.
+#[cfg(feature = "loaders")]
+fn centred(positions: &[DVec3]) -> (DVec3, Vec<Vec3>) {
+    let (lo, hi) = positions
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+    let origin = if positions.is_empty() {
+        DVec3::ZERO
+    } else {
+        0.5 * (lo + hi)
+    };
+    let relative = positions.iter().map(|&p| (p - origin).as_vec3()).collect();
+    (origin, relative)
+}
+
+/// What caps a mesh file's size, in messages.
+#[cfg(feature = "loaders")]
+const FILE_LIMIT: &str = "the loader's file size limit (LoadOptions::max_file_bytes)";
 
 /// How mesh files are read: what a service rendering uploaded files relies on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,9 +144,10 @@ pub enum ExternalFiles {
 }
 
 /// The bytes of the regular file `path`, refused when it is longer than `max` bytes (checked
-/// before reading, and the read is capped, so a file growing meanwhile cannot exceed it).
+/// before reading, and the read is capped, so a file growing meanwhile cannot exceed it);
+/// `limit` names where `max` comes from, for the message.
 #[cfg(feature = "loaders")]
-pub(crate) fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>> {
+pub(crate) fn read_bounded(path: &Path, max: u64, limit: &str) -> Result<Vec<u8>> {
     use std::io::Read;
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let meta = file.metadata().map_err(|e| Error::io(path, e))?;
@@ -86,7 +158,7 @@ pub(crate) fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>> {
         return Err(Error::mesh(
             path,
             format!(
-                "the file has {} bytes, more than the {max} allowed",
+                "the file has {} bytes, more than {limit} ({max})",
                 meta.len()
             ),
         ));
@@ -149,7 +221,7 @@ impl Mesh {
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         let mesh = match ext.as_deref() {
-            Some("obj") => obj::load_obj_bytes(&read_bounded(path, options.max_file_bytes)?, path)?,
+            Some("obj") => obj::load_obj_bytes(&read_bounded(path, options.max_file_bytes, FILE_LIMIT)?, path)?,
             Some("gltf" | "glb") => gltf::load_gltf_with(path, options)?,
             Some(other) => {
                 return Err(Error::mesh(
@@ -252,7 +324,16 @@ impl Mesh {
         Ok(())
     }
 
-    /// Axis-aligned bounds `(min, max)` of the positions; `(0, 0)` for an empty mesh.
+    /// The positions in world coordinates (`origin` added, rounded to f32).
+    pub fn world_positions(&self) -> Vec<Vec3> {
+        self.positions
+            .iter()
+            .map(|p| (self.origin + p.as_dvec3()).as_vec3())
+            .collect()
+    }
+
+    /// Axis-aligned bounds `(min, max)` of the positions (relative to `origin`); `(0, 0)`
+    /// for an empty mesh.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         if self.positions.is_empty() {
             return (Vec3::ZERO, Vec3::ZERO);
@@ -367,6 +448,7 @@ mod tests {
             Vec3::new(0.0, 1.0, 0.0),
         ];
         Mesh {
+            origin: glam::DVec3::ZERO,
             normals: vec![Vec3::Z; 4],
             uvs: Some(vec![
                 Vec2::new(0.0, 1.0),

@@ -11,7 +11,7 @@
 
 use std::collections::HashMap;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 /// The normal given to vertices whose normal cannot be derived from the surface.
 pub const FALLBACK_NORMAL: Vec3 = Vec3::Z;
@@ -51,15 +51,15 @@ pub fn smooth_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
         ) else {
             continue;
         };
-        let Some(face) = (b - a).cross(c - a).try_normalize() else {
+        let Some(face) = face_normal(a, b, c) else {
             continue;
         };
         let corners = [(a, b, c), (b, c, a), (c, a, b)];
         for (k, (p, q, r)) in corners.into_iter().enumerate() {
-            let (Some(e1), Some(e2)) = ((q - p).try_normalize(), (r - p).try_normalize()) else {
+            let (Some(e1), Some(e2)) = (direction(p, q), direction(p, r)) else {
                 continue;
             };
-            let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
+            let angle = e1.dot(e2).clamp(-1.0, 1.0).acos() as f32;
             if angle.is_finite()
                 && let Some(&g) = group.get(tri[k] as usize)
                 && let Some(acc) = accum.get_mut(g as usize)
@@ -108,8 +108,23 @@ pub fn repair_normals(normals: &mut [Vec3], positions: &[Vec3], triangles: &[[u3
 }
 
 /// Unit normal of a triangle (counter-clockwise winding), or `None` when degenerate.
+///
+/// Computed in f64: the cross product of f32 edges squares their length, which overflows
+/// f32 for meshes of size 1e19 and underflows it below 1e-19 (any f32 coordinate's square
+/// fits in f64).
 pub fn face_normal(a: Vec3, b: Vec3, c: Vec3) -> Option<Vec3> {
-    (b - a).cross(c - a).try_normalize()
+    let (a, b, c) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+    (b - a)
+        .cross(c - a)
+        .try_normalize()
+        .map(|n| n.as_vec3())
+        .filter(|n| n.is_normalized())
+}
+
+/// The unit direction from `p` to `q` in f64 (see [`face_normal`]), or `None` when they
+/// coincide.
+fn direction(p: Vec3, q: Vec3) -> Option<DVec3> {
+    (q.as_dvec3() - p.as_dvec3()).try_normalize()
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use std::io::Cursor;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2};
 
 use super::Mesh;
 use super::normals::{repair_normals, smooth_normals};
@@ -18,7 +18,11 @@ use crate::{Error, Result};
 
 /// Loads an OBJ file. The result is not [validated](Mesh::validate) yet: [`Mesh::load`] does.
 pub fn load_obj(path: &Path) -> Result<Mesh> {
-    let bytes = super::read_bounded(path, super::LoadOptions::default().max_file_bytes)?;
+    let bytes = super::read_bounded(
+        path,
+        super::LoadOptions::default().max_file_bytes,
+        super::FILE_LIMIT,
+    )?;
     load_obj_bytes(&bytes, path)
 }
 
@@ -122,19 +126,23 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
         positions.extend(
             m.positions
                 .chunks_exact(3)
-                .map(|c| Vec3::new(c[0], c[1], c[2])),
+                .map(|c| DVec3::new(c[0], c[1], c[2])),
         );
         if m.normals.len() == 3 * nv {
             normals.extend(
                 m.normals
                     .chunks_exact(3)
-                    .map(|c| Vec3::new(c[0], c[1], c[2])),
+                    .map(|c| DVec3::new(c[0], c[1], c[2]).normalize_or_zero().as_vec3()),
             );
         } else {
             all_normals = false;
         }
         if m.texcoords.len() == 2 * nv {
-            uvs.extend(m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])));
+            uvs.extend(
+                m.texcoords
+                    .chunks_exact(2)
+                    .map(|c| Vec2::new(c[0] as f32, c[1] as f32)),
+            );
         } else {
             all_uvs = false;
         }
@@ -155,6 +163,15 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
 
     if positions.is_empty() || triangles.is_empty() {
         return Err(Error::mesh(path, "OBJ has no faces"));
+    }
+    // Parsed in f64 and stored relative to the centre: a model placed far from the world
+    // origin keeps its shape.
+    let (origin, positions) = super::centred(&positions);
+    if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
+        return Err(Error::mesh(
+            path,
+            format!("invalid OBJ: a vertex at {p} (from the centre) is outside the range of 32-bit floats"),
+        ));
     }
     let normals = if all_normals {
         let mut normals = normals;
@@ -187,6 +204,7 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
         None
     };
     Ok(Mesh {
+        origin,
         positions,
         normals,
         uvs,

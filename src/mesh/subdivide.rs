@@ -321,6 +321,7 @@ mod tests {
 
     fn triangle(len: f32) -> Mesh {
         Mesh {
+            origin: glam::DVec3::ZERO,
             positions: vec![Vec3::ZERO, Vec3::X * len, Vec3::Y * len],
             normals: vec![Vec3::Z; 3],
             uvs: Some(vec![Vec2::ZERO, Vec2::X, Vec2::Y]),
@@ -360,6 +361,7 @@ mod tests {
         assert_eq!(m, triangle(100.0));
         // The up-front bound passes (sliver of tiny area) but a round exceeds the limit.
         let mut sliver = Mesh {
+            origin: glam::DVec3::ZERO,
             positions: vec![Vec3::ZERO, Vec3::X * 1000.0, Vec3::new(500.0, 1e-6, 0.0)],
             normals: vec![Vec3::Z; 3],
             uvs: None,

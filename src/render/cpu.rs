@@ -24,6 +24,9 @@ use crate::{Error, Result};
 
 /// Largest image side [`RenderSettings::validate`] accepts.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Memory of a render per pixel (the output, the linear images of a raw | normalized pair,
+/// the GPU's targets and readback), for the budget check of [`RenderSettings::validate`].
+pub const RENDER_BYTES_PER_PIXEL: u64 = 32;
 /// Largest supersampling factor [`RenderSettings::validate`] accepts (16 × 16 samples/pixel).
 pub const MAX_SUPERSAMPLING: u32 = 16;
 
@@ -520,6 +523,12 @@ impl RenderSettings {
                 self.supersampling
             )));
         }
+        crate::budget::check_image(
+            "the render",
+            self.width,
+            self.height,
+            RENDER_BYTES_PER_PIXEL,
+        )?;
         let bg = self.background;
         if !(bg.is_finite() && bg.min_element() >= 0.0 && bg.max_element() <= 1.0) {
             return Err(Error::param(format!(
@@ -807,6 +816,7 @@ mod tests {
         }
         let normals = normals.into_iter().map(|n| n.normalize_or_zero()).collect();
         Mesh {
+            origin: glam::DVec3::ZERO,
             positions,
             normals,
             uvs: None,
@@ -922,6 +932,7 @@ mod tests {
         }
         let normals = vec![Vec3::Y; positions.len()];
         Mesh {
+            origin: glam::DVec3::ZERO,
             positions,
             normals,
             uvs: None,
@@ -1176,6 +1187,7 @@ mod tests {
         );
 
         let one = Mesh {
+            origin: glam::DVec3::ZERO,
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Z],
             normals: vec![],
             uvs: None,
@@ -1196,6 +1208,7 @@ mod tests {
         assert!(scene.trace(Vec3::splat(f32::NAN), Vec3::NEG_Y).is_none());
 
         let broken = Mesh {
+            origin: glam::DVec3::ZERO,
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Z, Vec3::splat(f32::NAN)],
             normals: vec![Vec3::Y; 2],
             uvs: None,

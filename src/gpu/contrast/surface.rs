@@ -18,7 +18,7 @@ use super::{
     workgroups,
 };
 use crate::contrast::surface::SurfaceWindow;
-use crate::error::{Error, Result};
+use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::gpu::context::{ErrorScopes, GpuContext};
 use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
@@ -81,10 +81,24 @@ impl SurfacePasses {
             ("vertex positions", n as u64 * 16),
         ] {
             if bytes > largest {
-                return Err(Error::Gpu(format!(
-                    "surface window: {bytes} bytes of {what}, over the device's {largest}-byte \
-                     storage binding limit (raise the window spacing, or use the tangent window)"
-                )));
+                let relative = f64::from(window.spacing / window.stationarity);
+                return Err(Error::too_large(
+                    format!(
+                        "surface window: {bytes} bytes of {what}, over the device's \
+                         {largest}-byte storage binding limit"
+                    ),
+                    vec![
+                        Remedy::new(
+                            Setting::WindowSpacing,
+                            Change::Raise {
+                                from: relative,
+                                to: relative * (bytes as f64 / largest as f64).sqrt() * 1.1,
+                                unit: " L",
+                            },
+                        ),
+                        Remedy::new(Setting::Window, Change::Set("tangent")),
+                    ],
+                ));
             }
         }
         let device = context.device();

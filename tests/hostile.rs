@@ -1,0 +1,467 @@
+//! The hostile-input table: every row crafts a small input, runs the `gabornorm` binary as a
+//! subprocess under a 2 GiB address-space limit (`ulimit -v`) and a 10 s wall-clock limit,
+//! and asserts either a clean one-line error that says what is wrong (and names the option
+//! to change where one would help) or a correct image, and that nothing is left behind in
+//! the folder.
+//!
+//! The renders run on the CPU backend (the software Vulkan driver alone reserves much of a
+//! 2 GiB address space); the scale-invariance rows are repeated on the GPU in
+//! `tests/gpu_render.rs`.
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use gabornorm::diff::diff_images;
+
+/// Address-space limit of every run, KiB (2 GiB).
+const MEMORY_LIMIT_KIB: u64 = 2 << 20;
+/// Wall-clock limit of every run.
+const TIME_LIMIT: Duration = Duration::from_secs(10);
+/// FLIP mean allowed between a render of the unit icosphere and of a scaled or moved copy:
+/// the GPU/CPU bound of tests/gpu_render.rs (the local frame makes them equal in practice).
+const SAME_IMAGE_FLIP: f32 = 0.005;
+
+struct Outcome {
+    code: Option<i32>,
+    stderr: String,
+    elapsed: Duration,
+}
+
+/// Runs the binary with `args` in `dir` under the limits (`memory_kib` of address space).
+fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
+    let start = Instant::now();
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {memory_kib} && exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_gabornorm"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh runs");
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        if start.elapsed() > TIME_LIMIT {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("gabornorm {args:?} ran past {TIME_LIMIT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("output");
+    Outcome {
+        code: out.status.code(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        elapsed: start.elapsed(),
+    }
+}
+
+fn run(dir: &Path, args: &[&str]) -> Outcome {
+    run_in(dir, args, MEMORY_LIMIT_KIB)
+}
+
+fn files(dir: &Path) -> BTreeSet<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+/// Asserts a clean failure: exit status 1, exactly one `gabornorm:` line on stderr (log
+/// warnings may precede it), no panic, containing every one of `needles`, and no file added
+/// to `dir`. Returns the error line.
+fn assert_error(dir: &Path, args: &[&str], needles: &[&str]) -> String {
+    let before = files(dir);
+    let out = run(dir, args);
+    let errors: Vec<&str> = out
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("gabornorm:"))
+        .collect();
+    assert!(
+        out.code == Some(1) && errors.len() == 1 && !out.stderr.contains("panicked"),
+        "{args:?}: exit {:?}, stderr:\n{}",
+        out.code,
+        out.stderr
+    );
+    let line = errors[0].to_string();
+    for needle in needles {
+        assert!(line.contains(needle), "{args:?}: '{needle}' not in: {line}");
+    }
+    assert_eq!(files(dir), before, "{args:?} left files behind");
+    line
+}
+
+/// Asserts a successful render of `output` and returns its image.
+fn assert_image(dir: &Path, args: &[&str], output: &str) -> image::RgbImage {
+    let out = run(dir, args);
+    assert!(
+        out.code == Some(0),
+        "{args:?}: exit {:?}, stderr:\n{}",
+        out.code,
+        out.stderr
+    );
+    assert!(
+        !out.stderr.contains("XDG_RUNTIME_DIR"),
+        "headless probing noise on stderr:\n{}",
+        out.stderr
+    );
+    image::open(dir.join(output)).unwrap().to_rgb8()
+}
+
+fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+/// A simple random generator for the crafted meshes (xorshift; deterministic).
+struct Rng(u64);
+
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The test data's 642-vertex icosphere (radius 1), as (vertices, faces).
+fn icosphere() -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
+    let text = std::fs::read_to_string(common::data("real/icosphere.obj")).unwrap();
+    let mut vertices = Vec::new();
+    let mut faces = Vec::new();
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let v: Vec<f64> = words.map(|w| w.parse().unwrap()).collect();
+                vertices.push([v[0], v[1], v[2]]);
+            }
+            Some("f") => {
+                let f: Vec<usize> = words
+                    .map(|w| w.split('/').next().unwrap().parse().unwrap())
+                    .collect();
+                faces.push([f[0], f[1], f[2]]);
+            }
+            _ => {}
+        }
+    }
+    (vertices, faces)
+}
+
+/// OBJ text of `vertices` (full f64 precision) and 1-based `faces`.
+fn obj(vertices: &[[f64; 3]], faces: &[[usize; 3]]) -> String {
+    let mut s = String::new();
+    for v in vertices {
+        writeln!(s, "v {:e} {:e} {:e}", v[0], v[1], v[2]).unwrap();
+    }
+    for f in faces {
+        writeln!(s, "f {} {} {}", f[0], f[1], f[2]).unwrap();
+    }
+    s
+}
+
+fn transformed(scale: f64, offset: f64) -> String {
+    let (v, f) = icosphere();
+    let v: Vec<[f64; 3]> = v
+        .iter()
+        .map(|p| [scale * p[0] + offset, scale * p[1], scale * p[2]])
+        .collect();
+    obj(&v, &f)
+}
+
+/// A glTF with one external buffer `uri` of `byte_length` bytes holding a triangle's three
+/// positions (36 bytes), and an optional node matrix.
+fn gltf(uri: &str, byte_length: usize, matrix: Option<f64>) -> String {
+    let node = match matrix {
+        Some(s) => format!(r#"{{"mesh":0,"matrix":[{s},0,0,0,0,{s},0,0,0,0,{s},0,0,0,0,1]}}"#),
+        None => r#"{"mesh":0}"#.to_string(),
+    };
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{node}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+"buffers":[{{"uri":"{uri}","byteLength":{byte_length}}}],
+"bufferViews":[{{"buffer":0,"byteLength":36}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}]}}"#
+    )
+}
+
+/// The triangle of [`gltf`], tilted so that the default orbit camera sees its face.
+fn triangle_bytes() -> Vec<u8> {
+    [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.3], [0.0, 1.0, 0.6]]
+        .iter()
+        .flatten()
+        .flat_map(|x| x.to_le_bytes())
+        .collect()
+}
+
+fn flip(a: &image::RgbImage, b: &image::RgbImage) -> f32 {
+    diff_images(a, b).unwrap().0.flip_mean
+}
+
+const SMALL: [&str; 4] = ["--size", "96", "--backend", "cpu"];
+
+fn render_args<'a>(mesh: &'a str, output: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["render", mesh, "-o", output];
+    args.extend_from_slice(&SMALL);
+    args.extend_from_slice(extra);
+    args
+}
+
+#[test]
+fn meshes_that_would_explode_are_refused_quickly_with_a_value_that_fits() {
+    let dir = common::scratch("hostile-size");
+    // 10,000 random slivers (0.5 x 1e-4) in a unit cube.
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut vertices = Vec::new();
+    let mut faces = Vec::new();
+    for t in 0..10_000 {
+        let p = [rng.unit(), rng.unit(), rng.unit()];
+        let d = [rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5];
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
+        let q = [0, 1, 2].map(|k| p[k] + 0.5 * d[k] / n);
+        let r = [p[0] + 1e-4, p[1], p[2]];
+        vertices.extend([p, q, r]);
+        faces.push([3 * t + 1, 3 * t + 2, 3 * t + 3]);
+    }
+    write(&dir, "slivers.obj", obj(&vertices, &faces));
+    let line = assert_error(
+        &dir,
+        &render_args("slivers.obj", "s.png", &[]),
+        &["slivers.obj", "raise", "about"],
+    );
+    println!("slivers: {line}");
+
+    // One 20,000-gon disc (a fan), subdivided to L/2 would be millions of vertices.
+    let n = 20_000;
+    let mut vertices = vec![[0.0, 0.0, 0.0]];
+    vertices.extend((0..n).map(|k| {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        [a.cos(), 0.3 * a.sin(), a.sin()]
+    }));
+    let faces: Vec<[usize; 3]> = (0..n).map(|k| [1, 2 + k, 2 + (k + 1) % n]).collect();
+    write(&dir, "disc.obj", obj(&vertices, &faces));
+    let out = run(&dir, &render_args("disc.obj", "disc.png", &[]));
+    println!("disc: exit {:?} in {:?}", out.code, out.elapsed);
+    if out.code == Some(0) {
+        std::fs::remove_file(dir.join("disc.png")).unwrap();
+    } else {
+        assert_error(&dir, &render_args("disc.obj", "disc.png", &[]), &["-L"]);
+    }
+
+    // A small L without subdivision: the surface window's samples are what grows.
+    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    let args = render_args("ico.obj", "l.png", &["-L", "0.01", "--no-subdivide"]);
+    let line = assert_error(&dir, &args, &["ico.obj", "--window-spacing", "tangent"]);
+    println!("-L 0.01 --no-subdivide: {line}");
+    let args = render_args("ico.obj", "l.png", &["-L", "0.01"]);
+    assert_error(&dir, &args, &["-L", "--no-subdivide"]);
+    let args = render_args("ico.obj", "f.png", &["--frequency", "1e4"]);
+    let line = assert_error(&dir, &args, &["-L", "--frequency"]);
+    println!("--frequency 1e4: {line}");
+    // Each of these failed within the limits, well before the wall-clock limit.
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn file_references_stay_inside_the_asset_folder_and_lengths_must_match() {
+    let dir = common::scratch("hostile-files");
+    let assets = dir.join("assets");
+    std::fs::create_dir(&assets).unwrap();
+    write(&assets, "tri.bin", triangle_bytes());
+    write(&dir, "outside.bin", triangle_bytes());
+    write(&assets, "ok.gltf", gltf("tri.bin", 36, None));
+    let image = assert_image(&assets, &render_args("ok.gltf", "ok.png", &[]), "ok.png");
+    assert!(image.width() == 96);
+    std::fs::remove_file(assets.join("ok.png")).unwrap();
+    for (name, uri, length, needle) in [
+        ("zero.gltf", "/dev/zero", 36, "/dev/zero"),
+        ("passwd.gltf", "/etc/passwd", 36, "/etc/passwd"),
+        ("escape.gltf", "../outside.bin", 36, "outside.bin"),
+        ("short.gltf", "tri.bin", 24, "byteLength"),
+        ("long.gltf", "tri.bin", 48, "byteLength"),
+    ] {
+        write(&assets, name, gltf(uri, length, None));
+        let line = assert_error(&assets, &render_args(name, "x.png", &[]), &[name, needle]);
+        println!("{name}: {line}");
+    }
+    // OBJ references to missing texture coordinates and normals, a 1x1 PSD image.
+    write(&dir, "vt.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n");
+    assert_error(&dir, &render_args("vt.obj", "x.png", &[]), &["vt.obj", "line 5"]);
+    write(&dir, "vn.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//7\n");
+    assert_error(&dir, &render_args("vn.obj", "x.png", &[]), &["vn.obj", "line 5"]);
+    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    image::GrayImage::from_pixel(1, 1, image::Luma([255]))
+        .save(dir.join("psd.png"))
+        .unwrap();
+    assert_error(
+        &dir,
+        &render_args("ico.obj", "x.png", &["--psd", "psd.png"]),
+        &["psd.png"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn any_scale_and_position_renders_the_same_image() {
+    let dir = common::scratch("hostile-scale");
+    write(&dir, "unit.obj", transformed(1.0, 0.0));
+    let unit = assert_image(&dir, &render_args("unit.obj", "unit.png", &[]), "unit.png");
+    for (name, scale, offset) in [
+        ("s1e-5.obj", 1e-5, 0.0),
+        ("s1e6.obj", 1e6, 0.0),
+        ("s1e30.obj", 1e30, 0.0),
+        ("s1e-30.obj", 1e-30, 0.0),
+        ("o1e6.obj", 1.0, 1e6),
+        ("o1e7.obj", 1.0, 1e7),
+    ] {
+        write(&dir, name, transformed(scale, offset));
+        let out = format!("{name}.png");
+        let image = assert_image(&dir, &render_args(name, &out, &[]), &out);
+        let d = flip(&unit, &image);
+        println!("{name}: FLIP {d:.4} against the unit icosphere");
+        assert!(d <= SAME_IMAGE_FLIP, "{name}: FLIP {d} against the unit mesh");
+    }
+    // A glTF whose node matrix scales a triangle by 1e38 (just inside f32's range).
+    write(&dir, "tri.bin", triangle_bytes());
+    write(&dir, "tri.gltf", gltf("tri.bin", 36, None));
+    write(&dir, "huge.gltf", gltf("tri.bin", 36, Some(1e38)));
+    let tri = assert_image(&dir, &render_args("tri.gltf", "tri.png", &[]), "tri.png");
+    let huge = assert_image(&dir, &render_args("huge.gltf", "huge.png", &[]), "huge.png");
+    let d = flip(&tri, &huge);
+    assert!(d <= SAME_IMAGE_FLIP, "1e38 node matrix: FLIP {d}");
+    // A byte order mark before the OBJ text.
+    let mut bom = b"\xEF\xBB\xBF".to_vec();
+    bom.extend(transformed(1.0, 0.0).into_bytes());
+    write(&dir, "bom.obj", bom);
+    let image = assert_image(&dir, &render_args("bom.obj", "bom.png", &[]), "bom.png");
+    assert!(flip(&unit, &image) <= SAME_IMAGE_FLIP);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn renders_that_cover_no_pixel_are_errors() {
+    let dir = common::scratch("hostile-blank");
+    write(
+        &dir,
+        "degenerate.obj",
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 1 4\n",
+    );
+    assert_error(
+        &dir,
+        &render_args("degenerate.obj", "d.png", &[]),
+        &["degenerate.obj", "degenerate"],
+    );
+    // One triangle in the plane the top camera looks along.
+    write(&dir, "edgeon.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    assert_error(
+        &dir,
+        &render_args("edgeon.obj", "e.png", &["--camera", "top"]),
+        &["edgeon.obj", "no pixel"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn options_are_checked_as_typed_and_outputs_before_any_work() {
+    let dir = common::scratch("hostile-options");
+    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    let out = run(&dir, &render_args("ico.obj", "x.png", &["-L=-1"]));
+    assert!(out.code == Some(2) && out.stderr.contains("'-1'"), "{}", out.stderr);
+    let out = run(&dir, &["synth", "-o", "a.png", "--iterations", "1000000"]);
+    assert!(out.code == Some(2) && out.stderr.contains("1000000"), "{}", out.stderr);
+    // The second output's folder does not exist: nothing is written, not even the first.
+    assert_error(
+        &dir,
+        &[
+            "synth",
+            "-o",
+            "a.png",
+            "--size",
+            "64",
+            "--contrast-out",
+            "/nonexistent/c.png",
+        ],
+        &["/nonexistent"],
+    );
+    // An image the memory budget cannot hold, under a 4 GiB limit.
+    let out = run_in(&dir, &["synth", "-o", "big.png", "--size", "16384"], 4 << 20);
+    assert!(
+        out.code == Some(1) && out.stderr.contains("--size") && !out.stderr.contains("memory allocation"),
+        "{}",
+        out.stderr
+    );
+    assert!(files(&dir).len() == 1, "{:?}", files(&dir));
+    // Unwritable outputs fail at once, before a render that would take long.
+    write(&dir, "file", "not a folder");
+    for output in ["/proc/x.png", "file/x.png"] {
+        let args = ["render", "ico.obj", "-o", output, "--size", "4096", "--backend", "cpu"];
+        let start = Instant::now();
+        assert_error(&dir, &args, &[output]);
+        assert!(start.elapsed() < Duration::from_secs(3), "{output}: checked late");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
+    let dir = common::scratch("hostile-diff");
+    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    for (seed, name) in [("1", "a.png"), ("2", "b.png")] {
+        assert_image(&dir, &render_args("ico.obj", name, &["--seed", seed]), name);
+    }
+    image::RgbImage::from_pixel(32, 32, image::Rgb([0; 3]))
+        .save(dir.join("black.png"))
+        .unwrap();
+    image::RgbImage::from_pixel(32, 32, image::Rgb([255; 3]))
+        .save(dir.join("white.png"))
+        .unwrap();
+    assert_eq!(run(&dir, &["diff", "a.png", "a.png"]).code, Some(0));
+    assert_eq!(run(&dir, &["diff", "a.png", "b.png"]).code, Some(1), "two seeds pass");
+    assert_eq!(run(&dir, &["diff", "black.png", "white.png"]).code, Some(1));
+    assert_eq!(run(&dir, &["diff", "a.png", "missing.png"]).code, Some(2));
+    assert_eq!(run(&dir, &["diff", "a.png", "black.png"]).code, Some(2), "sizes differ");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_interrupted_render_leaves_nothing_behind() {
+    let dir = common::scratch("hostile-interrupt");
+    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    // Interrupted at different moments of a render and its PNG write (SIGINT and SIGTERM).
+    for (k, signal) in [(0u64, "INT"), (1, "TERM"), (2, "INT"), (3, "TERM")] {
+        let before = files(&dir);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gabornorm"))
+            .args(["render", "ico.obj", "-o", "big.png", "--size", "1500"])
+            .args(["--backend", "cpu"])
+            .current_dir(&dir)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(300 + 400 * k));
+        let pid = child.id().to_string();
+        Command::new("kill")
+            .args([&format!("-{signal}"), &pid])
+            .status()
+            .unwrap();
+        let status = child.wait().unwrap();
+        let after = files(&dir);
+        let added: Vec<_> = after.difference(&before).collect();
+        assert!(
+            added.is_empty() || (status.success() && added == ["big.png"]),
+            "SIGINT after {k}: exit {status}, left {added:?}"
+        );
+        let _ = std::fs::remove_file(dir.join("big.png"));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
