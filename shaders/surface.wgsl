@@ -8,7 +8,9 @@
 // 2. `surface_gather_main`: C(v) = sqrt(max(G_L * values, 0)) on the first pass;
 //    C(v) = max(C(v), floor) max(G_L * values, 0)^e on refinement passes, e =
 //    `surface_refinement_exponent` (a half where the samples cover a full window).
-// 3. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample, C(s_k) the
+// 3. `surface_interpolate_main`, when the window gathers at nodes (`surface::Nodes`) rather
+//    than at every vertex: each vertex's contrast from its nodes' (fixed weights).
+// 4. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample, C(s_k) the
 //    vertex contrast interpolated at the sample.
 //
 // Needs: the whole library at group 0, window.wgsl (group 2). Group 1 is per entry point.
@@ -23,7 +25,8 @@ const SURFACE_STENCIL = array<vec2<f32>, 4>(
 );
 
 struct SurfaceParams {
-    // Number of samples (energy and ratio passes) or vertices (gather pass).
+    // Number of samples (energy and ratio passes), gather points (gather pass) or vertices
+    // (interpolation pass).
     count: u32,
     // 1 on the first gather pass (no previous contrast).
     first_pass: u32,
@@ -43,11 +46,16 @@ struct SurfaceParams {
 // Per sample: its triangle's three vertices.
 @group(1) @binding(5) var<storage, read> surface_sample_corners: array<u32>;
 @group(1) @binding(6) var<storage, read_write> surface_ratios_out: array<f32>;
-// Vertex positions (xyz, w unused).
+// Gather point positions (xyz, w unused): the vertices' or the nodes'.
 @group(1) @binding(7) var<storage, read> surface_positions: array<vec4<f32>>;
 @group(1) @binding(8) var<storage, read_write> surface_contrast_out: array<f32>;
 // Per sample: its barycentric weights (xyz).
 @group(1) @binding(9) var<storage, read> surface_sample_weights: array<vec4<f32>>;
+// Vertex v interpolates nodes surface_interpolation_nodes[offsets[v] .. offsets[v + 1]]
+// with the weights of the same entries.
+@group(1) @binding(10) var<storage, read> surface_interpolation_offsets: array<u32>;
+@group(1) @binding(11) var<storage, read> surface_interpolation_nodes: array<u32>;
+@group(1) @binding(12) var<storage, read> surface_interpolation_weights: array<f32>;
 
 // `contrast::surface::refinement_exponent`: 0.5 min(1, weights / (2 pi L^2)).
 fn surface_refinement_exponent(weights: f32) -> f32 {
@@ -104,6 +112,21 @@ fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
         step = pow(mean, e);
     }
     surface_contrast_out[v] = max(surface_contrast[v], surface.floor) * step;
+}
+
+// `contrast::surface::Nodes::interpolate`: node contrasts (binding 4) to vertex contrasts.
+@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+fn surface_interpolate_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let v = thread_index(id, groups);
+    if v >= surface.count {
+        return;
+    }
+    var sum = 0.0;
+    let end = surface_interpolation_offsets[v + 1u];
+    for (var i = surface_interpolation_offsets[v]; i < end; i += 1u) {
+        sum += surface_interpolation_weights[i] * surface_contrast[surface_interpolation_nodes[i]];
+    }
+    surface_contrast_out[v] = sum;
 }
 
 @compute @workgroup_size(SURFACE_WORKGROUP_SIZE)

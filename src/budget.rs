@@ -45,7 +45,9 @@ fn physical_memory() -> Option<u64> {
 /// The soft address-space limit (`ulimit -v`), when one is set.
 fn address_space_limit() -> Option<u64> {
     let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
-    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    let line = limits
+        .lines()
+        .find(|l| l.starts_with("Max address space"))?;
     line.split_whitespace().nth(3)?.parse().ok()
 }
 
@@ -100,7 +102,9 @@ pub fn check_image(what: &str, width: u32, height: u32, bytes_per_pixel: u64) ->
         &format!("{what} at {width}x{height}"),
         pixels.saturating_mul(bytes_per_pixel),
         || {
-            let fits = (memory_budget() as f64 / bytes_per_pixel as f64).sqrt().floor();
+            let fits = (memory_budget() as f64 / bytes_per_pixel as f64)
+                .sqrt()
+                .floor();
             vec![Remedy::new(
                 Setting::ImageSize,
                 Change::Lower {

@@ -83,9 +83,17 @@ pub struct Remedy {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Change {
     /// Raise it from `from` to about `to` (`unit` follows the numbers, e.g. `" L"`).
-    Raise { from: f64, to: f64, unit: &'static str },
+    Raise {
+        from: f64,
+        to: f64,
+        unit: &'static str,
+    },
     /// Lower it from `from` to about `to`.
-    Lower { from: f64, to: f64, unit: &'static str },
+    Lower {
+        from: f64,
+        to: f64,
+        unit: &'static str,
+    },
     /// Lower it (no single value fits).
     Reduce,
     /// Set it to the named value (e.g. the tangent window, or off).
@@ -101,10 +109,18 @@ impl Remedy {
     pub fn describe(&self, name: &str) -> String {
         match &self.change {
             Change::Raise { from, to, unit } => {
-                format!("raise {name} from {} to about {}{unit}", number(*from), number(*to))
+                format!(
+                    "raise {name} from {} to about {}{unit}",
+                    number(*from),
+                    number(*to)
+                )
             }
             Change::Lower { from, to, unit } => {
-                format!("lower {name} from {} to about {}{unit}", number(*from), number(*to))
+                format!(
+                    "lower {name} from {} to about {}{unit}",
+                    number(*from),
+                    number(*to)
+                )
             }
             Change::Reduce => format!("lower {name}"),
             Change::Set(value) => format!("set {name} to {value}"),

@@ -333,11 +333,21 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
                 raise_l((estimate / limit).sqrt() * 1.2),
             ));
         }
-        // The surface window's neighbour lists grow with the vertex count (about 480
-        // entries per vertex at the default spacing, as 1 / spacing^2): refuse before
-        // subdividing into a mesh whose lists could not be built.
+        // The surface window's neighbour lists grow with the gather points (about 480
+        // entries each at the default spacing, as 1 / spacing^2): the vertices, or nodes
+        // L/2 apart (a maximal Poisson-disk set of spacing r holds about 0.7 / r^2 per unit
+        // area) on a mesh finer than that. Refuse before subdividing into a mesh whose
+        // lists could not be built.
         if let Window::Surface { spacing } = contrast.window {
+            let node_spacing =
+                f64::from(crate::contrast::surface::NODE_SPACING * contrast.stationarity);
+            let nodes = 0.7 * mesh.surface_area() / (node_spacing * node_spacing);
             let vertices = (estimate / 2.0).max(mesh.positions.len() as f64);
+            let vertices = if nodes <= crate::contrast::surface::MAX_NODE_SHARE * vertices {
+                nodes
+            } else {
+                vertices
+            };
             let per_vertex = 480.0 * f64::from(Window::DEFAULT_SPACING / spacing).powi(2);
             let entries = vertices * per_vertex;
             let limit = crate::contrast::surface::MAX_NEIGHBOURS as f64;
@@ -346,9 +356,9 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
                 remedies.push(Remedy::new(Setting::Window, Change::Set("tangent")));
                 return Err(Error::too_large(
                     format!(
-                        "subdividing to edges of L/2 would make about {vertices:.0} vertices, \
-                         whose surface-window neighbour lists (about {entries:.0} entries) \
-                         exceed the limit of {limit:.0}"
+                        "the surface window would gather at about {vertices:.0} points, whose \
+                         neighbour lists (about {entries:.0} entries) exceed the limit of \
+                         {limit:.0}"
                     ),
                     remedies,
                 ));

@@ -90,3 +90,72 @@ fn envelope_estimator_is_within_two_percent_and_squared_errors_are_reported() {
         "squared estimator at M=256: {previous_squared}"
     );
 }
+
+/// The node-gathered surface window (a mesh tessellated much finer than `L`) against every
+/// vertex gathering its own window: the same contrast within 3 % RMS and 10 % at worst, on
+/// the first pass and after refinement passes. Measured: see the printed line (README).
+#[test]
+fn node_gathered_contrast_equals_the_per_vertex_gather() {
+    use gabornorm::contrast::surface::{Gather, SurfaceWindow};
+    use gabornorm::mesh::generate;
+    // A unit sphere of 10,242 vertices (edges about 0.035) and L = 0.15.
+    let mesh = generate::sphere(1.0, 5);
+    let stationarity = 0.15;
+    let noise = GaborNoise::new(
+        Spectrum::BiLobe {
+            frequency: 2.0 / stationarity,
+            orientation: 0.3,
+            width: 0.2 * 2.0 / stationarity,
+        }
+        .compile()
+        .unwrap(),
+        ImpulseConfig::default(),
+    )
+    .unwrap();
+    let points: Vec<SurfacePoint> = mesh
+        .positions
+        .iter()
+        .zip(&mesh.normals)
+        .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
+        .collect();
+    let spacing = Window::DEFAULT_SPACING * stationarity;
+    let build = |gather| {
+        SurfaceWindow::build_with(&points, &mesh.triangles, stationarity, spacing, gather).unwrap()
+    };
+    let (nodes, full) = (build(Gather::Auto), build(Gather::EveryVertex));
+    let node_count = nodes
+        .nodes
+        .as_ref()
+        .expect("nodes on a fine mesh")
+        .vertex
+        .len();
+    assert_eq!(nodes.samples, full.samples, "the same samples");
+    let energies = full.energies(&noise, Estimator::Envelope);
+    let floor = 1e-3;
+    for iterations in [1, 3] {
+        let a = nodes
+            .contrast(&points, &energies, iterations, floor)
+            .contrast;
+        let b = full
+            .contrast(&points, &energies, iterations, floor)
+            .contrast;
+        let relative: Vec<f64> = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| f64::from((x - y).abs() / y))
+            .collect();
+        let rms = (relative.iter().map(|r| r * r).sum::<f64>() / relative.len() as f64).sqrt();
+        let worst = relative.iter().cloned().fold(0.0, f64::max);
+        println!(
+            "{} vertices, {node_count} nodes ({:.1}x fewer gathers, {} vs {} neighbour entries), \
+             {iterations} pass(es): relative difference RMS {:.2} %, max {:.2} %",
+            points.len(),
+            points.len() as f64 / node_count as f64,
+            nodes.neighbours.len(),
+            full.neighbours.len(),
+            100.0 * rms,
+            100.0 * worst
+        );
+        assert!(rms < 0.03 && worst < 0.10, "RMS {rms}, max {worst}");
+    }
+}

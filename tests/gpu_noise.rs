@@ -681,10 +681,11 @@ fn missing_adapter_is_an_error_not_a_panic() {
 
 /// The surface window's passes (`gpu::contrast::surface`: stencil energies, gather,
 /// refinement with interpolated sample contrasts) equal the CPU's `SurfaceWindow::contrast`
-/// for both estimators, on a sphere (curved: normals vary, the 60-degree cut matters).
+/// for both estimators, on a sphere (curved: normals vary, the 60-degree cut matters), with
+/// the gather at every vertex and at nodes (the sphere is finer than L: edges of L / 5).
 #[test]
 fn surface_window_contrast_matches_cpu() {
-    use gabornorm::contrast::surface::{FLOOR, SurfaceWindow};
+    use gabornorm::contrast::surface::{FLOOR, Gather, SurfaceWindow};
     use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
     let Some(context) = gpu() else { return };
     let noise = noise(
@@ -703,10 +704,21 @@ fn surface_window_contrast_matches_cpu() {
         .zip(&mesh.normals)
         .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
         .collect();
-    let window =
-        SurfaceWindow::build(&points, &mesh.triangles, stationarity, stationarity / 6.0).unwrap();
     let floor = FLOOR * noise.variance_3d().sqrt();
-    for estimator in [Estimator::Squared, Estimator::Envelope] {
+    for (gather, estimator) in [
+        (Gather::EveryVertex, Estimator::Squared),
+        (Gather::EveryVertex, Estimator::Envelope),
+        (Gather::Auto, Estimator::Envelope),
+    ] {
+        let window = SurfaceWindow::build_with(
+            &points,
+            &mesh.triangles,
+            stationarity,
+            stationarity / 6.0,
+            gather,
+        )
+        .unwrap();
+        assert_eq!(window.nodes.is_some(), gather == Gather::Auto);
         for iterations in [1, 4] {
             let config = ContrastConfig {
                 estimator,
@@ -738,9 +750,10 @@ fn surface_window_contrast_matches_cpu() {
                 .map(|(&c, &g)| (g as f64 - c as f64).abs() / (c as f64).max(1e-6))
                 .fold(0.0, f64::max);
             println!(
-                "{estimator:?}, {iterations} passes, {} vertices, {} samples, {:.0} neighbours: \
-                 max relative |C_gpu - C_cpu| {worst:.2e}",
+                "{gather:?}, {estimator:?}, {iterations} passes, {} vertices, {} gather points, \
+                 {} samples, {:.0} neighbours: max relative |C_gpu - C_cpu| {worst:.2e}",
                 points.len(),
+                window.gather_count(),
                 window.samples.len(),
                 window.mean_neighbours()
             );

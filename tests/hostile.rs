@@ -1,4 +1,4 @@
-//! The hostile-input table: every row crafts a small input, runs the `gabornorm` binary as a
+//! The hostile-input table (issue 9): every row crafts a small input, runs the `gabornorm` binary as a
 //! subprocess under a 2 GiB address-space limit (`ulimit -v`) and a 10 s wall-clock limit,
 //! and asserts either a clean one-line error that says what is wrong (and names the option
 //! to change where one would help) or a correct image, and that nothing is left behind in
@@ -14,6 +14,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use gabornorm::diff::diff_images;
@@ -29,11 +30,14 @@ const SAME_IMAGE_FLIP: f32 = 0.005;
 struct Outcome {
     code: Option<i32>,
     stderr: String,
-    elapsed: Duration,
 }
+
+/// One run at a time: the time limit is for the run, not for the machine's other tests.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Runs the binary with `args` in `dir` under the limits (`memory_kib` of address space).
 fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let start = Instant::now();
     let mut child = Command::new("sh")
         .arg("-c")
@@ -60,7 +64,6 @@ fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
     Outcome {
         code: out.status.code(),
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-        elapsed: start.elapsed(),
     }
 }
 
@@ -235,14 +238,14 @@ fn meshes_that_would_explode_are_refused_quickly_with_a_value_that_fits() {
         faces.push([3 * t + 1, 3 * t + 2, 3 * t + 3]);
     }
     write(&dir, "slivers.obj", obj(&vertices, &faces));
-    let line = assert_error(
-        &dir,
-        &render_args("slivers.obj", "s.png", &[]),
-        &["slivers.obj", "raise", "about"],
-    );
-    println!("slivers: {line}");
+    // Subdivided to 270 k triangles, whose contrast gathers at nodes: a render (1.7 s and
+    // 106 MB at 256^2 here; it was 61 s and an abort at 6.2 GB).
+    let image = assert_image(&dir, &render_args("slivers.obj", "s.png", &[]), "s.png");
+    assert_eq!(image.width(), 96);
+    std::fs::remove_file(dir.join("s.png")).unwrap();
 
-    // One 20,000-gon disc (a fan), subdivided to L/2 would be millions of vertices.
+    // One 20,000-gon disc (a fan): subdivided to 1.6 M triangles whose contrast gathers at
+    // nodes, a render (6 s and 560 MB here; it was 50 s and 6.3 GB, then an error).
     let n = 20_000;
     let mut vertices = vec![[0.0, 0.0, 0.0]];
     vertices.extend((0..n).map(|k| {
@@ -251,13 +254,8 @@ fn meshes_that_would_explode_are_refused_quickly_with_a_value_that_fits() {
     }));
     let faces: Vec<[usize; 3]> = (0..n).map(|k| [1, 2 + k, 2 + (k + 1) % n]).collect();
     write(&dir, "disc.obj", obj(&vertices, &faces));
-    let out = run(&dir, &render_args("disc.obj", "disc.png", &[]));
-    println!("disc: exit {:?} in {:?}", out.code, out.elapsed);
-    if out.code == Some(0) {
-        std::fs::remove_file(dir.join("disc.png")).unwrap();
-    } else {
-        assert_error(&dir, &render_args("disc.obj", "disc.png", &[]), &["-L"]);
-    }
+    assert_image(&dir, &render_args("disc.obj", "disc.png", &[]), "disc.png");
+    std::fs::remove_file(dir.join("disc.png")).unwrap();
 
     // A small L without subdivision: the surface window's samples are what grows.
     write(&dir, "ico.obj", transformed(1.0, 0.0));
@@ -296,10 +294,26 @@ fn file_references_stay_inside_the_asset_folder_and_lengths_must_match() {
         println!("{name}: {line}");
     }
     // OBJ references to missing texture coordinates and normals, a 1x1 PSD image.
-    write(&dir, "vt.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n");
-    assert_error(&dir, &render_args("vt.obj", "x.png", &[]), &["vt.obj", "line 5"]);
-    write(&dir, "vn.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//7\n");
-    assert_error(&dir, &render_args("vn.obj", "x.png", &[]), &["vn.obj", "line 5"]);
+    write(
+        &dir,
+        "vt.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n",
+    );
+    assert_error(
+        &dir,
+        &render_args("vt.obj", "x.png", &[]),
+        &["vt.obj", "line 5"],
+    );
+    write(
+        &dir,
+        "vn.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//7\n",
+    );
+    assert_error(
+        &dir,
+        &render_args("vn.obj", "x.png", &[]),
+        &["vn.obj", "line 5"],
+    );
     write(&dir, "ico.obj", transformed(1.0, 0.0));
     image::GrayImage::from_pixel(1, 1, image::Luma([255]))
         .save(dir.join("psd.png"))
@@ -330,7 +344,10 @@ fn any_scale_and_position_renders_the_same_image() {
         let image = assert_image(&dir, &render_args(name, &out, &[]), &out);
         let d = flip(&unit, &image);
         println!("{name}: FLIP {d:.4} against the unit icosphere");
-        assert!(d <= SAME_IMAGE_FLIP, "{name}: FLIP {d} against the unit mesh");
+        assert!(
+            d <= SAME_IMAGE_FLIP,
+            "{name}: FLIP {d} against the unit mesh"
+        );
     }
     // A glTF whose node matrix scales a triangle by 1e38 (just inside f32's range).
     write(&dir, "tri.bin", triangle_bytes());
@@ -377,9 +394,17 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
     let dir = common::scratch("hostile-options");
     write(&dir, "ico.obj", transformed(1.0, 0.0));
     let out = run(&dir, &render_args("ico.obj", "x.png", &["-L=-1"]));
-    assert!(out.code == Some(2) && out.stderr.contains("'-1'"), "{}", out.stderr);
+    assert!(
+        out.code == Some(2) && out.stderr.contains("'-1'"),
+        "{}",
+        out.stderr
+    );
     let out = run(&dir, &["synth", "-o", "a.png", "--iterations", "1000000"]);
-    assert!(out.code == Some(2) && out.stderr.contains("1000000"), "{}", out.stderr);
+    assert!(
+        out.code == Some(2) && out.stderr.contains("1000000"),
+        "{}",
+        out.stderr
+    );
     // The second output's folder does not exist: nothing is written, not even the first.
     assert_error(
         &dir,
@@ -395,9 +420,15 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
         &["/nonexistent"],
     );
     // An image the memory budget cannot hold, under a 4 GiB limit.
-    let out = run_in(&dir, &["synth", "-o", "big.png", "--size", "16384"], 4 << 20);
+    let out = run_in(
+        &dir,
+        &["synth", "-o", "big.png", "--size", "16384"],
+        4 << 20,
+    );
     assert!(
-        out.code == Some(1) && out.stderr.contains("--size") && !out.stderr.contains("memory allocation"),
+        out.code == Some(1)
+            && out.stderr.contains("--size")
+            && !out.stderr.contains("memory allocation"),
         "{}",
         out.stderr
     );
@@ -405,10 +436,22 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
     // Unwritable outputs fail at once, before a render that would take long.
     write(&dir, "file", "not a folder");
     for output in ["/proc/x.png", "file/x.png"] {
-        let args = ["render", "ico.obj", "-o", output, "--size", "4096", "--backend", "cpu"];
+        let args = [
+            "render",
+            "ico.obj",
+            "-o",
+            output,
+            "--size",
+            "4096",
+            "--backend",
+            "cpu",
+        ];
         let start = Instant::now();
         assert_error(&dir, &args, &[output]);
-        assert!(start.elapsed() < Duration::from_secs(3), "{output}: checked late");
+        assert!(
+            start.elapsed() < Duration::from_secs(3),
+            "{output}: checked late"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -427,10 +470,18 @@ fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
         .save(dir.join("white.png"))
         .unwrap();
     assert_eq!(run(&dir, &["diff", "a.png", "a.png"]).code, Some(0));
-    assert_eq!(run(&dir, &["diff", "a.png", "b.png"]).code, Some(1), "two seeds pass");
+    assert_eq!(
+        run(&dir, &["diff", "a.png", "b.png"]).code,
+        Some(1),
+        "two seeds pass"
+    );
     assert_eq!(run(&dir, &["diff", "black.png", "white.png"]).code, Some(1));
     assert_eq!(run(&dir, &["diff", "a.png", "missing.png"]).code, Some(2));
-    assert_eq!(run(&dir, &["diff", "a.png", "black.png"]).code, Some(2), "sizes differ");
+    assert_eq!(
+        run(&dir, &["diff", "a.png", "black.png"]).code,
+        Some(2),
+        "sizes differ"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -440,6 +491,7 @@ fn an_interrupted_render_leaves_nothing_behind() {
     write(&dir, "ico.obj", transformed(1.0, 0.0));
     // Interrupted at different moments of a render and its PNG write (SIGINT and SIGTERM).
     for (k, signal) in [(0u64, "INT"), (1, "TERM"), (2, "INT"), (3, "TERM")] {
+        let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let before = files(&dir);
         let mut child = Command::new(env!("CARGO_BIN_EXE_gabornorm"))
             .args(["render", "ico.obj", "-o", "big.png", "--size", "1500"])

@@ -317,8 +317,18 @@ fn gltf_and_obj_of_the_same_geometry_load_the_same() {
         assert_sane(&b, "gltf");
         assert_eq!(a.triangles, b.triangles, "{tag}: triangles");
         assert_eq!(a.triangles, expected.triangles, "{tag}: triangles");
-        assert_close3(&a.world_positions(), &expected.positions, 1e-5, "obj position");
-        assert_close3(&b.world_positions(), &expected.positions, 1e-5, "gltf position");
+        assert_close3(
+            &a.world_positions(),
+            &expected.positions,
+            1e-5,
+            "obj position",
+        );
+        assert_close3(
+            &b.world_positions(),
+            &expected.positions,
+            1e-5,
+            "gltf position",
+        );
         assert_close3(&a.normals, &b.normals, 1e-5, "normal (obj vs gltf)");
         if with_normals {
             assert_close3(&b.normals, &expected.normals, 1e-5, "gltf normal");

@@ -62,7 +62,10 @@ pub fn remedy(remedy: &Remedy) -> String {
         Setting::Subdivision => return "pass --no-subdivide".into(),
         Setting::Window => return "use --window tangent".into(),
         Setting::MemoryBudget => {
-            return remedy.describe(&format!("{} (now the memory budget)", gabornorm::budget::BUDGET_VAR));
+            return remedy.describe(&format!(
+                "{} (now the memory budget)",
+                gabornorm::budget::BUDGET_VAR
+            ));
         }
     };
     remedy.describe(flag)

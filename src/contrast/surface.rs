@@ -43,6 +43,11 @@ pub const NORMAL_AGREEMENT: f32 = 0.5;
 pub const MAX_NEIGHBOURS: usize = 1 << 28;
 /// The contrast floor of the refinement passes, relative to the noise's global sigma.
 pub const FLOOR: f32 = 1e-3;
+/// Spacing of the gather [`Nodes`], units of `L`: the contrast varies at the scale `L`, and
+/// nodes half of it apart resolve it (see the module docs for the measured error).
+pub const NODE_SPACING: f32 = 0.5;
+/// Nodes are used when they are at most this share of the vertices.
+pub const MAX_NODE_SHARE: f64 = 0.5;
 /// Key of the hash streams that place the candidates and order them for the selection.
 const SELECTION_KEY: u32 = 0x5eed_d15c;
 /// Candidates per `h^2` of surface for the Poisson-disk selection (enough to come close to a
@@ -70,12 +75,122 @@ pub struct SurfaceWindow {
     pub barycentric: Vec<Vec3>,
     /// Sample spacing `h`, world units (the stencil's scale).
     pub spacing: f32,
-    /// Vertex `v`'s neighbours are `neighbours[offsets[v] .. offsets[v + 1]]`.
+    /// Gather point `g`'s neighbours are `neighbours[offsets[g] .. offsets[g + 1]]`; the
+    /// gather points are the vertices, or the [`Nodes`] when there are some.
     pub offsets: Vec<u32>,
-    /// Sample indices, ascending within each vertex's list.
+    /// Sample indices, ascending within each gather point's list.
     pub neighbours: Vec<u32>,
     /// The window's standard deviation `L`.
     pub stationarity: f32,
+    /// The decimated gather points of a mesh tessellated much finer than `L`, and how the
+    /// vertices interpolate them; `None` when every vertex gathers its own window.
+    pub nodes: Option<Nodes>,
+    /// Number of vertices the window was built for.
+    pub vertices: usize,
+}
+
+/// Gather nodes: a Poisson-disk subset of the vertices, [`NODE_SPACING`] `L` apart, whose
+/// windows are gathered instead of every vertex's (the contrast is band-limited at `L`, so
+/// its cost follows the area in units of `L`, not the vertex count); each vertex takes the
+/// normalized Gaussian-weighted mean of the nodes near it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Nodes {
+    /// The vertex each node sits on.
+    pub vertex: Vec<u32>,
+    /// Vertex `v` interpolates `node[offsets[v] .. offsets[v + 1]]` with `weight` (summing
+    /// to 1).
+    pub offsets: Vec<u32>,
+    pub node: Vec<u32>,
+    pub weight: Vec<f32>,
+}
+
+impl Nodes {
+    /// The value at vertex `v` interpolated from the per-node `values` (mirrors WGSL
+    /// `surface_interpolate_main`).
+    pub fn interpolate(&self, v: usize, values: &[f32]) -> f32 {
+        let range = self.offsets[v] as usize..self.offsets[v + 1] as usize;
+        self.node[range.clone()]
+            .iter()
+            .zip(&self.weight[range])
+            .map(|(&n, &w)| w * values[n as usize])
+            .sum()
+    }
+
+    /// [`Nodes::interpolate`] at every vertex.
+    pub fn interpolate_all(&self, values: &[f32]) -> Vec<f32> {
+        (0..self.offsets.len() - 1)
+            .into_par_iter()
+            .map(|v| self.interpolate(v, values))
+            .collect()
+    }
+
+    /// Chooses nodes [`NODE_SPACING`] `stationarity` apart among the vertices' shading
+    /// `points`; `None` when they would be more than [`MAX_NODE_SHARE`] of the vertices
+    /// (the mesh is about as coarse as the contrast: every vertex gathers).
+    fn choose(points: &[SurfacePoint], stationarity: f32) -> Result<Option<Nodes>> {
+        let spacing = NODE_SPACING * stationarity;
+        // Cells as large as the interpolation radius: the 27 around a point hold every node
+        // within it.
+        let radius = 1.5 * spacing;
+        let mut grid: HashMap<IVec3, Vec<u32>> = HashMap::new();
+        let mut vertex: Vec<u32> = Vec::new();
+        for (v, p) in points.iter().enumerate() {
+            let cell = cell_of(p.position, radius);
+            let taken = block(cell).any(|c| {
+                grid.get(&c).is_some_and(|list| {
+                    list.iter().any(|&n| {
+                        let q = &points[vertex[n as usize] as usize];
+                        q.position.distance(p.position) < spacing
+                            && q.normal.dot(p.normal) >= NORMAL_AGREEMENT
+                    })
+                })
+            });
+            if !taken {
+                grid.entry(cell).or_default().push(vertex.len() as u32);
+                vertex.push(v as u32);
+            }
+        }
+        if vertex.len() as f64 > MAX_NODE_SHARE * points.len() as f64 {
+            return Ok(None);
+        }
+        // Each vertex: the nodes within 1.5 spacings whose normals agree, Gaussian weights
+        // of deviation half a spacing. The list is never empty: a vertex is a node, or the
+        // selection skipped it for a node within a spacing whose normal agrees.
+        let inv_two_s2 = 1.0 / (2.0 * (0.5 * spacing).powi(2));
+        let (grid, nodes) = (&grid, &vertex);
+        let near = |p: &SurfacePoint| -> Vec<(u32, f32)> {
+            let mut found: Vec<(u32, f32)> = block(cell_of(p.position, radius))
+                .filter_map(|c| grid.get(&c))
+                .flatten()
+                .filter_map(|&n| {
+                    let q = &points[nodes[n as usize] as usize];
+                    let d2 = q.position.distance_squared(p.position);
+                    (d2 <= radius * radius && q.normal.dot(p.normal) >= NORMAL_AGREEMENT)
+                        .then(|| (n, (-d2 * inv_two_s2).exp()))
+                })
+                .collect();
+            found.sort_unstable_by_key(|&(n, _)| n);
+            let total: f32 = found.iter().map(|e| e.1).sum();
+            found.iter_mut().for_each(|e| e.1 /= total);
+            found
+        };
+        let lists: Vec<Vec<(u32, f32)>> = points.par_iter().map(near).collect();
+        let total: usize = lists.iter().map(Vec::len).sum();
+        let mut offsets = crate::budget::try_vec("the node interpolation", points.len() + 1, 0)?;
+        let mut node = Vec::with_capacity(total);
+        let mut weight = Vec::with_capacity(total);
+        for (v, list) in lists.iter().enumerate() {
+            node.extend(list.iter().map(|e| e.0));
+            weight.extend(list.iter().map(|e| e.1));
+            offsets[v + 1] = node.len() as u32;
+        }
+        Ok(Some(Nodes {
+            vertex,
+            offsets,
+            node,
+            weight,
+        }))
+    }
 }
 
 fn cell_of(p: Vec3, size: f32) -> IVec3 {
@@ -97,8 +212,9 @@ struct Candidate {
     area: f32,
 }
 
-/// Uniform random points on every triangle, about `CANDIDATE_DENSITY` per `spacing^2` (at
-/// least one per triangle), each carrying an equal share of its triangle's area.
+/// Uniform random points on the triangles, about `CANDIDATE_DENSITY` per `spacing^2`, each
+/// carrying an equal share of its triangle's area (triangles smaller than a share: see
+/// `plan`).
 fn candidates(
     positions: &[Vec3],
     triangles: &[[u32; 3]],
@@ -106,14 +222,31 @@ fn candidates(
     stationarity: f32,
 ) -> Result<Vec<Candidate>> {
     let per_area = CANDIDATE_DENSITY / (spacing * spacing);
-    let count_of = |tri: &[u32; 3]| {
-        let [a, b, c] = tri.map(|v| positions[v as usize]);
-        let area = 0.5 * (b - a).cross(c - a).length();
-        (area, (area * per_area).round().max(1.0))
-    };
+    // Per triangle (count, area share): about `per_area` candidates per unit area. The
+    // triangles smaller than one candidate's area share candidates in file order: their
+    // expected counts accumulate, and a triangle gets one each time the sum passes a whole
+    // number, standing for `1 / per_area`. The count follows the area, not the number of
+    // triangles, and nearby triangles (near in order in most files) share them evenly.
+    let mut small = 0.0f64;
+    let plan: Vec<(u32, f32)> = triangles
+        .iter()
+        .map(|tri| {
+            let [a, b, c] = tri.map(|v| positions[v as usize]);
+            let area = 0.5 * (b - a).cross(c - a).length();
+            let expected = area * per_area;
+            if expected >= 1.0 {
+                let count = expected.round();
+                (count as u32, area / count)
+            } else {
+                let before = (small + 0.5).floor();
+                small += f64::from(expected);
+                (((small + 0.5).floor() - before) as u32, 1.0 / per_area)
+            }
+        })
+        .collect();
     // Counted first: the candidates (and the selection's order and grid) are checked
     // against the memory budget before any is made.
-    let total: f64 = triangles.par_iter().map(|t| f64::from(count_of(t).1)).sum();
+    let total: f64 = plan.iter().map(|&(count, _)| f64::from(count)).sum();
     let relative = f64::from(spacing / stationarity);
     let remedies = |count: f64| {
         window_remedies(
@@ -131,15 +264,17 @@ fn candidates(
         ));
     }
     let bytes = total * (size_of::<Candidate>() + 16) as f64;
-    crate::budget::check("the surface window's candidate samples", bytes as u64, || {
-        remedies(bytes / crate::budget::memory_budget() as f64 * MAX_NEIGHBOURS as f64)
-    })?;
+    crate::budget::check(
+        "the surface window's candidate samples",
+        bytes as u64,
+        || remedies(bytes / crate::budget::memory_budget() as f64 * MAX_NEIGHBOURS as f64),
+    )?;
     let mut out = Vec::with_capacity(total as usize);
     for (t, tri) in triangles.iter().enumerate() {
         let [a, b, c] = tri.map(|v| positions[v as usize]);
-        let (area, count) = count_of(tri);
+        let (count, share) = plan[t];
         let key = stream(SELECTION_KEY, t as u32);
-        for j in 0..count as u32 {
+        for j in 0..count {
             let r = unit_float(stream(key, 2 * j)).sqrt();
             let u = unit_float(stream(key, 2 * j + 1));
             let weights = Vec3::new(1.0 - r, r * (1.0 - u), r * u);
@@ -147,7 +282,7 @@ fn candidates(
                 triangle: t as u32,
                 weights,
                 position: a * weights.x + b * weights.y + c * weights.z,
-                area: area / count,
+                area: share,
             });
         }
     }
@@ -170,15 +305,37 @@ fn window_remedies(relative: f64, fits: f64) -> Vec<Remedy> {
     ]
 }
 
+/// Where a [`SurfaceWindow`] gathers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Gather {
+    /// At [`Nodes`] when they are at most [`MAX_NODE_SHARE`] of the vertices, else at every
+    /// vertex.
+    #[default]
+    Auto,
+    /// At every vertex (the reference the nodes are tested against).
+    EveryVertex,
+}
+
 impl SurfaceWindow {
     /// Builds the window of a mesh given by its shading `points` (one per vertex, unit
     /// normals) and `triangles`, for standard deviation `stationarity` and sample spacing
-    /// `spacing` (world units).
+    /// `spacing` (world units), gathering at nodes when the mesh is much finer than `L`.
     pub fn build(
         points: &[SurfacePoint],
         triangles: &[[u32; 3]],
         stationarity: f32,
         spacing: f32,
+    ) -> Result<SurfaceWindow> {
+        Self::build_with(points, triangles, stationarity, spacing, Gather::Auto)
+    }
+
+    /// [`SurfaceWindow::build`] with the choice of gather points.
+    pub fn build_with(
+        points: &[SurfacePoint],
+        triangles: &[[u32; 3]],
+        stationarity: f32,
+        spacing: f32,
+        gather_at: Gather,
     ) -> Result<SurfaceWindow> {
         if !(stationarity.is_finite() && stationarity > 0.0 && spacing.is_finite() && spacing > 0.0)
         {
@@ -268,6 +425,15 @@ impl SurfaceWindow {
             })
             .collect();
 
+        // The gather points: the vertices, or nodes among them on a finely tessellated mesh.
+        let nodes = match gather_at {
+            Gather::Auto => Nodes::choose(points, stationarity)?,
+            Gather::EveryVertex => None,
+        };
+        let gather: std::borrow::Cow<[SurfacePoint]> = match &nodes {
+            Some(n) => n.vertex.iter().map(|&v| points[v as usize]).collect(),
+            None => points.into(),
+        };
         // Neighbour lists over a grid of cells as large as the window radius.
         let radius = WINDOW_RADIUS * stationarity;
         let mut coarse: HashMap<IVec3, Vec<u32>> = HashMap::new();
@@ -292,13 +458,13 @@ impl SurfaceWindow {
         };
         // Estimated from an even subset of the vertices before anything is allocated, then
         // counted exactly, and filled into one allocation.
-        let stride = (points.len() / 512).max(1);
-        let subset: Vec<usize> = (0..points.len()).step_by(stride).collect();
+        let stride = (gather.len() / 512).max(1);
+        let subset: Vec<usize> = (0..gather.len()).step_by(stride).collect();
         let sampled: usize = subset
             .par_iter()
-            .map(|&v| neighbours_of(&points[v]).count())
+            .map(|&v| neighbours_of(&gather[v]).count())
             .sum();
-        let estimate = sampled as f64 / subset.len().max(1) as f64 * points.len() as f64;
+        let estimate = sampled as f64 / subset.len().max(1) as f64 * gather.len() as f64;
         let relative = f64::from(spacing / stationarity);
         let advice = |entries: f64| {
             window_remedies(
@@ -311,17 +477,17 @@ impl SurfaceWindow {
                 format!(
                     "surface window: {} vertices x about {:.0} neighbours is over the limit of \
                      {MAX_NEIGHBOURS} entries",
-                    points.len(),
-                    estimate / points.len().max(1) as f64,
+                    gather.len(),
+                    estimate / gather.len().max(1) as f64,
                 ),
                 advice(estimate),
             ));
         }
-        let bytes = (estimate * 4.0) as u64 + points.len() as u64 * 8;
+        let bytes = (estimate * 4.0) as u64 + gather.len() as u64 * 8;
         crate::budget::check("the surface window's neighbour lists", bytes, || {
             advice(bytes as f64 / crate::budget::memory_budget() as f64 * MAX_NEIGHBOURS as f64)
         })?;
-        let counts: Vec<usize> = points
+        let counts: Vec<usize> = gather
             .par_iter()
             .map(|p| neighbours_of(p).count())
             .collect();
@@ -331,19 +497,20 @@ impl SurfaceWindow {
                 format!(
                     "surface window: {} vertices x {:.0} neighbours on average is over the \
                      limit of {MAX_NEIGHBOURS} entries",
-                    points.len(),
-                    total as f64 / points.len().max(1) as f64,
+                    gather.len(),
+                    total as f64 / gather.len().max(1) as f64,
                 ),
                 advice(total as f64),
             ));
         }
-        let mut offsets = Vec::with_capacity(points.len() + 1);
+        let mut offsets = Vec::with_capacity(gather.len() + 1);
         offsets.push(0u32);
         for &c in &counts {
             offsets.push(offsets[offsets.len() - 1] + c as u32);
         }
-        let mut neighbours = crate::budget::try_vec("the surface window's neighbour lists", total, 0u32)?;
-        let mut lists: Vec<&mut [u32]> = Vec::with_capacity(points.len());
+        let mut neighbours =
+            crate::budget::try_vec("the surface window's neighbour lists", total, 0u32)?;
+        let mut lists: Vec<&mut [u32]> = Vec::with_capacity(gather.len());
         let mut rest = neighbours.as_mut_slice();
         for &c in &counts {
             let (list, tail) = rest.split_at_mut(c);
@@ -352,7 +519,7 @@ impl SurfaceWindow {
         }
         lists
             .into_par_iter()
-            .zip(points.par_iter())
+            .zip(gather.par_iter())
             .for_each(|(list, point)| {
                 for (slot, s) in list.iter_mut().zip(neighbours_of(point)) {
                     *slot = s;
@@ -368,6 +535,8 @@ impl SurfaceWindow {
             offsets,
             neighbours,
             stationarity,
+            nodes,
+            vertices: points.len(),
         })
     }
 
@@ -379,16 +548,37 @@ impl SurfaceWindow {
 
     /// Number of vertices the window was built for.
     pub fn vertex_count(&self) -> usize {
+        self.vertices
+    }
+
+    /// Number of gather points (the nodes, or the vertices).
+    pub fn gather_count(&self) -> usize {
         self.offsets.len().saturating_sub(1)
     }
 
-    /// Mean neighbour count per vertex.
-    pub fn mean_neighbours(&self) -> f64 {
-        self.neighbours.len() as f64 / self.vertex_count().max(1) as f64
+    /// The vertex that gather point `g` sits on.
+    pub fn gather_vertex(&self, g: usize) -> usize {
+        match &self.nodes {
+            Some(nodes) => nodes.vertex[g] as usize,
+            None => g,
+        }
     }
 
-    /// The weighted sum of the per-sample `values` over vertex `vertex`'s window
-    /// (`position` is the vertex's position) and the sum of the weights
+    /// Mean neighbour count per gather point.
+    pub fn mean_neighbours(&self) -> f64 {
+        self.neighbours.len() as f64 / self.gather_count().max(1) as f64
+    }
+
+    /// Per-vertex values from per-gather-point `values` (the same values without nodes).
+    pub fn to_vertices(&self, values: Vec<f32>) -> Vec<f32> {
+        match &self.nodes {
+            Some(nodes) => nodes.interpolate_all(&values),
+            None => values,
+        }
+    }
+
+    /// The weighted sum of the per-sample `values` over gather point `vertex`'s window
+    /// (`position` is its position) and the sum of the weights
     /// `a_k exp(-|p - s_k|^2 / (2 L^2))`. Mirrors WGSL `surface_window_sums`.
     pub fn sums(&self, vertex: usize, position: Vec3, values: &[f32]) -> (f32, f32) {
         let inv_two_l2 = 1.0 / (2.0 * self.stationarity * self.stationarity);
@@ -404,8 +594,8 @@ impl SurfaceWindow {
         (sum, weights)
     }
 
-    /// The Gaussian-weighted mean of the per-sample `values` over vertex `vertex`'s window;
-    /// 0 for an empty window. Mirrors WGSL `surface_window_mean`.
+    /// The Gaussian-weighted mean of the per-sample `values` over gather point `vertex`'s
+    /// window; 0 for an empty window. Mirrors WGSL `surface_window_mean`.
     pub fn mean(&self, vertex: usize, position: Vec3, values: &[f32]) -> f32 {
         let (sum, weights) = self.sums(vertex, position, values);
         if weights > 0.0 { sum / weights } else { 0.0 }
@@ -456,12 +646,14 @@ impl SurfaceWindow {
         iterations: u32,
         floor: f32,
     ) -> VertexContrast {
-        // `C(v) = scale(v) sqrt(G_L * values)`, with `scale` the previous contrast, floored.
+        // `C(g) = scale(g) sqrt(G_L * values)` at every gather point, with `scale` the
+        // previous contrast, floored; vertices interpolate the nodes.
         let gather = |values: &[f32], previous: Option<&[f32]>| -> Vec<f32> {
-            (0..self.vertex_count())
+            (0..self.gather_count())
                 .into_par_iter()
                 .map(|v| {
-                    let (sum, weights) = self.sums(v, points[v].position, values);
+                    let position = points[self.gather_vertex(v)].position;
+                    let (sum, weights) = self.sums(v, position, values);
                     let mean = if weights > 0.0 { sum / weights } else { 0.0 }.max(0.0);
                     match previous {
                         None => mean.sqrt(),
@@ -475,9 +667,12 @@ impl SurfaceWindow {
                 })
                 .collect()
         };
-        let first_pass = gather(energies, None);
-        let mut contrast = first_pass.clone();
+        let first_nodes = gather(energies, None);
+        let first_pass = self.to_vertices(first_nodes.clone());
+        let (mut at_nodes, mut contrast) = (first_nodes, first_pass.clone());
         for _ in 1..iterations {
+            // A sample's contrast is what the fragment stage sees there: its triangle's
+            // vertex contrasts, interpolated.
             let ratios: Vec<f32> = energies
                 .iter()
                 .enumerate()
@@ -486,7 +681,8 @@ impl SurfaceWindow {
                     e / (c * c)
                 })
                 .collect();
-            contrast = gather(&ratios, Some(&contrast));
+            at_nodes = gather(&ratios, Some(&at_nodes));
+            contrast = self.to_vertices(at_nodes.clone());
         }
         VertexContrast {
             contrast,
@@ -567,9 +763,12 @@ mod tests {
                     .any(|s| s.truncate().distance(p.position) < 1.5 * spacing)
             );
         }
+        // Its triangles are smaller than a candidate's share (0.39 of one): the areas sum to
+        // the plane's within one share.
         let area: f32 = w.samples.iter().map(|s| s.w).sum();
+        let share = spacing * spacing / 8.0;
         assert!(
-            (area - 1.0).abs() < 1e-4,
+            (area - 1.0).abs() < share,
             "areas sum to the plane's: {area}"
         );
     }
@@ -597,9 +796,26 @@ mod tests {
             .iter()
             .map(|c| if c[0] < n { 2.0 } else { 5.0 })
             .collect();
-        for (v, p) in points.iter().enumerate() {
+        assert!(w.nodes.is_some(), "the plane is finer than L: nodes gather");
+        for g in 0..w.gather_count() {
+            let v = w.gather_vertex(g);
             let expected = if (v as u32) < n { 2.0 } else { 5.0 };
-            assert!((w.mean(v, p.position, &values) - expected).abs() < 1e-5);
+            assert!((w.mean(g, points[v].position, &values) - expected).abs() < 1e-5);
+        }
+        // Interpolated to the vertices, each sheet keeps its own value.
+        let vertices = w.to_vertices((0..w.gather_count()).map(|g| values_at(&w, g)).collect());
+        for (v, value) in vertices.iter().enumerate() {
+            let expected = if (v as u32) < n { 2.0 } else { 5.0 };
+            assert!((value - expected).abs() < 1e-5, "vertex {v}: {value}");
+        }
+    }
+
+    /// 2 on the upper sheet's gather points, 5 on the lower's.
+    fn values_at(w: &SurfaceWindow, g: usize) -> f32 {
+        if w.gather_vertex(g) < w.vertex_count() / 2 {
+            2.0
+        } else {
+            5.0
         }
     }
 

@@ -742,6 +742,16 @@ impl GpuRenderer {
     }
 
     fn build_frame(&self, job: &JobSettings, mode: GpuMode, target: Target) -> Result<GpuFrame> {
+        // A window that gathers at nodes cannot be gathered per vertex in the vertex stage:
+        // its real time is the every-frame compute passes (the same single-pass estimate
+        // when one pass is configured).
+        let mode = match (&self.window, mode) {
+            (Some(window), GpuMode::RealTime) if window.nodes.is_some() => {
+                log::debug!("real time with a node-gathered surface window: compute passes");
+                GpuMode::RealTimeCompute
+            }
+            _ => mode,
+        };
         // Every check before any GPU work.
         job.render.validate()?;
         job.camera.validate()?;

@@ -92,9 +92,13 @@ pub fn load_gltf(path: &Path) -> Result<Mesh> {
 pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
     let bytes = super::read_bounded(path, options.max_file_bytes, super::FILE_LIMIT)?;
     // A bare file name's parent is the empty path: the current folder.
-    let folder = path
-        .parent()
-        .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p });
+    let folder = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        }
+    });
     load_gltf_bytes(&bytes, folder, path, options)
 }
 

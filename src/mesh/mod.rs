@@ -56,13 +56,13 @@ impl LocalFrame {
     /// The frame of `mesh`'s bounding box (computed in f64, origin included), or `None`
     /// when the box is empty or not finite.
     pub fn of(mesh: &Mesh) -> Option<LocalFrame> {
-        let (lo, hi) = mesh
-            .positions
-            .iter()
-            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
-                let p = p.as_dvec3();
-                (lo.min(p), hi.max(p))
-            });
+        let (lo, hi) =
+            mesh.positions
+                .iter()
+                .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+                    let p = p.as_dvec3();
+                    (lo.min(p), hi.max(p))
+                });
         let scale = (hi - lo).length();
         (scale.is_finite() && scale > 0.0).then(|| LocalFrame {
             centre: mesh.origin + 0.5 * (lo + hi),
@@ -221,7 +221,10 @@ impl Mesh {
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         let mesh = match ext.as_deref() {
-            Some("obj") => obj::load_obj_bytes(&read_bounded(path, options.max_file_bytes, FILE_LIMIT)?, path)?,
+            Some("obj") => obj::load_obj_bytes(
+                &read_bounded(path, options.max_file_bytes, FILE_LIMIT)?,
+                path,
+            )?,
             Some("gltf" | "glb") => gltf::load_gltf_with(path, options)?,
             Some(other) => {
                 return Err(Error::mesh(

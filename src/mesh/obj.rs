@@ -170,7 +170,9 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
     if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
         return Err(Error::mesh(
             path,
-            format!("invalid OBJ: a vertex at {p} (from the centre) is outside the range of 32-bit floats"),
+            format!(
+                "invalid OBJ: a vertex at {p} (from the centre) is outside the range of 32-bit floats"
+            ),
         ));
     }
     let normals = if all_normals {

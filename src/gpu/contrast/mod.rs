@@ -42,7 +42,8 @@ pub enum ContrastSchedule {
     /// `local_contrast(p, n, t)` for the tangent window, `surface_window_mean(vertex, p)`
     /// for the surface window, whose per-sample energies [`ContrastPass::record`] computes
     /// every frame and [`ContrastPass::vertex_stage_window`] binds. Single pass; no
-    /// contrast buffer is written.
+    /// contrast buffer is written. Not for a surface window that gathers at nodes (its
+    /// cost would grow with the vertex count again): use `EveryFrame` there.
     VertexStage,
 }
 
@@ -87,6 +88,12 @@ impl ContrastPass {
         if !window.built_for(config.stationarity, spacing * config.stationarity) {
             return Err(Error::param(
                 "the surface window was built for another stationarity scale or spacing",
+            ));
+        }
+        if schedule == ContrastSchedule::VertexStage && window.nodes.is_some() {
+            return Err(Error::param(
+                "the surface window gathers at nodes (a mesh tessellated much finer than L): a \
+                 vertex stage cannot gather per vertex; use ContrastSchedule::EveryFrame",
             ));
         }
         let contrast = Self::result_buffer(context, positions.len())?;

@@ -7,8 +7,11 @@
 //! 3. per refinement pass, `surface_ratio_main` (energy / `C(s)^2` at every sample, `C(s)`
 //!    interpolated from its triangle) and a damped gather.
 //!
-//! Every bind group is made once; the passes ping-pong between the result buffer and a
-//! scratch buffer and end in the result buffer.
+//! A window with [`crate::contrast::surface::Nodes`] gathers at the nodes instead, and
+//! `surface_interpolate_main` turns each gather into vertex contrasts.
+//!
+//! Every bind group is made once; the passes ping-pong between two buffers (the result and
+//! a scratch buffer, or two node buffers) and end in the result buffer.
 
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
@@ -41,10 +44,9 @@ pub(crate) const SURFACE_PARAMS_SIZE: usize = size_of::<SurfaceParams>();
 /// The uploaded window and the dispatches of every schedule.
 pub(crate) struct SurfacePasses {
     energy: Dispatch,
-    /// The first gather (energies into the result buffer).
-    gather: Dispatch,
-    /// Per refinement pass: the ratio and gather dispatches.
-    refinements: Vec<[Dispatch; 2]>,
+    /// After the energies: the first gather (and interpolation), then per refinement pass
+    /// the ratio and gather (and interpolation) dispatches.
+    steps: Vec<Dispatch>,
     /// Copies the scratch buffer into the result after an odd number of refinements.
     copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
     window_layout: wgpu::BindGroupLayout,
@@ -74,11 +76,17 @@ impl SurfacePasses {
         }
         let largest = context.max_storage_binding();
         let n = positions.len() as u32;
+        let g = window.gather_count() as u32;
         let s = window.samples.len() as u32;
+        let interpolation_entries = window.nodes.as_ref().map_or(0, |nodes| nodes.node.len());
         for (what, bytes) in [
             ("neighbour lists", window.neighbours.len() as u64 * 4),
             ("sample points", s as u64 * 48),
-            ("vertex positions", n as u64 * 16),
+            ("gather positions", u64::from(g) * 16),
+            (
+                "node interpolation entries",
+                interpolation_entries as u64 * 4,
+            ),
         ] {
             if bytes > largest {
                 let relative = f64::from(window.spacing / window.stationarity);
@@ -109,8 +117,9 @@ impl SurfacePasses {
             .iter()
             .map(|w| w.extend(0.0).into())
             .collect();
-        let vertex_positions: Vec<[f32; 4]> =
-            positions.iter().map(|p| p.extend(0.0).into()).collect();
+        let gather_positions: Vec<[f32; 4]> = (0..g as usize)
+            .map(|k| positions[window.gather_vertex(k)].extend(0.0).into())
+            .collect();
         let samples: Vec<[f32; 4]> = window.samples.iter().map(|s| (*s).into()).collect();
         ErrorScopes::new(device).run("uploading the surface window", || {
             let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
@@ -150,6 +159,17 @@ impl SurfacePasses {
                     buffer_entry(8, WRITE, c),
                 ],
             );
+            let interpolate_layout = layout(
+                "gabornorm surface interpolate",
+                &[
+                    buffer_entry(0, UNIFORM, c),
+                    buffer_entry(4, READ, c),
+                    buffer_entry(10, READ, c),
+                    buffer_entry(11, READ, c),
+                    buffer_entry(12, READ, c),
+                    buffer_entry(8, WRITE, c),
+                ],
+            );
             let ratio_layout = layout(
                 "gabornorm surface ratio",
                 &[
@@ -184,6 +204,12 @@ impl SurfacePasses {
                 "surface_ratio_main",
                 &[noise_layout, &ratio_layout],
             );
+            let interpolate_pipeline = compute_pipeline(
+                device,
+                &module,
+                "surface_interpolate_main",
+                &[noise_layout, &interpolate_layout],
+            );
 
             let samples = storage_init(
                 device,
@@ -217,8 +243,8 @@ impl SurfacePasses {
             );
             let positions = storage_init(
                 device,
-                "gabornorm vertex positions",
-                bytemuck::cast_slice(&vertex_positions),
+                "gabornorm gather positions",
+                bytemuck::cast_slice(&gather_positions),
             );
             let per_sample = |label| {
                 device.create_buffer(&wgpu::BufferDescriptor {
@@ -230,12 +256,14 @@ impl SurfacePasses {
             };
             let energies = per_sample("gabornorm window energies");
             let ratios = per_sample("gabornorm window ratios");
-            let scratch = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("gabornorm vertex contrast (scratch)"),
-                size: result.size(),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
+            let contrast_buffer = |label, size| {
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                })
+            };
             let params = |count, first_pass: bool| {
                 uniform(
                     device,
@@ -248,8 +276,12 @@ impl SurfacePasses {
                     },
                 )
             };
-            let (sample_params, first_gather, refine_gather) =
-                (params(s, true), params(n, true), params(n, false));
+            let (sample_params, first_gather, refine_gather, vertex_params) = (
+                params(s, true),
+                params(g, true),
+                params(g, false),
+                params(n, true),
+            );
             let window_over = |values: &wgpu::Buffer| {
                 bind(
                     device,
@@ -260,7 +292,6 @@ impl SurfacePasses {
             let energies_window = window_over(&energies);
             let ratios_window = window_over(&ratios);
             let over_samples = workgroups(s, max_groups);
-            let over_vertices = workgroups(n, max_groups);
             let gather = |params: &wgpu::Buffer,
                           previous: &wgpu::Buffer,
                           out: &wgpu::Buffer,
@@ -272,7 +303,24 @@ impl SurfacePasses {
                     &[(0, params), (4, previous), (7, &positions), (8, out)],
                 ),
                 group2: Some(window.clone()),
-                workgroups: over_vertices,
+                workgroups: workgroups(g, max_groups),
+            };
+            let ratio = |current: &wgpu::Buffer| Dispatch {
+                pipeline: ratio_pipeline.clone(),
+                group1: bind(
+                    device,
+                    &ratio_layout,
+                    &[
+                        (0, &sample_params),
+                        (3, &energies),
+                        (4, current),
+                        (5, &corners),
+                        (9, &weights),
+                        (6, &ratios),
+                    ],
+                ),
+                group2: None,
+                workgroups: over_samples,
             };
             let energy = Dispatch {
                 pipeline: energy_pipeline,
@@ -284,38 +332,81 @@ impl SurfacePasses {
                 group2: None,
                 workgroups: over_samples,
             };
-            // `previous` is unused on the first pass; any vertex-sized buffer binds.
-            let first = gather(&first_gather, &scratch, result, &energies_window);
-            let mut refinements = Vec::new();
-            let (mut current, mut next) = (result, &scratch);
-            for _ in 1..iterations {
-                let ratio = Dispatch {
-                    pipeline: ratio_pipeline.clone(),
-                    group1: bind(
-                        device,
-                        &ratio_layout,
-                        &[
-                            (0, &sample_params),
-                            (3, &energies),
-                            (4, current),
-                            (5, &corners),
-                            (9, &weights),
-                            (6, &ratios),
-                        ],
-                    ),
-                    group2: None,
-                    workgroups: over_samples,
-                };
-                refinements.push([ratio, gather(&refine_gather, current, next, &ratios_window)]);
-                std::mem::swap(&mut current, &mut next);
+            let mut steps = Vec::new();
+            let mut copy_back = None;
+            match &window.nodes {
+                None => {
+                    // Gathers at the vertices, ping-ponging between the result and a scratch
+                    // buffer (`previous` is unused on the first pass; any buffer binds).
+                    let scratch =
+                        contrast_buffer("gabornorm vertex contrast (scratch)", result.size());
+                    steps.push(gather(&first_gather, &scratch, result, &energies_window));
+                    let (mut current, mut next) = (result, &scratch);
+                    for _ in 1..iterations {
+                        steps.push(ratio(current));
+                        steps.push(gather(&refine_gather, current, next, &ratios_window));
+                        std::mem::swap(&mut current, &mut next);
+                    }
+                    copy_back = iterations
+                        .is_multiple_of(2)
+                        .then(|| (scratch.clone(), result.clone(), result.size()));
+                }
+                Some(nodes) => {
+                    // Gathers at the nodes (ping-pong between two node buffers), each pass
+                    // interpolated into the result, which the ratio pass reads.
+                    let interpolation = [
+                        storage_init(
+                            device,
+                            "gabornorm node offsets",
+                            bytemuck::cast_slice(&nodes.offsets),
+                        ),
+                        storage_init(
+                            device,
+                            "gabornorm node entries",
+                            bytemuck::cast_slice(&nodes.node),
+                        ),
+                        storage_init(
+                            device,
+                            "gabornorm node weights",
+                            bytemuck::cast_slice(&nodes.weight),
+                        ),
+                    ];
+                    let node_size = u64::from(g.max(1)) * 4;
+                    let (a, b) = (
+                        contrast_buffer("gabornorm node contrast", node_size),
+                        contrast_buffer("gabornorm node contrast (scratch)", node_size),
+                    );
+                    let interpolate = |from: &wgpu::Buffer| Dispatch {
+                        pipeline: interpolate_pipeline.clone(),
+                        group1: bind(
+                            device,
+                            &interpolate_layout,
+                            &[
+                                (0, &vertex_params),
+                                (4, from),
+                                (10, &interpolation[0]),
+                                (11, &interpolation[1]),
+                                (12, &interpolation[2]),
+                                (8, result),
+                            ],
+                        ),
+                        group2: None,
+                        workgroups: workgroups(n, max_groups),
+                    };
+                    steps.push(gather(&first_gather, &b, &a, &energies_window));
+                    steps.push(interpolate(&a));
+                    let (mut current, mut next) = (&a, &b);
+                    for _ in 1..iterations {
+                        steps.push(ratio(result));
+                        steps.push(gather(&refine_gather, current, next, &ratios_window));
+                        steps.push(interpolate(next));
+                        std::mem::swap(&mut current, &mut next);
+                    }
+                }
             }
-            let copy_back = iterations
-                .is_multiple_of(2)
-                .then(|| (scratch.clone(), result.clone(), result.size()));
             SurfacePasses {
                 energy,
-                gather: first,
-                refinements,
+                steps,
                 copy_back,
                 window_layout,
                 energies_window,
@@ -344,10 +435,8 @@ impl SurfacePasses {
                 timestamp_writes: None,
             });
             self.energy.encode(&mut pass, noise);
-            self.gather.encode(&mut pass, noise);
-            for [ratio, gather] in &self.refinements {
-                ratio.encode(&mut pass, noise);
-                gather.encode(&mut pass, noise);
+            for step in &self.steps {
+                step.encode(&mut pass, noise);
             }
         }
         if let Some((scratch, result, size)) = &self.copy_back {
