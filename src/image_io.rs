@@ -213,8 +213,35 @@ pub fn stage_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> 
 /// Decodes any image the `image` crate reads (format guessed from the content), with errors
 /// naming the file.
 pub fn read_image(path: &Path) -> Result<image::DynamicImage> {
-    image::ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(Error::image(path, "not a regular file"));
+    }
+    if meta.len() > MAX_IMAGE_FILE_BYTES {
+        return Err(Error::image(
+            path,
+            format!(
+                "the file has {} bytes, more than the {MAX_IMAGE_FILE_BYTES} an input image may have",
+                meta.len()
+            ),
+        ));
+    }
+    let mut bytes = Vec::new();
+    file.take(MAX_IMAGE_FILE_BYTES)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    decode_image(&bytes, path)
+}
+
+/// The largest input image file (PSD images, LUT strips, maps, diffs) read.
+pub const MAX_IMAGE_FILE_BYTES: u64 = 256 << 20;
+
+/// Decodes image `bytes` (format guessed from the content) within the `image` crate's
+/// default limits (512 MiB of decoded pixels); `path` only names the file in errors.
+pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::DynamicImage> {
+    image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::io(path, e))?
         .decode()
@@ -226,7 +253,12 @@ pub fn read_image(path: &Path) -> Result<image::DynamicImage> {
 /// (gamma-encoded) values; alpha is ignored. An empty image is an error.
 pub fn read_gray(path: impl AsRef<Path>) -> Result<Field> {
     let path = path.as_ref();
-    let luma = read_image(path)?.to_luma32f();
+    gray_field(&read_image(path)?, path)
+}
+
+/// A decoded image as a field of luma in [0, 1] (see [`read_gray`]).
+pub fn gray_field(image: &image::DynamicImage, path: &Path) -> Result<Field> {
+    let luma = image.to_luma32f();
     let (width, height) = luma.dimensions();
     Field::from_vec(width as usize, height as usize, luma.into_raw())
         .map_err(|_| Error::image(path, "the image is empty"))

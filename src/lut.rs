@@ -161,7 +161,12 @@ impl Lut {
     /// as is). Alpha is ignored.
     pub fn from_png(path: impl AsRef<Path>) -> Result<Lut> {
         let path = path.as_ref();
-        let img = crate::image_io::read_image(path)?.into_rgb32f();
+        Self::from_image(crate::image_io::read_image(path)?, path)
+    }
+
+    /// [`Lut::from_png`] of a decoded image (`path` names it in errors).
+    pub fn from_image(image: image::DynamicImage, path: &Path) -> Result<Lut> {
+        let img = image.into_rgb32f();
         let (w, h) = img.dimensions();
         if w == 0 || h == 0 {
             return Err(Error::image(path, "colour strip is empty"));

@@ -51,7 +51,12 @@ pub struct PsdImage {
 impl PsdImage {
     /// Reads a grayscale PSD image (any format the `image` crate decodes; luma is energy).
     pub fn read(path: &Path, max_frequency: f32) -> Result<Self> {
-        let gray = crate::image_io::read_gray(path)?;
+        Self::from_gray(crate::image_io::read_gray(path)?, path, max_frequency)
+    }
+
+    /// A PSD image from luma values (`path` names it in errors): at least 4 x 4 pixels,
+    /// not all black.
+    pub fn from_gray(gray: Field, path: &Path, max_frequency: f32) -> Result<Self> {
         // Fewer pixels than this describe no frequency but DC and the borders.
         const MIN_SIDE: usize = 4;
         if gray.width < MIN_SIDE || gray.height < MIN_SIDE {

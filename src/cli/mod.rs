@@ -220,6 +220,80 @@ mod tests {
         Cli::command().debug_assert();
     }
 
+    /// Values an option is fuzzed with: empty, signs, limits of the number types, odd
+    /// spellings, separators.
+    const HOSTILE_VALUES: [&str; 20] = [
+        "",
+        "0",
+        "-0",
+        "-1",
+        "1",
+        "0.5",
+        "1e38",
+        "-1e38",
+        "1e-45",
+        "nan",
+        "inf",
+        "-inf",
+        "99999",
+        "4294967296",
+        "512x0",
+        "8x8",
+        "1,5",
+        "0x10",
+        "ümlaut",
+        "--",
+    ];
+
+    /// The option parser fuzzed (the brief's "option parser" target): random subcommands
+    /// with random options of theirs and hostile values parse to a command or to clap's
+    /// error, and a parsed `render` turns into settings or an error, never a panic. Cases:
+    /// `GABORNORM_FUZZ_CASES` (default 200).
+    #[test]
+    fn option_parser_never_panics() {
+        use proptest::prelude::*;
+        let command = Cli::command();
+        let commands: Vec<(String, Vec<String>)> = command
+            .get_subcommands()
+            .map(|sub| {
+                let options = sub
+                    .get_arguments()
+                    .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
+                    .collect();
+                (sub.get_name().to_string(), options)
+            })
+            .collect();
+        let cases = std::env::var("GABORNORM_FUZZ_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(200);
+        let words = proptest::collection::vec(
+            (any::<usize>(), 0..HOSTILE_VALUES.len(), any::<bool>()),
+            0..12,
+        );
+        proptest!(ProptestConfig::with_cases(cases), |(which in 0..commands.len(), words in words)| {
+            let (name, options) = &commands[which];
+            let mut args = vec!["gabornorm".to_string(), name.clone(), "m.obj".into()];
+            for (option, value, separate) in words {
+                let Some(option) = options.get(option % options.len().max(1)) else {
+                    break;
+                };
+                let value = HOSTILE_VALUES[value];
+                if separate {
+                    args.push(option.clone());
+                    args.push(value.into());
+                } else {
+                    args.push(format!("{option}={value}"));
+                }
+            }
+            if let Ok(cli) = Cli::try_parse_from(&args)
+                && let Command::Render(render) = cli.command
+            {
+                let _ = render.job();
+            }
+        });
+    }
+
     #[test]
     fn sizes_parse_as_squares_or_rectangles_within_the_limit() {
         let size = |text: &str| text.parse::<Size>();

@@ -102,9 +102,9 @@ pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
     load_gltf_bytes(&bytes, folder, path, options)
 }
 
-/// Loads glTF JSON or GLB bytes. External buffers are resolved relative to `base_dir` under
-/// `options.external_files` (no folder: external buffers are an error); `path` names the
-/// file in errors.
+/// Loads glTF JSON or GLB bytes into a mesh that passes [`Mesh::validate`]. External
+/// buffers are resolved relative to `base_dir` under `options.external_files` (no folder:
+/// external buffers are an error); `path` names the file in errors.
 pub fn load_gltf_bytes(
     bytes: &[u8],
     base_dir: Option<&Path>,
@@ -157,7 +157,9 @@ pub fn load_gltf_bytes(
         out: Output::default(),
     };
     loader.load_scene()?;
-    loader.out.finish(path)
+    let mesh = loader.out.finish(path)?;
+    mesh.validate(path)?;
+    Ok(mesh)
 }
 
 /// Splits a GLB container into its JSON chunk and optional BIN chunk.

@@ -239,7 +239,7 @@ impl Mesh {
                 ));
             }
         };
-        mesh.validate(path)?;
+        // The loaders validate what they return.
         Ok(mesh)
     }
 

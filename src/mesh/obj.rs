@@ -71,7 +71,8 @@ fn check_face_references(bytes: &[u8]) -> std::result::Result<(), String> {
     Ok(())
 }
 
-/// Parses OBJ text; `path` only names the file in errors.
+/// Parses OBJ text into a mesh that passes [`Mesh::validate`]; `path` only names the file in
+/// errors.
 pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
     // A UTF-8 byte order mark (some Windows exporters write one) is not part of the text.
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
@@ -205,11 +206,13 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
         }
         None
     };
-    Ok(Mesh {
+    let mesh = Mesh {
         origin,
         positions,
         normals,
         uvs,
         triangles,
-    })
+    };
+    mesh.validate(path)?;
+    Ok(mesh)
 }
