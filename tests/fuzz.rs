@@ -96,18 +96,18 @@ enum Mutation {
 fn mutation() -> impl Strategy<Value = Mutation> {
     let at = any::<usize>();
     prop_oneof![
-        (at.clone(), 0u8..8).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
-        (at.clone(), any::<u8>()).prop_map(|(at, byte)| Mutation::Set { at, byte }),
-        (at.clone(), proptest::collection::vec(any::<u8>(), 1..16))
+        (at, 0u8..8).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
+        (at, any::<u8>()).prop_map(|(at, byte)| Mutation::Set { at, byte }),
+        (at, proptest::collection::vec(any::<u8>(), 1..16))
             .prop_map(|(at, bytes)| Mutation::Insert { at, bytes }),
-        (at.clone(), 1usize..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (at.clone(), 1usize..256, any::<usize>()).prop_map(|(at, len, to)| Mutation::Duplicate {
+        (at, 1usize..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
+        (at, 1usize..256, any::<usize>()).prop_map(|(at, len, to)| Mutation::Duplicate {
             at,
             len,
             to
         }),
-        at.clone().prop_map(|at| Mutation::Truncate { at }),
-        (at.clone(), 0..EXTREMES.len()).prop_map(|(at, value)| Mutation::Number { at, value }),
+        at.prop_map(|at| Mutation::Truncate { at }),
+        (at, 0..EXTREMES.len()).prop_map(|(at, value)| Mutation::Number { at, value }),
         (
             at,
             prop_oneof![
@@ -282,7 +282,7 @@ fn mutations_change_inputs_as_described() {
     );
     assert_eq!(
         mutate(text.clone(), &[Mutation::Word { at: 0, value: 0 }]),
-        b"\0\0\0\05 2 3\n"
+        b"\0\0\0\x005 2 3\n"
     );
     assert_eq!(
         mutate(Vec::new(), &[Mutation::Delete { at: 5, len: 3 }]),
