@@ -22,6 +22,8 @@ fn subdivided_boot(dir: &Path, boot: &Mesh, vertices: usize) -> PathBuf {
     if path.exists() {
         return path;
     }
+    // Bisection on the subdivision's estimate (an upper bound), then corrected on the
+    // measured count: the vertices grow as 1 / edge^2.
     let target_triangles = 2.0 * vertices as f64;
     let (mut lo, mut hi) = (1e-6f32, boot.max_edge_length());
     for _ in 0..40 {
@@ -32,8 +34,17 @@ fn subdivided_boot(dir: &Path, boot: &Mesh, vertices: usize) -> PathBuf {
             hi = mid;
         }
     }
+    let mut edge = hi;
     let mut mesh = boot.clone();
-    mesh.subdivide_to_max_edge(hi).unwrap();
+    for _ in 0..4 {
+        mesh = boot.clone();
+        mesh.subdivide_to_max_edge(edge).unwrap();
+        let ratio = mesh.positions.len() as f32 / vertices as f32;
+        if (0.95..1.05).contains(&ratio) {
+            break;
+        }
+        edge *= ratio.sqrt();
+    }
     generate::write_obj(&mesh, &path).unwrap();
     eprintln!(
         "wrote {} ({} vertices, {} triangles)",

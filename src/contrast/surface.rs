@@ -23,7 +23,7 @@
 //! [`SurfaceWindow::energies`] and the passes of [`SurfaceWindow::contrast`] (same neighbour
 //! order, same weights).
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use glam::{IVec3, Vec3, Vec4};
 use rayon::prelude::*;
@@ -132,7 +132,7 @@ impl Nodes {
         // Cells as large as the interpolation radius: the 27 around a point hold every node
         // within it.
         let radius = 1.5 * spacing;
-        let mut grid: HashMap<IVec3, Vec<u32>> = HashMap::new();
+        let mut grid: FxHashMap<IVec3, Vec<u32>> = FxHashMap::default();
         let mut vertex: Vec<u32> = Vec::new();
         for (v, p) in points.iter().enumerate() {
             let cell = cell_of(p.position, radius);
@@ -366,7 +366,7 @@ impl SurfaceWindow {
         // sample lies within `spacing`, so every candidate ends up within `spacing` of one.
         let mut order: Vec<u32> = (0..candidates.len() as u32).collect();
         order.sort_by_key(|&i| (stream(SELECTION_KEY.rotate_left(7), i), i));
-        let mut grid: HashMap<IVec3, Vec<u32>> = HashMap::new();
+        let mut grid: FxHashMap<IVec3, Vec<u32>> = FxHashMap::default();
         let mut chosen: Vec<u32> = Vec::new();
         for &i in &order {
             let p = candidates[i as usize].position;
@@ -436,7 +436,7 @@ impl SurfaceWindow {
         };
         // Neighbour lists over a grid of cells as large as the window radius.
         let radius = WINDOW_RADIUS * stationarity;
-        let mut coarse: HashMap<IVec3, Vec<u32>> = HashMap::new();
+        let mut coarse: FxHashMap<IVec3, Vec<u32>> = FxHashMap::default();
         for (s, sample) in samples.iter().enumerate() {
             coarse
                 .entry(cell_of(sample.truncate(), radius))

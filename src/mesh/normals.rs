@@ -9,7 +9,7 @@
 //! Every returned normal is unit length: a vertex that touches no triangle, or only
 //! degenerate ones, gets [`FALLBACK_NORMAL`].
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use glam::{DVec3, Vec3};
 
@@ -32,7 +32,8 @@ fn position_key(p: Vec3) -> [u32; 3] {
 /// contribute nothing.
 pub fn smooth_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
     // Weld: group[i] is the representative slot of vertex i.
-    let mut slots: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut slots: FxHashMap<[u32; 3], u32> =
+        FxHashMap::with_capacity_and_hasher(positions.len(), Default::default());
     let group: Vec<u32> = positions
         .iter()
         .map(|&p| {

@@ -31,17 +31,26 @@ pub fn load_obj(path: &Path) -> Result<Mesh> {
 /// line that refers to a missing one: the parser would otherwise drop or misplace the
 /// texture coordinates and normals of such a face without a word.
 fn check_face_references(bytes: &[u8]) -> std::result::Result<(), String> {
+    // A byte scanner, without decoding or allocating: this runs over every line of files
+    // with millions of faces. Only lines starting with `v `, `vt `, `vn ` and `f ` matter.
     let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
     for (number, line) in bytes.split(|&b| b == b'\n').enumerate() {
-        let line = String::from_utf8_lossy(line);
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => v += 1,
-            Some("vt") => vt += 1,
-            Some("vn") => vn += 1,
-            Some("f") => {
-                for corner in words {
-                    for (index, (kind, count)) in corner.split('/').zip([
+        let line = line.trim_ascii_start();
+        let (head, rest) = match line.iter().position(|b| b.is_ascii_whitespace()) {
+            Some(end) => (&line[..end], &line[end..]),
+            None => (line, &line[line.len()..]),
+        };
+        match head {
+            b"v" => v += 1,
+            b"vt" => vt += 1,
+            b"vn" => vn += 1,
+            b"f" => {
+                let corners = rest
+                    .split(|b| b.is_ascii_whitespace())
+                    .filter(|w| !w.is_empty());
+                for corner in corners {
+                    let text = || String::from_utf8_lossy(corner);
+                    for (index, (kind, count)) in corner.split(|&b| b == b'/').zip([
                         ("vertex", v),
                         ("texture coordinate", vt),
                         ("normal", vn),
@@ -49,17 +58,19 @@ fn check_face_references(bytes: &[u8]) -> std::result::Result<(), String> {
                         if index.is_empty() {
                             continue;
                         }
-                        let Ok(i) = index.parse::<i64>() else {
+                        let Some(i) = parse_index(index) else {
                             return Err(format!(
-                                "invalid OBJ: line {}: '{corner}' is not a face corner",
-                                number + 1
+                                "invalid OBJ: line {}: '{}' is not a face corner",
+                                number + 1,
+                                text()
                             ));
                         };
                         if i == 0 || i > count || i < -count {
                             return Err(format!(
-                                "invalid OBJ: line {}: face corner '{corner}' refers to {kind} {i}, \
+                                "invalid OBJ: line {}: face corner '{}' refers to {kind} {i}, \
                                  but {count} are declared before it",
-                                number + 1
+                                number + 1,
+                                text()
                             ));
                         }
                     }
@@ -69,6 +80,26 @@ fn check_face_references(bytes: &[u8]) -> std::result::Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// An OBJ index: optional `-`, then at most 18 decimal digits (larger is no index).
+fn parse_index(text: &[u8]) -> Option<i64> {
+    let (negative, digits) = match text.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        Some((b'+', rest)) => (false, rest),
+        _ => (false, text),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return None;
+    }
+    let mut value = 0i64;
+    for &d in digits {
+        if !d.is_ascii_digit() {
+            return None;
+        }
+        value = value * 10 + i64::from(d - b'0');
+    }
+    Some(if negative { -value } else { value })
 }
 
 /// Parses OBJ text into a mesh that passes [`Mesh::validate`]; `path` only names the file in
