@@ -335,7 +335,7 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         }
         // The surface window's neighbour lists grow with the gather points (about 480
         // entries each at the default spacing, as 1 / spacing^2): the vertices, or nodes
-        // L/2 apart (a maximal Poisson-disk set of spacing r holds about 0.7 / r^2 per unit
+        // L/3 apart (a maximal Poisson-disk set of spacing r holds about 0.7 / r^2 per unit
         // area) on a mesh finer than that. Refuse before subdividing into a mesh whose
         // lists could not be built.
         if let Window::Surface { spacing } = contrast.window {

@@ -92,8 +92,8 @@ fn envelope_estimator_is_within_two_percent_and_squared_errors_are_reported() {
 }
 
 /// The node-gathered surface window (a mesh tessellated much finer than `L`) against every
-/// vertex gathering its own window: the same contrast within 3 % RMS and 10 % at worst, on
-/// the first pass and after refinement passes. Measured: see the printed line (README).
+/// vertex gathering its own window: the same contrast within 1 % RMS and 5 % at worst, on
+/// the first pass and after refinement passes (measured 0.21 % / 1.1 % and 0.42 % / 2.3 %).
 #[test]
 fn node_gathered_contrast_equals_the_per_vertex_gather() {
     use gabornorm::contrast::surface::{Gather, SurfaceWindow};
@@ -156,6 +156,6 @@ fn node_gathered_contrast_equals_the_per_vertex_gather() {
             100.0 * rms,
             100.0 * worst
         );
-        assert!(rms < 0.03 && worst < 0.10, "RMS {rms}, max {worst}");
+        assert!(rms < 0.01 && worst < 0.05, "RMS {rms}, max {worst}");
     }
 }

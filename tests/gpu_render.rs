@@ -451,3 +451,53 @@ fn bad_inputs_fail_before_any_gpu_work() {
     // Wrong contrast length.
     assert!(renderer.set_cached_contrast(&[1.0; 3]).is_err());
 }
+
+/// The hostile table's scale rows on the GPU (issue 9): the icosphere scaled by 1e-5 and
+/// 1e6 and moved to x = 1e6 renders the image of the original (FLIP <= 0.005, the GPU/CPU
+/// bound), real time and cached; the local frame puts all of them in the same f32 range.
+#[test]
+fn any_scale_renders_the_same_on_the_gpu() {
+    use gabornorm::mesh::obj::load_obj_bytes;
+    let Some(context) = gpu() else { return };
+    let text = std::fs::read_to_string(common::data("real/icosphere.obj")).unwrap();
+    let copy = |scale: f64, offset: f64| -> Mesh {
+        let mut out = String::new();
+        for line in text.lines() {
+            if let Some(rest) = line.strip_prefix("v ") {
+                let v: Vec<f64> = rest
+                    .split_whitespace()
+                    .map(|w| w.parse().unwrap())
+                    .collect();
+                out += &format!(
+                    "v {:e} {:e} {:e}\n",
+                    scale * v[0] + offset,
+                    scale * v[1],
+                    scale * v[2]
+                );
+            } else {
+                out += line;
+                out += "\n";
+            }
+        }
+        load_obj_bytes(out.as_bytes(), std::path::Path::new("icosphere.obj")).unwrap()
+    };
+    let mut job = JobSettings::default();
+    job.render.width = 128;
+    job.render.height = 128;
+    job.render.supersampling = 1;
+    let render = |mesh: Mesh, mode| {
+        let prepared = prepare(mesh, &job).unwrap();
+        GpuRenderer::new(context, &prepared)
+            .unwrap()
+            .render(&job, mode)
+            .unwrap()
+    };
+    for mode in [GpuMode::Cached, GpuMode::RealTime] {
+        let unit = render(copy(1.0, 0.0), mode);
+        for (scale, offset) in [(1e-5, 0.0), (1e6, 0.0), (1.0, 1e6)] {
+            let (report, _) = diff_images(&unit, &render(copy(scale, offset), mode)).unwrap();
+            println!("{mode:?}, scale {scale:e}, offset {offset:e}: {report}");
+            report.check(&Tolerance::flip_mean(0.005)).unwrap();
+        }
+    }
+}

@@ -30,6 +30,8 @@ const SAME_IMAGE_FLIP: f32 = 0.005;
 struct Outcome {
     code: Option<i32>,
     stderr: String,
+    /// The run's own time (not the wait for its turn).
+    elapsed: Duration,
 }
 
 /// One run at a time: the time limit is for the run, not for the machine's other tests.
@@ -64,6 +66,7 @@ fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
     Outcome {
         code: out.status.code(),
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        elapsed: start.elapsed(),
     }
 }
 
@@ -446,11 +449,12 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
             "--backend",
             "cpu",
         ];
-        let start = Instant::now();
         assert_error(&dir, &args, &[output]);
+        let out = run(&dir, &args);
         assert!(
-            start.elapsed() < Duration::from_secs(3),
-            "{output}: checked late"
+            out.elapsed < Duration::from_secs(3),
+            "{output}: checked late ({:?})",
+            out.elapsed
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

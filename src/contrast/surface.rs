@@ -19,6 +19,12 @@
 //! triangle's vertex contrasts (what the fragment stage sees there), so a pass is
 //! `C^2(p) <- C^2(p) G_L*(e / C^2)(p)`, the same gather with `e_k / C^2(s_k)`.
 //!
+//! On a mesh tessellated much finer than `L` (a scan) the gather runs at [`Nodes`], a
+//! Poisson-disk subset of the vertices [`NODE_SPACING`] `L` apart, and each vertex
+//! interpolates the nodes near it: the contrast is band-limited at `L`, so its cost follows
+//! the area in units of `L`, not the vertex count (test
+//! `node_gathered_contrast_equals_the_per_vertex_gather` bounds the difference).
+//!
 //! `shaders/window.wgsl` and `shaders/surface.wgsl` are the GPU twins of [`SurfaceWindow::mean`],
 //! [`SurfaceWindow::energies`] and the passes of [`SurfaceWindow::contrast`] (same neighbour
 //! order, same weights).
@@ -44,8 +50,10 @@ pub const MAX_NEIGHBOURS: usize = 1 << 28;
 /// The contrast floor of the refinement passes, relative to the noise's global sigma.
 pub const FLOOR: f32 = 1e-3;
 /// Spacing of the gather [`Nodes`], units of `L`: the contrast varies at the scale `L`, and
-/// nodes half of it apart resolve it (see the module docs for the measured error).
-pub const NODE_SPACING: f32 = 0.5;
+/// nodes a third of it apart resolve it: the plane tests keep the stationarity of a
+/// per-vertex gather (half of `L` measured 0.18x raw after 5 passes where a third and the
+/// per-vertex gather give 0.13-0.17x).
+pub const NODE_SPACING: f32 = 1.0 / 3.0;
 /// Nodes are used when they are at most this share of the vertices.
 pub const MAX_NODE_SHARE: f64 = 0.5;
 /// Key of the hash streams that place the candidates and order them for the selection.
@@ -716,10 +724,26 @@ pub fn surface_vertex_contrast(
         spacing * config.stationarity,
     )?;
     log::info!(
-        "surface window: {} samples {:.4} apart, {:.0} neighbours per vertex",
+        "surface window: {} samples {:.4} apart, gathered at {} {} ({:.0} neighbours each, \
+         {:.1} MB of lists){}",
         window.samples.len(),
         window.spacing,
-        window.mean_neighbours()
+        window.gather_count(),
+        if window.nodes.is_some() {
+            "nodes"
+        } else {
+            "vertices"
+        },
+        window.mean_neighbours(),
+        window.neighbours.len() as f64 * 4e-6,
+        match &window.nodes {
+            Some(nodes) => format!(
+                ", interpolated to {} vertices ({:.1} nodes each)",
+                window.vertex_count(),
+                nodes.node.len() as f64 / window.vertex_count().max(1) as f64
+            ),
+            None => String::new(),
+        }
     );
     let energies = window.energies(noise, config.estimator);
     let floor = FLOOR * noise.variance_3d().sqrt();
@@ -776,7 +800,7 @@ mod tests {
     #[test]
     fn mean_of_a_constant_is_the_constant_and_sheets_stay_apart() {
         // Two parallel sheets 0.01 apart with opposite normals: no vertex sees the other.
-        let (mut points, mut triangles) = plane_points(16);
+        let (mut points, mut triangles) = plane_points(32);
         let n = points.len() as u32;
         let below: Vec<SurfacePoint> = points
             .iter()

@@ -24,6 +24,8 @@ use crate::{Error, Result};
 
 /// Largest image side [`RenderSettings::validate`] accepts.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Above this many triangles the BVH is built with obvhs' fast preset instead of medium.
+const FAST_BVH_TRIANGLES: usize = 500_000;
 /// Memory of a render per pixel (the output, the linear images of a raw | normalized pair,
 /// the GPU's targets and readback), for the budget check of [`RenderSettings::validate`].
 pub const RENDER_BYTES_PER_PIXEL: u64 = 32;
@@ -311,11 +313,14 @@ impl Scene {
                     PaddedBox(Aabb::new(b.min - pad, b.max + pad))
                 })
                 .collect();
-            let bvh = build_cwbvh(
-                &boxes,
-                BvhBuildParams::medium_build(),
-                &mut Duration::default(),
-            );
+            // Scan-sized meshes get the faster build: at the image sizes rendered offline the
+            // build, not the traversal, dominates there.
+            let params = if boxes.len() > FAST_BVH_TRIANGLES {
+                BvhBuildParams::fast_build()
+            } else {
+                BvhBuildParams::medium_build()
+            };
+            let bvh = build_cwbvh(&boxes, params, &mut Duration::default());
             // Reorder the triangles into BVH primitive order for locality and a direct lookup.
             let ordered: Vec<Triangle> = bvh
                 .primitive_indices
