@@ -521,3 +521,29 @@ fn an_interrupted_render_leaves_nothing_behind() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The default backend on a headless machine (no `XDG_RUNTIME_DIR`, no Wayland): the run
+/// decides from the adapter's description, renders, and prints no Wayland probing lines.
+#[test]
+fn the_default_backend_is_quiet_on_a_headless_machine() {
+    let dir = common::scratch("hostile-headless");
+    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v {MEMORY_LIMIT_KIB} && exec \"$0\" \"$@\""
+        ))
+        .arg(env!("CARGO_BIN_EXE_gabornorm"))
+        .args(["render", "ico.obj", "-o", "auto.png", "--size", "96"])
+        .current_dir(&dir)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
+    assert!(dir.join("auto.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
