@@ -465,6 +465,30 @@ mod tests {
     }
 
     #[test]
+    fn the_local_frame_centres_and_scales_and_maps_back() {
+        let mut far = quad();
+        far.origin = DVec3::new(1e7, -3.0, 0.5);
+        for p in &mut far.positions {
+            *p *= 1e6;
+        }
+        let world: Vec<DVec3> = far
+            .positions
+            .iter()
+            .map(|p| far.origin + p.as_dvec3())
+            .collect();
+        let frame = LocalFrame::of(&far).unwrap();
+        frame.apply(&mut far);
+        assert_eq!(far.origin, DVec3::ZERO);
+        let (lo, hi) = far.bounds();
+        assert!(((hi - lo).length() - 1.0).abs() < 1e-6, "diagonal 1");
+        assert!((lo + hi).length() < 1e-6, "centred");
+        for (local, world) in far.positions.iter().zip(&world) {
+            assert!((frame.to_world(*local) - *world).length() < 1e-6 * frame.scale);
+        }
+        assert!(LocalFrame::of(&Mesh::default()).is_none());
+    }
+
+    #[test]
     fn bounds_edges_area() {
         let m = quad();
         assert_eq!(m.bounds(), (Vec3::ZERO, Vec3::new(2.0, 1.0, 0.0)));
