@@ -10,6 +10,7 @@
 //! exactly; the largest allocations also go through [`try_vec`], so that an allocator's
 //! refusal is an error, not an abort.
 
+use std::path::Path;
 use std::sync::OnceLock;
 
 use crate::error::{Change, Error, Remedy, Result, Setting};
@@ -115,6 +116,47 @@ pub fn check_image(what: &str, width: u32, height: u32, bytes_per_pixel: u64) ->
             )]
         },
     )
+}
+
+/// The bytes of the regular file `path`, refused when it is longer than `max` bytes (checked
+/// before reading, and the read is capped, so a file growing meanwhile cannot exceed it);
+/// `limit` names where `max` comes from, and `error` makes the error about the file (a mesh,
+/// an image).
+pub fn read_bounded(
+    path: &Path,
+    max: u64,
+    limit: &str,
+    error: impl Fn(&Path, String) -> Error,
+) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(error(path, "not a regular file".into()));
+    }
+    if meta.len() > max {
+        return Err(error(
+            path,
+            format!(
+                "the file has {} bytes, more than {limit} ({max})",
+                meta.len()
+            ),
+        ));
+    }
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(meta.len() as usize)
+        .map_err(|_| error(path, format!("cannot allocate {} bytes", meta.len())))?;
+    file.take(max.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > max {
+        return Err(error(
+            path,
+            format!("the file grew past the {max} bytes allowed while it was read"),
+        ));
+    }
+    Ok(bytes)
 }
 
 /// Allocates a vector for `len` elements, or fails with an error naming `what` instead of

@@ -213,25 +213,12 @@ pub fn stage_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> 
 /// Decodes any image the `image` crate reads (format guessed from the content), with errors
 /// naming the file.
 pub fn read_image(path: &Path) -> Result<image::DynamicImage> {
-    use std::io::Read;
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
-    if !meta.is_file() {
-        return Err(Error::image(path, "not a regular file"));
-    }
-    if meta.len() > MAX_IMAGE_FILE_BYTES {
-        return Err(Error::image(
-            path,
-            format!(
-                "the file has {} bytes, more than the {MAX_IMAGE_FILE_BYTES} an input image may have",
-                meta.len()
-            ),
-        ));
-    }
-    let mut bytes = Vec::new();
-    file.take(MAX_IMAGE_FILE_BYTES)
-        .read_to_end(&mut bytes)
-        .map_err(|e| Error::io(path, e))?;
+    let bytes = crate::budget::read_bounded(
+        path,
+        MAX_IMAGE_FILE_BYTES,
+        "the size an input image may have",
+        Error::image,
+    )?;
     decode_image(&bytes, path)
 }
 

@@ -238,34 +238,30 @@ const GLTF_DATA: [&str; 6] = [
     "gltf/two_cubes.glb",
 ];
 
-#[test]
-fn obj_inputs_never_panic() {
-    replay_regressions("obj", check_obj);
-    let seeds = seeds("obj", &OBJ_DATA);
+/// Fuzzes `check` on `target`: its kept regressions first, then mutated seeds (the target's
+/// corpus folder and the test data files `data`).
+fn fuzz_target(target: &str, data: &[&str], check: fn(&[u8], &Path)) {
+    replay_regressions(target, check);
+    let seeds = seeds(target, data);
     proptest!(config(), |(seed in 0..seeds.len(), mutations in proptest::collection::vec(mutation(), 1..8))| {
         let (path, bytes) = &seeds[seed];
-        fuzz_case("obj", path, &mutate(bytes.clone(), &mutations), check_obj);
+        fuzz_case(target, path, &mutate(bytes.clone(), &mutations), check);
     });
+}
+
+#[test]
+fn obj_inputs_never_panic() {
+    fuzz_target("obj", &OBJ_DATA, check_obj);
 }
 
 #[test]
 fn gltf_inputs_never_panic() {
-    replay_regressions("gltf", check_gltf);
-    let seeds = seeds("gltf", &GLTF_DATA);
-    proptest!(config(), |(seed in 0..seeds.len(), mutations in proptest::collection::vec(mutation(), 1..8))| {
-        let (path, bytes) = &seeds[seed];
-        fuzz_case("gltf", path, &mutate(bytes.clone(), &mutations), check_gltf);
-    });
+    fuzz_target("gltf", &GLTF_DATA, check_gltf);
 }
 
 #[test]
 fn png_inputs_never_panic() {
-    replay_regressions("png", check_png);
-    let seeds = seeds("png", &[]);
-    proptest!(config(), |(seed in 0..seeds.len(), mutations in proptest::collection::vec(mutation(), 1..8))| {
-        let (path, bytes) = &seeds[seed];
-        fuzz_case("png", path, &mutate(bytes.clone(), &mutations), check_png);
-    });
+    fuzz_target("png", &[], check_png);
 }
 
 /// The mutator does what the fuzz targets rely on.

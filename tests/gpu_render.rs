@@ -459,27 +459,9 @@ fn bad_inputs_fail_before_any_gpu_work() {
 fn any_scale_renders_the_same_on_the_gpu() {
     use gabornorm::mesh::obj::load_obj_bytes;
     let Some(context) = gpu() else { return };
-    let text = std::fs::read_to_string(common::data("real/icosphere.obj")).unwrap();
     let copy = |scale: f64, offset: f64| -> Mesh {
-        let mut out = String::new();
-        for line in text.lines() {
-            if let Some(rest) = line.strip_prefix("v ") {
-                let v: Vec<f64> = rest
-                    .split_whitespace()
-                    .map(|w| w.parse().unwrap())
-                    .collect();
-                out += &format!(
-                    "v {:e} {:e} {:e}\n",
-                    scale * v[0] + offset,
-                    scale * v[1],
-                    scale * v[2]
-                );
-            } else {
-                out += line;
-                out += "\n";
-            }
-        }
-        load_obj_bytes(out.as_bytes(), std::path::Path::new("icosphere.obj")).unwrap()
+        let text = common::icosphere_obj(scale, offset);
+        load_obj_bytes(text.as_bytes(), std::path::Path::new("icosphere.obj")).unwrap()
     };
     let mut job = JobSettings::default();
     job.render.width = 128;

@@ -141,30 +141,6 @@ impl Rng {
     }
 }
 
-/// The test data's 642-vertex icosphere (radius 1), as (vertices, faces).
-fn icosphere() -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
-    let text = std::fs::read_to_string(common::data("real/icosphere.obj")).unwrap();
-    let mut vertices = Vec::new();
-    let mut faces = Vec::new();
-    for line in text.lines() {
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                let v: Vec<f64> = words.map(|w| w.parse().unwrap()).collect();
-                vertices.push([v[0], v[1], v[2]]);
-            }
-            Some("f") => {
-                let f: Vec<usize> = words
-                    .map(|w| w.split('/').next().unwrap().parse().unwrap())
-                    .collect();
-                faces.push([f[0], f[1], f[2]]);
-            }
-            _ => {}
-        }
-    }
-    (vertices, faces)
-}
-
 /// OBJ text of `vertices` (full f64 precision) and 1-based `faces`.
 fn obj(vertices: &[[f64; 3]], faces: &[[usize; 3]]) -> String {
     let mut s = String::new();
@@ -175,15 +151,6 @@ fn obj(vertices: &[[f64; 3]], faces: &[[usize; 3]]) -> String {
         writeln!(s, "f {} {} {}", f[0], f[1], f[2]).unwrap();
     }
     s
-}
-
-fn transformed(scale: f64, offset: f64) -> String {
-    let (v, f) = icosphere();
-    let v: Vec<[f64; 3]> = v
-        .iter()
-        .map(|p| [scale * p[0] + offset, scale * p[1], scale * p[2]])
-        .collect();
-    obj(&v, &f)
 }
 
 /// A glTF with one external buffer `uri` of `byte_length` bytes holding a triangle's three
@@ -261,7 +228,7 @@ fn meshes_that_would_explode_are_refused_quickly_with_a_value_that_fits() {
     std::fs::remove_file(dir.join("disc.png")).unwrap();
 
     // A small L without subdivision: the surface window's samples are what grows.
-    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     let args = render_args("ico.obj", "l.png", &["-L", "0.01", "--no-subdivide"]);
     let line = assert_error(&dir, &args, &["ico.obj", "--window-spacing", "tangent"]);
     println!("-L 0.01 --no-subdivide: {line}");
@@ -317,7 +284,7 @@ fn file_references_stay_inside_the_asset_folder_and_lengths_must_match() {
         &render_args("vn.obj", "x.png", &[]),
         &["vn.obj", "line 5"],
     );
-    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     image::GrayImage::from_pixel(1, 1, image::Luma([255]))
         .save(dir.join("psd.png"))
         .unwrap();
@@ -332,7 +299,7 @@ fn file_references_stay_inside_the_asset_folder_and_lengths_must_match() {
 #[test]
 fn any_scale_and_position_renders_the_same_image() {
     let dir = common::scratch("hostile-scale");
-    write(&dir, "unit.obj", transformed(1.0, 0.0));
+    write(&dir, "unit.obj", common::icosphere_obj(1.0, 0.0));
     let unit = assert_image(&dir, &render_args("unit.obj", "unit.png", &[]), "unit.png");
     for (name, scale, offset) in [
         ("s1e-5.obj", 1e-5, 0.0),
@@ -342,7 +309,7 @@ fn any_scale_and_position_renders_the_same_image() {
         ("o1e6.obj", 1.0, 1e6),
         ("o1e7.obj", 1.0, 1e7),
     ] {
-        write(&dir, name, transformed(scale, offset));
+        write(&dir, name, common::icosphere_obj(scale, offset));
         let out = format!("{name}.png");
         let image = assert_image(&dir, &render_args(name, &out, &[]), &out);
         let d = flip(&unit, &image);
@@ -362,7 +329,7 @@ fn any_scale_and_position_renders_the_same_image() {
     assert!(d <= SAME_IMAGE_FLIP, "1e38 node matrix: FLIP {d}");
     // A byte order mark before the OBJ text.
     let mut bom = b"\xEF\xBB\xBF".to_vec();
-    bom.extend(transformed(1.0, 0.0).into_bytes());
+    bom.extend(common::icosphere_obj(1.0, 0.0).into_bytes());
     write(&dir, "bom.obj", bom);
     let image = assert_image(&dir, &render_args("bom.obj", "bom.png", &[]), "bom.png");
     assert!(flip(&unit, &image) <= SAME_IMAGE_FLIP);
@@ -395,7 +362,7 @@ fn renders_that_cover_no_pixel_are_errors() {
 #[test]
 fn options_are_checked_as_typed_and_outputs_before_any_work() {
     let dir = common::scratch("hostile-options");
-    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     let out = run(&dir, &render_args("ico.obj", "x.png", &["-L=-1"]));
     assert!(
         out.code == Some(2) && out.stderr.contains("'-1'"),
@@ -463,7 +430,7 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
 #[test]
 fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
     let dir = common::scratch("hostile-diff");
-    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     for (seed, name) in [("1", "a.png"), ("2", "b.png")] {
         assert_image(&dir, &render_args("ico.obj", name, &["--seed", seed]), name);
     }
@@ -492,7 +459,7 @@ fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
 #[test]
 fn an_interrupted_render_leaves_nothing_behind() {
     let dir = common::scratch("hostile-interrupt");
-    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     // Interrupted at different moments of a render and its PNG write (SIGINT and SIGTERM).
     for (k, signal) in [(0u64, "INT"), (1, "TERM"), (2, "INT"), (3, "TERM")] {
         let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -527,7 +494,7 @@ fn an_interrupted_render_leaves_nothing_behind() {
 #[test]
 fn the_default_backend_is_quiet_on_a_headless_machine() {
     let dir = common::scratch("hostile-headless");
-    write(&dir, "ico.obj", transformed(1.0, 0.0));
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let out = Command::new("sh")
         .arg("-c")

@@ -90,6 +90,10 @@ pub struct Fft2 {
     lanes: Vec<Lane>,
 }
 
+/// Memory of image-space work per pixel (fields, half spectra, FFT scratch and the
+/// normalization's images; `synth` measured 42 bytes at 2048^2).
+pub const FOURIER_BYTES_PER_PIXEL: u64 = 64;
+
 impl Fft2 {
     /// Plans the transforms of a `width x height` field (any size; plans are cached
     /// process-wide, so a second plan of the same size is cheap).
@@ -99,6 +103,14 @@ impl Fft2 {
                 "FFT size must be positive, got {width}x{height}"
             )));
         }
+        // Every image-space job (synthesis, normalization, spectra, figures) plans its FFTs
+        // here first: the memory budget is checked before any of its images exists.
+        crate::budget::check_image(
+            "image-space work (FFT, synthesis, normalization)",
+            width.min(u32::MAX as usize) as u32,
+            height.min(u32::MAX as usize) as u32,
+            FOURIER_BYTES_PER_PIXEL,
+        )?;
         let (r2c, c2r, col_forward, col_inverse, row_forward, row_inverse) = {
             let mut guard = planners().lock().unwrap_or_else(|e| e.into_inner());
             let (complex, real) = &mut *guard;

@@ -109,10 +109,6 @@ pub fn phase(seed: u32, width: usize, kx: usize, ky: usize) -> f32 {
     unit_float(stream(pcg(seed ^ 0x5eed_f00d), (ky * width + kx) as u32))
 }
 
-/// Memory of a synthesis and its normalization per pixel (a field, a half spectrum, FFT
-/// scratch and the normalization's images; `synth` measured 42 bytes at 2048^2).
-pub const FOURIER_BYTES_PER_PIXEL: u64 = 64;
-
 /// Random-phase synthesis from any amplitude function `k(f)` (cycles per pixel): real,
 /// zero mean, unit standard deviation (all zeros when `k` vanishes on the grid).
 pub fn synthesize_with(
@@ -121,12 +117,6 @@ pub fn synthesize_with(
     height: usize,
     seed: u32,
 ) -> Result<Field> {
-    crate::budget::check_image(
-        "the synthesis and normalization of a noise image",
-        width.min(u32::MAX as usize) as u32,
-        height.min(u32::MAX as usize) as u32,
-        FOURIER_BYTES_PER_PIXEL,
-    )?;
     let mut fft = Fft2::new(width, height)?;
     let mut spectrum = HalfSpectrum::zeros(width, height);
     spectrum
@@ -172,12 +162,6 @@ pub fn synthesize_reference(
     height: usize,
     seed: u32,
 ) -> Result<Field> {
-    crate::budget::check_image(
-        "the synthesis and normalization of a noise image",
-        width.min(u32::MAX as usize) as u32,
-        height.min(u32::MAX as usize) as u32,
-        FOURIER_BYTES_PER_PIXEL,
-    )?;
     let mut fft = Fft2::new(width, height)?;
     let mut z: Vec<Complex32> = (0..width * height)
         .map(|i| {

@@ -143,40 +143,11 @@ pub enum ExternalFiles {
     Forbidden,
 }
 
-/// The bytes of the regular file `path`, refused when it is longer than `max` bytes (checked
-/// before reading, and the read is capped, so a file growing meanwhile cannot exceed it);
-/// `limit` names where `max` comes from, for the message.
+/// `path`'s bytes, a regular file of at most `max` bytes (`budget::read_bounded`), with
+/// errors about the mesh.
 #[cfg(feature = "loaders")]
 pub(crate) fn read_bounded(path: &Path, max: u64, limit: &str) -> Result<Vec<u8>> {
-    use std::io::Read;
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
-    if !meta.is_file() {
-        return Err(Error::mesh(path, "not a regular file"));
-    }
-    if meta.len() > max {
-        return Err(Error::mesh(
-            path,
-            format!(
-                "the file has {} bytes, more than {limit} ({max})",
-                meta.len()
-            ),
-        ));
-    }
-    let mut bytes = Vec::new();
-    bytes
-        .try_reserve_exact(meta.len() as usize)
-        .map_err(|_| Error::mesh(path, format!("cannot allocate {} bytes", meta.len())))?;
-    file.take(max.saturating_add(1))
-        .read_to_end(&mut bytes)
-        .map_err(|e| Error::io(path, e))?;
-    if bytes.len() as u64 > max {
-        return Err(Error::mesh(
-            path,
-            format!("the file grew past the {max} bytes allowed while it was read"),
-        ));
-    }
-    Ok(bytes)
+    crate::budget::read_bounded(path, max, limit, Error::mesh)
 }
 
 /// The corners of triangle `t` when it can be rendered: indices in range, finite corners and

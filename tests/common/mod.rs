@@ -108,3 +108,31 @@ pub fn plane_job(seed: u32, iterations: u32) -> gabornorm::pipeline::JobSettings
 
 /// Image side of [`plane_job`].
 pub const PLANE_SIDE: u32 = 256;
+
+/// The OBJ text of the test data's 642-vertex icosphere (radius 1) scaled by `scale` and
+/// moved by `offset` along x, coordinates at full f64 precision (the scale-invariance tests).
+pub fn icosphere_obj(scale: f64, offset: f64) -> String {
+    let text = std::fs::read_to_string(data("real/icosphere.obj")).unwrap();
+    let mut out = String::with_capacity(text.len() * 2);
+    for line in text.lines() {
+        match line.strip_prefix("v ") {
+            Some(rest) => {
+                let v: Vec<f64> = rest
+                    .split_whitespace()
+                    .map(|w| w.parse().unwrap())
+                    .collect();
+                out += &format!(
+                    "v {:e} {:e} {:e}\n",
+                    scale * v[0] + offset,
+                    scale * v[1],
+                    scale * v[2]
+                );
+            }
+            None => {
+                out += line;
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
