@@ -264,6 +264,17 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         Error::param("the mesh's bounding box is empty (all its vertices coincide)")
     })?;
     frame.apply(&mut mesh);
+    // Checked in the local frame, where areas neither underflow nor overflow.
+    if !mesh
+        .triangles
+        .iter()
+        .any(|&t| crate::mesh::renderable_triangle(&mesh.positions, t).is_some())
+    {
+        return Err(Error::param(format!(
+            "none of its {} triangles can be rendered (all are degenerate)",
+            mesh.triangles.len()
+        )));
+    }
     // Cycles per world unit (what the user gives), then per local unit.
     let frequency = match settings.noise.frequency {
         Some(f) => f,

@@ -356,6 +356,11 @@ fn renders_that_cover_no_pixel_are_errors() {
         &render_args("edgeon.obj", "e.png", &["--camera", "top"]),
         &["edgeon.obj", "no pixel"],
     );
+    assert_error(
+        &dir,
+        &render_args("edgeon.obj", "e.png", &["--camera", "top", "--16bit"]),
+        &["edgeon.obj", "no pixel"],
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -381,15 +381,6 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
         .map_err(|e| e.in_file(&args.mesh))?;
     report_prepared(&args.mesh, &prepared);
-    if prepared.scene.triangle_count() == 0 {
-        return Err(Error::mesh(
-            &args.mesh,
-            format!(
-                "none of its {} triangles can be rendered (all are degenerate)",
-                prepared.shaded.mesh.triangles.len()
-            ),
-        ));
-    }
     let normalization = match args.normalize {
         NormalizeArg::None => Normalization::None,
         NormalizeArg::Vertex => Normalization::Vertex,
@@ -403,8 +394,11 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         let fields = normalizations
             .iter()
             .map(|&n| {
-                gpu::render_unit_field_job(&prepared, &job, n, backend)
-                    .map(|unit| lut_coordinates(&unit, job.tone.target_contrast))
+                let unit = gpu::render_unit_field_job(&prepared, &job, n, backend)?;
+                if unit.covered_count() == 0 {
+                    return Err(covers_no_pixel(&args.mesh));
+                }
+                Ok(lut_coordinates(&unit, job.tone.target_contrast))
             })
             .collect::<Result<Vec<_>>>()?;
         let field = match &fields[..] {
@@ -421,11 +415,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
             .iter()
             .all(|image| image.pixels().all(|p| p.0 == background))
         {
-            return Err(Error::mesh(
-                &args.mesh,
-                "the render covers no pixel (the mesh is seen edge-on or is degenerate); \
-                 nothing written",
-            ));
+            return Err(covers_no_pixel(&args.mesh));
         }
         let image = match &images[..] {
             [raw, normalized] => image_io::side_by_side(raw, normalized, 0, ::image::Rgb([0; 3])),
@@ -440,6 +430,14 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         start.elapsed().as_secs_f32()
     );
     Ok(())
+}
+
+/// A render that would write a blank file is refused.
+fn covers_no_pixel(mesh: &Path) -> Error {
+    Error::mesh(
+        mesh,
+        "the render covers no pixel (the mesh is seen edge-on or is degenerate); nothing written",
+    )
 }
 
 fn report_prepared(path: &Path, prepared: &PreparedMesh) {
