@@ -93,8 +93,6 @@ pub struct SurfaceWindow {
     /// The decimated gather points of a mesh tessellated much finer than `L`, and how the
     /// vertices interpolate them; `None` when every vertex gathers its own window.
     pub nodes: Option<Nodes>,
-    /// Number of vertices the window was built for.
-    pub vertices: usize,
 }
 
 /// Gather nodes: a Poisson-disk subset of the vertices, [`NODE_SPACING`] `L` apart, whose
@@ -126,7 +124,7 @@ impl Nodes {
 
     /// [`Nodes::interpolate`] at every vertex.
     pub fn interpolate_all(&self, values: &[f32]) -> Vec<f32> {
-        (0..self.offsets.len() - 1)
+        (0..self.offsets.len().saturating_sub(1))
             .into_par_iter()
             .map(|v| self.interpolate(v, values))
             .collect()
@@ -544,7 +542,6 @@ impl SurfaceWindow {
             neighbours,
             stationarity,
             nodes,
-            vertices: points.len(),
         })
     }
 
@@ -556,7 +553,10 @@ impl SurfaceWindow {
 
     /// Number of vertices the window was built for.
     pub fn vertex_count(&self) -> usize {
-        self.vertices
+        match &self.nodes {
+            Some(nodes) => nodes.offsets.len() - 1,
+            None => self.gather_count(),
+        }
     }
 
     /// Number of gather points (the nodes, or the vertices).
