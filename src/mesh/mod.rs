@@ -56,13 +56,7 @@ impl LocalFrame {
     /// The frame of `mesh`'s bounding box (computed in f64, origin included), or `None`
     /// when the box is empty or not finite.
     pub fn of(mesh: &Mesh) -> Option<LocalFrame> {
-        let (lo, hi) =
-            mesh.positions
-                .iter()
-                .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
-                    let p = p.as_dvec3();
-                    (lo.min(p), hi.max(p))
-                });
+        let (lo, hi) = bounds_f64(mesh.positions.iter().map(|p| p.as_dvec3()));
         let scale = (hi - lo).length();
         (scale.is_finite() && scale > 0.0).then(|| LocalFrame {
             centre: mesh.origin + 0.5 * (lo + hi),
@@ -86,15 +80,18 @@ impl LocalFrame {
     }
 }
 
+/// The bounding box of `points` in f64 (`(inf, -inf)` when there are none).
+fn bounds_f64(points: impl Iterator<Item = DVec3>) -> (DVec3, DVec3) {
+    points.fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p), hi.max(p))
+    })
+}
+
 /// Splits f64 world positions into an origin (the bounding box's centre) and f32 positions
 /// relative to it: what the loaders store, so that far-off geometry keeps its precision.
 #[cfg(feature = "loaders")]
 fn centred(positions: &[DVec3]) -> (DVec3, Vec<Vec3>) {
-    let (lo, hi) = positions
-        .iter()
-        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| {
-            (lo.min(p), hi.max(p))
-        });
+    let (lo, hi) = bounds_f64(positions.iter().copied());
     let origin = if positions.is_empty() {
         DVec3::ZERO
     } else {
