@@ -126,6 +126,23 @@ fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(color, 1.0);
 }
 
+// The interpolated vertex contrast as a heat map (`ViewShading::ContrastHeat`): C / sigma
+// at LUT coordinate C / (2 sigma), so the global sigma sits in the middle of the heat LUT
+// bound at group 1, lit like `fs_rgb`.
+@fragment
+fn fs_heat(in: VertexOut) -> @location(0) vec4<f32> {
+    let dpx = dpdx(in.world);
+    let dpy = dpdy(in.world);
+    let s = shade_point(in, dpx, dpy);
+    let srgb = sample_lut(lut_texture, lut_sampler, clamp(in.contrast / (2.0 * gabor.tone.sigma), 0.0, 1.0));
+    var color = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
+    if frame.mode.x == LIGHTING_LAMBERT {
+        let ambient = frame.light.w;
+        color *= ambient + (1.0 - ambient) * max(dot(s.normal, frame.light.xyz), 0.0);
+    }
+    return vec4<f32>(color, 1.0);
+}
+
 // The unit-variance field for measurements (`PreparedMesh::render_unit_field`): (value,
 // covered = 1) into an Rg32Float target cleared to (0, 0), one sample per pixel.
 @fragment

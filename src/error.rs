@@ -19,6 +19,9 @@ pub enum Error {
     /// An image (PSD, LUT strip, PNG output) could not be decoded, encoded or used.
     #[error("{}: {reason}", path.display())]
     Image { path: PathBuf, reason: String },
+    /// A preset file (the command line's saved look) is malformed or names an unknown option.
+    #[error("{}: {reason}", path.display())]
+    Preset { path: PathBuf, reason: String },
     /// A parameter is out of its valid range or inconsistent with the others.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),

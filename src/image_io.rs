@@ -168,6 +168,16 @@ fn stage(path: &Path, encode: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -
     })
 }
 
+/// Writes `bytes` to `path` atomically (a temporary file next to it renamed into place; on
+/// any error `path` is untouched), for outputs that are not images (presets).
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let (temp, mut file) = create_temp_next_to(path)?;
+    file.write_all(bytes).map_err(|e| Error::io(path, e))?;
+    file.flush().map_err(|e| Error::io(path, e))?;
+    drop(file);
+    temp.commit(path)
+}
+
 /// Stages an 8-bit RGB PNG (see [`Staged`]).
 pub fn stage_rgb8(path: impl AsRef<Path>, img: &RgbImage) -> Result<Staged> {
     let path = path.as_ref();

@@ -3,8 +3,6 @@
 
 mod cli;
 
-use clap::Parser;
-
 /// Mesa's Vulkan and EGL drivers probe for a Wayland compositor when an adapter is
 /// enumerated; without `XDG_RUNTIME_DIR` libwayland prints an `error:` line for each probe,
 /// which on a headless machine is noise, not an error. Pointing it at the temporary folder
@@ -26,7 +24,13 @@ fn main() {
         gabornorm::image_io::remove_temporary_files();
         std::process::exit(130);
     });
-    let cli = cli::Cli::parse();
+    let cli = match cli::parse() {
+        Ok(cli) => cli,
+        Err(error) => {
+            eprintln!("gabornorm: {error}");
+            std::process::exit(1);
+        }
+    };
     let level = match cli.verbose {
         0 => "warn",
         1 => "info",

@@ -306,13 +306,7 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
              surface window (the default) refines any mesh"
         );
     }
-    if !(0.0..=10.0).contains(&settings.tone.target_contrast)
-        || !(0.0..=1.0).contains(&settings.tone.min_contrast)
-    {
-        return Err(Error::param(
-            "target contrast must be in [0, 10] and min contrast in [0, 1]",
-        ));
-    }
+    settings.tone.validate()?;
 
     let before = mesh.triangles.len();
     if settings.subdivide {

@@ -61,6 +61,20 @@ pub struct ToneParams {
     pub min_contrast: f32,
 }
 
+impl ToneParams {
+    /// Checks the ranges: target contrast in `[0, 10]`, contrast floor in `[0, 1]`.
+    pub fn validate(&self) -> crate::Result<()> {
+        if (0.0..=10.0).contains(&self.target_contrast) && (0.0..=1.0).contains(&self.min_contrast)
+        {
+            Ok(())
+        } else {
+            Err(crate::Error::param(
+                "target contrast must be in [0, 10] and min contrast in [0, 1]",
+            ))
+        }
+    }
+}
+
 impl Default for ToneParams {
     fn default() -> Self {
         ToneParams {

@@ -5,9 +5,13 @@
 
 mod diff;
 mod image;
+mod preset;
 mod progress;
 mod render;
+#[cfg(feature = "viewer")]
+mod view;
 
+use std::ffi::OsString;
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
@@ -31,7 +35,12 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render a mesh (OBJ, glTF, GLB) with surface Gabor noise.
+    #[command(args_override_self = true)]
     Render(render::RenderArgs),
+    /// Show a mesh in a window with live controls (the real-time path; see --help).
+    #[cfg(feature = "viewer")]
+    #[command(args_override_self = true)]
+    View(view::ViewArgs),
     /// Render the boot and the hat, raw vs normalized, into a folder.
     Demo(render::DemoArgs),
     /// Compare two images (FLIP and per-pixel statistics). Exit status 0: within the
@@ -50,6 +59,24 @@ pub enum Command {
         #[arg(default_value = "meshes")]
         dir: PathBuf,
     },
+}
+
+/// Parses the command line. A `--preset` file's options are applied before the typed ones,
+/// which win. clap's own errors (usage, `--help`) exit here as clap does; a bad preset is
+/// an error.
+pub fn parse() -> Result<Cli> {
+    let argv: Vec<OsString> = std::env::args_os().collect();
+    let cli = Cli::parse_from(&argv);
+    let (name, preset) = match &cli.command {
+        Command::Render(args) => ("render", args.preset.clone()),
+        #[cfg(feature = "viewer")]
+        Command::View(args) => ("view", args.preset.clone()),
+        _ => return Ok(cli),
+    };
+    match preset {
+        Some(preset) => Ok(Cli::parse_from(preset::merge(&argv, name, &preset)?)),
+        None => Ok(cli),
+    }
 }
 
 /// A remedy of a [`gabornorm::Error::TooLarge`] in terms of this command line's options.
@@ -77,6 +104,8 @@ pub fn run(cli: Cli) -> Result<bool> {
     match cli.command {
         Command::Render(args) => render::render(&args).map(|()| true),
         Command::Demo(args) => render::demo(&args).map(|()| true),
+        #[cfg(feature = "viewer")]
+        Command::View(args) => view::view(args).map(|()| true),
         Command::Diff(args) => diff::run(&args),
         Command::Synth(args) => image::synth(&args).map(|()| true),
         Command::Spectrum(args) => image::spectrum(&args).map(|()| true),
@@ -197,6 +226,12 @@ mod ranges {
     /// Impulses per kernel, in `[1, 1024]`.
     pub fn impulses(text: &str) -> Result<f32, String> {
         within(text, 1.0, 1024.0, false)
+    }
+
+    /// In `(0, 1)`, both excluded (the split view's divider).
+    #[cfg(feature = "viewer")]
+    pub fn unit_open(text: &str) -> Result<f32, String> {
+        within(text, 0.0, 1.0, true)
     }
 
     /// A field of view in degrees, in `(0, 180)`.

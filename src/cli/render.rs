@@ -24,7 +24,8 @@ use log::info;
 
 use super::{Bars, Size, ranges};
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum NormalizeArg {
     /// Raw noise (global sigma only).
     None,
@@ -32,7 +33,8 @@ pub enum NormalizeArg {
     Vertex,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum EstimatorArg {
     /// Average 0.5 |n_c|^2 (quadrature envelope): few samples suffice.
     Envelope,
@@ -40,7 +42,8 @@ pub enum EstimatorArg {
     Squared,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum WindowArg {
     /// Samples on the surface, shared by all vertices.
     Surface,
@@ -48,7 +51,8 @@ pub enum WindowArg {
     Tangent,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum CameraArg {
     /// Perspective orbit around the mesh (see --yaw, --pitch, --fov).
     Orbit,
@@ -56,7 +60,8 @@ pub enum CameraArg {
     Top,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum WeightsArg {
     Bernoulli,
     Uniform,
@@ -96,11 +101,13 @@ impl BackendArg {
 
 /// Options of `gabornorm render` shared by nothing else but kept apart for readability:
 /// the noise, contrast and tone settings.
-#[derive(Args, Debug, Clone)]
+#[derive(Args, Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub struct NoiseArgs {
     /// Dominant frequency in cycles per world unit [default: 40 cycles across the bounding-box
     /// diagonal].
     #[arg(long, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency: Option<f32>,
     /// Orientation of the first lobe in the tangent frame, degrees.
     #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
@@ -143,6 +150,7 @@ pub struct NoiseArgs {
     pub seed: u32,
     /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
     #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST, value_parser = ranges::contrast, allow_negative_numbers = true)]
+    #[serde(rename = "contrast")]
     pub target_contrast: f32,
     /// Contrast floor as a fraction of the global sigma (the paper's minC).
     #[arg(long, default_value_t = presets::MIN_CONTRAST, value_parser = ranges::unit, allow_negative_numbers = true)]
@@ -155,14 +163,11 @@ pub struct NoiseArgs {
     pub no_subdivide: bool,
 }
 
-/// Options of `gabornorm render`.
-#[derive(Args, Debug)]
-pub struct RenderArgs {
-    /// Mesh file (.obj, .gltf, .glb).
-    pub mesh: PathBuf,
-    /// Output PNG.
-    #[arg(short, long)]
-    pub output: PathBuf,
+/// The look of a render: spectrum, noise, contrast, tone, LUT, camera and image. What a
+/// preset file holds ([`super::preset`]), shared by `render` and `view`.
+#[derive(Args, Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct LookArgs {
     /// Spectrum: bilobe, ring, quadri, quadri-aligned, hexa, hexa-multiscale, solid, or a PSD
     /// image (grayscale, DC at the centre, borders at twice the frequency).
     #[arg(long, default_value = "bilobe")]
@@ -173,8 +178,9 @@ pub struct RenderArgs {
     /// Colour LUT: gray, boot, hat, spots, stripes, heat, or a PNG strip.
     #[arg(long, default_value = "gray")]
     pub lut: String,
-    /// Image size, WIDTHxHEIGHT or one number for a square.
+    /// Image size, WIDTHxHEIGHT or one number for a square (`view`: the window's size).
     #[arg(long, default_value_t = Size::square(presets::IMAGE_SIDE))]
+    #[serde(serialize_with = "super::preset::as_text")]
     pub size: Size,
     /// Camera.
     #[arg(long, value_enum, default_value_t = CameraArg::Orbit)]
@@ -194,6 +200,23 @@ pub struct RenderArgs {
     /// No lighting: the LUT colour as is.
     #[arg(long)]
     pub unlit: bool,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub noise: NoiseArgs,
+}
+
+/// Options of `gabornorm render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Mesh file (.obj, .gltf, .glb).
+    pub mesh: PathBuf,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Preset file (JSON, as the viewer saves it): its options apply first, the command
+    /// line's after (they win).
+    #[arg(long)]
+    pub preset: Option<PathBuf>,
     /// Write raw and normalized side by side.
     #[arg(long)]
     pub compare: bool,
@@ -208,7 +231,7 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = ExternalFilesArg::Inside)]
     pub external_files: ExternalFilesArg,
     #[command(flatten)]
-    pub noise: NoiseArgs,
+    pub look: LookArgs,
 }
 
 /// Options of `gabornorm demo`.
@@ -308,6 +331,13 @@ impl NoiseArgs {
 impl RenderArgs {
     /// The job these arguments describe (validated where cheap).
     pub fn job(&self) -> Result<JobSettings> {
+        self.look.job()
+    }
+}
+
+impl LookArgs {
+    /// The job these options describe (validated where cheap).
+    pub fn job(&self) -> Result<JobSettings> {
         let mut job = self.noise.job(SpectrumChoice::parse(&self.psd)?)?;
         job.lut = Lut::parse(&self.lut)?;
         job.camera = match self.camera {
@@ -381,7 +411,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
         .map_err(|e| e.in_file(&args.mesh))?;
     report_prepared(&args.mesh, &prepared);
-    let normalization = match args.normalize {
+    let normalization = match args.look.normalize {
         NormalizeArg::None => Normalization::None,
         NormalizeArg::Vertex => Normalization::Vertex,
     };

@@ -20,7 +20,8 @@
 //! same integer decisions and the tests compare them point by point (`tests/gpu_noise.rs`).
 //! The rest: [`GpuNoise`] evaluates the noise at given points; [`GpuRenderer`] ([`render`])
 //! renders a [`crate::pipeline::PreparedMesh`] offscreen (raw, real-time, cached; MSAA,
-//! tiling, readback); [`backend`] picks the GPU or the CPU for the command line.
+//! tiling, readback), and [`GpuView`] draws it in an application's own render pass (the
+//! viewer's window); [`backend`] picks the GPU or the CPU for the command line.
 
 pub mod backend;
 pub mod context;
@@ -39,4 +40,7 @@ pub use eval::GpuNoise;
 pub use material::{MaterialBinding, NoiseMaterial};
 pub use mesh::{GpuMesh, GpuVertex, MeshData};
 pub use params::{GpuContrastParams, GpuNoiseParams, GpuParams, GpuToneParams};
-pub use render::{GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer, RenderInputs};
+pub use render::{
+    GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer, GpuView, RenderInputs, ViewShading,
+    ViewTarget,
+};

@@ -48,7 +48,10 @@ use crate::noise::{GaborNoise, SurfacePoint};
 use crate::pipeline::{JobSettings, PreparedMesh};
 use crate::progress::NoProgress;
 use crate::render::{Camera, Lighting, MaskedField, srgb_to_linear_vec3};
-use crate::shading::Normalization;
+use crate::shading::{Normalization, ToneParams};
+
+mod view;
+pub use view::{GpuView, ViewShading, ViewTarget};
 
 /// Where the vertex contrast comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -254,18 +257,22 @@ enum Target {
     Rgb,
     /// (unit value, covered), Rg32Float, one sample.
     Unit,
+    /// The vertex contrast as a heat map (`C / sigma` through the LUT, lit), a colour
+    /// format: [`view::ViewShading::ContrastHeat`].
+    Heat,
 }
 
 impl Target {
+    /// The offscreen frames' format.
     fn format(self) -> wgpu::TextureFormat {
         match self {
-            Target::Rgb => wgpu::TextureFormat::Rgba8UnormSrgb,
+            Target::Rgb | Target::Heat => wgpu::TextureFormat::Rgba8UnormSrgb,
             Target::Unit => wgpu::TextureFormat::Rg32Float,
         }
     }
     fn bytes_per_pixel(self) -> u32 {
         match self {
-            Target::Rgb => 4,
+            Target::Rgb | Target::Heat => 4,
             Target::Unit => 8,
         }
     }
@@ -273,11 +280,14 @@ impl Target {
         match self {
             Target::Rgb => "fs_rgb",
             Target::Unit => "fs_unit",
+            Target::Heat => "fs_heat",
         }
     }
 }
 
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// The depth format of every render pass the renderer draws in (an application's pass that
+/// draws a [`GpuView`] has a depth attachment of this format).
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// MSAA sample count used for supersampling >= 2.
 pub const MSAA_SAMPLES: u32 = 4;
 
@@ -285,6 +295,7 @@ pub const MSAA_SAMPLES: u32 = 4;
 struct PipelineKey {
     mode: GpuMode,
     target: Target,
+    format: wgpu::TextureFormat,
     samples: u32,
     interpolation: Interpolation,
 }
@@ -702,7 +713,7 @@ impl GpuRenderer {
                         entry_point: Some(key.target.entry()),
                         compilation_options: Default::default(),
                         targets: &[Some(wgpu::ColorTargetState {
-                            format: key.target.format(),
+                            format: key.format,
                             blend: None,
                             write_mask: wgpu::ColorWrites::ALL,
                         })],
@@ -741,28 +752,75 @@ impl GpuRenderer {
         self.build_frame(job, mode, Target::Rgb)
     }
 
-    fn build_frame(&self, job: &JobSettings, mode: GpuMode, target: Target) -> Result<GpuFrame> {
-        // A window that gathers at nodes cannot be gathered per vertex in the vertex stage:
-        // its real time is the every-frame compute passes (the same single-pass estimate
-        // when one pass is configured).
-        let mode = match (&self.window, mode) {
-            (Some(window), GpuMode::RealTime) if window.nodes.is_some() => {
-                log::debug!("real time with a node-gathered surface window: compute passes");
-                GpuMode::RealTimeCompute
-            }
+    /// The mode that renders `mode` on this mesh: a window that gathers at nodes cannot be
+    /// gathered per vertex in the vertex stage, so its real time is the every-frame compute
+    /// passes (the same single-pass estimate when one pass is configured).
+    pub fn effective_mode(&self, mode: GpuMode) -> GpuMode {
+        match (&self.window, mode) {
+            (Some(window), GpuMode::RealTime) if window.nodes.is_some() => GpuMode::RealTimeCompute,
             _ => mode,
+        }
+    }
+
+    /// The uploaded mesh.
+    pub fn mesh(&self) -> &GpuMesh {
+        &self.mesh
+    }
+
+    /// The surface window the contrast passes gather (`None` for the tangent window).
+    pub fn surface_window(&self) -> Option<&SurfaceWindow> {
+        self.window.as_ref()
+    }
+
+    /// The contrast settings.
+    pub fn contrast(&self) -> &ContrastConfig {
+        &self.contrast
+    }
+
+    /// The frame bind group (group 1 of `render.wgsl`): `params` and the 256 x 1 LUT.
+    fn frame_bind_group(&self, uniform: &wgpu::Buffer, lut: &wgpu::TextureView) -> wgpu::BindGroup {
+        self.context
+            .device()
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("gabornorm frame bind group"),
+                layout: &self.frame_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(lut),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(&self.sampler),
+                    },
+                ],
+            })
+    }
+
+    /// The material bound with `tone` for `mode` (raw: the global sigma; otherwise the
+    /// vertex contrast).
+    fn tone_binding(&self, tone: &ToneParams, mode: GpuMode) -> Result<MaterialBinding> {
+        let normalization = match mode {
+            GpuMode::Raw => Normalization::None,
+            _ => Normalization::Vertex,
         };
+        self.material.binding(&GpuParams {
+            tone: GpuToneParams::new(self.material.sigma(), tone, normalization),
+            ..*self.material.params()
+        })
+    }
+
+    fn build_frame(&self, job: &JobSettings, mode: GpuMode, target: Target) -> Result<GpuFrame> {
+        let mode = self.effective_mode(mode);
         // Every check before any GPU work.
         job.render.validate()?;
         job.camera.validate()?;
         let tone = job.tone;
-        if !(0.0..=10.0).contains(&tone.target_contrast)
-            || !(0.0..=1.0).contains(&tone.min_contrast)
-        {
-            return Err(Error::param(
-                "target contrast must be in [0, 10] and min contrast in [0, 1]",
-            ));
-        }
+        tone.validate()?;
         if mode == GpuMode::RealTime && !self.caps.vertex_storage {
             return Err(Error::Gpu(format!(
                 "{} cannot read storage buffers in vertex shaders: the vertex-stage real-time \
@@ -778,7 +836,7 @@ impl GpuRenderer {
         }
         let (width, height) = (job.render.width, job.render.height);
         let samples = match target {
-            Target::Rgb => self.sample_count(job.render.supersampling),
+            Target::Rgb | Target::Heat => self.sample_count(job.render.supersampling),
             Target::Unit => 1,
         };
         if target == Target::Rgb && job.render.supersampling >= 2 && samples == 1 {
@@ -797,6 +855,7 @@ impl GpuRenderer {
         let pipeline = self.pipeline(PipelineKey {
             mode,
             target,
+            format: target.format(),
             samples,
             interpolation,
         })?;
@@ -813,14 +872,7 @@ impl GpuRenderer {
             ),
         };
         let window_group = self.vertex_stage(mode)?.1.map(|(_, group)| group);
-        let normalization = match mode {
-            GpuMode::Raw => Normalization::None,
-            _ => Normalization::Vertex,
-        };
-        let noise = self.material.binding(&GpuParams {
-            tone: GpuToneParams::new(self.material.sigma(), &tone, normalization),
-            ..*self.material.params()
-        })?;
+        let noise = self.tone_binding(&tone, mode)?;
 
         let bounds = self.mesh.bounds();
         let camera = Camera::frame(job.camera, bounds.0, bounds.1, width, height);
@@ -916,24 +968,7 @@ impl GpuRenderer {
                         contents: bytemuck::bytes_of(&params),
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
-                    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("gabornorm frame bind group"),
-                        layout: &self.frame_layout,
-                        entries: &[
-                            wgpu::BindGroupEntry {
-                                binding: 0,
-                                resource: uniform.as_entire_binding(),
-                            },
-                            wgpu::BindGroupEntry {
-                                binding: 1,
-                                resource: wgpu::BindingResource::TextureView(&lut_view),
-                            },
-                            wgpu::BindGroupEntry {
-                                binding: 2,
-                                resource: wgpu::BindingResource::Sampler(&self.sampler),
-                            },
-                        ],
-                    });
+                    let bind_group = self.frame_bind_group(&uniform, &lut_view);
                     let padded_row = (tile.width * bpp)
                         .div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
                         * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -952,7 +987,7 @@ impl GpuRenderer {
                 })
                 .collect();
             let clear = match target {
-                Target::Rgb => {
+                Target::Rgb | Target::Heat => {
                     let bg = srgb_to_linear_vec3(job.render.background);
                     wgpu::Color {
                         r: bg.x as f64,

@@ -194,6 +194,28 @@ impl Camera {
         }
     }
 
+    /// This camera moved by a viewer's controls: `zoom` times closer to `pivot` along the
+    /// line from it to the eye (orthographic: an image `zoom` times larger), then shifted by
+    /// `pan` in units of the framed view (`(1, 0)` moves the view right by half the distance
+    /// to the pivot). `zoom = 1` and `pan = 0` give the camera back unchanged.
+    pub fn zoomed_panned(&self, pivot: Vec3, zoom: f32, pan: Vec2) -> Camera {
+        let zoom = if zoom.is_finite() && zoom > 0.0 {
+            zoom
+        } else {
+            1.0
+        };
+        let mut camera = *self;
+        let offset = self.position - pivot;
+        let reach = offset.length().max(f32::MIN_POSITIVE);
+        match &mut camera.projection {
+            Projection::Perspective { .. } => camera.position = pivot + offset / zoom,
+            Projection::Orthographic { pixel_size } => *pixel_size /= zoom,
+        }
+        let scale = 0.5 * reach / zoom;
+        camera.position += (pan.x * self.right + pan.y * self.up) * scale;
+        camera
+    }
+
     /// The ray through continuous pixel coordinates `(px, py)`: `(origin, unit direction)`.
     ///
     /// Perspective: the origin is the eye. Orthographic: the origin lies on the image plane above
