@@ -28,6 +28,9 @@ pub enum Error {
     /// No usable GPU adapter, a missing capability, or a failed GPU operation.
     #[error("GPU: {0}")]
     Gpu(String),
+    /// No window can be opened (no display server, or one that cannot present).
+    #[error("{0}")]
+    Display(String),
     /// The work asked for is over a limit (the memory budget, a buffer or storage limit);
     /// `remedies` name the settings that would bring it under, so that a front end can
     /// print them in its own terms ([`Error::describe`]).

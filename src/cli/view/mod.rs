@@ -91,13 +91,13 @@ const NO_DISPLAY: &str = "no display: set DISPLAY or use `gabornorm render`";
 pub fn view(args: ViewArgs) -> Result<()> {
     let has = |name: &str| std::env::var_os(name).is_some_and(|v| !v.is_empty());
     if !has("DISPLAY") && !has("WAYLAND_DISPLAY") {
-        return Err(Error::Gpu(NO_DISPLAY.into()));
+        return Err(Error::Display(NO_DISPLAY.into()));
     }
     args.look.job()?;
     if let Some(path) = &args.screenshot {
         gabornorm::image_io::check_png_output(path)?;
     }
-    let event_loop = EventLoop::new().map_err(|e| Error::Gpu(format!("{NO_DISPLAY} ({e})")))?;
+    let event_loop = EventLoop::new().map_err(|e| Error::Display(format!("{NO_DISPLAY} ({e})")))?;
     let mut app = App {
         args,
         gfx: None,
@@ -323,7 +323,7 @@ impl Gfx {
         let window = Arc::new(
             event_loop
                 .create_window(attributes)
-                .map_err(|e| Error::Gpu(format!("{NO_DISPLAY} ({e})")))?,
+                .map_err(|e| Error::Display(format!("{NO_DISPLAY} ({e})")))?,
         );
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
