@@ -251,6 +251,129 @@ fn real_time_and_cached_pipelines_agree() {
     }
 }
 
+/// An application's own render pass and target (`GpuView`, what the viewer and any
+/// embedding application draw with), in each mode, equals the offline frame of the same
+/// renderer: the same pipelines, the camera uniform and the contrast work recorded into the
+/// application's encoder.
+#[test]
+fn a_view_in_the_applications_pass_equals_the_offline_frame() {
+    use gabornorm::gpu::{GpuView, ViewShading, ViewTarget};
+    let Some(context) = gpu() else { return };
+    let prepared = prepared_boot(1);
+    let renderer = std::sync::Arc::new(GpuRenderer::new(context, prepared).unwrap());
+    let mut job = boot_job(128, 1);
+    job.render.supersampling = 1;
+    let (side, format) = (128u32, wgpu::TextureFormat::Rgba8UnormSrgb);
+    let target = ViewTarget { format, samples: 1 };
+    let mut view = GpuView::new(renderer.clone(), target, &job.lut, job.tone).unwrap();
+    let camera = gabornorm::render::Camera::frame(
+        job.camera,
+        renderer.mesh().bounds().0,
+        renderer.mesh().bounds().1,
+        side,
+        side,
+    );
+    view.set_camera(&camera, job.render.lighting);
+    let device = context.device();
+    let texture = |format, usage| {
+        device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("application target"),
+            size: wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage,
+            view_formats: &[],
+        })
+    };
+    let colour = texture(
+        format,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+    );
+    let depth = texture(
+        gabornorm::gpu::render::DEPTH_FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    );
+    let readback = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("application readback"),
+        size: 4 * side as u64 * side as u64,
+        usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    for mode in [
+        GpuMode::Raw,
+        GpuMode::RealTime,
+        GpuMode::RealTimeCompute,
+        GpuMode::Cached,
+    ] {
+        let expected = renderer.render(&job, mode).unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        view.prepare(mode, ViewShading::Noise).unwrap();
+        view.record(&mut encoder, &[mode]).unwrap();
+        {
+            let background = gabornorm::render::srgb_to_linear_vec3(job.render.background);
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("application pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &colour.create_view(&Default::default()),
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: background.x as f64,
+                            g: background.y as f64,
+                            b: background.z as f64,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth.create_view(&Default::default()),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            assert!(view.draw(&mut pass, mode, ViewShading::Noise));
+        }
+        encoder.copy_texture_to_buffer(
+            colour.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 * side),
+                    rows_per_image: Some(side),
+                },
+            },
+            colour.size(),
+        );
+        context.queue().submit([encoder.finish()]);
+        let bytes = context.read_buffer(&readback, "reading the view").unwrap();
+        let rgb: Vec<u8> = bytes
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        let drawn = image::RgbImage::from_raw(side, side, rgb).unwrap();
+        let (report, _) = diff_images(&expected, &drawn).unwrap();
+        println!("{mode:?}: view vs offline frame: {report}");
+        report
+            .check(&Tolerance::flip_mean(1e-3).with_differing_pixels(1e-3))
+            .unwrap();
+    }
+}
+
 #[test]
 fn gpu_render_of_the_plane_is_stationary() {
     let Some(context) = gpu() else { return };

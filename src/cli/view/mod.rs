@@ -32,6 +32,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::render::{ExternalFilesArg, LookArgs, NormalizeArg};
+use gabornorm::contrast::surface::Gather;
 use orbit::Orbit;
 use overlay::Overlays;
 use scene::{Built, Report, Request, Worker};
@@ -74,6 +75,11 @@ pub struct ViewArgs {
     /// Overlays, comma-separated.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub overlay: Vec<OverlayArg>,
+    /// Real time in the vertex stage on meshes much finer than L (every vertex gathers its
+    /// window; by default such meshes gather at nodes L/3 apart, estimated by compute
+    /// passes every frame).
+    #[arg(long)]
+    pub vertex_stage: bool,
     /// Scripted mode: once the first mesh is shown, open this file as a drop would.
     #[arg(long)]
     pub then_open: Option<PathBuf>,
@@ -166,6 +172,7 @@ struct Gfx {
     frames_left: Option<u32>,
     frame_ms: Vec<f32>,
     last_frame: Instant,
+    recent_ms: std::collections::VecDeque<f32>,
     fps: f32,
     cursor: Vec2,
     drag: Drag,
@@ -259,6 +266,15 @@ impl ApplicationHandler for App {
         if let Some(gfx) = &self.gfx {
             gfx.window.request_redraw();
         }
+    }
+}
+
+/// Where the surface window gathers.
+fn gather(vertex_stage: bool) -> Gather {
+    if vertex_stage {
+        Gather::EveryVertex
+    } else {
+        Gather::Auto
     }
 }
 
@@ -416,6 +432,7 @@ impl Gfx {
             generation: 0,
             file: Some(args.mesh.clone()),
             look: args.look.clone(),
+            gather: gather(args.vertex_stage),
         });
         let (depth, msaa) = depth_and_msaa(&device, &config, 1);
         let timer = GpuTimer::new(&device, &queue);
@@ -424,6 +441,7 @@ impl Gfx {
             heat: args.overlay.contains(&OverlayArg::Heat),
             wire: args.overlay.contains(&OverlayArg::Wire),
             samples: args.overlay.contains(&OverlayArg::Samples),
+            vertex_stage: args.vertex_stage,
         };
         Ok(Gfx {
             panel: Panel::new(&args.look, &args.mesh, args.preset.as_deref()),
@@ -455,6 +473,7 @@ impl Gfx {
             frames_left: args.frames,
             frame_ms: Vec::new(),
             last_frame: Instant::now(),
+            recent_ms: Default::default(),
             fps: 0.0,
             cursor: Vec2::ZERO,
             drag: Drag::None,
@@ -483,6 +502,7 @@ impl Gfx {
             generation: self.generation,
             file: Some(path),
             look: self.look.clone(),
+            gather: gather(self.switches.vertex_stage),
         });
     }
 
@@ -540,6 +560,7 @@ impl Gfx {
                     }
                     self.window
                         .set_title(&format!("gabornorm view {}", built.path.display()));
+                    self.recent_ms.clear();
                     self.shown = Some(Shown {
                         built: *built,
                         view,
@@ -567,7 +588,7 @@ impl Gfx {
 
     /// Applies what changed in the look: the frame's own settings at once, the rest by a
     /// rebuild in the background.
-    fn apply_look(&mut self, before: &LookArgs) -> Result<()> {
+    fn apply_look(&mut self, before: &LookArgs, vertex_stage_before: bool) -> Result<()> {
         let look = self.look.clone();
         if look.job().is_err() {
             // A value the controls cannot produce (a text field): reported, not applied.
@@ -577,7 +598,9 @@ impl Gfx {
             self.look = before.clone();
             return Ok(());
         }
-        if rebuild_key(&look) != rebuild_key(&self.built_look) {
+        if rebuild_key(&look) != rebuild_key(&self.built_look)
+            || self.switches.vertex_stage != vertex_stage_before
+        {
             self.built_look = look.clone();
             self.generation += 1;
             self.waiting = Some(self.generation);
@@ -585,6 +608,7 @@ impl Gfx {
                 generation: self.generation,
                 file: None,
                 look: look.clone(),
+                gather: gather(self.switches.vertex_stage),
             });
         }
         if (look.yaw, look.pitch, look.fov, look.camera)
@@ -653,6 +677,7 @@ impl Gfx {
 
         // The controls.
         let before = self.look.clone();
+        let vertex_stage_before = self.switches.vertex_stage;
         let raw_input = self.egui_state.take_egui_input(&self.window);
         let stats = self.stats();
         let status = self
@@ -676,7 +701,7 @@ impl Gfx {
             if show_ui {
                 egui::Window::new("gabornorm")
                     .default_pos([8.0, 8.0])
-                    .default_width(300.0)
+                    .default_width(280.0)
                     .show(ctx, |ui| {
                         egui::ScrollArea::vertical().show(ui, |ui| {
                             actions =
@@ -709,7 +734,7 @@ impl Gfx {
         if actions.reset_view {
             self.orbit = Orbit::new(camera_spec(&self.look));
         }
-        self.apply_look(&before)?;
+        self.apply_look(&before, vertex_stage_before)?;
         if let Some(path) = actions.save_preset {
             let mut look = self.look.clone();
             if let CameraSpec::Orbit {
@@ -773,7 +798,12 @@ impl Gfx {
         let now = Instant::now();
         let ms = (now - self.last_frame).as_secs_f32() * 1e3;
         self.last_frame = now;
-        self.fps = 0.9 * self.fps + 0.1 * (1e3 / ms.max(1e-3));
+        // The mean of the last ten frame intervals (forgotten when a new mesh is shown).
+        if self.recent_ms.len() == 10 {
+            self.recent_ms.pop_front();
+        }
+        self.recent_ms.push_back(ms);
+        self.fps = 1e3 * self.recent_ms.len() as f32 / self.recent_ms.iter().sum::<f32>().max(1e-3);
         let ready = self.shown.is_some() && self.waiting.is_none() && self.then_open.is_none();
         if screenshot && self.shown.is_some() {
             self.screenshot(args, &paint_jobs, &screen)?;

@@ -8,6 +8,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use gabornorm::contrast::surface::{Gather, SurfaceWindow};
 use gabornorm::contrast::{Window, landing_points};
 use gabornorm::error::Result;
 use gabornorm::gpu::{GpuContext, GpuRenderOptions, GpuRenderer, MeshData, RenderInputs};
@@ -25,6 +26,9 @@ pub struct Request {
     /// A mesh file to load; `None` rebuilds the current mesh.
     pub file: Option<PathBuf>,
     pub look: LookArgs,
+    /// Where the surface window gathers: [`Gather::EveryVertex`] lets the real-time mode
+    /// estimate in the vertex stage (a window gathered at nodes runs compute passes).
+    pub gather: Gather,
 }
 
 /// A renderer ready to draw.
@@ -146,13 +150,24 @@ fn build(
             )
         });
     say(format!("{}: contrast window, upload", path.display()));
+    let data = MeshData::of(&shaded.mesh, &shaded.tangents);
+    let window = match configured.contrast.window {
+        Window::Surface { spacing } => Some(SurfaceWindow::build_with(
+            &data.shading_points(),
+            &shaded.mesh.triangles,
+            configured.contrast.stationarity,
+            spacing * configured.contrast.stationarity,
+            request.gather,
+        )?),
+        Window::Tangent => None,
+    };
     let renderer = GpuRenderer::with_options(
         context,
         RenderInputs {
-            mesh: MeshData::of(&shaded.mesh, &shaded.tangents),
+            mesh: data,
             noise: &shaded.noise,
             contrast: configured.contrast,
-            surface_window: shaded.surface_window.as_ref(),
+            surface_window: window.as_ref(),
             landing: landing.as_deref(),
         },
         GpuRenderOptions::default(),

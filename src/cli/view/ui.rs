@@ -18,6 +18,8 @@ pub struct Switches {
     pub heat: bool,
     pub wire: bool,
     pub samples: bool,
+    /// Every vertex gathers its window, so that one pass runs in the vertex stage.
+    pub vertex_stage: bool,
 }
 
 /// What the controls asked for this frame.
@@ -166,7 +168,7 @@ pub fn panel(
                 });
             ui.horizontal(|ui| {
                 ui.label("PSD image");
-                ui.text_edit_singleline(&mut panel.psd_text);
+                ui.add(egui::TextEdit::singleline(&mut panel.psd_text).desired_width(130.0));
                 if ui.button("use").clicked() {
                     look.psd = panel.psd_text.clone();
                 }
@@ -241,6 +243,10 @@ pub fn panel(
             );
             ui.add(Slider::new(&mut look.noise.iterations, 1..=8).text("passes"));
             ui.small("1 pass: estimated every frame (real time); more: cached, refined");
+            ui.checkbox(
+                &mut switches.vertex_stage,
+                "every vertex gathers (real time in the vertex stage)",
+            );
         });
     egui::CollapsingHeader::new("Tone and view")
         .default_open(true)
@@ -257,7 +263,7 @@ pub fn panel(
                 });
             ui.horizontal(|ui| {
                 ui.label("LUT strip");
-                ui.text_edit_singleline(&mut panel.lut_text);
+                ui.add(egui::TextEdit::singleline(&mut panel.lut_text).desired_width(130.0));
                 if ui.button("use").clicked() {
                     look.lut = panel.lut_text.clone();
                 }
@@ -289,7 +295,7 @@ pub fn panel(
         .default_open(false)
         .show(ui, |ui| {
             ui.horizontal(|ui| {
-                ui.text_edit_singleline(&mut panel.open_text);
+                ui.add(egui::TextEdit::singleline(&mut panel.open_text).desired_width(130.0));
                 if ui.button("open").clicked() {
                     actions.open = Some(panel.open_text.clone().into());
                 }
@@ -303,7 +309,7 @@ pub fn panel(
                 }
             });
             ui.horizontal(|ui| {
-                ui.text_edit_singleline(&mut panel.preset_text);
+                ui.add(egui::TextEdit::singleline(&mut panel.preset_text).desired_width(130.0));
                 if ui.button("save preset").clicked() {
                     actions.save_preset = Some(panel.preset_text.clone().into());
                 }
