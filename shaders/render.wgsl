@@ -127,14 +127,15 @@ fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
 }
 
 // The interpolated vertex contrast as a heat map (`ViewShading::ContrastHeat`): C / sigma
-// at LUT coordinate C / (2 sigma), so the global sigma sits in the middle of the heat LUT
-// bound at group 1, lit like `fs_rgb`.
+// at LUT coordinate C / sigma - 0.5, so the global sigma sits in the middle of the heat LUT
+// bound at group 1 and 0.5 to 1.5 sigma (about the 1st-99th percentiles on the demo boot)
+// span it; lit like `fs_rgb`.
 @fragment
 fn fs_heat(in: VertexOut) -> @location(0) vec4<f32> {
     let dpx = dpdx(in.world);
     let dpy = dpdy(in.world);
     let s = shade_point(in, dpx, dpy);
-    let srgb = sample_lut(lut_texture, lut_sampler, clamp(in.contrast / (2.0 * gabor.tone.sigma), 0.0, 1.0));
+    let srgb = sample_lut(lut_texture, lut_sampler, clamp(in.contrast / gabor.tone.sigma - 0.5, 0.0, 1.0));
     var color = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
     if frame.mode.x == LIGHTING_LAMBERT {
         let ambient = frame.light.w;

@@ -257,7 +257,7 @@ enum Target {
     Rgb,
     /// (unit value, covered), Rg32Float, one sample.
     Unit,
-    /// The vertex contrast as a heat map (`C / sigma` through the LUT, lit), a colour
+    /// The vertex contrast as a heat map (`C / sigma - 0.5` through the LUT, lit), a colour
     /// format: [`view::ViewShading::ContrastHeat`].
     Heat,
 }

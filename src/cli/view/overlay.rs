@@ -10,7 +10,7 @@ use glam::Mat4;
 use wgpu::util::DeviceExt;
 
 /// A sample's half side, pixels.
-const SAMPLE_HALF_SIDE: f32 = 1.5;
+const SAMPLE_HALF_SIDE: f32 = 1.0;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -193,7 +193,7 @@ impl Overlays {
             };
             queue.write_buffer(buffer, 0, bytemuck::bytes_of(&uniform));
         };
-        write(&self.wire_uniform, [0.05, 0.05, 0.05, 0.55]);
+        write(&self.wire_uniform, [1.0, 1.0, 1.0, 0.35]);
         write(&self.sample_uniform, [0.1, 0.9, 1.0, 0.9]);
     }
 

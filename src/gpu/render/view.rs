@@ -35,8 +35,8 @@ pub struct ViewTarget {
 pub enum ViewShading {
     /// The noise through the LUT, lit (what the offline renderer draws).
     Noise,
-    /// The interpolated vertex contrast `C / sigma` as a heat map (0 at the bottom of the
-    /// heat LUT, 1 in the middle, 2 and above at the top), lit.
+    /// The interpolated vertex contrast `C / sigma` as a heat map (0.5 and below at the
+    /// bottom of the heat LUT, 1 in the middle, 1.5 and above at the top), lit.
     ContrastHeat,
 }
 
