@@ -72,6 +72,8 @@
 pub mod analysis;
 #[cfg(feature = "fourier")]
 pub mod authoring;
+#[cfg(feature = "bake")]
+pub mod bake;
 pub mod budget;
 pub mod contrast;
 #[cfg(feature = "diff")]

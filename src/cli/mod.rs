@@ -3,6 +3,7 @@
 //! failure becomes one line on stderr and a non-zero exit; progress bars (indicatif) and
 //! "wrote ..." lines are drawn here, never by the library.
 
+mod bake;
 mod diff;
 mod image;
 mod preset;
@@ -41,6 +42,10 @@ pub enum Command {
     #[cfg(feature = "viewer")]
     #[command(args_override_self = true)]
     View(view::ViewArgs),
+    /// Export a mesh with its per-vertex contrast (`_CONTRAST`) and a baked noise texture
+    /// as a glTF binary.
+    #[command(args_override_self = true)]
+    Bake(bake::BakeArgs),
     /// Render the boot and the hat, raw vs normalized, into a folder.
     Demo(render::DemoArgs),
     /// Compare two images (FLIP and per-pixel statistics). Exit status 0: within the
@@ -69,6 +74,7 @@ pub fn parse() -> Result<Cli> {
     let cli = Cli::parse_from(&argv);
     let (name, preset) = match &cli.command {
         Command::Render(args) => ("render", args.preset.clone()),
+        Command::Bake(args) => ("bake", args.preset.clone()),
         #[cfg(feature = "viewer")]
         Command::View(args) => ("view", args.preset.clone()),
         _ => return Ok(cli),
@@ -104,6 +110,7 @@ pub fn run(cli: Cli) -> Result<bool> {
     match cli.command {
         Command::Render(args) => render::render(&args).map(|()| true),
         Command::Demo(args) => render::demo(&args).map(|()| true),
+        Command::Bake(args) => bake::run(&args).map(|()| true),
         #[cfg(feature = "viewer")]
         Command::View(args) => view::view(args).map(|()| true),
         Command::Diff(args) => diff::run(&args),

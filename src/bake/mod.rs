@@ -1,0 +1,171 @@
+//! Baking: the normalized noise taken out of gabornorm as a glTF 2.0 binary another
+//! renderer opens. The per-vertex contrast `C = sqrt(V)` travels as the custom vertex
+//! attribute `_CONTRAST` (with the noise parameters in the mesh's `extras`, for a shader
+//! that re-evaluates the noise), and the normalized noise through the LUT as the
+//! baseColorTexture of a PBR material, baked on the CPU in the mesh's UV layout
+//! ([`texture`]). [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and
+//! returns the file's bytes; [`read_contrast`] reads `_CONTRAST` back.
+
+pub mod glb;
+pub mod texture;
+
+use std::path::Path;
+
+use serde_json::{Value, json};
+
+use crate::error::{Error, Result};
+use crate::pipeline::{JobSettings, PreparedMesh};
+
+/// Largest texture side a bake accepts.
+pub const MAX_TEXTURE_SIDE: u32 = 8192;
+
+/// What to bake besides the per-vertex contrast.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakeSettings {
+    /// Side of the baked texture in texels (`None`: no texture, the contrast attribute
+    /// and the parameters only).
+    pub texture: Option<u32>,
+    /// The mesh's name in the file.
+    pub name: String,
+    /// Extra entries for the `gabornorm` object in the mesh's `extras` (e.g. the LUT's
+    /// name, which a [`JobSettings`] does not keep).
+    pub extras: serde_json::Map<String, Value>,
+}
+
+/// A baked file and what went into it.
+pub struct Baked {
+    /// The GLB file.
+    pub glb: Vec<u8>,
+    /// The texture, when one was baked.
+    pub texture: Option<texture::BakedTexture>,
+}
+
+/// The noise parameters a shader needs to re-evaluate the normalized noise on the baked
+/// mesh, in the node's local coordinates (the POSITION attribute).
+pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
+    let noise = &job.noise;
+    let local_frequency = prepared.frequency as f64 * prepared.frame.scale;
+    json!({
+        "generator": concat!("gabornorm ", env!("CARGO_PKG_VERSION")),
+        "space": "POSITION is in the node's local frame (world = translation + scale * local); \
+                  frequencies and lengths below are in local units unless named _world",
+        "shading": "unit = noise(POSITION, NORMAL) / max(_CONTRAST, min_contrast * sigma); \
+                    LUT coordinate = clamp(0.5 + target_contrast * unit, 0, 1)",
+        "spectrum": format!("{:?}", noise.spectrum),
+        "frequency": local_frequency,
+        "frequency_world": prepared.frequency,
+        "orientation_deg": noise.orientation_deg,
+        "lobe_width": noise.relative_width,
+        "impulses_per_kernel": noise.impulses.impulses_per_kernel,
+        "impulse_count": format!("{:?}", noise.impulses.count),
+        "weights": format!("{:?}", noise.impulses.weights),
+        "seed": noise.impulses.seed,
+        "sigma": prepared.shaded.sigma,
+        "stationarity": prepared.contrast.stationarity,
+        "stationarity_wavelengths": job.stationarity_wavelengths,
+        "estimator": format!("{:?}", job.estimator),
+        "window": format!("{:?}", job.window),
+        "passes": job.iterations,
+        "target_contrast": job.tone.target_contrast,
+        "min_contrast": job.tone.min_contrast,
+        "subdivided_triangles": prepared.added_triangles,
+    })
+}
+
+/// Bakes `prepared` (its vertex contrast computed) with the look of `job`.
+pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings) -> Result<Baked> {
+    let shaded = &prepared.shaded;
+    let mesh = &shaded.mesh;
+    let contrast = shaded
+        .vertex_contrast
+        .as_deref()
+        .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
+    let texture = match settings.texture {
+        None => None,
+        Some(side) => {
+            if !(1..=MAX_TEXTURE_SIDE).contains(&side) {
+                return Err(Error::param(format!(
+                    "the texture side must be in 1..={MAX_TEXTURE_SIDE}, got {side}"
+                )));
+            }
+            let uvs = mesh.uvs.as_deref().ok_or_else(|| {
+                Error::param(
+                    "the mesh has no texture coordinates, and an automatic atlas is not \
+                     available yet: bake without a texture for the per-vertex contrast alone",
+                )
+            })?;
+            Some(texture::bake(shaded, uvs, side, &job.lut, &job.tone)?)
+        }
+    };
+    let png = match &texture {
+        Some(t) => {
+            let bytes: Vec<u8> = t.rgb.iter().flatten().copied().collect();
+            let image = image::RgbImage::from_raw(t.size, t.size, bytes)
+                .ok_or_else(|| Error::param("texture size mismatch"))?;
+            let mut png = Vec::new();
+            image
+                .write_with_encoder(image::codecs::png::PngEncoder::new(&mut png))
+                .map_err(|e| Error::param(format!("cannot encode the texture: {e}")))?;
+            Some(png)
+        }
+        None => None,
+    };
+    let mut parameters = parameters(prepared, job);
+    if let Value::Object(map) = &mut parameters {
+        map.extend(settings.extras.clone());
+    }
+    let frame = prepared.frame;
+    let glb = glb::encode(&glb::GlbMesh {
+        name: &settings.name,
+        positions: &mesh.positions,
+        normals: &mesh.normals,
+        uvs: texture.as_ref().and(mesh.uvs.as_deref()),
+        contrast,
+        triangles: &mesh.triangles,
+        translation: frame.centre.to_array(),
+        scale: frame.scale,
+        texture_png: png.as_deref(),
+        extras: json!({ "gabornorm": parameters }),
+    });
+    if glb.len() > u32::MAX as usize {
+        return Err(Error::too_large(
+            format!(
+                "the baked file would take {} bytes, more than a GLB can hold (4 GiB)",
+                glb.len()
+            ),
+            Vec::new(),
+        ));
+    }
+    Ok(Baked { glb, texture })
+}
+
+/// The `_CONTRAST` attribute of every primitive of a glTF/GLB file, in file order.
+pub fn read_contrast(path: &Path) -> Result<Vec<f32>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::mesh(path, e.to_string()))?;
+    let blob = gltf
+        .blob
+        .as_deref()
+        .ok_or_else(|| Error::mesh(path, "no binary chunk"))?;
+    let mut out = Vec::new();
+    for mesh in gltf.meshes() {
+        for primitive in mesh.primitives() {
+            let accessor = primitive
+                .get(&gltf::Semantic::Extras("CONTRAST".into()))
+                .ok_or_else(|| Error::mesh(path, "a primitive has no _CONTRAST attribute"))?;
+            let view = accessor
+                .view()
+                .ok_or_else(|| Error::mesh(path, "_CONTRAST has no buffer view"))?;
+            let start = view.offset() + accessor.offset();
+            let stride = view.stride().unwrap_or(4);
+            for i in 0..accessor.count() {
+                let at = start + i * stride;
+                let value = blob
+                    .get(at..at + 4)
+                    .ok_or_else(|| Error::mesh(path, "_CONTRAST runs past the buffer"))?;
+                out.push(f32::from_le_bytes([value[0], value[1], value[2], value[3]]));
+            }
+        }
+    }
+    Ok(out)
+}

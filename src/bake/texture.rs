@@ -1,0 +1,254 @@
+//! The noise baked into a texture in the mesh's UV layout, on the CPU: every texel centre
+//! inside a triangle of the UV layout is a surface point, shaded by the CPU reference
+//! ([`ShadedMesh::unit_value`], normalized by the interpolated vertex contrast, then the
+//! LUT), the texels within a texel of a triangle take the noise extrapolated just past its
+//! edge (so bilinear filtering across a seam reads the surface, not a guess), and the rest
+//! of the image is filled with the nearest shaded texel, so no mip level ever averages in
+//! a background colour.
+
+use std::collections::VecDeque;
+
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::lut::Lut;
+use crate::render::SurfaceHit;
+use crate::shading::{Normalization, ShadedMesh, ToneParams, lut_coordinate};
+
+/// How far outside a triangle (in texels) a texel still takes that triangle's extrapolated
+/// noise.
+const BORDER_TEXELS: f32 = 1.5;
+
+/// Where each texel's value comes from.
+#[derive(Clone, Copy)]
+struct Texel {
+    triangle: u32,
+    barycentric: Vec3,
+    /// 0 for a texel centre inside the triangle, else its distance outside, in texels.
+    outside: f32,
+}
+
+/// A baked texture: `size x size` sRGB texels (row 0 at `v = 0`, the glTF convention) and
+/// which of them lie inside the UV layout.
+pub struct BakedTexture {
+    pub size: u32,
+    pub rgb: Vec<[u8; 3]>,
+    /// Texel centres inside a triangle (the rest are border or dilated gutter texels).
+    pub inside: Vec<bool>,
+}
+
+/// Barycentric coordinates of `p` in the triangle `a b c` (`None` when it is degenerate).
+fn barycentric(p: Vec2, a: Vec2, b: Vec2, c: Vec2) -> Option<Vec3> {
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let d = v0.perp_dot(v1);
+    if d.abs() < 1e-12 {
+        return None;
+    }
+    let y = v2.perp_dot(v1) / d;
+    let z = v0.perp_dot(v2) / d;
+    Some(Vec3::new(1.0 - y - z, y, z))
+}
+
+/// The point of the triangle nearest to `p` as barycentric coordinates, and the distance.
+fn nearest_on_triangle(p: Vec2, corners: [Vec2; 3], inside: Vec3) -> (Vec3, f32) {
+    if inside.min_element() >= 0.0 {
+        return (inside, 0.0);
+    }
+    let mut best = (inside, f32::INFINITY);
+    for i in 0..3 {
+        let (a, b) = (corners[i], corners[(i + 1) % 3]);
+        let ab = b - a;
+        let t = ((p - a).dot(ab) / ab.length_squared().max(1e-20)).clamp(0.0, 1.0);
+        let q = a + t * ab;
+        let d = (p - q).length();
+        if d < best.1 {
+            let mut w = Vec3::ZERO;
+            w[i] = 1.0 - t;
+            w[(i + 1) % 3] = t;
+            best = (w, d);
+        }
+    }
+    best
+}
+
+/// Bakes the noise of `shaded` (normalized by its vertex contrast, which must be
+/// computed) through `lut` with `tone` into a `size x size` texture of the layout `uvs`.
+pub fn bake(
+    shaded: &ShadedMesh,
+    uvs: &[Vec2],
+    size: u32,
+    lut: &Lut,
+    tone: &ToneParams,
+) -> Result<BakedTexture> {
+    let mesh = &shaded.mesh;
+    if uvs.len() != mesh.positions.len() {
+        return Err(Error::param(format!(
+            "{} texture coordinates for {} vertices",
+            uvs.len(),
+            mesh.positions.len()
+        )));
+    }
+    if shaded.vertex_contrast.is_none() {
+        return Err(Error::param(
+            "the vertex contrast must be computed before baking",
+        ));
+    }
+    let n = size as usize;
+    let texels = n * n;
+    crate::budget::check("the baked texture", texels as u64 * 40, Vec::new)?;
+    let mut map: Vec<Option<Texel>> = vec![None; texels];
+    let scale = size as f32;
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let corners = tri.map(|i| uvs[i as usize] * scale);
+        let (lo, hi) = (
+            corners[0].min(corners[1]).min(corners[2]) - BORDER_TEXELS,
+            corners[0].max(corners[1]).max(corners[2]) + BORDER_TEXELS,
+        );
+        if !(lo.is_finite() && hi.is_finite()) {
+            continue;
+        }
+        let x0 = (lo.x.floor().max(0.0)) as usize;
+        let y0 = (lo.y.floor().max(0.0)) as usize;
+        let x1 = (hi.x.ceil().min(scale)) as usize;
+        let y1 = (hi.y.ceil().min(scale)) as usize;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let Some(w) = barycentric(p, corners[0], corners[1], corners[2]) else {
+                    continue;
+                };
+                let (w, outside) = nearest_on_triangle(p, corners, w);
+                if outside > BORDER_TEXELS {
+                    continue;
+                }
+                let slot = &mut map[y * n + x];
+                // Inside beats border; nearer border beats farther.
+                if slot.is_none_or(|s| outside < s.outside) {
+                    *slot = Some(Texel {
+                        triangle: t as u32,
+                        barycentric: w,
+                        outside,
+                    });
+                }
+            }
+        }
+    }
+    let normals = &mesh.normals;
+    let rgb: Vec<Option<[u8; 3]>> = map
+        .par_chunks(n)
+        .flat_map_iter(|row| {
+            let mut evaluator = shaded.noise.evaluator();
+            row.iter()
+                .map(|texel| {
+                    let texel = texel.as_ref()?;
+                    let vertices = mesh.triangles[texel.triangle as usize];
+                    let [a, b, c] = vertices.map(|i| i as usize);
+                    let w = texel.barycentric;
+                    let position =
+                        w.x * mesh.positions[a] + w.y * mesh.positions[b] + w.z * mesh.positions[c];
+                    let geometric = (mesh.positions[b] - mesh.positions[a])
+                        .cross(mesh.positions[c] - mesh.positions[a])
+                        .normalize_or(Vec3::Y);
+                    let normal = (w.x * normals[a] + w.y * normals[b] + w.z * normals[c])
+                        .normalize_or(geometric);
+                    let hit = SurfaceHit {
+                        position,
+                        normal,
+                        geometric_normal: if geometric.dot(normal) < 0.0 {
+                            -geometric
+                        } else {
+                            geometric
+                        },
+                        triangle: texel.triangle,
+                        vertices,
+                        barycentric: w,
+                        view_dir: normal,
+                        distance: 0.0,
+                    };
+                    let unit = shaded.unit_value(
+                        &mut evaluator,
+                        &hit,
+                        Normalization::Vertex,
+                        tone.min_contrast,
+                    );
+                    let colour = lut.sample(lut_coordinate(unit, tone.target_contrast));
+                    Some(
+                        colour
+                            .to_array()
+                            .map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8),
+                    )
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let inside = map
+        .iter()
+        .map(|t| t.is_some_and(|t| t.outside == 0.0))
+        .collect();
+    Ok(BakedTexture {
+        size,
+        rgb: dilate(rgb, n),
+        inside,
+    })
+}
+
+/// Fills every empty texel with the value of the nearest filled one (4-neighbour
+/// breadth-first search from all filled texels at once): gutters across every seam, and no
+/// background anywhere for any mip level to average in. An image with nothing filled stays
+/// black.
+fn dilate(values: Vec<Option<[u8; 3]>>, n: usize) -> Vec<[u8; 3]> {
+    let mut out: Vec<[u8; 3]> = values.iter().map(|v| v.unwrap_or([0; 3])).collect();
+    let mut filled: Vec<bool> = values.iter().map(Option::is_some).collect();
+    let mut queue: VecDeque<usize> = (0..values.len()).filter(|&i| filled[i]).collect();
+    while let Some(i) = queue.pop_front() {
+        let (x, y) = (i % n, i / n);
+        let mut visit = |j: usize| {
+            if !filled[j] {
+                filled[j] = true;
+                out[j] = out[i];
+                queue.push_back(j);
+            }
+        };
+        if x > 0 {
+            visit(i - 1);
+        }
+        if x + 1 < n {
+            visit(i + 1);
+        }
+        if y > 0 {
+            visit(i - n);
+        }
+        if y + 1 < n {
+            visit(i + n);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dilation_fills_everything_from_the_nearest_texel() {
+        let n = 8;
+        let mut values = vec![None; n * n];
+        values[0] = Some([10, 0, 0]);
+        values[n * n - 1] = Some([0, 0, 200]);
+        let out = dilate(values, n);
+        assert_eq!(out[1], [10, 0, 0]);
+        assert_eq!(out[n * n - 2], [0, 0, 200]);
+        assert!(out.iter().all(|p| *p == [10, 0, 0] || *p == [0, 0, 200]));
+    }
+
+    #[test]
+    fn nearest_points_on_a_triangle() {
+        let corners = [Vec2::ZERO, Vec2::new(4.0, 0.0), Vec2::new(0.0, 4.0)];
+        let p = Vec2::new(2.0, -1.0);
+        let w = barycentric(p, corners[0], corners[1], corners[2]).unwrap();
+        let (q, d) = nearest_on_triangle(p, corners, w);
+        assert!((d - 1.0).abs() < 1e-6);
+        assert!((q - Vec3::new(0.5, 0.5, 0.0)).length() < 1e-6);
+    }
+}

@@ -1,0 +1,97 @@
+//! `gabornorm bake`: a mesh with its per-vertex contrast and the normalized noise baked into
+//! a texture, as a glTF binary, through [`gabornorm::bake`].
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use gabornorm::bake::{BakeSettings, bake};
+use gabornorm::error::{Error, Result};
+use gabornorm::mesh::{LoadOptions, Mesh};
+
+use super::Bars;
+use super::render::LookArgs;
+
+/// Options of `gabornorm bake`.
+#[derive(Args, Debug)]
+pub struct BakeArgs {
+    /// Mesh file (.obj, .gltf, .glb).
+    pub mesh: PathBuf,
+    /// Output glTF binary (.glb).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Bake the normalized noise through the LUT into an N x N texture in the mesh's UV
+    /// layout (the material's baseColorTexture).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=gabornorm::bake::MAX_TEXTURE_SIDE as i64))]
+    pub texture: Option<u32>,
+    /// Preset file (JSON, as the viewer saves it): its options apply first.
+    #[arg(long)]
+    pub preset: Option<PathBuf>,
+    #[command(flatten)]
+    pub look: LookArgs,
+}
+
+pub fn run(args: &BakeArgs) -> Result<()> {
+    let output = &args.output;
+    if !output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+    {
+        return Err(Error::param(format!(
+            "{}: the output must be a .glb file",
+            output.display()
+        )));
+    }
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(Error::io(
+            output,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "its folder does not exist"),
+        ));
+    }
+    let job = args.look.job()?;
+    let start = Instant::now();
+    let mesh = Mesh::load_with(&args.mesh, &LoadOptions::default())?;
+    let bars = Bars::new();
+    let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
+        .map_err(|e| e.in_file(&args.mesh))?;
+    if prepared.added_triangles > 0 {
+        println!(
+            "{}: subdivision added {} triangles (edges <= L/2); the baked mesh is the subdivided one",
+            args.mesh.display(),
+            prepared.added_triangles
+        );
+    }
+    let name = args
+        .mesh
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mesh".into());
+    let mut extras = serde_json::Map::new();
+    extras.insert("lut".into(), args.look.lut.clone().into());
+    extras.insert("psd".into(), args.look.psd.clone().into());
+    let baked = bake(
+        &prepared,
+        &job,
+        &BakeSettings {
+            texture: args.texture,
+            name,
+            extras,
+        },
+    )
+    .map_err(|e| e.in_file(&args.mesh))?;
+    gabornorm::image_io::write_atomically(output, &baked.glb)?;
+    println!(
+        "wrote {} ({} vertices, {} triangles{}) in {:.1} s",
+        output.display(),
+        prepared.shaded.mesh.positions.len(),
+        prepared.shaded.mesh.triangles.len(),
+        match &baked.texture {
+            Some(t) => format!(", {0}x{0} texture", t.size),
+            None => String::new(),
+        },
+        start.elapsed().as_secs_f32()
+    );
+    Ok(())
+}
