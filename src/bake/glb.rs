@@ -13,6 +13,7 @@ pub struct GlbMesh<'a> {
     pub name: &'a str,
     pub positions: &'a [Vec3],
     pub normals: &'a [Vec3],
+    /// Texture coordinates in the crate's `v`-up convention (written `v`-down).
     pub uvs: Option<&'a [Vec2]>,
     pub contrast: &'a [f32],
     pub triangles: &'a [[u32; 3]],
@@ -101,7 +102,8 @@ pub fn encode(mesh: &GlbMesh<'_>) -> Vec<u8> {
         "_CONTRAST": contrast,
     });
     if let Some(uvs) = mesh.uvs {
-        let flat: Vec<f32> = uvs.iter().flat_map(|p| p.to_array()).collect();
+        // The crate's `v`-up coordinates in glTF's `v`-down convention.
+        let flat: Vec<f32> = uvs.iter().flat_map(|p| [p.x, 1.0 - p.y]).collect();
         attributes["TEXCOORD_0"] = json!(b.floats(&flat, 2, false));
     }
     let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();

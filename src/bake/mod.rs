@@ -99,11 +99,8 @@ pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings)
     };
     let png = match &texture {
         Some(t) => {
-            let bytes: Vec<u8> = t.rgb.iter().flatten().copied().collect();
-            let image = image::RgbImage::from_raw(t.size, t.size, bytes)
-                .ok_or_else(|| Error::param("texture size mismatch"))?;
             let mut png = Vec::new();
-            image
+            t.to_image()
                 .write_with_encoder(image::codecs::png::PngEncoder::new(&mut png))
                 .map_err(|e| Error::param(format!("cannot encode the texture: {e}")))?;
             Some(png)
@@ -139,14 +136,36 @@ pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings)
     Ok(Baked { glb, texture })
 }
 
-/// The `_CONTRAST` attribute of every primitive of a glTF/GLB file, in file order.
-pub fn read_contrast(path: &Path) -> Result<Vec<f32>> {
+/// What [`read_baked`] reads back from a baked GLB.
+pub struct BakedFile {
+    /// The `_CONTRAST` attribute of every primitive, in file order.
+    pub contrast: Vec<f32>,
+    /// The first image (the baked baseColorTexture), when there is one.
+    pub texture: Option<texture::BakedTexture>,
+}
+
+/// Reads the `_CONTRAST` attribute and the baked texture of a GLB file (the mesh itself is
+/// [`crate::mesh::Mesh::load`]'s).
+pub fn read_baked(path: &Path) -> Result<BakedFile> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::mesh(path, e.to_string()))?;
     let blob = gltf
         .blob
         .as_deref()
         .ok_or_else(|| Error::mesh(path, "no binary chunk"))?;
+    let texture = match gltf.images().next().map(|i| i.source()) {
+        Some(gltf::image::Source::View { view, .. }) => {
+            let png = blob
+                .get(view.offset()..view.offset() + view.length())
+                .ok_or_else(|| Error::mesh(path, "the image runs past the buffer"))?;
+            let image = crate::image_io::decode_image(png, path)?.to_rgb8();
+            Some(
+                texture::BakedTexture::from_image(&image)
+                    .ok_or_else(|| Error::mesh(path, "the baked texture is not square"))?,
+            )
+        }
+        _ => None,
+    };
     let mut out = Vec::new();
     for mesh in gltf.meshes() {
         for primitive in mesh.primitives() {
@@ -167,5 +186,39 @@ pub fn read_contrast(path: &Path) -> Result<Vec<f32>> {
             }
         }
     }
-    Ok(out)
+    Ok(BakedFile {
+        contrast: out,
+        texture,
+    })
+}
+
+/// Renders `mesh` (a baked file read back, with its texture coordinates) on the CPU with
+/// `texture` as its albedo, lit like [`PreparedMesh::render_rgb`]: what a glTF viewer shows
+/// of the baked model, for comparison with the procedural render.
+pub fn render_textured(
+    mesh: &crate::mesh::Mesh,
+    texture: &texture::BakedTexture,
+    job: &JobSettings,
+) -> Result<image::RgbImage> {
+    let uvs = mesh
+        .uvs
+        .as_deref()
+        .ok_or_else(|| Error::param("the mesh has no texture coordinates"))?;
+    job.render.validate()?;
+    let scene = crate::render::Scene::new(mesh);
+    let (lo, hi) = scene.bounds();
+    let camera =
+        crate::render::Camera::frame(job.camera, lo, hi, job.render.width, job.render.height);
+    Ok(crate::render::render_rgb_with(
+        &scene,
+        &camera,
+        &job.render,
+        &crate::progress::NoProgress,
+        || (),
+        |_, hit| {
+            let [a, b, c] = hit.vertices.map(|i| uvs[i as usize]);
+            let w = hit.barycentric;
+            texture.sample(w.x * a + w.y * b + w.z * c)
+        },
+    ))
 }

@@ -29,13 +29,55 @@ struct Texel {
     outside: f32,
 }
 
-/// A baked texture: `size x size` sRGB texels (row 0 at `v = 0`, the glTF convention) and
-/// which of them lie inside the UV layout.
+/// A baked texture: `size x size` sRGB texels, row 0 at the top of the image (the crate's
+/// `v = 1`: its texture coordinates are `v`-up, glTF's are `v`-down with the same image),
+/// and which of them lie inside the UV layout.
 pub struct BakedTexture {
     pub size: u32,
     pub rgb: Vec<[u8; 3]>,
     /// Texel centres inside a triangle (the rest are border or dilated gutter texels).
     pub inside: Vec<bool>,
+}
+
+impl BakedTexture {
+    /// The colour at `uv` (the crate's `v`-up coordinates; sRGB in [0, 1]), bilinear
+    /// between texel centres, clamped at the borders (the glTF sampler the baked file
+    /// declares, without mipmaps).
+    pub fn sample(&self, uv: Vec2) -> Vec3 {
+        let n = self.size as usize;
+        let p = texel_position(uv, self.size) - 0.5;
+        let (x0, y0) = (p.x.floor(), p.y.floor());
+        let (fx, fy) = (p.x - x0, p.y - y0);
+        let at = |x: f32, y: f32| {
+            let x = (x.max(0.0) as usize).min(n - 1);
+            let y = (y.max(0.0) as usize).min(n - 1);
+            Vec3::from_array(self.rgb[y * n + x].map(|c| c as f32 / 255.0))
+        };
+        let top = at(x0, y0).lerp(at(x0 + 1.0, y0), fx);
+        let bottom = at(x0, y0 + 1.0).lerp(at(x0 + 1.0, y0 + 1.0), fx);
+        top.lerp(bottom, fy)
+    }
+
+    /// The texture as an image.
+    pub fn to_image(&self) -> image::RgbImage {
+        let bytes: Vec<u8> = self.rgb.iter().flatten().copied().collect();
+        image::RgbImage::from_raw(self.size, self.size, bytes).unwrap_or_default()
+    }
+
+    /// A square RGB image as a texture (every texel counted as inside).
+    pub fn from_image(image: &image::RgbImage) -> Option<BakedTexture> {
+        (image.width() == image.height() && image.width() > 0).then(|| BakedTexture {
+            size: image.width(),
+            rgb: image.pixels().map(|p| p.0).collect(),
+            inside: vec![true; image.len() / 3],
+        })
+    }
+}
+
+/// Where `uv` (the crate's `v`-up coordinates) falls in a `size x size` image, in texels
+/// from its top-left corner.
+pub fn texel_position(uv: Vec2, size: u32) -> Vec2 {
+    Vec2::new(uv.x, 1.0 - uv.y) * size as f32
 }
 
 /// Barycentric coordinates of `p` in the triangle `a b c` (`None` when it is degenerate).
@@ -100,7 +142,7 @@ pub fn bake(
     let mut map: Vec<Option<Texel>> = vec![None; texels];
     let scale = size as f32;
     for (t, tri) in mesh.triangles.iter().enumerate() {
-        let corners = tri.map(|i| uvs[i as usize] * scale);
+        let corners = tri.map(|i| texel_position(uvs[i as usize], size));
         let (lo, hi) = (
             corners[0].min(corners[1]).min(corners[2]) - BORDER_TEXELS,
             corners[0].max(corners[1]).max(corners[2]) + BORDER_TEXELS,

@@ -1,0 +1,327 @@
+//! `gabornorm bake` and `gabornorm::bake`: the baked GLB reads back to the same triangles,
+//! positions and per-vertex contrast; its texture is the procedural noise; a render of the
+//! baked model agrees with the procedural render and keeps the plane's stationarity; every
+//! file written here passes the Khronos glTF-Validator.
+//!
+//! The validator test installs the npm package `gltf-validator` (pinned) under the target
+//! folder on first use and runs it with node; it FAILS when node or npm is missing, unless
+//! `GABORNORM_SKIP_VALIDATOR=1`, which skips it loudly.
+
+mod common;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{PLANE_SIDE, gabornorm, plane_job, root, scratch};
+use gabornorm::analysis::contrast_cv;
+use gabornorm::bake::{BakeSettings, bake, read_baked, render_textured};
+use gabornorm::lut::Lut;
+use gabornorm::mesh::{Mesh, generate};
+use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
+use gabornorm::shading::{Normalization, lut_coordinate};
+use glam::{Vec2, Vec3};
+
+const VALIDATOR: &str = "gltf-validator@2.0.0-dev.3.10";
+const SKIP_VAR: &str = "GABORNORM_SKIP_VALIDATOR";
+
+fn settings(texture: Option<u32>) -> BakeSettings {
+    BakeSettings {
+        texture,
+        name: "test".into(),
+        extras: Default::default(),
+    }
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+/// The boot (no texture: the contrast alone) and the plane (a texture) read back: the same
+/// triangles, positions within f32 rounding of the local frame, the same contrast values
+/// and the same texture.
+#[test]
+fn baked_files_read_back_to_the_same_mesh_contrast_and_texture() {
+    let dir = scratch("bake-round-trip");
+    let boot_job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let boot = prepare(
+        Mesh::load(&root().join("meshes/boot.obj")).unwrap(),
+        &boot_job,
+    )
+    .unwrap();
+    let plane_job = JobSettings::default();
+    let plane = prepare(generate::plane(1.0, 32), &plane_job).unwrap();
+    for (name, prepared, job, texture) in [
+        ("boot.glb", &boot, &boot_job, None),
+        ("plane.glb", &plane, &plane_job, Some(128)),
+    ] {
+        let baked = bake(prepared, job, &settings(texture)).unwrap();
+        let path = write(&dir, name, &baked.glb);
+        let loaded = Mesh::load(&path).unwrap();
+        let mesh = &prepared.shaded.mesh;
+        assert_eq!(loaded.triangles, mesh.triangles, "{name}");
+        assert_eq!(loaded.uvs.is_some(), texture.is_some(), "{name}");
+        if let Some(uvs) = &loaded.uvs {
+            let original = mesh.uvs.as_ref().unwrap();
+            let worst = uvs
+                .iter()
+                .zip(original)
+                .map(|(a, b)| (*a - *b).abs().max_element())
+                .fold(0.0, f32::max);
+            assert!(worst < 1e-6, "{name}: texture coordinates off by {worst}");
+        }
+        let world = loaded.world_positions();
+        let frame = prepared.frame;
+        let worst = world
+            .iter()
+            .zip(&mesh.positions)
+            .map(|(w, l)| (w.as_dvec3() - frame.to_world(*l)).length() / frame.scale)
+            .fold(0.0, f64::max);
+        println!("{name}: largest position error {worst:.2e} of the diagonal");
+        assert!(worst < 1e-6, "{name}: {worst}");
+        let file = read_baked(&path).unwrap();
+        assert_eq!(
+            Some(file.contrast.as_slice()),
+            prepared.shaded.vertex_contrast.as_deref(),
+            "{name}: _CONTRAST"
+        );
+        match (&file.texture, &baked.texture) {
+            (Some(read), Some(written)) => assert!(read.rgb == written.rgb, "{name}: texture"),
+            (None, None) => {}
+            _ => panic!("{name}: texture presence differs"),
+        }
+    }
+}
+
+/// Texels sampled at surface points (bilinear, where all four texels lie inside the
+/// layout, away from the gutters) against the procedural noise there, gray LUT.
+#[test]
+fn the_baked_texture_is_the_procedural_noise() {
+    let job = JobSettings::default();
+    let prepared = prepare(generate::plane(1.0, 32), &job).unwrap();
+    let baked = bake(&prepared, &job, &settings(Some(512))).unwrap();
+    let texture = baked.texture.as_ref().unwrap();
+    let shaded = &prepared.shaded;
+    let mesh = &shaded.mesh;
+    let uvs = mesh.uvs.as_ref().unwrap();
+    let lut = Lut::gray();
+    let mut evaluator = shaded.noise.evaluator();
+    let n = texture.size as usize;
+    let mut errors = Vec::new();
+    let mut state = 12345u64;
+    let mut random = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    while errors.len() < 4000 {
+        let t = (random() * mesh.triangles.len() as f32) as usize % mesh.triangles.len();
+        let (mut u, mut v) = (random(), random());
+        if u + v > 1.0 {
+            (u, v) = (1.0 - u, 1.0 - v);
+        }
+        let w = Vec3::new(1.0 - u - v, u, v);
+        let tri = mesh.triangles[t];
+        let [a, b, c] = tri.map(|i| i as usize);
+        let uv: Vec2 = w.x * uvs[a] + w.y * uvs[b] + w.z * uvs[c];
+        let p = gabornorm::bake::texture::texel_position(uv, texture.size) - 0.5;
+        let (x, y) = (p.x.floor() as isize, p.y.floor() as isize);
+        let inside = [(0, 0), (1, 0), (0, 1), (1, 1)].iter().all(|(dx, dy)| {
+            let (x, y) = (x + dx, y + dy);
+            x >= 0
+                && y >= 0
+                && (x as usize) < n
+                && (y as usize) < n
+                && texture.inside[y as usize * n + x as usize]
+        });
+        if !inside {
+            continue;
+        }
+        let hit = gabornorm::render::SurfaceHit {
+            position: w.x * mesh.positions[a] + w.y * mesh.positions[b] + w.z * mesh.positions[c],
+            normal: (w.x * mesh.normals[a] + w.y * mesh.normals[b] + w.z * mesh.normals[c])
+                .normalize(),
+            geometric_normal: Vec3::Y,
+            triangle: t as u32,
+            vertices: tri,
+            barycentric: w,
+            view_dir: Vec3::Y,
+            distance: 0.0,
+        };
+        let unit = shaded.unit_value(
+            &mut evaluator,
+            &hit,
+            Normalization::Vertex,
+            job.tone.min_contrast,
+        );
+        let expected = lut.sample(lut_coordinate(unit, job.tone.target_contrast)).x;
+        errors.push((texture.sample(uv).x - expected).abs() * 255.0);
+    }
+    errors.sort_by(f32::total_cmp);
+    let mean = errors.iter().sum::<f32>() / errors.len() as f32;
+    let p99 = errors[errors.len() * 99 / 100];
+    println!(
+        "baked vs procedural, 8-bit units: mean {mean:.2}, p99 {p99:.2}, max {:.2}",
+        errors[errors.len() - 1]
+    );
+    assert!(mean < 1.0 && p99 < 4.0, "mean {mean}, p99 {p99}");
+}
+
+/// The procedural CPU render of a mesh with UVs and the CPU render of its baked model
+/// (read back from the file, texture sampled bilinearly), same view. (A mesh without UVs
+/// needs the automatic atlas, not there yet.)
+#[test]
+fn a_render_of_the_baked_model_agrees_with_the_procedural_render() {
+    let dir = scratch("bake-render");
+    // The demo boot's look (hexa-lobe, leather LUT) from the top, with the gray LUT: the
+    // leather LUT's hard step turns texture-interpolation errors of 1/255 into full steps.
+    let mut job = gabornorm::presets::demo_scenes(192, 2).remove(0).job;
+    job.camera = gabornorm::render::CameraSpec::Top;
+    job.lut = Lut::gray();
+    let prepared = prepare(generate::plane(1.0, 32), &job).unwrap();
+    let baked = bake(&prepared, &job, &settings(Some(1024))).unwrap();
+    let path = write(&dir, "plane.glb", &baked.glb);
+    let loaded = Mesh::load(&path).unwrap();
+    let texture = read_baked(&path).unwrap().texture.unwrap();
+    let textured = render_textured(&loaded, &texture, &job).unwrap();
+    let procedural = prepared.render_rgb(&job, Normalization::Vertex);
+    let raw = prepared.render_rgb(&job, Normalization::None);
+    let (report, _) = gabornorm::diff::diff_images(&procedural, &textured).unwrap();
+    let (apart, _) = gabornorm::diff::diff_images(&raw, &textured).unwrap();
+    println!(
+        "plane: baked vs procedural {report}; baked vs raw FLIP {:.4}",
+        apart.flip_mean
+    );
+    gabornorm::image_io::write_rgb8(dir.join("textured.png"), &textured).unwrap();
+    // The texture's bilinear interpolation (0.84/255 mean at 512^2 in the test above, less
+    // at 1024^2) and its 8-bit quantization: measured 0.0066; the raw render is 0.10 away.
+    assert!(report.flip_mean < 0.01, "FLIP {}", report.flip_mean);
+    assert!(
+        apart.flip_mean > 2.0 * report.flip_mean,
+        "raw is as close: {}",
+        apart.flip_mean
+    );
+}
+
+/// The plane's stationarity measure on the render of the baked plane: the baked noise is
+/// as stationary as the procedural one.
+#[test]
+fn stationarity_survives_baking() {
+    let job = plane_job(1, JobSettings::default().iterations);
+    let prepared: PreparedMesh = prepare(generate::plane(1.0, 128), &job).unwrap();
+    let l_px = prepared.contrast.stationarity * prepared.frame.scale as f32 * PLANE_SIDE as f32;
+    let baked = bake(&prepared, &job, &settings(Some(1024))).unwrap();
+    let texture = baked.texture.as_ref().unwrap();
+    let mesh = &prepared.shaded.mesh;
+    let uvs = mesh.uvs.as_ref().unwrap();
+    let scene = gabornorm::render::Scene::new(mesh);
+    let camera = prepared.camera(&job);
+    let contrast = job.tone.target_contrast;
+    // The gray LUT's coordinate back to the unit value.
+    let baked_field = gabornorm::render::render_scalar_with(
+        &scene,
+        &camera,
+        job.render.width,
+        job.render.height,
+        || (),
+        |_, hit| {
+            let [a, b, c] = hit.vertices.map(|i| uvs[i as usize]);
+            let w = hit.barycentric;
+            (texture.sample(w.x * a + w.y * b + w.z * c).x - 0.5) / contrast
+        },
+    );
+    let raw = contrast_cv(
+        &prepared.render_unit_field(&job, Normalization::None).field,
+        l_px,
+    );
+    let procedural = contrast_cv(
+        &prepared
+            .render_unit_field(&job, Normalization::Vertex)
+            .field,
+        l_px,
+    );
+    let baked_cv = contrast_cv(&baked_field.field, l_px);
+    println!(
+        "contrast CV: raw {raw:.3}, procedural {procedural:.3}, baked {baked_cv:.3} ({:.2} x raw)",
+        baked_cv / raw
+    );
+    assert!(baked_cv <= 0.25 * raw, "baked {baked_cv} > raw {raw} / 4");
+    assert!(
+        (baked_cv - procedural).abs() < 0.2 * procedural,
+        "baked {baked_cv} vs {procedural}"
+    );
+}
+
+/// The validator's folder under the target directory, installed on first use.
+fn validator() -> Option<PathBuf> {
+    if std::env::var(SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: the glTF validator ({SKIP_VAR})"
+        );
+        return None;
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-validator");
+    if !dir.join("node_modules/gltf-validator").is_dir() {
+        std::fs::create_dir_all(&dir).unwrap();
+        let status = Command::new("npm")
+            .args([
+                "install",
+                "--no-save",
+                "--no-audit",
+                "--no-fund",
+                "--prefix",
+            ])
+            .arg(&dir)
+            .arg(VALIDATOR)
+            .status()
+            .unwrap_or_else(|e| panic!("npm: {e} (install node and npm, or set {SKIP_VAR}=1)"));
+        assert!(
+            status.success(),
+            "npm install {VALIDATOR} failed (or set {SKIP_VAR}=1)"
+        );
+    }
+    Some(dir)
+}
+
+/// Every kind of file `bake` writes (OBJ and glTF in, with and without a texture, a
+/// subdivided mesh) passes the Khronos glTF-Validator with no error and no warning.
+#[test]
+fn baked_files_pass_the_khronos_validator() {
+    let Some(validator) = validator() else { return };
+    let dir = scratch("bake-validator");
+    let mut files = Vec::new();
+    for (mesh, args) in [
+        ("meshes/boot.obj", vec!["--psd", "hexa", "--lut", "boot"]),
+        ("meshes/plane.obj", vec!["--texture", "256"]),
+        (
+            "tests/data/real/shoe_gltf/MaterialsVariantsShoe.gltf",
+            vec!["--texture", "128", "-L", "1"],
+        ),
+        ("tests/data/gltf/box.glb", vec![]),
+    ] {
+        let out = dir.join(format!(
+            "{}.glb",
+            Path::new(mesh).file_stem().unwrap().to_string_lossy()
+        ));
+        let mesh = root().join(mesh);
+        let mut all = vec!["bake", mesh.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        all.extend(args);
+        let (status, stdout, stderr) = gabornorm(&all);
+        assert!(status.success(), "bake {all:?}: {stdout}{stderr}");
+        files.push(out);
+    }
+    let output = Command::new("node")
+        .env("NODE_PATH", validator.join("node_modules"))
+        .arg(root().join("tests/bake/validate.js"))
+        .args(&files)
+        .output()
+        .unwrap_or_else(|e| panic!("node: {e} (or set {SKIP_VAR}=1)"));
+    let report = String::from_utf8_lossy(&output.stdout);
+    println!("{report}{}", String::from_utf8_lossy(&output.stderr));
+    assert!(output.status.success(), "validator: {report}");
+    assert_eq!(report.lines().count(), files.len());
+}
