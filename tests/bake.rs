@@ -29,6 +29,7 @@ fn settings(texture: Option<u32>) -> BakeSettings {
     BakeSettings {
         texture,
         name: "test".into(),
+        atlas: Default::default(),
         extras: Default::default(),
     }
 }
@@ -39,9 +40,10 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     path
 }
 
-/// The boot (no texture: the contrast alone) and the plane (a texture) read back: the same
-/// triangles, positions within f32 rounding of the local frame, the same contrast values
-/// and the same texture.
+/// The boot without a texture (the contrast alone) and with one (an automatic atlas: seam
+/// vertices duplicated), and the plane with its own UVs, read back: the same triangles,
+/// positions within f32 rounding of the local frame, texture coordinates, contrast values
+/// and texture.
 #[test]
 fn baked_files_read_back_to_the_same_mesh_contrast_and_texture() {
     let dir = scratch("bake-round-trip");
@@ -55,38 +57,52 @@ fn baked_files_read_back_to_the_same_mesh_contrast_and_texture() {
     let plane = prepare(generate::plane(1.0, 32), &plane_job).unwrap();
     for (name, prepared, job, texture) in [
         ("boot.glb", &boot, &boot_job, None),
+        ("boot_atlas.glb", &boot, &boot_job, Some(512)),
         ("plane.glb", &plane, &plane_job, Some(128)),
     ] {
         let baked = bake(prepared, job, &settings(texture)).unwrap();
         let path = write(&dir, name, &baked.glb);
         let loaded = Mesh::load(&path).unwrap();
         let mesh = &prepared.shaded.mesh;
-        assert_eq!(loaded.triangles, mesh.triangles, "{name}");
+        let contrast = prepared.shaded.vertex_contrast.as_deref().unwrap();
+        // What the file should hold: the mesh, re-indexed by a generated layout.
+        let identity: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+        let (xref, triangles) = match &baked.layout {
+            Some(layout) => (&layout.xref, &layout.triangles),
+            None => (&identity, &mesh.triangles),
+        };
+        assert_eq!(&loaded.triangles, triangles, "{name}");
+        assert_eq!(
+            baked.layout.as_ref().is_some_and(|l| l.generated.is_some()),
+            name == "boot_atlas.glb"
+        );
+        let world = loaded.world_positions();
+        let frame = prepared.frame;
+        assert_eq!(world.len(), xref.len(), "{name}");
+        let worst = world
+            .iter()
+            .zip(xref)
+            .map(|(w, &i)| {
+                (w.as_dvec3() - frame.to_world(mesh.positions[i as usize])).length() / frame.scale
+            })
+            .fold(0.0, f64::max);
+        println!(
+            "{name}: {} vertices, largest position error {worst:.2e} of the diagonal",
+            world.len()
+        );
+        assert!(worst < 1e-6, "{name}: {worst}");
         assert_eq!(loaded.uvs.is_some(), texture.is_some(), "{name}");
-        if let Some(uvs) = &loaded.uvs {
-            let original = mesh.uvs.as_ref().unwrap();
+        if let (Some(uvs), Some(layout)) = (&loaded.uvs, &baked.layout) {
             let worst = uvs
                 .iter()
-                .zip(original)
+                .zip(&layout.uvs)
                 .map(|(a, b)| (*a - *b).abs().max_element())
                 .fold(0.0, f32::max);
             assert!(worst < 1e-6, "{name}: texture coordinates off by {worst}");
         }
-        let world = loaded.world_positions();
-        let frame = prepared.frame;
-        let worst = world
-            .iter()
-            .zip(&mesh.positions)
-            .map(|(w, l)| (w.as_dvec3() - frame.to_world(*l)).length() / frame.scale)
-            .fold(0.0, f64::max);
-        println!("{name}: largest position error {worst:.2e} of the diagonal");
-        assert!(worst < 1e-6, "{name}: {worst}");
         let file = read_baked(&path).unwrap();
-        assert_eq!(
-            Some(file.contrast.as_slice()),
-            prepared.shaded.vertex_contrast.as_deref(),
-            "{name}: _CONTRAST"
-        );
+        let expected: Vec<f32> = xref.iter().map(|&i| contrast[i as usize]).collect();
+        assert_eq!(file.contrast, expected, "{name}: _CONTRAST");
         match (&file.texture, &baked.texture) {
             (Some(read), Some(written)) => assert!(read.rgb == written.rgb, "{name}: texture"),
             (None, None) => {}
@@ -170,40 +186,48 @@ fn the_baked_texture_is_the_procedural_noise() {
     assert!(mean < 1.0 && p99 < 4.0, "mean {mean}, p99 {p99}");
 }
 
-/// The procedural CPU render of a mesh with UVs and the CPU render of its baked model
-/// (read back from the file, texture sampled bilinearly), same view. (A mesh without UVs
-/// needs the automatic atlas, not there yet.)
+/// The procedural CPU render and the CPU render of the baked model (read back from the
+/// file, texture sampled bilinearly), same view: the plane with its own UVs from the top,
+/// and the boot, which has none (an automatic atlas), in the demo's orbit view. Gray LUT:
+/// the leather LUT's hard step turns texture-interpolation errors of 1/255 into full steps.
 #[test]
 fn a_render_of_the_baked_model_agrees_with_the_procedural_render() {
     let dir = scratch("bake-render");
-    // The demo boot's look (hexa-lobe, leather LUT) from the top, with the gray LUT: the
-    // leather LUT's hard step turns texture-interpolation errors of 1/255 into full steps.
     let mut job = gabornorm::presets::demo_scenes(192, 2).remove(0).job;
-    job.camera = gabornorm::render::CameraSpec::Top;
     job.lut = Lut::gray();
-    let prepared = prepare(generate::plane(1.0, 32), &job).unwrap();
-    let baked = bake(&prepared, &job, &settings(Some(1024))).unwrap();
-    let path = write(&dir, "plane.glb", &baked.glb);
-    let loaded = Mesh::load(&path).unwrap();
-    let texture = read_baked(&path).unwrap().texture.unwrap();
-    let textured = render_textured(&loaded, &texture, &job).unwrap();
-    let procedural = prepared.render_rgb(&job, Normalization::Vertex);
-    let raw = prepared.render_rgb(&job, Normalization::None);
-    let (report, _) = gabornorm::diff::diff_images(&procedural, &textured).unwrap();
-    let (apart, _) = gabornorm::diff::diff_images(&raw, &textured).unwrap();
-    println!(
-        "plane: baked vs procedural {report}; baked vs raw FLIP {:.4}",
-        apart.flip_mean
-    );
-    gabornorm::image_io::write_rgb8(dir.join("textured.png"), &textured).unwrap();
-    // The texture's bilinear interpolation (0.84/255 mean at 512^2 in the test above, less
-    // at 1024^2) and its 8-bit quantization: measured 0.0066; the raw render is 0.10 away.
-    assert!(report.flip_mean < 0.01, "FLIP {}", report.flip_mean);
-    assert!(
-        apart.flip_mean > 2.0 * report.flip_mean,
-        "raw is as close: {}",
-        apart.flip_mean
-    );
+    let mut top = job.clone();
+    top.camera = gabornorm::render::CameraSpec::Top;
+    let plane = prepare(generate::plane(1.0, 32), &top).unwrap();
+    let boot = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
+    for (name, prepared, job, limit) in [("plane", &plane, &top, 0.01), ("boot", &boot, &job, 0.02)]
+    {
+        let baked = bake(prepared, job, &settings(Some(2048))).unwrap();
+        let path = write(&dir, &format!("{name}.glb"), &baked.glb);
+        let loaded = Mesh::load(&path).unwrap();
+        let texture = read_baked(&path).unwrap().texture.unwrap();
+        let textured = render_textured(&loaded, &texture, job).unwrap();
+        let procedural = prepared.render_rgb(job, Normalization::Vertex);
+        let raw = prepared.render_rgb(job, Normalization::None);
+        let (report, _) = gabornorm::diff::diff_images(&procedural, &textured).unwrap();
+        let (apart, _) = gabornorm::diff::diff_images(&raw, &textured).unwrap();
+        let fg =
+            |r: &gabornorm::diff::DiffReport| r.foreground.map_or(r.flip_mean, |f| f.flip_mean);
+        println!(
+            "{name}: baked vs procedural {report}; baked vs raw FLIP {:.4} (foreground {:.4})",
+            apart.flip_mean,
+            fg(&apart)
+        );
+        gabornorm::image_io::write_rgb8(dir.join(format!("{name}_textured.png")), &textured)
+            .unwrap();
+        gabornorm::image_io::write_rgb8(dir.join(format!("{name}_procedural.png")), &procedural)
+            .unwrap();
+        assert!(fg(&report) < limit, "{name}: FLIP {}", fg(&report));
+        assert!(
+            fg(&apart) > 2.0 * fg(&report),
+            "{name}: raw is as close: {}",
+            fg(&apart)
+        );
+    }
 }
 
 /// The plane's stationarity measure on the render of the baked plane: the baked noise is
@@ -287,8 +311,8 @@ fn validator() -> Option<PathBuf> {
     Some(dir)
 }
 
-/// Every kind of file `bake` writes (OBJ and glTF in, with and without a texture, a
-/// subdivided mesh) passes the Khronos glTF-Validator with no error and no warning.
+/// Every kind of file `bake` writes (OBJ and glTF in, with and without a texture, the
+/// mesh's own layout and a generated atlas, a subdivided mesh) passes the Khronos glTF-Validator with no error and no warning.
 #[test]
 fn baked_files_pass_the_khronos_validator() {
     let Some(validator) = validator() else { return };
@@ -296,7 +320,11 @@ fn baked_files_pass_the_khronos_validator() {
     let mut files = Vec::new();
     for (mesh, args) in [
         ("meshes/boot.obj", vec!["--psd", "hexa", "--lut", "boot"]),
-        ("meshes/plane.obj", vec!["--texture", "256"]),
+        ("meshes/hat.obj", vec!["--texture", "512", "--lut", "hat"]),
+        (
+            "meshes/plane.obj",
+            vec!["--texture", "256", "--atlas", "never"],
+        ),
         (
             "tests/data/real/shoe_gltf/MaterialsVariantsShoe.gltf",
             vec!["--texture", "128", "-L", "1"],

@@ -6,6 +6,7 @@
 //! ([`texture`]). [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and
 //! returns the file's bytes; [`read_contrast`] reads `_CONTRAST` back.
 
+pub mod atlas;
 pub mod glb;
 pub mod texture;
 
@@ -27,6 +28,8 @@ pub struct BakeSettings {
     pub texture: Option<u32>,
     /// The mesh's name in the file.
     pub name: String,
+    /// When the texture's layout is generated.
+    pub atlas: atlas::AtlasPolicy,
     /// Extra entries for the `gabornorm` object in the mesh's `extras` (e.g. the LUT's
     /// name, which a [`JobSettings`] does not keep).
     pub extras: serde_json::Map<String, Value>,
@@ -38,6 +41,10 @@ pub struct Baked {
     pub glb: Vec<u8>,
     /// The texture, when one was baked.
     pub texture: Option<texture::BakedTexture>,
+    /// Its layout (the mesh's own UVs, or a generated atlas with duplicated seam vertices).
+    pub layout: Option<atlas::Layout>,
+    /// Seconds the atlas took (0 without one).
+    pub atlas_seconds: f64,
 }
 
 /// The noise parameters a shader needs to re-evaluate the normalized noise on the baked
@@ -80,21 +87,22 @@ pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings)
         .vertex_contrast
         .as_deref()
         .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
-    let texture = match settings.texture {
-        None => None,
+    let mut atlas_seconds = 0.0;
+    let (texture, layout) = match settings.texture {
+        None => (None, None),
         Some(side) => {
             if !(1..=MAX_TEXTURE_SIDE).contains(&side) {
                 return Err(Error::param(format!(
                     "the texture side must be in 1..={MAX_TEXTURE_SIDE}, got {side}"
                 )));
             }
-            let uvs = mesh.uvs.as_deref().ok_or_else(|| {
-                Error::param(
-                    "the mesh has no texture coordinates, and an automatic atlas is not \
-                     available yet: bake without a texture for the per-vertex contrast alone",
-                )
-            })?;
-            Some(texture::bake(shaded, uvs, side, &job.lut, &job.tone)?)
+            let start = std::time::Instant::now();
+            let layout = atlas::layout(mesh, side, settings.atlas)?;
+            if layout.generated.is_some() {
+                atlas_seconds = start.elapsed().as_secs_f64();
+            }
+            let texture = texture::bake(shaded, &layout, side, &job.lut, &job.tone)?;
+            (Some(texture), Some(layout))
         }
     };
     let png = match &texture {
@@ -112,13 +120,35 @@ pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings)
         map.extend(settings.extras.clone());
     }
     let frame = prepared.frame;
+    // The mesh as the layout indexes it (seam vertices of a generated atlas duplicated).
+    let copy = |xref: &[u32]| {
+        (
+            xref.iter()
+                .map(|&i| mesh.positions[i as usize])
+                .collect::<Vec<_>>(),
+            xref.iter()
+                .map(|&i| mesh.normals[i as usize])
+                .collect::<Vec<_>>(),
+            xref.iter()
+                .map(|&i| contrast[i as usize])
+                .collect::<Vec<_>>(),
+        )
+    };
+    let (positions, normals, contrast) = match &layout {
+        Some(layout) if layout.generated.is_some() => copy(&layout.xref),
+        _ => (
+            mesh.positions.clone(),
+            mesh.normals.clone(),
+            contrast.to_vec(),
+        ),
+    };
     let glb = glb::encode(&glb::GlbMesh {
         name: &settings.name,
-        positions: &mesh.positions,
-        normals: &mesh.normals,
-        uvs: texture.as_ref().and(mesh.uvs.as_deref()),
-        contrast,
-        triangles: &mesh.triangles,
+        positions: &positions,
+        normals: &normals,
+        uvs: layout.as_ref().map(|l| l.uvs.as_slice()),
+        contrast: &contrast,
+        triangles: layout.as_ref().map_or(&mesh.triangles, |l| &l.triangles),
         translation: frame.centre.to_array(),
         scale: frame.scale,
         texture_png: png.as_deref(),
@@ -133,7 +163,12 @@ pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings)
             Vec::new(),
         ));
     }
-    Ok(Baked { glb, texture })
+    Ok(Baked {
+        glb,
+        texture,
+        layout,
+        atlas_seconds,
+    })
 }
 
 /// What [`read_baked`] reads back from a baked GLB.

@@ -11,6 +11,7 @@ use std::collections::VecDeque;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
+use super::atlas::Layout;
 use crate::error::{Error, Result};
 use crate::lut::Lut;
 use crate::render::SurfaceHit;
@@ -115,20 +116,28 @@ fn nearest_on_triangle(p: Vec2, corners: [Vec2; 3], inside: Vec3) -> (Vec3, f32)
 }
 
 /// Bakes the noise of `shaded` (normalized by its vertex contrast, which must be
-/// computed) through `lut` with `tone` into a `size x size` texture of the layout `uvs`.
+/// computed) through `lut` with `tone` into a `size x size` texture of `layout` (whose
+/// triangles are the mesh's, in the same order).
 pub fn bake(
     shaded: &ShadedMesh,
-    uvs: &[Vec2],
+    layout: &Layout,
     size: u32,
     lut: &Lut,
     tone: &ToneParams,
 ) -> Result<BakedTexture> {
     let mesh = &shaded.mesh;
-    if uvs.len() != mesh.positions.len() {
+    if layout.triangles.len() != mesh.triangles.len()
+        || layout
+            .triangles
+            .iter()
+            .flatten()
+            .any(|&i| i as usize >= layout.uvs.len())
+    {
         return Err(Error::param(format!(
-            "{} texture coordinates for {} vertices",
-            uvs.len(),
-            mesh.positions.len()
+            "a layout of {} triangles over {} texture coordinates for a mesh of {} triangles",
+            layout.triangles.len(),
+            layout.uvs.len(),
+            mesh.triangles.len()
         )));
     }
     if shaded.vertex_contrast.is_none() {
@@ -141,8 +150,8 @@ pub fn bake(
     crate::budget::check("the baked texture", texels as u64 * 40, Vec::new)?;
     let mut map: Vec<Option<Texel>> = vec![None; texels];
     let scale = size as f32;
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        let corners = tri.map(|i| texel_position(uvs[i as usize], size));
+    for (t, tri) in layout.triangles.iter().enumerate() {
+        let corners = tri.map(|i| texel_position(layout.uvs[i as usize], size));
         let (lo, hi) = (
             corners[0].min(corners[1]).min(corners[2]) - BORDER_TEXELS,
             corners[0].max(corners[1]).max(corners[2]) + BORDER_TEXELS,

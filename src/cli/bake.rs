@@ -5,12 +5,21 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
+use gabornorm::bake::atlas::AtlasPolicy;
 use gabornorm::bake::{BakeSettings, bake};
 use gabornorm::error::{Error, Result};
 use gabornorm::mesh::{LoadOptions, Mesh};
 
 use super::Bars;
 use super::render::LookArgs;
+
+/// When `bake` generates a UV atlas.
+#[derive(Clone, Copy, Debug, clap::ValueEnum, PartialEq, Eq)]
+pub enum AtlasArg {
+    Auto,
+    Always,
+    Never,
+}
 
 /// Options of `gabornorm bake`.
 #[derive(Args, Debug)]
@@ -24,6 +33,10 @@ pub struct BakeArgs {
     /// layout (the material's baseColorTexture).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=gabornorm::bake::MAX_TEXTURE_SIDE as i64))]
     pub texture: Option<u32>,
+    /// The texture's layout: the mesh's UVs when they are a valid layout, else an automatic
+    /// atlas (auto); always an atlas; or never (a mesh without a valid layout is refused).
+    #[arg(long, value_enum, default_value_t = AtlasArg::Auto)]
+    pub atlas: AtlasArg,
     /// Preset file (JSON, as the viewer saves it): its options apply first.
     #[arg(long)]
     pub preset: Option<PathBuf>,
@@ -77,15 +90,30 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         &BakeSettings {
             texture: args.texture,
             name,
+            atlas: match args.atlas {
+                AtlasArg::Auto => AtlasPolicy::Auto,
+                AtlasArg::Always => AtlasPolicy::Always,
+                AtlasArg::Never => AtlasPolicy::Never,
+            },
             extras,
         },
     )
     .map_err(|e| e.in_file(&args.mesh))?;
+    if let Some(charts) = baked.layout.as_ref().and_then(|l| l.generated) {
+        println!(
+            "{}: automatic atlas, {charts} charts in {:.2} s",
+            args.mesh.display(),
+            baked.atlas_seconds
+        );
+    }
     gabornorm::image_io::write_atomically(output, &baked.glb)?;
     println!(
         "wrote {} ({} vertices, {} triangles{}) in {:.1} s",
         output.display(),
-        prepared.shaded.mesh.positions.len(),
+        baked
+            .layout
+            .as_ref()
+            .map_or(prepared.shaded.mesh.positions.len(), |l| l.uvs.len()),
         prepared.shaded.mesh.triangles.len(),
         match &baked.texture {
             Some(t) => format!(", {0}x{0} texture", t.size),
