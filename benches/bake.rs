@@ -1,6 +1,7 @@
 //! Bake time of the demo boot (no UVs, so an automatic atlas is generated) at 1024^2 and
-//! 4096^2 textures on the CPU, the atlas timed apart from the texture; the per-vertex
-//! contrast (computed once, by `prepare`) is not included.
+//! 4096^2 textures, the texture shaded on the CPU and on the GPU (texture-space
+//! rasterization; the default adapter, lavapipe here), the atlas timed apart; the
+//! per-vertex contrast (computed once, by `prepare`) is not included.
 //!
 //! Run: `cargo bench --bench bake`. Wall-clock times on a shared machine: compare within
 //! one run.
@@ -8,7 +9,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use gabornorm::bake::{BakeSettings, atlas, bake};
+use gabornorm::bake::{BakeSettings, atlas};
+use gabornorm::gpu::{Backend, backend::bake_job};
 use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::prepare;
 
@@ -23,13 +25,18 @@ fn main() {
         prepared.shaded.mesh.triangles.len(),
         start.elapsed().as_secs_f64()
     );
-    println!("| texture | atlas (s) | texture + file (s) | total (s) | GLB size |");
-    println!("|---|---|---|---|---|");
-    for side in [1024u32, 4096] {
+    println!("| texture | shaded on | atlas (s) | texture + file (s) | total (s) | GLB size |");
+    println!("|---|---|---|---|---|---|");
+    for (side, backend) in [
+        (1024u32, Backend::Cpu),
+        (1024, Backend::Gpu),
+        (4096, Backend::Cpu),
+        (4096, Backend::Gpu),
+    ] {
         let mut best = (f64::INFINITY, 0.0, 0);
         for _ in 0..3 {
             let start = Instant::now();
-            let baked = bake(
+            let baked = bake_job(
                 &prepared,
                 &job,
                 &BakeSettings {
@@ -38,6 +45,7 @@ fn main() {
                     atlas: atlas::AtlasPolicy::Auto,
                     extras: Default::default(),
                 },
+                backend,
             )
             .unwrap();
             let total = start.elapsed().as_secs_f64();
@@ -47,7 +55,7 @@ fn main() {
         }
         let (total, atlas, bytes) = best;
         println!(
-            "| {side}^2 | {atlas:.2} | {:.2} | {total:.2} | {:.1} MB |",
+            "| {side}^2 | {backend:?} | {atlas:.2} | {:.2} | {total:.2} | {:.1} MB |",
             total - atlas,
             bytes as f64 / 1e6
         );

@@ -144,6 +144,40 @@ fn fs_heat(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(color, 1.0);
 }
 
+// Texture-space rasterization for baking (`GpuRenderer::bake_texels`, the GPU twin of
+// `bake::texture`): the triangle drawn at its texture coordinates (the crate's v-up
+// coordinates: NDC y = 2 v - 1 puts v = 1 on the image's top row), shaded at the surface
+// point with the interpolated normal (no viewer to face), normalized by the interpolated
+// vertex contrast, through the LUT; the sRGB colour is stored as it is (Rgba8Unorm), alpha
+// 1 marks the texel covered.
+struct BakeIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) direction: vec3<f32>,
+    @location(3) contrast: f32,
+    @location(4) uv: vec2<f32>,
+}
+
+@vertex
+fn vs_bake(v: BakeIn) -> VertexOut {
+    var out: VertexOut;
+    out.clip = vec4<f32>(2.0 * v.uv.x - 1.0, 2.0 * v.uv.y - 1.0, 0.5, 1.0);
+    out.world = v.position;
+    out.normal = v.normal;
+    out.direction = v.direction;
+    out.contrast = v.contrast;
+    return out;
+}
+
+@fragment
+fn fs_bake(in: VertexOut) -> @location(0) vec4<f32> {
+    let geometric = normalize_or(cross(dpdx(in.world), dpdy(in.world)), vec3<f32>(0.0, 1.0, 0.0));
+    var n = normalize_or(in.normal, geometric);
+    let unit = gabornorm_unit_value(in.world, n, in.direction, in.contrast);
+    let srgb = sample_lut(lut_texture, lut_sampler, lut_coordinate(unit, gabor.tone.target_contrast));
+    return vec4<f32>(srgb.xyz, 1.0);
+}
+
 // The unit-variance field for measurements (`PreparedMesh::render_unit_field`): (value,
 // covered = 1) into an Rg32Float target cleared to (0, 0), one sample per pixel.
 @fragment

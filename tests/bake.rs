@@ -353,3 +353,39 @@ fn baked_files_pass_the_khronos_validator() {
     assert!(output.status.success(), "validator: {report}");
     assert_eq!(report.lines().count(), files.len());
 }
+
+/// The GPU's texture-space rasterization (`GpuRenderer::bake_texels`, through
+/// `gpu::backend::bake_job`) against the CPU reference, the boot through its atlas, boot
+/// LUT. Both shade the same points with the same functions: the differences are WGSL's
+/// cos/sin/exp accuracy (about 1e-3 of sigma, 0.05/255 of the LUT coordinate) except where
+/// a value sits on the leather LUT's hard step, and texel centres on a shared edge, which
+/// the rasterizer's tie rule gives to one triangle and the CPU to the other.
+#[test]
+fn the_gpu_bakes_the_cpu_texture() {
+    let Some(_) = common::gpu() else { return };
+    let job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
+    let cpu = bake(&prepared, &job, &settings(Some(1024))).unwrap();
+    let gpu = gabornorm::gpu::backend::bake_job(
+        &prepared,
+        &job,
+        &settings(Some(1024)),
+        gabornorm::gpu::Backend::Gpu,
+    )
+    .unwrap();
+    let (a, b) = (cpu.texture.unwrap(), gpu.texture.unwrap());
+    let differences: Vec<i32> = a
+        .rgb
+        .iter()
+        .flatten()
+        .zip(b.rgb.iter().flatten())
+        .map(|(x, y)| (*x as i32 - *y as i32).abs())
+        .collect();
+    let mean = differences.iter().sum::<i32>() as f64 / differences.len() as f64;
+    let over = differences.iter().filter(|&&d| d > 2).count() as f64 / differences.len() as f64;
+    println!(
+        "GPU vs CPU bake, 1024^2: mean |d| {mean:.3}/255, {:.4} % of the samples over 2/255",
+        100.0 * over
+    );
+    assert!(mean < 0.5 && over < 1e-3, "mean {mean}, over {over}");
+}

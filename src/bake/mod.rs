@@ -79,8 +79,25 @@ pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
     })
 }
 
-/// Bakes `prepared` (its vertex contrast computed) with the look of `job`.
+/// Shades the texel centres inside a layout's triangles in a texture of the given side
+/// (`None` elsewhere), e.g. the GPU's texture-space rasterization
+/// (`gpu::GpuRenderer::bake_texels`, through `gpu::backend::bake_job`).
+pub type TexelShader<'a> = &'a dyn Fn(&atlas::Layout, u32) -> Result<Vec<Option<[u8; 3]>>>;
+
+/// Bakes `prepared` (its vertex contrast computed) with the look of `job`, every texel on
+/// the CPU.
 pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings) -> Result<Baked> {
+    bake_with(prepared, job, settings, None)
+}
+
+/// [`bake`] with the texels inside the triangles shaded by `inside` (the CPU shades the
+/// border texels and fills the gutters).
+pub fn bake_with(
+    prepared: &PreparedMesh,
+    job: &JobSettings,
+    settings: &BakeSettings,
+    inside: Option<TexelShader<'_>>,
+) -> Result<Baked> {
     let shaded = &prepared.shaded;
     let mesh = &shaded.mesh;
     let contrast = shaded
@@ -101,7 +118,9 @@ pub fn bake(prepared: &PreparedMesh, job: &JobSettings, settings: &BakeSettings)
             if layout.generated.is_some() {
                 atlas_seconds = start.elapsed().as_secs_f64();
             }
-            let texture = texture::bake(shaded, &layout, side, &job.lut, &job.tone)?;
+            let given = inside.map(|shade| shade(&layout, side)).transpose()?;
+            let texture =
+                texture::bake_over(shaded, &layout, side, &job.lut, &job.tone, given.as_deref())?;
             (Some(texture), Some(layout))
         }
     };

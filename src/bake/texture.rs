@@ -125,6 +125,21 @@ pub fn bake(
     lut: &Lut,
     tone: &ToneParams,
 ) -> Result<BakedTexture> {
+    bake_over(shaded, layout, size, lut, tone, None)
+}
+
+/// [`bake`] around texels shaded elsewhere: where `given` (row-major, `size^2`) holds a
+/// colour, it is kept (the GPU's texture-space rasterization shades the texel centres
+/// inside triangles); the border texels it leaves are shaded here, then the gutters are
+/// filled.
+pub fn bake_over(
+    shaded: &ShadedMesh,
+    layout: &Layout,
+    size: u32,
+    lut: &Lut,
+    tone: &ToneParams,
+    given: Option<&[Option<[u8; 3]>]>,
+) -> Result<BakedTexture> {
     let mesh = &shaded.mesh;
     if layout.triangles.len() != mesh.triangles.len()
         || layout
@@ -148,6 +163,11 @@ pub fn bake(
     let n = size as usize;
     let texels = n * n;
     crate::budget::check("the baked texture", texels as u64 * 40, Vec::new)?;
+    if given.is_some_and(|g| g.len() != texels) {
+        return Err(Error::param(
+            "the given texels do not match the texture size",
+        ));
+    }
     let mut map: Vec<Option<Texel>> = vec![None; texels];
     let scale = size as f32;
     for (t, tri) in layout.triangles.iter().enumerate() {
@@ -188,10 +208,16 @@ pub fn bake(
     let normals = &mesh.normals;
     let rgb: Vec<Option<[u8; 3]>> = map
         .par_chunks(n)
-        .flat_map_iter(|row| {
+        .enumerate()
+        .flat_map_iter(|(y, row)| {
             let mut evaluator = shaded.noise.evaluator();
             row.iter()
-                .map(|texel| {
+                .enumerate()
+                .map(move |(x, texel)| (y * n + x, texel))
+                .map(|(i, texel)| {
+                    if let Some(colour) = given.and_then(|g| g[i]) {
+                        return Some(colour);
+                    }
                     let texel = texel.as_ref()?;
                     let vertices = mesh.triangles[texel.triangle as usize];
                     let [a, b, c] = vertices.map(|i| i as usize);

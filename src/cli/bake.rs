@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
+use gabornorm::bake::BakeSettings;
 use gabornorm::bake::atlas::AtlasPolicy;
-use gabornorm::bake::{BakeSettings, bake};
 use gabornorm::error::{Error, Result};
 use gabornorm::mesh::{LoadOptions, Mesh};
 
@@ -37,6 +37,10 @@ pub struct BakeArgs {
     /// atlas (auto); always an atlas; or never (a mesh without a valid layout is refused).
     #[arg(long, value_enum, default_value_t = AtlasArg::Auto)]
     pub atlas: AtlasArg,
+    /// Where the texture is shaded: auto (a hardware GPU if present, else the CPU), gpu (any
+    /// adapter: texture-space rasterization), cpu (the reference).
+    #[arg(long, value_enum, default_value_t = super::render::BackendArg::Auto)]
+    pub backend: super::render::BackendArg,
     /// Preset file (JSON, as the viewer saves it): its options apply first.
     #[arg(long)]
     pub preset: Option<PathBuf>,
@@ -64,6 +68,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ));
     }
     let job = args.look.job()?;
+    gabornorm::gpu::backend::select(args.backend.backend())?;
     let start = Instant::now();
     let mesh = Mesh::load_with(&args.mesh, &LoadOptions::default())?;
     let bars = Bars::new();
@@ -84,7 +89,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let mut extras = serde_json::Map::new();
     extras.insert("lut".into(), args.look.lut.clone().into());
     extras.insert("psd".into(), args.look.psd.clone().into());
-    let baked = bake(
+    let baked = gabornorm::gpu::backend::bake_job(
         &prepared,
         &job,
         &BakeSettings {
@@ -97,6 +102,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             },
             extras,
         },
+        args.backend.backend(),
     )
     .map_err(|e| e.in_file(&args.mesh))?;
     if let Some(charts) = baked.layout.as_ref().and_then(|l| l.generated) {

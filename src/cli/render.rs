@@ -90,7 +90,7 @@ pub enum BackendArg {
 }
 
 impl BackendArg {
-    fn backend(self) -> Backend {
+    pub fn backend(self) -> Backend {
         match self {
             BackendArg::Auto => Backend::Auto,
             BackendArg::Gpu => Backend::Gpu,

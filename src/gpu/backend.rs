@@ -193,3 +193,49 @@ pub fn render_unit_field_job(
         Err(e) => Err(e),
     }
 }
+
+/// Bakes `prepared` (see [`crate::bake::bake`]) with the texture's inside texels shaded on
+/// `backend`: the GPU's texture-space rasterization (`GpuRenderer::bake_texels`, the same
+/// WGSL as the renders) or the CPU reference; `Auto` falls back to the CPU with a warning
+/// when the GPU fails.
+#[cfg(feature = "bake")]
+pub fn bake_job(
+    prepared: &PreparedMesh,
+    job: &JobSettings,
+    settings: &crate::bake::BakeSettings,
+    backend: Backend,
+) -> Result<crate::bake::Baked> {
+    let Some(context) = select(backend)? else {
+        return crate::bake::bake(prepared, job, settings);
+    };
+    let gpu = || -> Result<crate::bake::Baked> {
+        let renderer = renderer(context, prepared)?;
+        let shaded = &prepared.shaded;
+        let contrast = shaded
+            .vertex_contrast
+            .as_deref()
+            .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
+        let shade = |layout: &crate::bake::atlas::Layout, side: u32| {
+            renderer.bake_texels(
+                MeshData::of(&shaded.mesh, &shaded.tangents),
+                contrast,
+                super::render::TexelLayout {
+                    uvs: &layout.uvs,
+                    triangles: &layout.triangles,
+                    xref: &layout.xref,
+                },
+                side,
+                &job.lut,
+                &job.tone,
+            )
+        };
+        crate::bake::bake_with(prepared, job, settings, Some(&shade))
+    };
+    match gpu() {
+        Err(e @ Error::Gpu(_)) if backend == Backend::Auto => {
+            log::warn!("{e}; baking on the CPU");
+            crate::bake::bake(prepared, job, settings)
+        }
+        other => other,
+    }
+}

@@ -83,7 +83,7 @@ impl<'a> MeshData<'a> {
     }
 
     /// The tangent field's direction at vertex `i`.
-    fn direction(&self, i: usize) -> Vec3 {
+    pub fn direction(&self, i: usize) -> Vec3 {
         match self.tangents {
             TangentField::Direction(d) => *d,
             TangentField::Vertex(t) => t[i],

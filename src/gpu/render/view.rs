@@ -64,7 +64,8 @@ pub struct GpuView {
     draws: HashMap<(GpuMode, ViewShading), Draw>,
 }
 
-fn lut_texture(renderer: &GpuRenderer, lut: &Lut, label: &str) -> wgpu::Texture {
+/// The 256 x 1 LUT texture of `lut`.
+pub(super) fn lut_texture(renderer: &GpuRenderer, lut: &Lut, label: &str) -> wgpu::Texture {
     use wgpu::util::DeviceExt;
     renderer.context.device().create_texture_with_data(
         renderer.context.queue(),
