@@ -30,6 +30,7 @@ fn settings(texture: Option<u32>) -> BakeSettings {
         texture,
         name: "test".into(),
         atlas: Default::default(),
+        content: Default::default(),
         extras: Default::default(),
     }
 }
@@ -109,6 +110,34 @@ fn baked_files_read_back_to_the_same_mesh_contrast_and_texture() {
             _ => panic!("{name}: texture presence differs"),
         }
     }
+}
+
+/// The 16-bit gray texture holds the LUT coordinate of the normalized noise: read back
+/// bit for bit, and its 8 most significant bits are the gray LUT's texture.
+#[test]
+fn the_gray16_texture_is_the_lut_coordinate() {
+    let dir = scratch("bake-gray16");
+    let job = JobSettings::default();
+    let prepared = prepare(generate::plane(1.0, 32), &job).unwrap();
+    let mut gray = settings(Some(256));
+    gray.content = gabornorm::bake::texture::TextureContent::UnitGray16;
+    let baked = bake(&prepared, &job, &gray).unwrap();
+    let path = write(&dir, "plane16.glb", &baked.glb);
+    let read = read_baked(&path).unwrap().texture.unwrap();
+    let written = baked.texture.unwrap();
+    assert!(read.gray16.is_some() && read.gray16 == written.gray16);
+    let lut = bake(&prepared, &job, &settings(Some(256)))
+        .unwrap()
+        .texture
+        .unwrap();
+    let worst = written
+        .gray16
+        .unwrap()
+        .iter()
+        .zip(&lut.rgb)
+        .map(|(g, c)| (*g as f32 / 65535.0 * 255.0 - c[0] as f32).abs())
+        .fold(0.0, f32::max);
+    assert!(worst <= 0.5 + 1e-3, "16-bit vs 8-bit gray: {worst}");
 }
 
 /// Texels sampled at surface points (bilinear, where all four texels lie inside the
@@ -321,6 +350,10 @@ fn baked_files_pass_the_khronos_validator() {
     for (mesh, args) in [
         ("meshes/boot.obj", vec!["--psd", "hexa", "--lut", "boot"]),
         ("meshes/hat.obj", vec!["--texture", "512", "--lut", "hat"]),
+        (
+            "meshes/sphere.obj",
+            vec!["--texture", "256", "--content", "gray16"],
+        ),
         (
             "meshes/plane.obj",
             vec!["--texture", "256", "--atlas", "never"],

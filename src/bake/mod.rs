@@ -30,6 +30,8 @@ pub struct BakeSettings {
     pub name: String,
     /// When the texture's layout is generated.
     pub atlas: atlas::AtlasPolicy,
+    /// What the texture holds.
+    pub content: texture::TextureContent,
     /// Extra entries for the `gabornorm` object in the mesh's `extras` (e.g. the LUT's
     /// name, which a [`JobSettings`] does not keep).
     pub extras: serde_json::Map<String, Value>,
@@ -118,16 +120,27 @@ pub fn bake_with(
             if layout.generated.is_some() {
                 atlas_seconds = start.elapsed().as_secs_f64();
             }
-            let given = inside.map(|shade| shade(&layout, side)).transpose()?;
-            let texture =
-                texture::bake_over(shaded, &layout, side, &job.lut, &job.tone, given.as_deref())?;
+            // The GPU shades LUT colours; 16-bit values come from the CPU.
+            let given = inside
+                .filter(|_| settings.content == texture::TextureContent::Lut)
+                .map(|shade| shade(&layout, side))
+                .transpose()?;
+            let texture = texture::bake_over(
+                shaded,
+                &layout,
+                side,
+                &job.lut,
+                &job.tone,
+                settings.content,
+                given.as_deref(),
+            )?;
             (Some(texture), Some(layout))
         }
     };
     let png = match &texture {
         Some(t) => {
             let mut png = Vec::new();
-            t.to_image()
+            t.to_file_image()
                 .write_with_encoder(image::codecs::png::PngEncoder::new(&mut png))
                 .map_err(|e| Error::param(format!("cannot encode the texture: {e}")))?;
             Some(png)
@@ -212,11 +225,13 @@ pub fn read_baked(path: &Path) -> Result<BakedFile> {
             let png = blob
                 .get(view.offset()..view.offset() + view.length())
                 .ok_or_else(|| Error::mesh(path, "the image runs past the buffer"))?;
-            let image = crate::image_io::decode_image(png, path)?.to_rgb8();
-            Some(
-                texture::BakedTexture::from_image(&image)
-                    .ok_or_else(|| Error::mesh(path, "the baked texture is not square"))?,
-            )
+            let decoded = crate::image_io::decode_image(png, path)?;
+            let mut texture = texture::BakedTexture::from_image(&decoded.to_rgb8())
+                .ok_or_else(|| Error::mesh(path, "the baked texture is not square"))?;
+            if let image::DynamicImage::ImageLuma16(gray) = decoded {
+                texture.gray16 = Some(gray.into_raw());
+            }
+            Some(texture)
         }
         _ => None,
     };

@@ -30,12 +30,27 @@ struct Texel {
     outside: f32,
 }
 
+/// What a baked texture holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TextureContent {
+    /// The normalized noise through the LUT, sRGB (8-bit RGB PNG).
+    #[default]
+    Lut,
+    /// The normalized noise's LUT coordinate `clamp(0.5 + target_contrast n, 0, 1)` as
+    /// 16-bit gray, for an artist's own ramp.
+    UnitGray16,
+}
+
 /// A baked texture: `size x size` sRGB texels, row 0 at the top of the image (the crate's
 /// `v = 1`: its texture coordinates are `v`-up, glTF's are `v`-down with the same image),
 /// and which of them lie inside the UV layout.
 pub struct BakedTexture {
     pub size: u32,
+    /// The colours (for [`TextureContent::UnitGray16`], its 16-bit values in 8 bits).
     pub rgb: Vec<[u8; 3]>,
+    /// [`TextureContent::UnitGray16`]: the LUT coordinate `0.5 + C n` of the unit noise in
+    /// 16 bits (what the file holds then).
+    pub gray16: Option<Vec<u16>>,
     /// Texel centres inside a triangle (the rest are border or dilated gutter texels).
     pub inside: Vec<bool>,
 }
@@ -65,11 +80,26 @@ impl BakedTexture {
         image::RgbImage::from_raw(self.size, self.size, bytes).unwrap_or_default()
     }
 
+    /// The image the file holds: 8-bit RGB, or 16-bit gray.
+    pub fn to_file_image(&self) -> image::DynamicImage {
+        match &self.gray16 {
+            Some(gray) => image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+                self.size,
+                self.size,
+                gray.clone(),
+            )
+            .map(image::DynamicImage::ImageLuma16)
+            .unwrap_or_default(),
+            None => image::DynamicImage::ImageRgb8(self.to_image()),
+        }
+    }
+
     /// A square RGB image as a texture (every texel counted as inside).
     pub fn from_image(image: &image::RgbImage) -> Option<BakedTexture> {
         (image.width() == image.height() && image.width() > 0).then(|| BakedTexture {
             size: image.width(),
             rgb: image.pixels().map(|p| p.0).collect(),
+            gray16: None,
             inside: vec![true; image.len() / 3],
         })
     }
@@ -125,7 +155,7 @@ pub fn bake(
     lut: &Lut,
     tone: &ToneParams,
 ) -> Result<BakedTexture> {
-    bake_over(shaded, layout, size, lut, tone, None)
+    bake_over(shaded, layout, size, lut, tone, TextureContent::Lut, None)
 }
 
 /// [`bake`] around texels shaded elsewhere: where `given` (row-major, `size^2`) holds a
@@ -138,6 +168,7 @@ pub fn bake_over(
     size: u32,
     lut: &Lut,
     tone: &ToneParams,
+    content: TextureContent,
     given: Option<&[Option<[u8; 3]>]>,
 ) -> Result<BakedTexture> {
     let mesh = &shaded.mesh;
@@ -206,7 +237,8 @@ pub fn bake_over(
         }
     }
     let normals = &mesh.normals;
-    let rgb: Vec<Option<[u8; 3]>> = map
+    // Per texel: the LUT coordinate (16 bits) or the colour.
+    let values: Vec<Option<([u8; 3], u16)>> = map
         .par_chunks(n)
         .enumerate()
         .flat_map_iter(|(y, row)| {
@@ -216,7 +248,7 @@ pub fn bake_over(
                 .map(move |(x, texel)| (y * n + x, texel))
                 .map(|(i, texel)| {
                     if let Some(colour) = given.and_then(|g| g[i]) {
-                        return Some(colour);
+                        return Some((colour, 0));
                     }
                     let texel = texel.as_ref()?;
                     let vertices = mesh.triangles[texel.triangle as usize];
@@ -249,12 +281,17 @@ pub fn bake_over(
                         Normalization::Vertex,
                         tone.min_contrast,
                     );
-                    let colour = lut.sample(lut_coordinate(unit, tone.target_contrast));
-                    Some(
+                    let coordinate = lut_coordinate(unit, tone.target_contrast);
+                    let colour = match content {
+                        TextureContent::Lut => lut.sample(coordinate),
+                        TextureContent::UnitGray16 => Vec3::splat(coordinate),
+                    };
+                    Some((
                         colour
                             .to_array()
                             .map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8),
-                    )
+                        (coordinate * 65535.0).round() as u16,
+                    ))
                 })
                 .collect::<Vec<_>>()
         })
@@ -263,9 +300,12 @@ pub fn bake_over(
         .iter()
         .map(|t| t.is_some_and(|t| t.outside == 0.0))
         .collect();
+    let filled = dilate(values, n);
     Ok(BakedTexture {
         size,
-        rgb: dilate(rgb, n),
+        rgb: filled.iter().map(|v| v.0).collect(),
+        gray16: (content == TextureContent::UnitGray16)
+            .then(|| filled.iter().map(|v| v.1).collect()),
         inside,
     })
 }
@@ -274,8 +314,8 @@ pub fn bake_over(
 /// breadth-first search from all filled texels at once): gutters across every seam, and no
 /// background anywhere for any mip level to average in. An image with nothing filled stays
 /// black.
-fn dilate(values: Vec<Option<[u8; 3]>>, n: usize) -> Vec<[u8; 3]> {
-    let mut out: Vec<[u8; 3]> = values.iter().map(|v| v.unwrap_or([0; 3])).collect();
+fn dilate<T: Copy + Default>(values: Vec<Option<T>>, n: usize) -> Vec<T> {
+    let mut out: Vec<T> = values.iter().map(|v| v.unwrap_or_default()).collect();
     let mut filled: Vec<bool> = values.iter().map(Option::is_some).collect();
     let mut queue: VecDeque<usize> = (0..values.len()).filter(|&i| filled[i]).collect();
     while let Some(i) = queue.pop_front() {

@@ -7,6 +7,7 @@ use std::time::Instant;
 use clap::Args;
 use gabornorm::bake::BakeSettings;
 use gabornorm::bake::atlas::AtlasPolicy;
+use gabornorm::bake::texture::TextureContent;
 use gabornorm::error::{Error, Result};
 use gabornorm::mesh::{LoadOptions, Mesh};
 
@@ -19,6 +20,13 @@ pub enum AtlasArg {
     Auto,
     Always,
     Never,
+}
+
+/// What a baked texture holds.
+#[derive(Clone, Copy, Debug, clap::ValueEnum, PartialEq, Eq)]
+pub enum ContentArg {
+    Lut,
+    Gray16,
 }
 
 /// Options of `gabornorm bake`.
@@ -37,6 +45,10 @@ pub struct BakeArgs {
     /// atlas (auto); always an atlas; or never (a mesh without a valid layout is refused).
     #[arg(long, value_enum, default_value_t = AtlasArg::Auto)]
     pub atlas: AtlasArg,
+    /// What the texture holds: the normalized noise through the LUT (sRGB), or its LUT
+    /// coordinate 0.5 + C n as 16-bit gray for your own ramp.
+    #[arg(long, value_enum, default_value_t = ContentArg::Lut)]
+    pub content: ContentArg,
     /// Where the texture is shaded: auto (a hardware GPU if present, else the CPU), gpu (any
     /// adapter: texture-space rasterization), cpu (the reference).
     #[arg(long, value_enum, default_value_t = super::render::BackendArg::Auto)]
@@ -95,6 +107,10 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         &BakeSettings {
             texture: args.texture,
             name,
+            content: match args.content {
+                ContentArg::Lut => TextureContent::Lut,
+                ContentArg::Gray16 => TextureContent::UnitGray16,
+            },
             atlas: match args.atlas {
                 AtlasArg::Auto => AtlasPolicy::Auto,
                 AtlasArg::Always => AtlasPolicy::Always,
