@@ -4,7 +4,7 @@
 //! that re-evaluates the noise), and the normalized noise through the LUT as the
 //! baseColorTexture of a PBR material, baked on the CPU in the mesh's UV layout
 //! ([`texture`]). [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and
-//! returns the file's bytes; [`read_contrast`] reads `_CONTRAST` back.
+//! returns the file's bytes; [`read_baked`] reads `_CONTRAST` and the texture back.
 
 pub mod atlas;
 pub mod glb;
