@@ -308,3 +308,57 @@ fn render_refuses_bad_outputs_and_meshes_before_any_work() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `bake` refuses what it cannot write or bake in one line, before any work, and leaves no
+/// file: a wrong extension, a missing folder, a texture on a mesh without a layout with the
+/// atlas turned off, a bad preset, a malformed mesh.
+#[test]
+fn bake_failures_are_one_line_and_write_nothing() {
+    let dir = scratch("cli-bake");
+    let boot = common::root().join("meshes/boot.obj");
+    let boot = boot.to_str().unwrap();
+    let broken = path(&dir, "broken.obj");
+    std::fs::write(&broken, "v 0 0 0\nv 1 0 0\nf 1 2 9\n").unwrap();
+    let bad_preset = path(&dir, "bad.json");
+    std::fs::write(&bad_preset, "{\"colour\": 1}").unwrap();
+    let out = path(&dir, "out.glb");
+    for (args, expected) in [
+        (vec!["bake", boot, "-o", &path(&dir, "out.png")], ".glb"),
+        (
+            vec!["bake", boot, "-o", &path(&dir, "missing/out.glb")],
+            "folder",
+        ),
+        (
+            vec![
+                "bake",
+                boot,
+                "-o",
+                &out,
+                "--texture",
+                "64",
+                "--atlas",
+                "never",
+            ],
+            "atlas is turned off",
+        ),
+        (
+            vec!["bake", boot, "-o", &out, "--preset", &bad_preset],
+            "unknown option 'colour'",
+        ),
+        (vec!["bake", &broken, "-o", &out], "broken.obj"),
+    ] {
+        let stderr = fails(&args);
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "broken.obj" && n != "bad.json")
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    let stdout = ok(&["bake", boot, "-o", &out, "--texture", "256"]);
+    assert!(
+        stdout.contains("automatic atlas") && stdout.contains("wrote"),
+        "{stdout}"
+    );
+}
