@@ -422,3 +422,61 @@ fn the_gpu_bakes_the_cpu_texture() {
     );
     assert!(mean < 0.5 && over < 1e-3, "mean {mean}, over {over}");
 }
+
+/// Mip level 2 of the boot's atlas texture (4 x 4 texel blocks) over the layout's edges:
+/// a block's mean over all 16 texels against its mean over the texels inside triangles
+/// only, for the baked texture and for the same texture with its gutters left black (an
+/// undilated bake). The gutters hold copies of the nearest surface texels, so they move a
+/// block's mean by the noise's own variation within the block (the boot LUT's dark cells
+/// are a few texels wide), not towards a background.
+#[test]
+fn gutters_keep_mip_level_2_on_the_surface() {
+    let job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
+    let texture = bake(&prepared, &job, &settings(Some(1024)))
+        .unwrap()
+        .texture
+        .unwrap();
+    let n = texture.size as usize;
+    let mip_error = |black_gutters: bool| {
+        let mut differences = Vec::new();
+        for by in (0..n).step_by(4) {
+            for bx in (0..n).step_by(4) {
+                let (mut all, mut inside, mut count) = (Vec3::ZERO, Vec3::ZERO, 0);
+                for y in by..by + 4 {
+                    for x in bx..bx + 4 {
+                        let i = y * n + x;
+                        let c = Vec3::from_array(texture.rgb[i].map(|v| v as f32));
+                        if texture.inside[i] {
+                            inside += c;
+                            count += 1;
+                            all += c;
+                        } else if !black_gutters {
+                            all += c;
+                        }
+                    }
+                }
+                if count > 0 && count < 16 {
+                    differences.push((all / 16.0 - inside / count as f32).abs().max_element());
+                }
+            }
+        }
+        differences.sort_by(f32::total_cmp);
+        let mean = differences.iter().sum::<f32>() / differences.len() as f32;
+        (
+            mean,
+            differences[differences.len() * 99 / 100],
+            differences.len(),
+        )
+    };
+    let (mean, p99, blocks) = mip_error(false);
+    let (black_mean, black_p99, _) = mip_error(true);
+    println!(
+        "mip level 2, {blocks} blocks on a chart edge, |all - inside| in 1/255: dilated mean \
+         {mean:.2} p99 {p99:.2}; black gutters mean {black_mean:.2} p99 {black_p99:.2}"
+    );
+    assert!(
+        mean < 0.2 * black_mean && p99 < 0.5 * black_p99,
+        "{mean} {p99} vs {black_mean} {black_p99}"
+    );
+}
