@@ -61,7 +61,7 @@ pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
             Ok(info) if info.device_type == wgpu::DeviceType::Cpu => {
                 FALLBACK_SAID.call_once(|| {
                     log::warn!(
-                        "only a software GPU adapter ({}); rendering on the CPU, which is \
+                        "only a software GPU adapter ({}); working on the CPU, which is \
                          faster (--backend gpu forces the adapter)",
                         info.name
                     )
@@ -74,12 +74,12 @@ pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
                     Ok(Some(context))
                 }
                 Err(e) => {
-                    FALLBACK_SAID.call_once(|| log::warn!("{e}; rendering on the CPU"));
+                    FALLBACK_SAID.call_once(|| log::warn!("{e}; working on the CPU"));
                     Ok(None)
                 }
             },
             Err(e) => {
-                FALLBACK_SAID.call_once(|| log::warn!("{e}; rendering on the CPU"));
+                FALLBACK_SAID.call_once(|| log::warn!("{e}; working on the CPU"));
                 Ok(None)
             }
         },
