@@ -93,6 +93,8 @@ pub fn options(path: &Path) -> Result<Vec<OsString>> {
 }
 
 /// The look a preset file describes (defaults for what it leaves out).
+// The viewer loads and saves presets; `render` and `bake` only read their options.
+#[cfg_attr(not(feature = "viewer"), allow(dead_code))]
 pub fn read(path: &Path) -> Result<LookArgs> {
     let options = options(path)?;
     PresetOptions::try_parse_from(&options)
@@ -102,6 +104,8 @@ pub fn read(path: &Path) -> Result<LookArgs> {
 
 /// `look` as a preset (pretty JSON, every option of the look, numbers in their shortest
 /// form).
+// The viewer loads and saves presets; `render` and `bake` only read their options.
+#[cfg_attr(not(feature = "viewer"), allow(dead_code))]
 pub fn to_json(look: &LookArgs) -> String {
     let mut value = serde_json::to_value(look).unwrap_or_default();
     if let serde_json::Value::Object(map) = &mut value {
@@ -120,6 +124,8 @@ pub fn to_json(look: &LookArgs) -> String {
 }
 
 /// Writes `look` as a preset at `path` (atomically: a temporary file renamed into place).
+// The viewer loads and saves presets; `render` and `bake` only read their options.
+#[cfg_attr(not(feature = "viewer"), allow(dead_code))]
 pub fn write(path: &Path, look: &LookArgs) -> Result<()> {
     gabornorm::image_io::write_atomically(path, to_json(look).as_bytes())
 }
