@@ -190,8 +190,9 @@ fn viewer_screenshots_equal_the_offline_gpu_renders() {
 }
 
 /// A parameter of the preset changes the image where it should: normalization off gives
-/// the raw render, which is not the normalized one; the split view is raw on the left and
-/// normalized on the right.
+/// the raw render, which is not the normalized one; a preset loaded into the running
+/// viewer gives that preset's render; the split view is raw on the left and normalized on
+/// the right.
 #[test]
 fn preset_parameters_change_the_view() {
     let Some(display) = display() else { return };
@@ -224,6 +225,32 @@ fn preset_parameters_change_the_view() {
         apart > 0.02,
         "raw and normalized views barely differ: {apart}"
     );
+
+    // The live path: a running viewer on another look loads this preset (as its "load
+    // preset" control does: spectrum, LUT, passes, seed, contrast and camera all change)
+    // and shows what `render` makes of it.
+    let other = preset(
+        &dir,
+        "other.json",
+        r#"{"psd": "ring", "lut": "gray", "size": "192", "supersampling": 1, "iterations": 1}"#,
+    );
+    let changed = preset(
+        &dir,
+        "changed.json",
+        r#"{"psd": "hexa", "lut": "boot", "size": "192", "supersampling": 1, "iterations": 3, "seed": 4, "contrast": 0.3, "yaw": 70}"#,
+    );
+    let (switched, changed_render) = (dir.join("switched.png"), dir.join("changed_render.png"));
+    screenshot(
+        display,
+        &boot,
+        &other,
+        &switched,
+        &["--then-load-preset", changed.to_str().unwrap()],
+    );
+    offline(display, &boot, &changed, &changed_render, &[]);
+    let live = flip(&switched, &changed_render);
+    println!("preset loaded live vs its offline render {live:.4}");
+    assert!(live < SAME_IMAGE, "preset loaded live: FLIP {live}");
 
     // Split at the middle: each half is the matching full view's half (4 px on each side
     // of the divider's line left out).

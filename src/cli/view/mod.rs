@@ -83,6 +83,10 @@ pub struct ViewArgs {
     /// Scripted mode: once the first mesh is shown, open this file as a drop would.
     #[arg(long)]
     pub then_open: Option<PathBuf>,
+    /// Scripted mode: once the mesh is shown, load this preset as the controls' "load
+    /// preset" does (the live path of every setting).
+    #[arg(long)]
+    pub then_load_preset: Option<PathBuf>,
     /// Where a glTF file's external buffers may be read from.
     #[arg(long, value_enum, default_value_t = ExternalFilesArg::Inside)]
     pub external_files: ExternalFilesArg,
@@ -169,6 +173,7 @@ struct Gfx {
     message: Option<String>,
     gpu_error: Arc<Mutex<Option<String>>>,
     then_open: Option<PathBuf>,
+    then_load_preset: Option<PathBuf>,
     frames_left: Option<u32>,
     frame_ms: Vec<f32>,
     last_frame: Instant,
@@ -470,6 +475,7 @@ impl Gfx {
             message: None,
             gpu_error,
             then_open: args.then_open.clone(),
+            then_load_preset: args.then_load_preset.clone(),
             frames_left: args.frames,
             frame_ms: Vec::new(),
             last_frame: Instant::now(),
@@ -687,6 +693,12 @@ impl Gfx {
             .unwrap_or_else(|p| p.into_inner())
             .clone();
         let mut actions = ui::Actions::default();
+        let scripted_preset =
+            if self.shown.is_some() && self.waiting.is_none() && self.then_open.is_none() {
+                self.then_load_preset.take()
+            } else {
+                None
+            };
         let mut picked = None;
         let show_ui = self.show_ui;
         let split = self.switches.split;
@@ -722,10 +734,13 @@ impl Gfx {
         });
         self.egui_state
             .handle_platform_output(&self.window, output.platform_output);
+        if actions.load_preset.is_none() {
+            actions.load_preset = scripted_preset;
+        }
         if let Some(path) = actions.open.or(picked) {
             self.open(path);
         }
-        if let Some(path) = actions.load_preset {
+        if let Some(path) = actions.load_preset.take() {
             match super::preset::read(&path) {
                 Ok(look) => self.look = look,
                 Err(e) => self.message = Some(e.to_string()),
@@ -804,7 +819,10 @@ impl Gfx {
         }
         self.recent_ms.push_back(ms);
         self.fps = 1e3 * self.recent_ms.len() as f32 / self.recent_ms.iter().sum::<f32>().max(1e-3);
-        let ready = self.shown.is_some() && self.waiting.is_none() && self.then_open.is_none();
+        let ready = self.shown.is_some()
+            && self.waiting.is_none()
+            && self.then_open.is_none()
+            && self.then_load_preset.is_none();
         if screenshot && self.shown.is_some() {
             self.screenshot(args, &paint_jobs, &screen)?;
         }
