@@ -89,6 +89,20 @@ pub enum BackendArg {
     Cpu,
 }
 
+impl ExternalFilesArg {
+    /// The loader options that read external files as this says.
+    pub fn load_options(self) -> LoadOptions {
+        LoadOptions {
+            external_files: match self {
+                ExternalFilesArg::Inside => ExternalFiles::InsideAssetFolder,
+                ExternalFilesArg::Anywhere => ExternalFiles::Anywhere,
+                ExternalFilesArg::None => ExternalFiles::Forbidden,
+            },
+            ..LoadOptions::default()
+        }
+    }
+}
+
 impl BackendArg {
     pub fn backend(self) -> Backend {
         match self {
@@ -392,15 +406,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     // Fail fast on `--backend gpu` without an adapter, before the heavy preparation.
     gpu::backend::select(backend)?;
     let start = Instant::now();
-    let options = LoadOptions {
-        external_files: match args.external_files {
-            ExternalFilesArg::Inside => ExternalFiles::InsideAssetFolder,
-            ExternalFilesArg::Anywhere => ExternalFiles::Anywhere,
-            ExternalFilesArg::None => ExternalFiles::Forbidden,
-        },
-        ..LoadOptions::default()
-    };
-    let mesh = Mesh::load_with(&args.mesh, &options)?;
+    let mesh = Mesh::load_with(&args.mesh, &args.external_files.load_options())?;
     info!(
         "{}: {} vertices, {} triangles",
         args.mesh.display(),

@@ -896,25 +896,7 @@ impl GpuRenderer {
         let device = self.context.device();
 
         self.scope.run("setting up the frame", || {
-            let lut = device.create_texture_with_data(
-                self.context.queue(),
-                &wgpu::TextureDescriptor {
-                    label: Some("gabornorm LUT"),
-                    size: wgpu::Extent3d {
-                        width: crate::lut::LUT_SIZE as u32,
-                        height: 1,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba8Unorm,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                    view_formats: &[],
-                },
-                wgpu::util::TextureDataOrder::LayerMajor,
-                bytemuck::cast_slice(&job.lut.as_rgba8()),
-            );
+            let lut = view::lut_texture(self, &job.lut, "gabornorm LUT");
             let lut_view = lut.create_view(&Default::default());
             let texture = |label, format, sample_count, usage| {
                 device.create_texture(&wgpu::TextureDescriptor {

@@ -21,7 +21,6 @@ use gabornorm::error::{Error, Result};
 use gabornorm::gpu::render::{DEPTH_FORMAT, view_projection};
 use gabornorm::gpu::{GpuContext, GpuMode, GpuView, ViewShading, ViewTarget};
 use gabornorm::lut::Lut;
-use gabornorm::mesh::{ExternalFiles, LoadOptions};
 use gabornorm::render::{CameraSpec, srgb_to_linear_vec3};
 use gabornorm::shading::ToneParams;
 use glam::Vec2;
@@ -424,14 +423,7 @@ impl Gfx {
         );
         let egui_renderer =
             egui_wgpu::Renderer::new(&device, ui_format, egui_wgpu::RendererOptions::default());
-        let options = LoadOptions {
-            external_files: match args.external_files {
-                ExternalFilesArg::Inside => ExternalFiles::InsideAssetFolder,
-                ExternalFilesArg::Anywhere => ExternalFiles::Anywhere,
-                ExternalFilesArg::None => ExternalFiles::Forbidden,
-            },
-            ..LoadOptions::default()
-        };
+        let options = args.external_files.load_options();
         let worker = Worker::start(context.clone(), options);
         worker.request(Request {
             generation: 0,
