@@ -43,8 +43,7 @@ fn main() {
                     texture: Some(side),
                     name: "boot".into(),
                     atlas: atlas::AtlasPolicy::Auto,
-                    content: Default::default(),
-                    extras: Default::default(),
+                    ..Default::default()
                 },
                 backend,
             )

@@ -30,8 +30,7 @@ fn settings(texture: Option<u32>) -> BakeSettings {
         texture,
         name: "test".into(),
         atlas: Default::default(),
-        content: Default::default(),
-        extras: Default::default(),
+        ..Default::default()
     }
 }
 
@@ -92,16 +91,25 @@ fn baked_files_read_back_to_the_same_mesh_contrast_and_texture() {
             world.len()
         );
         assert!(worst < 1e-6, "{name}: {worst}");
-        assert_eq!(loaded.uvs.is_some(), texture.is_some(), "{name}");
-        if let (Some(uvs), Some(layout)) = (&loaded.uvs, &baked.layout) {
-            let worst = uvs
-                .iter()
-                .zip(&layout.uvs)
-                .map(|(a, b)| (*a - *b).abs().max_element())
-                .fold(0.0, f32::max);
+        // TEXCOORD_0 is the source's coordinates (the boot's OBJ has some, invalid as a
+        // layout); the baked texture reads the layout's, TEXCOORD_1 next to them.
+        let file = read_baked(&path).unwrap();
+        let off_by = |a: &[Vec2], b: &mut dyn Iterator<Item = Vec2>| {
+            a.iter()
+                .zip(b)
+                .map(|(a, b)| (*a - b).abs().max_element())
+                .fold(0.0, f32::max)
+        };
+        assert_eq!(loaded.uvs.is_some(), mesh.uvs.is_some(), "{name}");
+        if let (Some(read), Some(source)) = (&loaded.uvs, &mesh.uvs) {
+            let worst = off_by(read, &mut xref.iter().map(|&i| source[i as usize]));
+            assert!(worst < 1e-6, "{name}: source coordinates off by {worst}");
+        }
+        assert_eq!(file.uvs.is_some(), texture.is_some(), "{name}");
+        if let (Some(read), Some(layout)) = (&file.uvs, &baked.layout) {
+            let worst = off_by(read, &mut layout.uvs.iter().copied());
             assert!(worst < 1e-6, "{name}: texture coordinates off by {worst}");
         }
-        let file = read_baked(&path).unwrap();
         let expected: Vec<f32> = xref.iter().map(|&i| contrast[i as usize]).collect();
         assert_eq!(file.contrast, expected, "{name}: _CONTRAST");
         match (&file.texture, &baked.texture) {
@@ -217,7 +225,9 @@ fn the_baked_texture_is_the_procedural_noise() {
 
 /// The procedural CPU render and the CPU render of the baked model (read back from the
 /// file, texture sampled bilinearly), same view: the plane with its own UVs from the top,
-/// and the boot, which has none (an automatic atlas), in the demo's orbit view. Gray LUT:
+/// and the boot, which has none (an automatic atlas), in the demo's orbit view, and Kenney's
+/// alien, written back as its six nodes with its materials (the atlas in TEXCOORD_1, next to
+/// its own overlapping coordinates). Gray LUT:
 /// the leather LUT's hard step turns texture-interpolation errors of 1/255 into full steps.
 #[test]
 fn a_render_of_the_baked_model_agrees_with_the_procedural_render() {
@@ -228,13 +238,22 @@ fn a_render_of_the_baked_model_agrees_with_the_procedural_render() {
     top.camera = gabornorm::render::CameraSpec::Top;
     let plane = prepare(generate::plane(1.0, 32), &top).unwrap();
     let boot = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
-    for (name, prepared, job, limit) in [("plane", &plane, &top, 0.01), ("boot", &boot, &job, 0.02)]
-    {
-        let baked = bake(prepared, job, &settings(Some(2048))).unwrap();
+    let (alien, alien_source) = Mesh::load_with_scene(
+        &root().join("tests/data/gltf/kenney_alien.glb"),
+        &Default::default(),
+    )
+    .unwrap();
+    let alien = prepare(alien, &job).unwrap();
+    let mut with_source = settings(Some(2048));
+    with_source.source = alien_source.map(std::sync::Arc::new);
+    for (name, prepared, job, limit, settings) in [
+        ("plane", &plane, &top, 0.01, settings(Some(2048))),
+        ("boot", &boot, &job, 0.02, settings(Some(2048))),
+        ("alien", &alien, &job, 0.02, with_source),
+    ] {
+        let baked = bake(prepared, job, &settings).unwrap();
         let path = write(&dir, &format!("{name}.glb"), &baked.glb);
-        let loaded = Mesh::load(&path).unwrap();
-        let texture = read_baked(&path).unwrap().texture.unwrap();
-        let textured = render_textured(&loaded, &texture, job).unwrap();
+        let textured = render_textured(&read_baked(&path).unwrap(), job).unwrap();
         let procedural = prepared.render_rgb(job, Normalization::Vertex);
         let raw = prepared.render_rgb(job, Normalization::None);
         let (report, _) = gabornorm::diff::diff_images(&procedural, &textured).unwrap();
@@ -341,28 +360,63 @@ fn validator() -> Option<PathBuf> {
 }
 
 /// Every kind of file `bake` writes (OBJ and glTF in, with and without a texture, the
-/// mesh's own layout and a generated atlas, a subdivided mesh) passes the Khronos glTF-Validator with no error and no warning.
+/// mesh's own layout and a generated atlas, a subdivided mesh, node hierarchies with
+/// transforms, several meshes, materials and primitives, an instanced mesh, vertex colours,
+/// a skinned mesh, source images) passes the Khronos glTF-Validator with no error and no
+/// warning, but one: the shoe's material has a normal map and the shoe no TANGENT
+/// attribute, so the validator warns MESH_PRIMITIVE_GENERATED_TANGENT_SPACE, as it does for
+/// the source file itself (checked here); writing tangents is not the bake's job.
 #[test]
 fn baked_files_pass_the_khronos_validator() {
     let Some(validator) = validator() else { return };
     let dir = scratch("bake-validator");
-    let mut files = Vec::new();
-    for (mesh, args) in [
-        ("meshes/boot.obj", vec!["--psd", "hexa", "--lut", "boot"]),
-        ("meshes/hat.obj", vec!["--texture", "512", "--lut", "hat"]),
+    const TANGENTS: &str = "MESH_PRIMITIVE_GENERATED_TANGENT_SPACE";
+    let shoe = "tests/data/real/shoe_gltf/MaterialsVariantsShoe.gltf";
+    let mut arguments = vec![
+        "--source".to_string(),
+        root().join(shoe).display().to_string(),
+    ];
+    let mut files = 0;
+    for (mesh, args, allowed) in [
+        (
+            "meshes/boot.obj",
+            vec!["--psd", "hexa", "--lut", "boot"],
+            None,
+        ),
+        (
+            "meshes/hat.obj",
+            vec!["--texture", "512", "--lut", "hat"],
+            None,
+        ),
         (
             "meshes/sphere.obj",
             vec!["--texture", "256", "--content", "gray16"],
+            None,
         ),
         (
             "meshes/plane.obj",
             vec!["--texture", "256", "--atlas", "never"],
+            None,
+        ),
+        (shoe, vec!["--texture", "128", "-L", "1"], Some(TANGENTS)),
+        ("tests/data/gltf/box.glb", vec![], None),
+        (
+            "tests/data/gltf/kenney_alien.glb",
+            vec!["--texture", "256"],
+            None,
         ),
         (
-            "tests/data/real/shoe_gltf/MaterialsVariantsShoe.gltf",
-            vec!["--texture", "128", "-L", "1"],
+            "tests/data/gltf/box_vertex_colors.glb",
+            vec!["--texture", "128"],
+            None,
         ),
-        ("tests/data/gltf/box.glb", vec![]),
+        ("tests/data/gltf/fox.glb", vec!["--texture", "128"], None),
+        (
+            "tests/data/gltf/simple_meshes_embedded.gltf",
+            vec!["--texture", "64"],
+            None,
+        ),
+        ("tests/data/gltf/two_cubes.glb", vec![], None),
     ] {
         let out = dir.join(format!(
             "{}.glb",
@@ -373,18 +427,27 @@ fn baked_files_pass_the_khronos_validator() {
         all.extend(args);
         let (status, stdout, stderr) = gabornorm(&all);
         assert!(status.success(), "bake {all:?}: {stdout}{stderr}");
-        files.push(out);
+        if let Some(code) = allowed {
+            arguments.push(format!("--allow={code}"));
+        }
+        arguments.push(out.display().to_string());
+        files += 1;
     }
     let output = Command::new("node")
         .env("NODE_PATH", validator.join("node_modules"))
         .arg(root().join("tests/bake/validate.js"))
-        .args(&files)
+        .args(&arguments)
         .output()
         .unwrap_or_else(|e| panic!("node: {e} (or set {SKIP_VAR}=1)"));
     let report = String::from_utf8_lossy(&output.stdout);
     println!("{report}{}", String::from_utf8_lossy(&output.stderr));
     assert!(output.status.success(), "validator: {report}");
-    assert_eq!(report.lines().count(), files.len());
+    assert_eq!(report.lines().count(), files + 1);
+    let source = report.lines().next().unwrap();
+    assert!(
+        source.contains(TANGENTS),
+        "the source shoe has the tangent warning itself: {source}"
+    );
 }
 
 /// The GPU's texture-space rasterization (`GpuRenderer::bake_texels`, through
@@ -479,4 +542,164 @@ fn gutters_keep_mip_level_2_on_the_surface() {
         mean < 0.2 * black_mean && p99 < 0.5 * black_p99,
         "{mean} {p99} vs {black_mean} {black_p99}"
     );
+}
+
+/// A glTF file's structure survives the bake: for a hierarchy with transforms (vertex
+/// colours under three ancestors), six meshes of several primitives and materials (Kenney's
+/// alien), an instanced mesh (two nodes, one mesh), a skinned mesh (the fox, bind pose) and
+/// a textured material (the shoe), the baked file reads back with the same nodes (names,
+/// transforms, extras, world matrices), one mesh per instance, the same primitives and
+/// materials (all but the base colour), the same triangles in the same order at the same
+/// world positions, the same extra attributes and the contrast exactly.
+#[test]
+fn the_source_hierarchy_materials_and_names_are_kept() {
+    let dir = scratch("bake-hierarchy");
+    let job = JobSettings {
+        stationarity_wavelengths: 1.0,
+        ..Default::default()
+    };
+    for file in [
+        "tests/data/gltf/box_vertex_colors.glb",
+        "tests/data/gltf/kenney_alien.glb",
+        "tests/data/gltf/simple_meshes_embedded.gltf",
+        "tests/data/gltf/fox.glb",
+        "tests/data/real/shoe_gltf/MaterialsVariantsShoe.gltf",
+    ] {
+        let name = Path::new(file).file_name().unwrap().to_string_lossy();
+        let (mesh, source) =
+            Mesh::load_with_scene(&root().join(file), &Default::default()).unwrap();
+        let source = source.unwrap();
+        let prepared = prepare(mesh, &job).unwrap();
+        let mut settings = settings(Some(128));
+        settings.source = Some(std::sync::Arc::new(source.clone()));
+        let baked = bake(&prepared, &job, &settings).unwrap();
+        let path = write(&dir, &format!("{name}.glb"), &baked.glb);
+        let (loaded, read) = Mesh::load_with_scene(&path, &Default::default()).unwrap();
+        let read = read.unwrap();
+        let shaded = &prepared.shaded.mesh;
+
+        // Nodes: the same visits, JSON (names, transforms, extras) and world matrices.
+        assert_eq!(read.nodes.len(), source.nodes.len(), "{name}: nodes");
+        for (a, b) in read.nodes.iter().zip(&source.nodes) {
+            assert_eq!(a.json, b.json, "{name}: node JSON");
+            assert_eq!(a.children, b.children, "{name}: children");
+            assert!(a.world.abs_diff_eq(b.world, 1e-9), "{name}: world matrix");
+        }
+        assert_eq!(read.roots, source.roots, "{name}: roots");
+        // Parts: the same node and material for each, one mesh per node instance.
+        assert_eq!(read.parts.len(), source.parts.len(), "{name}: primitives");
+        for (a, b) in read.parts.iter().zip(&source.parts) {
+            assert_eq!(a.node, b.node, "{name}: part node");
+            // A primitive without a material gets the baked one, after the source's.
+            let expected = b.material.unwrap_or(source.materials.len());
+            assert_eq!(a.material, Some(expected), "{name}: part material");
+            assert_eq!(
+                read.meshes[a.mesh].name, source.meshes[b.mesh].name,
+                "{name}: mesh name"
+            );
+            assert!(
+                read.meshes[a.mesh].extras.as_ref().unwrap()["gabornorm"].is_object(),
+                "{name}: parameters in the mesh's extras"
+            );
+        }
+        let instances: std::collections::BTreeSet<_> =
+            source.parts.iter().map(|p| p.node).collect();
+        assert_eq!(
+            read.meshes.len(),
+            instances.len(),
+            "{name}: one mesh per instance"
+        );
+        // Materials: all but the base colour as they were; the base colour the baked texture.
+        assert_eq!(
+            read.materials.len(),
+            source.materials.len().max(1),
+            "{name}"
+        );
+        for (m, (a, b)) in read.materials.iter().zip(&source.materials).enumerate() {
+            let strip = |v: &serde_json::Value| {
+                let mut v = v.clone();
+                if let Some(pbr) = v
+                    .get_mut("pbrMetallicRoughness")
+                    .and_then(|p| p.as_object_mut())
+                {
+                    pbr.remove("baseColorTexture");
+                    pbr.remove("baseColorFactor");
+                    if pbr.is_empty() {
+                        v.as_object_mut().unwrap().remove("pbrMetallicRoughness");
+                    }
+                }
+                v
+            };
+            assert_eq!(strip(a), strip(b), "{name}: material {m}");
+            if !source.parts.iter().any(|p| p.material == Some(m)) {
+                continue; // unused (e.g. the shoe's variants): left as it was
+            }
+            let base = &a["pbrMetallicRoughness"]["baseColorTexture"]["index"];
+            assert_eq!(
+                base.as_u64(),
+                Some(read.textures.len() as u64 - 1),
+                "{name}: material {m} shows the baked texture"
+            );
+        }
+        assert_eq!(read.images.len(), source.images.len() + 1, "{name}: images");
+        // Geometry: the same triangles in the same order at the same world positions, the
+        // extra attributes and the contrast at every corner.
+        assert_eq!(loaded.triangles.len(), shaded.triangles.len(), "{name}");
+        let file = read_baked(&path).unwrap();
+        let contrast = prepared.shaded.vertex_contrast.as_deref().unwrap();
+        let layout = baked.layout.as_ref().unwrap();
+        let frame = prepared.frame;
+        let mut worst = 0.0f64;
+        for (t, (read_t, layout_t)) in loaded.triangles.iter().zip(&layout.triangles).enumerate() {
+            let corners = |tri: &[u32; 3]| tri.map(|v| v as usize);
+            let (mut a, b) = (
+                corners(read_t),
+                layout_t.map(|v| layout.xref[v as usize] as usize),
+            );
+            // A mirrored node's triangles are written flipped back; compare as a rotation.
+            let world = |i: usize| loaded.origin + loaded.positions[i].as_dvec3();
+            if (world(a[0]) - frame.to_world(shaded.positions[b[0]])).length() > 1e-6 * frame.scale
+            {
+                a.swap(1, 2);
+            }
+            for k in 0..3 {
+                let error = (world(a[k]) - frame.to_world(shaded.positions[b[k]])).length();
+                worst = worst.max(error / frame.scale);
+                assert_eq!(
+                    file.contrast[a[k]], contrast[b[k]],
+                    "{name}: triangle {t} contrast"
+                );
+                for attribute in &shaded.attributes {
+                    let read = loaded
+                        .attributes
+                        .iter()
+                        .find(|x| x.name == attribute.name)
+                        .unwrap_or_else(|| panic!("{name}: {} kept", attribute.name));
+                    assert_eq!(
+                        read.get(a[k]),
+                        attribute.get(b[k]),
+                        "{name}: {}",
+                        attribute.name
+                    );
+                }
+            }
+        }
+        println!(
+            "{name}: {} nodes, {} primitives in {} meshes, {} triangles, attributes {:?}, \
+             largest position error {worst:.1e} of the diagonal",
+            read.nodes.len(),
+            read.parts.len(),
+            read.meshes.len(),
+            loaded.triangles.len(),
+            loaded
+                .attributes
+                .iter()
+                .map(|a| &a.name)
+                .collect::<Vec<_>>()
+        );
+        assert!(
+            worst < 1e-6,
+            "{name}: positions off by {worst} of the diagonal"
+        );
+    }
 }

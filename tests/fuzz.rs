@@ -16,9 +16,10 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use gabornorm::bake::document::BakedDocument;
 use gabornorm::image_io::{decode_image, gray_field};
 use gabornorm::lut::Lut;
-use gabornorm::mesh::gltf::load_gltf_bytes;
+use gabornorm::mesh::gltf::{load_gltf_bytes, load_gltf_scene_bytes};
 use gabornorm::mesh::obj::load_obj_bytes;
 use gabornorm::mesh::{LoadOptions, LocalFrame};
 use gabornorm::spectrum::PsdImage;
@@ -204,12 +205,43 @@ fn check_obj(bytes: &[u8], path: &Path) {
     }
 }
 
+/// Loads the mesh and its source scene, and writes them back as `bake` does (with a unit
+/// contrast and no texture: the document, not the noise, is what a mutated file reaches).
 fn check_gltf(bytes: &[u8], path: &Path) {
     // External buffers resolve in the corpus folder, under the default (confined) policy.
     let folder = common::root().join("tests/fuzz/corpus/gltf");
-    if let Ok(mesh) = load_gltf_bytes(bytes, Some(&folder), path, &LoadOptions::default()) {
+    if let Ok((mesh, scene)) =
+        load_gltf_scene_bytes(bytes, Some(&folder), path, &LoadOptions::default())
+    {
         mesh.validate(path).expect("a loaded glTF validates");
-        let _ = LocalFrame::of(&mesh);
+        if let Some(frame) = LocalFrame::of(&mesh) {
+            let mut local = mesh.clone();
+            frame.apply(&mut local);
+            let contrast = vec![1.0; local.positions.len()];
+            let written = gabornorm::bake::document::encode(&BakedDocument {
+                mesh: &local,
+                frame,
+                contrast: &contrast,
+                layout: None,
+                texture_png: None,
+                parameters: serde_json::json!({}),
+                name: "fuzz",
+                source: Some(&scene),
+            })
+            .expect("a loaded scene writes back");
+            let again = load_gltf_bytes(
+                &written,
+                None,
+                Path::new("again.glb"),
+                &LoadOptions::default(),
+            )
+            .expect("the written file loads");
+            assert_eq!(
+                again.triangles.len(),
+                mesh.triangles.len(),
+                "the same triangles"
+            );
+        }
     }
 }
 
@@ -229,8 +261,10 @@ fn check_png(bytes: &[u8], path: &Path) {
 }
 
 const OBJ_DATA: [&str; 1] = ["real/icosphere.obj"];
-const GLTF_DATA: [&str; 6] = [
+const GLTF_DATA: [&str; 8] = [
+    "gltf/barycentric_embedded.gltf",
     "gltf/box.glb",
+    "gltf/box_vertex_colors.glb",
     "gltf/box_embedded.gltf",
     "gltf/sparse_accessor_embedded.gltf",
     "gltf/simple_meshes_embedded.gltf",

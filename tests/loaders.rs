@@ -297,6 +297,7 @@ fn gltf_and_obj_of_the_same_geometry_load_the_same() {
         normals: local.normals.iter().map(|&n| r * n).collect(),
         uvs: local.uvs.clone(),
         triangles: local.triangles.clone(),
+        ..Mesh::default()
     };
 
     for with_normals in [true, false] {
@@ -522,6 +523,58 @@ fn uvs_are_loaded_where_the_files_have_them() {
             }
         }
     }
+}
+
+/// Vertex colours and application-specific attributes are kept, as stored; at most
+/// `MAX_VERTEX_ATTRIBUTES` of them, an unreadable one is skipped (the mesh still loads), and
+/// one that only some primitives have is dropped, except a colour (white where missing).
+#[test]
+fn extra_vertex_attributes_are_kept_within_bounds() {
+    let colours = Mesh::load(&data("gltf/box_vertex_colors.glb")).unwrap();
+    let colour = colours
+        .attributes
+        .iter()
+        .find(|a| a.name == "COLOR_0")
+        .unwrap();
+    assert!((3..=4).contains(&colour.components));
+    assert!(colour.values.iter().all(|v| (0.0..=1.0).contains(v)));
+    assert!(colour.values.iter().any(|&v| v < 0.99), "not all white");
+    let custom = Mesh::load(&data("gltf/barycentric_embedded.gltf")).unwrap();
+    let names: Vec<&str> = custom.attributes.iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(names, ["__BARYCENTRIC", "COLOR_0"]);
+
+    let dir = scratch("gltf_attributes");
+    // Ten custom attributes over the position accessor, one pointing nowhere.
+    let many = triangle_gltf(|s| {
+        let extra: String = (0..10).map(|k| format!(r#","_A{k}":0"#)).collect();
+        s.replace(
+            r#""POSITION":0"#,
+            &format!(r#""POSITION":0{extra},"_BROKEN":9"#),
+        )
+    });
+    let m = Mesh::load(&write(&dir, "many.gltf", many)).unwrap();
+    assert_eq!(m.attributes.len(), gabornorm::mesh::MAX_VERTEX_ATTRIBUTES);
+    assert!(
+        m.attributes
+            .iter()
+            .all(|a| a.components == 3 && a.values.len() == 9)
+    );
+    // Two primitives; only the first has _A and COLOR_0.
+    let mixed = triangle_gltf(|s| {
+        let primitive = r#"{"attributes":{"POSITION":0},"indices":1}"#;
+        s.replace(
+            primitive,
+            &format!(
+                r#"{{"attributes":{{"POSITION":0,"_A":0,"COLOR_0":0}},"indices":1}},{primitive}"#
+            ),
+        )
+    });
+    let m = Mesh::load(&write(&dir, "mixed.gltf", mixed)).unwrap();
+    assert_eq!(m.triangles.len(), 2);
+    let names: Vec<&str> = m.attributes.iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(names, ["COLOR_0"]);
+    assert_eq!(&m.attributes[0].values[9..], &[1.0; 9]);
+    assert_eq!(m.triangle_parts, Some(vec![0, 1]));
 }
 
 #[test]

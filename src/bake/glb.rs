@@ -1,29 +1,10 @@
-//! A glTF 2.0 binary (GLB) writer for one baked mesh: one node (the mesh's local frame as
-//! its translation and uniform scale, so that large coordinates keep their f32 precision),
-//! one triangle primitive with POSITION, NORMAL, TEXCOORD_0 (when there is a layout) and the
-//! application-specific `_CONTRAST` (the glTF rule: custom attribute names start with an
-//! underscore), a PBR material whose baseColorTexture is the baked PNG (when there is one),
-//! and the noise parameters in the mesh's `extras`.
+//! The GLB container: a binary chunk assembled view by view ([`GlbBuilder`]: vertex
+//! attributes, indices, images) and the glTF JSON that indexes it, written as one glTF 2.0
+//! binary. What the document holds is [`super::document`]'s.
 
-use glam::{Vec2, Vec3};
 use serde_json::{Value, json};
 
-/// What a GLB holds.
-pub struct GlbMesh<'a> {
-    pub name: &'a str,
-    pub positions: &'a [Vec3],
-    pub normals: &'a [Vec3],
-    /// Texture coordinates in the crate's `v`-up convention (written `v`-down).
-    pub uvs: Option<&'a [Vec2]>,
-    pub contrast: &'a [f32],
-    pub triangles: &'a [[u32; 3]],
-    /// Node translation and uniform scale (local to world).
-    pub translation: [f64; 3],
-    pub scale: f64,
-    /// The baked texture, PNG-encoded.
-    pub texture_png: Option<&'a [u8]>,
-    pub extras: Value,
-}
+use crate::error::{Error, Result};
 
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
@@ -32,18 +13,16 @@ const UNSIGNED_INT: u32 = 5125;
 
 /// The binary chunk being assembled, with its buffer views and accessors.
 #[derive(Default)]
-struct Builder {
+pub struct GlbBuilder {
     bin: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
 }
 
-impl Builder {
+impl GlbBuilder {
     /// Appends `bytes` as a buffer view (4-byte aligned), returning its index.
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while !self.bin.len().is_multiple_of(4) {
-            self.bin.push(0);
-        }
+        self.pad();
         let mut view = json!({
             "buffer": 0,
             "byteOffset": self.bin.len(),
@@ -57,14 +36,16 @@ impl Builder {
         self.views.len() - 1
     }
 
-    /// A float attribute of `components` per vertex, with min/max when asked.
-    fn floats(&mut self, data: &[f32], components: usize, bounds: bool) -> usize {
-        let kind = match components {
-            1 => "SCALAR",
-            2 => "VEC2",
-            3 => "VEC3",
-            _ => "VEC4",
-        };
+    fn pad(&mut self) {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+    }
+
+    /// A float vertex attribute of `components` (1 to 4) per vertex, with its min/max when
+    /// `bounds` (POSITION needs them), returning the accessor's index.
+    pub fn floats(&mut self, data: &[f32], components: usize, bounds: bool) -> usize {
+        let kind = ["SCALAR", "VEC2", "VEC3", "VEC4"][components.clamp(1, 4) - 1];
         let view = self.view(bytemuck::cast_slice(data), Some(ARRAY_BUFFER));
         let mut accessor = json!({
             "bufferView": view,
@@ -87,92 +68,55 @@ impl Builder {
         self.accessors.push(accessor);
         self.accessors.len() - 1
     }
-}
 
-/// The GLB file of `mesh`.
-pub fn encode(mesh: &GlbMesh<'_>) -> Vec<u8> {
-    let mut b = Builder::default();
-    let flat3 = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f32>>();
-    let position = b.floats(&flat3(mesh.positions), 3, true);
-    let normal = b.floats(&flat3(mesh.normals), 3, false);
-    let contrast = b.floats(mesh.contrast, 1, false);
-    let mut attributes = json!({
-        "POSITION": position,
-        "NORMAL": normal,
-        "_CONTRAST": contrast,
-    });
-    if let Some(uvs) = mesh.uvs {
-        // The crate's `v`-up coordinates in glTF's `v`-down convention.
-        let flat: Vec<f32> = uvs.iter().flat_map(|p| [p.x, 1.0 - p.y]).collect();
-        attributes["TEXCOORD_0"] = json!(b.floats(&flat, 2, false));
+    /// The triangles' indices as an unsigned-int accessor, returning its index.
+    pub fn indices(&mut self, triangles: &[[u32; 3]]) -> usize {
+        let view = self.view(bytemuck::cast_slice(triangles), Some(ELEMENT_ARRAY_BUFFER));
+        self.accessors.push(json!({
+            "bufferView": view,
+            "componentType": UNSIGNED_INT,
+            "count": triangles.len() * 3,
+            "type": "SCALAR",
+        }));
+        self.accessors.len() - 1
     }
-    let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-    let index_view = b.view(bytemuck::cast_slice(&indices), Some(ELEMENT_ARRAY_BUFFER));
-    b.accessors.push(json!({
-        "bufferView": index_view,
-        "componentType": UNSIGNED_INT,
-        "count": indices.len(),
-        "type": "SCALAR",
-    }));
-    let index_accessor = b.accessors.len() - 1;
 
-    let mut pbr = json!({ "metallicFactor": 0.0, "roughnessFactor": 1.0 });
-    let mut document = json!({
-        "asset": { "version": "2.0", "generator": concat!("gabornorm ", env!("CARGO_PKG_VERSION")) },
-        "scene": 0,
-        "scenes": [{ "nodes": [0] }],
-        "nodes": [{
-            "mesh": 0,
-            "name": mesh.name,
-            "translation": mesh.translation,
-            "scale": [mesh.scale, mesh.scale, mesh.scale],
-        }],
-        "meshes": [{
-            "name": mesh.name,
-            "primitives": [{
-                "attributes": attributes,
-                "indices": index_accessor,
-                "material": 0,
-                "mode": 4,
-            }],
-            "extras": mesh.extras,
-        }],
-    });
-    if let Some(png) = mesh.texture_png {
-        let view = b.view(png, None);
-        document["images"] = json!([{ "bufferView": view, "mimeType": "image/png" }]);
-        // Linear filtering with mipmaps; clamped, since the layout lies inside [0, 1].
-        document["samplers"] = json!([{
-            "magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071,
-        }]);
-        document["textures"] = json!([{ "source": 0, "sampler": 0 }]);
-        pbr["baseColorTexture"] = json!({ "index": 0 });
+    /// An encoded image as a buffer view, returning the view's index.
+    pub fn image(&mut self, bytes: &[u8]) -> usize {
+        self.view(bytes, None)
     }
-    document["materials"] = json!([{
-        "name": "gabornorm noise",
-        "pbrMetallicRoughness": pbr,
-    }]);
-    while !b.bin.len().is_multiple_of(4) {
-        b.bin.push(0);
-    }
-    document["bufferViews"] = Value::Array(b.views);
-    document["accessors"] = Value::Array(b.accessors);
-    document["buffers"] = json!([{ "byteLength": b.bin.len() }]);
 
-    let mut json_bytes = serde_json::to_vec(&document).unwrap_or_default();
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
+    /// The GLB file of `document` with this binary chunk (its `bufferViews`, `accessors`
+    /// and `buffers` filled in). Fails when the file would not fit a GLB's 32-bit lengths.
+    pub fn finish(mut self, mut document: Value) -> Result<Vec<u8>> {
+        self.pad();
+        document["bufferViews"] = Value::Array(self.views);
+        document["accessors"] = Value::Array(self.accessors);
+        document["buffers"] = json!([{ "byteLength": self.bin.len() }]);
+        let mut json_bytes = serde_json::to_vec(&document)
+            .map_err(|e| Error::param(format!("cannot write the glTF JSON: {e}")))?;
+        while !json_bytes.len().is_multiple_of(4) {
+            json_bytes.push(b' ');
+        }
+        let total = 12 + 8 + json_bytes.len() + 8 + self.bin.len();
+        if total > u32::MAX as usize {
+            return Err(Error::too_large(
+                format!(
+                    "the baked file would take {total} bytes, more than a GLB can hold (4 GiB)"
+                ),
+                Vec::new(),
+            ));
+        }
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&json_bytes);
+        out.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&self.bin);
+        Ok(out)
     }
-    let total = 12 + 8 + json_bytes.len() + 8 + b.bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json_bytes);
-    out.extend_from_slice(&(b.bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&b.bin);
-    out
 }

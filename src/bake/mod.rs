@@ -8,6 +8,7 @@
 //! returns the file's bytes; [`read_baked`] reads `_CONTRAST` and the texture back.
 
 pub mod atlas;
+pub mod document;
 pub mod glb;
 pub mod texture;
 
@@ -16,13 +17,14 @@ use std::path::Path;
 use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
+use crate::mesh::scene::SourceScene;
 use crate::pipeline::{JobSettings, PreparedMesh};
 
 /// Largest texture side a bake accepts.
 pub const MAX_TEXTURE_SIDE: u32 = 8192;
 
 /// What to bake besides the per-vertex contrast.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct BakeSettings {
     /// Side of the baked texture in texels (`None`: no texture, the contrast attribute
     /// and the parameters only).
@@ -36,6 +38,9 @@ pub struct BakeSettings {
     /// Extra entries for the `gabornorm` object in the mesh's `extras` (e.g. the LUT's
     /// name, which a [`JobSettings`] does not keep).
     pub extras: serde_json::Map<String, Value>,
+    /// The structure the mesh was loaded with ([`crate::mesh::load_gltf_scene`]): its node
+    /// hierarchy, names, materials and extras are written back. `None`: one node.
+    pub source: Option<std::sync::Arc<SourceScene>>,
 }
 
 /// A baked file and what went into it.
@@ -57,9 +62,12 @@ pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
     let local_frequency = prepared.frequency as f64 * prepared.frame.scale;
     json!({
         "generator": concat!("gabornorm ", env!("CARGO_PKG_VERSION")),
-        "space": "POSITION is in the node's local frame (world = translation + scale * local); \
-                  frequencies and lengths below are in local units unless named _world",
-        "shading": "unit = noise(POSITION, NORMAL) / max(_CONTRAST, min_contrast * sigma); \
+        "space": "the noise is evaluated at x = (world - noise_centre) / noise_scale, where \
+                  world = the node's world matrix * POSITION, and with the world normal; \
+                  frequency is in these units, frequency_world in the file's",
+        "noise_centre": prepared.frame.centre.to_array(),
+        "noise_scale": prepared.frame.scale,
+        "shading": "unit = noise(x, normal) / max(_CONTRAST, min_contrast * sigma); \
                     LUT coordinate = clamp(0.5 + target_contrast * unit, 0, 1)",
         "spectrum": format!("{:?}", noise.spectrum),
         "frequency": local_frequency,
@@ -152,50 +160,16 @@ pub fn bake_with(
     if let Value::Object(map) = &mut parameters {
         map.extend(settings.extras.clone());
     }
-    let frame = prepared.frame;
-    // The mesh as the layout indexes it (seam vertices of a generated atlas duplicated).
-    let copy = |xref: &[u32]| {
-        (
-            xref.iter()
-                .map(|&i| mesh.positions[i as usize])
-                .collect::<Vec<_>>(),
-            xref.iter()
-                .map(|&i| mesh.normals[i as usize])
-                .collect::<Vec<_>>(),
-            xref.iter()
-                .map(|&i| contrast[i as usize])
-                .collect::<Vec<_>>(),
-        )
-    };
-    let (positions, normals, contrast) = match &layout {
-        Some(layout) if layout.generated.is_some() => copy(&layout.xref),
-        _ => (
-            mesh.positions.clone(),
-            mesh.normals.clone(),
-            contrast.to_vec(),
-        ),
-    };
-    let glb = glb::encode(&glb::GlbMesh {
-        name: &settings.name,
-        positions: &positions,
-        normals: &normals,
-        uvs: layout.as_ref().map(|l| l.uvs.as_slice()),
-        contrast: &contrast,
-        triangles: layout.as_ref().map_or(&mesh.triangles, |l| &l.triangles),
-        translation: frame.centre.to_array(),
-        scale: frame.scale,
+    let glb = document::encode(&document::BakedDocument {
+        mesh,
+        frame: prepared.frame,
+        contrast,
+        layout: layout.as_ref(),
         texture_png: png.as_deref(),
-        extras: json!({ "gabornorm": parameters }),
-    });
-    if glb.len() > u32::MAX as usize {
-        return Err(Error::too_large(
-            format!(
-                "the baked file would take {} bytes, more than a GLB can hold (4 GiB)",
-                glb.len()
-            ),
-            Vec::new(),
-        ));
-    }
+        parameters,
+        name: &settings.name,
+        source: settings.source.as_deref(),
+    })?;
     Ok(Baked {
         glb,
         texture,
@@ -206,23 +180,42 @@ pub fn bake_with(
 
 /// What [`read_baked`] reads back from a baked GLB.
 pub struct BakedFile {
-    /// The `_CONTRAST` attribute of every primitive, in file order.
+    /// The mesh, as [`crate::mesh::Mesh::load`] reads it.
+    pub mesh: crate::mesh::Mesh,
+    /// The `_CONTRAST` attribute, one value per vertex of `mesh`.
     pub contrast: Vec<f32>,
-    /// The first image (the baked baseColorTexture), when there is one.
+    /// The texture coordinates the baked texture is read with (the set its material's
+    /// baseColorTexture names), in the crate's `v`-up convention.
+    pub uvs: Option<Vec<glam::Vec2>>,
+    /// The baked baseColorTexture, when there is one.
     pub texture: Option<texture::BakedTexture>,
 }
 
-/// Reads the `_CONTRAST` attribute and the baked texture of a GLB file (the mesh itself is
-/// [`crate::mesh::Mesh::load`]'s).
+/// Reads a baked GLB back: the mesh and its `_CONTRAST` through the glTF loader, and the
+/// baked texture with the coordinate set it is read with.
 pub fn read_baked(path: &Path) -> Result<BakedFile> {
+    let mesh = crate::mesh::Mesh::load(path)?;
+    let attribute = |name: &str| mesh.attributes.iter().find(|a| a.name == name);
+    let contrast = attribute("_CONTRAST")
+        .filter(|a| a.components == 1)
+        .ok_or_else(|| Error::mesh(path, "no _CONTRAST attribute on every primitive"))?
+        .values
+        .clone();
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::mesh(path, e.to_string()))?;
-    let blob = gltf
-        .blob
-        .as_deref()
-        .ok_or_else(|| Error::mesh(path, "no binary chunk"))?;
-    let texture = match gltf.images().next().map(|i| i.source()) {
-        Some(gltf::image::Source::View { view, .. }) => {
+    let base_colour = gltf
+        .materials()
+        .find_map(|m| m.pbr_metallic_roughness().base_color_texture());
+    let (texture, uvs) = match base_colour {
+        None => (None, None),
+        Some(info) => {
+            let blob = gltf
+                .blob
+                .as_deref()
+                .ok_or_else(|| Error::mesh(path, "no binary chunk"))?;
+            let gltf::image::Source::View { view, .. } = info.texture().source().source() else {
+                return Err(Error::mesh(path, "the baked texture is not embedded"));
+            };
             let png = blob
                 .get(view.offset()..view.offset() + view.length())
                 .ok_or_else(|| Error::mesh(path, "the image runs past the buffer"))?;
@@ -232,50 +225,39 @@ pub fn read_baked(path: &Path) -> Result<BakedFile> {
             if let image::DynamicImage::ImageLuma16(gray) = decoded {
                 texture.gray16 = Some(gray.into_raw());
             }
-            Some(texture)
+            let uvs = match info.tex_coord() {
+                0 => mesh.uvs.clone(),
+                set => attribute(&format!("TEXCOORD_{set}"))
+                    .filter(|a| a.components == 2)
+                    .map(|a| {
+                        a.values
+                            .chunks_exact(2)
+                            .map(|uv| glam::Vec2::new(uv[0], 1.0 - uv[1]))
+                            .collect()
+                    }),
+            };
+            (Some(texture), uvs)
         }
-        _ => None,
     };
-    let mut out = Vec::new();
-    for mesh in gltf.meshes() {
-        for primitive in mesh.primitives() {
-            let accessor = primitive
-                .get(&gltf::Semantic::Extras("CONTRAST".into()))
-                .ok_or_else(|| Error::mesh(path, "a primitive has no _CONTRAST attribute"))?;
-            let view = accessor
-                .view()
-                .ok_or_else(|| Error::mesh(path, "_CONTRAST has no buffer view"))?;
-            let start = view.offset() + accessor.offset();
-            let stride = view.stride().unwrap_or(4);
-            for i in 0..accessor.count() {
-                let at = start + i * stride;
-                let value = blob
-                    .get(at..at + 4)
-                    .ok_or_else(|| Error::mesh(path, "_CONTRAST runs past the buffer"))?;
-                out.push(f32::from_le_bytes([value[0], value[1], value[2], value[3]]));
-            }
-        }
-    }
     Ok(BakedFile {
-        contrast: out,
+        mesh,
+        contrast,
+        uvs,
         texture,
     })
 }
 
-/// Renders `mesh` (a baked file read back, with its texture coordinates) on the CPU with
-/// `texture` as its albedo, lit like [`PreparedMesh::render_rgb`]: what a glTF viewer shows
-/// of the baked model, for comparison with the procedural render.
-pub fn render_textured(
-    mesh: &crate::mesh::Mesh,
-    texture: &texture::BakedTexture,
-    job: &JobSettings,
-) -> Result<image::RgbImage> {
-    let uvs = mesh
-        .uvs
-        .as_deref()
-        .ok_or_else(|| Error::param("the mesh has no texture coordinates"))?;
+/// Renders a baked file on the CPU with its texture as the albedo, lit like
+/// [`PreparedMesh::render_rgb`]: what a glTF viewer shows of the baked model, for
+/// comparison with the procedural render.
+pub fn render_textured(file: &BakedFile, job: &JobSettings) -> Result<image::RgbImage> {
+    let (Some(uvs), Some(texture)) = (file.uvs.as_deref(), file.texture.as_ref()) else {
+        return Err(Error::param(
+            "the baked file has no texture or no texture coordinates",
+        ));
+    };
     job.render.validate()?;
-    let scene = crate::render::Scene::new(mesh);
+    let scene = crate::render::Scene::new(&file.mesh);
     let (lo, hi) = scene.bounds();
     let camera =
         crate::render::Camera::frame(job.camera, lo, hi, job.render.width, job.render.height);

@@ -82,7 +82,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let job = args.look.job()?;
     gabornorm::gpu::backend::select(args.backend.backend())?;
     let start = Instant::now();
-    let mesh = Mesh::load_with(&args.mesh, &LoadOptions::default())?;
+    let (mesh, source) = Mesh::load_with_scene(&args.mesh, &LoadOptions::default())?;
     let bars = Bars::new();
     let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
         .map_err(|e| e.in_file(&args.mesh))?;
@@ -91,6 +91,15 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             "{}: subdivision added {} triangles (edges <= L/2); the baked mesh is the subdivided one",
             args.mesh.display(),
             prepared.added_triangles
+        );
+    }
+    if let Some(source) = &source {
+        println!(
+            "{}: writing back its {} nodes, {} primitives and {} materials",
+            args.mesh.display(),
+            source.nodes.len(),
+            source.parts.len(),
+            source.materials.len()
         );
     }
     let name = args
@@ -117,6 +126,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
                 AtlasArg::Never => AtlasPolicy::Never,
             },
             extras,
+            source: source.map(std::sync::Arc::new),
         },
         args.backend.backend(),
     )

@@ -111,6 +111,7 @@ pub fn plane(size: f32, segments: u32) -> Mesh {
         positions,
         uvs: Some(uvs),
         triangles,
+        ..Mesh::default()
     }
 }
 
@@ -165,6 +166,7 @@ pub fn sphere(radius: f32, subdivisions: u32) -> Mesh {
         normals: dirs,
         uvs: None,
         triangles: tris,
+        ..Mesh::default()
     };
     // Make sure the winding is outward (it is by construction; this guards the table above).
     debug_assert!(signed_volume(&mesh) > 0.0);
@@ -807,6 +809,7 @@ fn implicit_mesh(
         normals,
         uvs: None,
         triangles,
+        ..Mesh::default()
     };
     apply_spherical_uvs(&mut mesh, center);
     mesh

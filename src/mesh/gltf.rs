@@ -39,7 +39,8 @@ use ::gltf::json::{self, Root, Value};
 use glam::{DMat3, DMat4, DQuat, DVec3, Vec2, Vec3};
 
 use super::normals::{repair_normals, smooth_normals};
-use super::{ExternalFiles, LoadOptions, Mesh};
+use super::scene::{SourceImage, SourceMeshInfo, SourceNode, SourcePart, SourceScene};
+use super::{ExternalFiles, LoadOptions, MAX_VERTEX_ATTRIBUTES, Mesh, VertexAttribute};
 use crate::{Error, Result};
 
 /// Most triangles a glTF file may expand to (instancing included).
@@ -111,6 +112,44 @@ pub fn load_gltf_bytes(
     path: &Path,
     options: &LoadOptions,
 ) -> Result<Mesh> {
+    load(bytes, base_dir, path, options, false).map(|(mesh, _)| mesh)
+}
+
+/// [`load_gltf_with`] and the structure the mesh came from: the scene's node hierarchy,
+/// the meshes' names and extras, the materials, textures, samplers and images (their bytes
+/// read under the same options), for an exporter that writes the mesh back as it came in.
+/// [`Mesh::triangle_parts`] indexes [`SourceScene::parts`].
+pub fn load_gltf_scene(path: &Path, options: &LoadOptions) -> Result<(Mesh, SourceScene)> {
+    let bytes = super::read_bounded(path, options.max_file_bytes, super::FILE_LIMIT)?;
+    let folder = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        }
+    });
+    load_gltf_scene_bytes(&bytes, folder, path, options)
+}
+
+/// [`load_gltf_bytes`] and the [`SourceScene`] the mesh came from ([`load_gltf_scene`]).
+pub fn load_gltf_scene_bytes(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<(Mesh, SourceScene)> {
+    let (mesh, scene) = load(bytes, base_dir, path, options, true)?;
+    Ok((mesh, scene.unwrap_or_default()))
+}
+
+/// Loads a mesh, and its [`SourceScene`] when `with_scene`.
+fn load(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    path: &Path,
+    options: &LoadOptions,
+    with_scene: bool,
+) -> Result<(Mesh, Option<SourceScene>)> {
     let err = |reason: String| Error::mesh(path, reason);
     if bytes.is_empty() {
         return Err(err("file is empty".into()));
@@ -155,11 +194,16 @@ pub fn load_gltf_bytes(
         buffers: vec![None; root.buffers.len()],
         decoded: HashMap::new(),
         out: Output::default(),
+        nodes: Vec::new(),
+        roots: Vec::new(),
+        node_revisited: false,
+        scene_index: None,
     };
     loader.load_scene()?;
-    let mesh = loader.out.finish(path)?;
+    let scene = with_scene.then(|| loader.source_scene());
+    let mesh = std::mem::take(&mut loader.out).finish(path)?;
     mesh.validate(path)?;
-    Ok(mesh)
+    Ok((mesh, scene))
 }
 
 /// Splits a GLB container into its JSON chunk and optional BIN chunk.
@@ -247,10 +291,39 @@ fn check_extensions(root: &Root, path: &Path) -> Result<()> {
 
 /// One primitive, decoded, in mesh space.
 struct Primitive {
+    /// Its index in the file's mesh.
+    index: usize,
+    material: Option<usize>,
     positions: Vec<Vec3>,
     normals: Option<Vec<Vec3>>,
     uvs: Option<Vec<Vec2>>,
+    attributes: Vec<VertexAttribute>,
     triangles: Vec<[u32; 3]>,
+}
+
+/// Most extra attribute values (all attributes, all vertices) a scene keeps: what bounds a
+/// small file whose instanced meshes carry many attributes. Beyond it the loader drops the
+/// extra attributes, with a warning.
+const MAX_ATTRIBUTE_VALUES: usize = 256 << 20;
+
+/// An extra attribute being merged over the primitives.
+struct MergedAttribute {
+    attribute: VertexAttribute,
+    /// Whether every primitive so far had it with this many components (or, for a colour,
+    /// lacked it: a missing `COLOR_n` is white).
+    complete: bool,
+}
+
+impl MergedAttribute {
+    /// What a primitive without the attribute contributes: white for a colour (the spec's
+    /// default), else nothing meaningful (zeros, and the attribute is incomplete).
+    fn pad(&mut self, vertices: usize) {
+        let colour = self.attribute.name.starts_with("COLOR_");
+        let fill = if colour { 1.0 } else { 0.0 };
+        self.complete &= colour;
+        let len = self.attribute.values.len() + vertices * self.attribute.components;
+        self.attribute.values.resize(len, fill);
+    }
 }
 
 /// The merged world-space mesh being built (positions in f64 until [`Output::finish`]
@@ -264,9 +337,75 @@ struct Output {
     with_uvs: usize,
     without_uvs: usize,
     repaired_normals: usize,
+    attributes: Vec<MergedAttribute>,
+    /// Set once the extra attributes grew past [`MAX_ATTRIBUTE_VALUES`] and were dropped.
+    attributes_dropped: bool,
+    triangle_parts: Vec<u32>,
+    parts: Vec<SourcePart>,
 }
 
 impl Output {
+    /// Appends the extra attributes of a primitive of `vertices` vertices (before its
+    /// positions are appended), merging them by name with the earlier primitives'.
+    fn merge_attributes(&mut self, given: &[VertexAttribute], vertices: usize, path: &Path) {
+        if self.attributes_dropped {
+            return;
+        }
+        let before = self.positions.len();
+        for a in given {
+            if self.attributes.iter().any(|m| m.attribute.name == a.name) {
+                continue;
+            }
+            if self.attributes.len() == MAX_VERTEX_ATTRIBUTES {
+                log::warn!(
+                    "{}: more than {MAX_VERTEX_ATTRIBUTES} extra vertex attributes; {} not kept",
+                    path.display(),
+                    a.name
+                );
+                continue;
+            }
+            let mut merged = MergedAttribute {
+                attribute: VertexAttribute {
+                    name: a.name.clone(),
+                    components: a.components,
+                    values: Vec::new(),
+                },
+                complete: true,
+            };
+            if before > 0 {
+                merged.pad(before);
+            }
+            self.attributes.push(merged);
+        }
+        for merged in &mut self.attributes {
+            match given.iter().find(|a| a.name == merged.attribute.name) {
+                Some(a) if a.components == merged.attribute.components => {
+                    merged.attribute.values.extend_from_slice(&a.values);
+                }
+                Some(_) => {
+                    merged.pad(vertices);
+                    merged.complete = false;
+                }
+                None if vertices > 0 => merged.pad(vertices),
+                None => {}
+            }
+        }
+        let total: usize = self
+            .attributes
+            .iter()
+            .map(|m| m.attribute.values.len())
+            .sum();
+        if total > MAX_ATTRIBUTE_VALUES {
+            log::warn!(
+                "{}: the extra vertex attributes exceed {MAX_ATTRIBUTE_VALUES} values over \
+                 the scene's instances; none are kept",
+                path.display()
+            );
+            self.attributes.clear();
+            self.attributes_dropped = true;
+        }
+    }
+
     fn finish(self, path: &Path) -> Result<Mesh> {
         if self.triangles.is_empty() {
             return Err(Error::mesh(
@@ -304,12 +443,26 @@ impl Output {
                 ),
             ));
         }
+        let mut attributes = Vec::new();
+        for merged in self.attributes {
+            if merged.complete {
+                attributes.push(merged.attribute);
+            } else {
+                log::warn!(
+                    "{}: {} is missing from some primitives or differs in type; not kept",
+                    path.display(),
+                    merged.attribute.name
+                );
+            }
+        }
         Ok(Mesh {
             origin,
             positions,
             normals: self.normals,
             uvs,
             triangles: self.triangles,
+            attributes,
+            triangle_parts: Some(self.triangle_parts),
         })
     }
 }
@@ -477,6 +630,13 @@ struct Loader<'a> {
     buffers: Vec<Option<Vec<u8>>>,
     decoded: HashMap<usize, Rc<Vec<Primitive>>>,
     out: Output,
+    /// The scene's nodes as visited, and whether a node was reached twice (a file whose
+    /// "tree" shares nodes, which no exporter can write back as a hierarchy).
+    nodes: Vec<SourceNode>,
+    roots: Vec<usize>,
+    node_revisited: bool,
+    /// The scene loaded, when the file has scenes.
+    scene_index: Option<usize>,
 }
 
 impl Loader<'_> {
@@ -488,10 +648,15 @@ impl Loader<'_> {
         let root = self.root;
         if root.nodes.is_empty() {
             for m in 0..root.meshes.len() {
-                self.add_instance(m, DMat4::IDENTITY)?;
+                self.add_instance(m, DMat4::IDENTITY, None)?;
             }
             return Ok(());
         }
+        self.scene_index = match (root.scene, root.scenes.is_empty()) {
+            (Some(s), _) => Some(s.value()),
+            (None, false) => Some(0),
+            (None, true) => None,
+        };
         let roots: Vec<usize> = match (root.scene, root.scenes.first()) {
             (Some(s), _) => {
                 let scene = root.scenes.get(s.value()).ok_or_else(|| {
@@ -517,13 +682,14 @@ impl Loader<'_> {
             }
         };
 
-        let mut stack: Vec<(usize, DMat4, usize)> = roots
+        let mut stack: Vec<(usize, DMat4, usize, Option<usize>)> = roots
             .iter()
             .rev()
-            .map(|&n| (n, DMat4::IDENTITY, 0))
+            .map(|&n| (n, DMat4::IDENTITY, 0, None))
             .collect();
         let mut visits = 0usize;
-        while let Some((n, parent, depth)) = stack.pop() {
+        let mut visited = vec![false; root.nodes.len()];
+        while let Some((n, parent, depth, parent_visit)) = stack.pop() {
             visits += 1;
             if visits > MAX_NODE_VISITS {
                 return Err(self.err(format!(
@@ -542,6 +708,17 @@ impl Loader<'_> {
                 ))
             })?;
             let world = parent * local_transform(node);
+            let visit = self.nodes.len();
+            self.node_revisited |= std::mem::replace(&mut visited[n], true);
+            self.nodes.push(SourceNode {
+                json: self.node_json(n),
+                children: Vec::new(),
+                world,
+            });
+            match parent_visit {
+                Some(p) => self.nodes[p].children.push(visit),
+                None => self.roots.push(visit),
+            }
             if let Some(m) = node.mesh {
                 // Skinned meshes are placed by their joints; in the bind pose that is the
                 // identity, and the spec says to ignore the node's own transform.
@@ -550,18 +727,149 @@ impl Loader<'_> {
                 } else {
                     world
                 };
-                self.add_instance(m.value(), t)?;
+                self.add_instance(m.value(), t, Some(visit))?;
             }
             for c in node.children.iter().flatten().rev() {
-                stack.push((c.value(), world, depth + 1));
+                stack.push((c.value(), world, depth + 1, Some(visit)));
             }
         }
         Ok(())
     }
 
+    /// The loaded scene's structure ([`SourceScene`]), once [`Self::load_scene`] ran.
+    /// Images that cannot be read are left out with a warning; so is the hierarchy of a
+    /// file that reaches a node twice (its parts then stand alone).
+    fn source_scene(&mut self) -> SourceScene {
+        let array = |key: &str| -> Vec<Value> {
+            self.value
+                .get(key)
+                .and_then(Value::as_array)
+                .cloned()
+                .unwrap_or_default()
+        };
+        let object = |v: &Value| v.as_object().cloned().unwrap_or_default();
+        let mut parts = self.out.parts.clone();
+        let (mut nodes, mut roots) = (
+            std::mem::take(&mut self.nodes),
+            std::mem::take(&mut self.roots),
+        );
+        if self.node_revisited {
+            log::warn!(
+                "{}: a node is reached twice in the scene; the hierarchy is not kept",
+                self.path.display()
+            );
+            nodes.clear();
+            roots.clear();
+            for part in &mut parts {
+                part.node = None;
+            }
+        }
+        let meshes = array("meshes")
+            .iter()
+            .map(|m| SourceMeshInfo {
+                name: m.get("name").and_then(Value::as_str).map(str::to_owned),
+                extras: m.get("extras").cloned(),
+            })
+            .collect();
+        let mut budget = self.options.max_file_bytes;
+        let mut images = Vec::new();
+        for (i, image) in array("images").iter().enumerate() {
+            let mut json = object(image);
+            let view = json.remove("bufferView").and_then(|v| v.as_u64());
+            let uri = json.remove("uri");
+            let bytes = match (view, uri.as_ref().and_then(Value::as_str)) {
+                (Some(v), _) => {
+                    let v = usize::try_from(v).unwrap_or(usize::MAX);
+                    self.ensure_view(v, &format!("image {i}"))
+                        .map(|()| self.view_bytes(v).0.to_vec())
+                }
+                (None, Some(uri)) => self.read_uri(&format!("image {i}"), uri, budget, None),
+                (None, None) => {
+                    Err(self.err(format!("image {i} has neither a uri nor a bufferView")))
+                }
+            };
+            let bytes = match bytes {
+                Ok(b) if b.len() as u64 <= budget => {
+                    budget -= b.len() as u64;
+                    Some(b)
+                }
+                Ok(_) => {
+                    log::warn!(
+                        "{}: the images exceed the file size limit together; image {i} is \
+                         not kept",
+                        self.path.display()
+                    );
+                    None
+                }
+                Err(e) => {
+                    log::warn!("{e}; a grey texel stands in for the image");
+                    None
+                }
+            };
+            images.push(SourceImage { json, bytes });
+        }
+        let for_materials = |names: &[String]| -> Vec<String> {
+            names
+                .iter()
+                .filter(|e| {
+                    ["KHR_materials_", "KHR_texture_", "EXT_texture_"]
+                        .iter()
+                        .any(|prefix| e.starts_with(prefix))
+                        && e.as_str() != "KHR_materials_variants"
+                })
+                .cloned()
+                .collect()
+        };
+        let material_extensions = for_materials(&self.root.extensions_used);
+        let required_material_extensions = for_materials(&self.root.extensions_required);
+        let scene = self
+            .scene_index
+            .and_then(|s| self.value.get("scenes").and_then(|v| v.get(s)));
+        SourceScene {
+            nodes,
+            roots,
+            parts,
+            meshes,
+            materials: array("materials"),
+            textures: array("textures"),
+            samplers: array("samplers"),
+            images,
+            material_extensions,
+            required_material_extensions,
+            name: scene
+                .and_then(|s| s.get("name"))
+                .and_then(Value::as_str)
+                .map(str::to_owned),
+            extras: scene.and_then(|s| s.get("extras")).cloned(),
+        }
+    }
+
+    /// Node `n`'s JSON less what an exporter does not carry over (see [`SourceNode::json`]).
+    fn node_json(&self, n: usize) -> serde_json::Map<String, Value> {
+        let mut json = self
+            .value
+            .get("nodes")
+            .and_then(|nodes| nodes.get(n))
+            .and_then(Value::as_object)
+            .cloned()
+            .unwrap_or_default();
+        for key in [
+            "mesh",
+            "skin",
+            "camera",
+            "weights",
+            "extensions",
+            "children",
+        ] {
+            json.remove(key);
+        }
+        json
+    }
+
     /// Appends mesh `m` transformed by `world` (composed and applied in f64, so that
-    /// extreme node scales fail as an out-of-range error instead of overflowing silently).
-    fn add_instance(&mut self, m: usize, world: DMat4) -> Result<()> {
+    /// extreme node scales fail as an out-of-range error instead of overflowing silently),
+    /// as parts of node visit `node`.
+    fn add_instance(&mut self, m: usize, world: DMat4, node: Option<usize>) -> Result<()> {
         let prims = match self.decoded.get(&m) {
             Some(p) => Rc::clone(p),
             None => {
@@ -637,6 +945,17 @@ impl Loader<'_> {
                     out.uvs.resize(base + positions.len(), Vec2::ZERO);
                 }
             }
+            out.merge_attributes(&prim.attributes, positions.len(), self.path);
+            let part = out.parts.len() as u32;
+            out.parts.push(SourcePart {
+                node,
+                mesh: m,
+                primitive: prim.index,
+                material: prim.material,
+                placed: world,
+            });
+            out.triangle_parts
+                .extend(std::iter::repeat_n(part, triangles.len()));
             let offset = base as u32;
             out.triangles
                 .extend(triangles.iter().map(|t| t.map(|i| i + offset)));
@@ -839,12 +1158,75 @@ impl Loader<'_> {
         if triangles.is_empty() {
             return Ok(None);
         }
+        let attributes = self.read_extra_attributes(prim, &what, nv);
         Ok(Some(Primitive {
+            index: p,
+            material: prim.material.map(|m| m.value()),
             positions,
             normals,
             uvs,
+            attributes,
             triangles,
         }))
+    }
+
+    /// The primitive's attributes other than POSITION, NORMAL, TANGENT, TEXCOORD_0,
+    /// JOINTS_n and WEIGHTS_n, as stored (normalized integers converted as the spec says,
+    /// texture coordinates left `v`-down): at most [`MAX_VERTEX_ATTRIBUTES`], of 1 to 4
+    /// float or normalized components and one value per vertex. Others are skipped with a
+    /// warning, as are unreadable ones: they are not needed to render the mesh.
+    fn read_extra_attributes(
+        &mut self,
+        prim: &json::mesh::Primitive,
+        what: &str,
+        vertices: usize,
+    ) -> Vec<VertexAttribute> {
+        let mut out = Vec::new();
+        for (semantic, accessor) in &prim.attributes {
+            let name = match semantic {
+                Checked::Valid(Semantic::Colors(n)) => format!("COLOR_{n}"),
+                Checked::Valid(Semantic::TexCoords(n)) if *n > 0 => format!("TEXCOORD_{n}"),
+                Checked::Valid(Semantic::Extras(name)) => format!("_{name}"),
+                _ => continue,
+            };
+            let skip = |why: &str| {
+                log::warn!("{}: {what} {name} {why}; not kept", self.path.display());
+            };
+            if out.len() == MAX_VERTEX_ATTRIBUTES {
+                skip(&format!(
+                    "is past the first {MAX_VERTEX_ATTRIBUTES} extra attributes"
+                ));
+                continue;
+            }
+            let packed = match self.read_packed(accessor.value(), &format!("{what} {name}")) {
+                Ok(packed) => packed,
+                Err(e) => {
+                    skip(&format!("cannot be read ({e})"));
+                    continue;
+                }
+            };
+            let components = multiplicity(packed.dims);
+            if components > 4 || !(packed.component == ComponentType::F32 || packed.normalized) {
+                skip("is not 1 to 4 float or normalized components");
+                continue;
+            }
+            if packed.count != vertices {
+                skip(&format!(
+                    "has {} values for {vertices} vertices",
+                    packed.count
+                ));
+                continue;
+            }
+            let values = (0..vertices * components)
+                .map(|k| packed.component_at(k))
+                .collect();
+            out.push(VertexAttribute {
+                name,
+                components,
+                values,
+            });
+        }
+        out
     }
 
     fn draco_error(&self, what: &str) -> Error {
@@ -1128,7 +1510,12 @@ impl Loader<'_> {
                     }));
                 }
             },
-            Some(uri) => self.read_uri(b, uri, declared)?,
+            Some(uri) => self.read_uri(
+                &format!("buffer {b}"),
+                uri,
+                self.options.max_file_bytes,
+                Some(declared),
+            )?,
         };
         if (data.len() as u64) < declared {
             return Err(self.err(format!(
@@ -1142,30 +1529,35 @@ impl Loader<'_> {
         Ok(())
     }
 
-    /// The bytes of buffer `b` at `uri` (declaring `declared` bytes): a data URI, or a file
-    /// the loader options allow, read up to `declared` bytes; any other length is an error.
-    fn read_uri(&self, b: usize, uri: &str, declared: u64) -> Result<Vec<u8>> {
-        let exact = |data: Vec<u8>, what: &str| {
-            if data.len() as u64 == declared {
-                Ok(data)
-            } else {
-                Err(self.err(format!(
-                    "buffer {b}: {what} holds {} bytes, but byteLength declares {declared}",
-                    data.len()
-                )))
-            }
+    /// The bytes at `uri` of the object `item` names ("buffer 3"): a data URI, or a file the
+    /// loader options allow, read up to `limit` bytes. With `exact`, any other length is an
+    /// error (a buffer's `byteLength`).
+    fn read_uri(&self, item: &str, uri: &str, limit: u64, exact: Option<u64>) -> Result<Vec<u8>> {
+        let b = item;
+        let cap = exact.unwrap_or(limit);
+        let checked = |data: Vec<u8>, what: &str| match exact {
+            Some(declared) if data.len() as u64 != declared => Err(self.err(format!(
+                "{b}: {what} holds {} bytes, but byteLength declares {declared}",
+                data.len()
+            ))),
+            _ if data.len() as u64 > limit => Err(self.err(format!(
+                "{b}: {what} holds {} bytes, over the limit of {limit} \
+                 (LoadOptions::max_file_bytes)",
+                data.len()
+            ))),
+            _ => Ok(data),
         };
         if let Some(rest) = uri.strip_prefix("data:") {
             let Some((header, payload)) = rest.split_once(',') else {
-                return Err(self.err(format!("buffer {b}: malformed data URI (no ',')")));
+                return Err(self.err(format!("{b}: malformed data URI (no ',')")));
             };
             let data = if header.ends_with(";base64") {
                 base64_decode(payload)
-                    .map_err(|e| self.err(format!("buffer {b}: bad base64 data URI: {e}")))?
+                    .map_err(|e| self.err(format!("{b}: bad base64 data URI: {e}")))?
             } else {
                 percent_decode(payload)
             };
-            return exact(data, "the data URI");
+            return checked(data, "the data URI");
         }
         let relative = match uri_scheme(uri) {
             Some("file") => uri
@@ -1174,26 +1566,26 @@ impl Loader<'_> {
                 .unwrap_or(uri),
             Some(scheme) => {
                 return Err(self.err(format!(
-                    "buffer {b}: unsupported URI scheme '{scheme}:' in '{uri}'"
+                    "{b}: unsupported URI scheme '{scheme}:' in '{uri}'"
                 )));
             }
             None => uri,
         };
         let decoded = String::from_utf8(percent_decode(relative))
-            .map_err(|_| self.err(format!("buffer {b}: URI '{uri}' is not valid UTF-8")))?;
+            .map_err(|_| self.err(format!("{b}: URI '{uri}' is not valid UTF-8")))?;
         let file = self.external_file(b, uri, Path::new(&decoded))?;
-        let data = super::read_bounded(&file, declared, "the buffer's byteLength")
-            .map_err(|e| self.err(format!("cannot read buffer {b} '{uri}': {e}")))?;
-        exact(data, &format!("'{uri}'"))
+        let data = super::read_bounded(&file, cap, "the byteLength or the file size limit")
+            .map_err(|e| self.err(format!("cannot read {b} '{uri}': {e}")))?;
+        checked(data, &format!("'{uri}'"))
     }
 
     /// The file an external buffer's URI names, if the loader options allow it: with
     /// [`ExternalFiles::InsideAssetFolder`], a relative path without `..` that resolves
     /// (symlinks followed) to a regular file inside the asset's folder.
-    fn external_file(&self, b: usize, uri: &str, path: &Path) -> Result<PathBuf> {
+    fn external_file(&self, b: &str, uri: &str, path: &Path) -> Result<PathBuf> {
         let refuse = |why: &str| {
             Err(self.err(format!(
-                "buffer {b}: external file '{uri}' refused: {why} (the loader's external-file \
+                "{b}: external file '{uri}' refused: {why} (the loader's external-file \
                  policy: LoadOptions::external_files, --external-files)"
             )))
         };
@@ -1203,7 +1595,7 @@ impl Loader<'_> {
             (ExternalFiles::Anywhere, None) if path.is_absolute() => path.to_path_buf(),
             (_, None) => {
                 return Err(self.err(format!(
-                    "buffer {b}: external file '{uri}' but no folder to resolve it in"
+                    "{b}: external file '{uri}' but no folder to resolve it in"
                 )));
             }
             (ExternalFiles::InsideAssetFolder, Some(dir)) => {
@@ -1216,11 +1608,11 @@ impl Loader<'_> {
                 }
                 let folder = dir
                     .canonicalize()
-                    .map_err(|e| self.err(format!("buffer {b}: the asset's folder: {e}")))?;
+                    .map_err(|e| self.err(format!("{b}: the asset's folder: {e}")))?;
                 let resolved = folder
                     .join(path)
                     .canonicalize()
-                    .map_err(|e| self.err(format!("cannot read buffer {b} '{uri}': {e}")))?;
+                    .map_err(|e| self.err(format!("cannot read {b} '{uri}': {e}")))?;
                 if !resolved.starts_with(&folder) {
                     return refuse("it resolves outside the asset's folder");
                 }
@@ -1230,10 +1622,7 @@ impl Loader<'_> {
         match std::fs::metadata(&file) {
             Ok(m) if m.is_file() => Ok(file),
             Ok(_) => refuse("not a regular file"),
-            Err(e) => Err(self.err(format!(
-                "cannot read buffer {b} '{uri}' ({}): {e}",
-                file.display()
-            ))),
+            Err(e) => Err(self.err(format!("cannot read {b} '{uri}' ({}): {e}", file.display()))),
         }
     }
 }

@@ -11,6 +11,8 @@ pub mod gltf;
 mod normals;
 #[cfg(feature = "loaders")]
 pub mod obj;
+#[cfg(feature = "loaders")]
+pub mod scene;
 mod subdivide;
 
 use std::path::Path;
@@ -20,7 +22,7 @@ use glam::{DVec3, Vec2, Vec3};
 use crate::{Error, Result};
 
 #[cfg(feature = "loaders")]
-pub use self::gltf::load_gltf;
+pub use self::gltf::{load_gltf, load_gltf_scene};
 pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_normals};
 #[cfg(feature = "loaders")]
 pub use self::obj::load_obj;
@@ -40,6 +42,36 @@ pub struct Mesh {
     pub normals: Vec<Vec3>,
     pub uvs: Option<Vec<Vec2>>,
     pub triangles: Vec<[u32; 3]>,
+    /// Further per-vertex attributes the file carried (glTF `COLOR_n`, `TEXCOORD_n` for
+    /// n ≥ 1, application-specific `_NAME`), kept for export and authoring; subdivision
+    /// interpolates them.
+    pub attributes: Vec<VertexAttribute>,
+    /// For each triangle, the source part it came from (an index into the loader's
+    /// `SourceScene::parts`: one glTF primitive of one node instance); `None`: one part.
+    /// Subdivision gives each child its parent's part.
+    pub triangle_parts: Option<Vec<u32>>,
+}
+
+/// Most extra vertex attributes a mesh keeps ([`Mesh::attributes`]): what bounds a file
+/// that declares many attributes over one large accessor.
+pub const MAX_VERTEX_ATTRIBUTES: usize = 8;
+
+/// A named per-vertex attribute of 1 to 4 float components.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VertexAttribute {
+    /// The glTF semantic (`COLOR_0`, `TEXCOORD_1`, `_CONTRAST`, ...).
+    pub name: String,
+    /// Components per vertex, 1 to 4.
+    pub components: usize,
+    /// `components` values per vertex, vertex after vertex.
+    pub values: Vec<f32>,
+}
+
+impl VertexAttribute {
+    /// The value of vertex `i`.
+    pub fn get(&self, i: usize) -> &[f32] {
+        &self.values[i * self.components..(i + 1) * self.components]
+    }
 }
 
 /// A mesh's local frame: `world = centre + scale * local`. The pipeline moves every mesh
@@ -211,6 +243,25 @@ impl Mesh {
         Ok(mesh)
     }
 
+    /// [`Mesh::load_with`] and, for a glTF file, the structure it came from
+    /// ([`scene::SourceScene`]: nodes, names, materials, images), which `bake` writes back.
+    #[cfg(feature = "loaders")]
+    pub fn load_with_scene(
+        path: &Path,
+        options: &LoadOptions,
+    ) -> Result<(Mesh, Option<scene::SourceScene>)> {
+        let is_gltf = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+        if is_gltf {
+            let (mesh, scene) = gltf::load_gltf_scene(path, options)?;
+            Ok((mesh, Some(scene)))
+        } else {
+            Ok((Self::load_with(path, options)?, None))
+        }
+    }
+
     /// Checks the invariants every consumer relies on: at least one triangle, finite
     /// positions, one unit normal per position, one finite UV per position when UVs are
     /// present, every index in range. `path` only names the mesh in the error.
@@ -279,6 +330,34 @@ impl Mesh {
                     ),
                 ));
             }
+        }
+        for attribute in &self.attributes {
+            if !(1..=4).contains(&attribute.components)
+                || attribute.values.len() != attribute.components * self.positions.len()
+            {
+                return Err(Error::mesh(
+                    path,
+                    format!(
+                        "attribute {} has {} values of {} components for {} vertices",
+                        attribute.name,
+                        attribute.values.len(),
+                        attribute.components,
+                        self.positions.len()
+                    ),
+                ));
+            }
+        }
+        if let Some(parts) = &self.triangle_parts
+            && parts.len() != self.triangles.len()
+        {
+            return Err(Error::mesh(
+                path,
+                format!(
+                    "mesh has {} triangle parts for {} triangles",
+                    parts.len(),
+                    self.triangles.len()
+                ),
+            ));
         }
         let n = self.positions.len();
         if let Some((t, tri)) = self
@@ -429,6 +508,7 @@ mod tests {
             ]),
             triangles: vec![[0, 1, 2], [0, 2, 3]],
             positions,
+            ..Mesh::default()
         }
     }
 
@@ -500,6 +580,16 @@ mod tests {
         assert!(m.validate(p).is_err());
         let mut m = quad();
         m.uvs.as_mut().unwrap().pop();
+        assert!(m.validate(p).is_err());
+        let mut m = quad();
+        m.attributes.push(VertexAttribute {
+            name: "_X".into(),
+            components: 2,
+            values: vec![0.0; 7],
+        });
+        assert!(m.validate(p).unwrap_err().to_string().contains("_X"));
+        let mut m = quad();
+        m.triangle_parts = Some(vec![0]);
         assert!(m.validate(p).is_err());
         assert!(Mesh::default().validate(p).is_err());
     }

@@ -243,6 +243,7 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
         normals,
         uvs,
         triangles,
+        ..Mesh::default()
     };
     mesh.validate(path)?;
     Ok(mesh)

@@ -49,6 +49,9 @@ fn edge_key(a: u32, b: u32) -> (u32, u32) {
     if a < b { (a, b) } else { (b, a) }
 }
 
+/// A subdivision round's triangles, with their parts when the mesh has parts.
+type Round = (Vec<[u32; 3]>, Option<Vec<u32>>);
+
 /// Splits triangle `t` by the midpoints `m` of its edges `(t0,t1)`, `(t1,t2)`, `(t2,t0)`.
 fn split(t: [u32; 3], m: [Option<u32>; 3], positions: &[Vec3]) -> ([[u32; 3]; 4], usize) {
     let mut out = [[0u32; 3]; 4];
@@ -157,9 +160,20 @@ impl Mesh {
             )));
         }
         let n0 = self.positions.len();
-        if self.normals.len() != n0 || self.uvs.as_ref().is_some_and(|u| u.len() != n0) {
+        if self.normals.len() != n0
+            || self.uvs.as_ref().is_some_and(|u| u.len() != n0)
+            || self
+                .attributes
+                .iter()
+                .any(|a| a.components == 0 || a.values.len() != a.components * n0)
+            || self
+                .triangle_parts
+                .as_ref()
+                .is_some_and(|p| p.len() != self.triangles.len())
+        {
             return Err(Error::param(
-                "cannot subdivide a mesh whose normals or UVs do not match its vertices",
+                "cannot subdivide a mesh whose normals, UVs, attributes or triangle parts \
+                 do not match its vertices and triangles",
             ));
         }
         if self
@@ -182,11 +196,15 @@ impl Mesh {
 
         let h2 = max_edge * max_edge;
         let original = std::mem::take(&mut self.triangles);
-        let mut current: Option<Vec<[u32; 3]>> = None;
+        let original_parts = self.triangle_parts.take();
+        let mut current: Option<Round> = None;
         let mut rounds = 0usize;
         let outcome = loop {
-            let tris: &[[u32; 3]] = current.as_deref().unwrap_or(&original);
-            match self.subdivision_round(tris, h2, max_triangles, max_edge) {
+            let (tris, parts) = match &current {
+                Some((t, p)) => (t.as_slice(), p.as_deref()),
+                None => (original.as_slice(), original_parts.as_deref()),
+            };
+            match self.subdivision_round(tris, parts, h2, max_triangles, max_edge) {
                 Ok(Some(next)) => current = Some(next),
                 Ok(None) => break Ok(()),
                 Err(e) => break Err(e),
@@ -200,7 +218,8 @@ impl Mesh {
         };
         match outcome {
             Ok(()) => {
-                self.triangles = current.unwrap_or(original);
+                (self.triangles, self.triangle_parts) =
+                    current.unwrap_or((original, original_parts));
                 let report = SubdivisionReport {
                     triangles_before: before,
                     triangles_after: self.triangles.len(),
@@ -211,10 +230,14 @@ impl Mesh {
             }
             Err(e) => {
                 self.triangles = original;
+                self.triangle_parts = original_parts;
                 self.positions.truncate(n0);
                 self.normals.truncate(n0);
                 if let Some(uvs) = &mut self.uvs {
                     uvs.truncate(n0);
+                }
+                for attribute in &mut self.attributes {
+                    attribute.values.truncate(n0 * attribute.components);
                 }
                 Err(e)
             }
@@ -222,14 +245,16 @@ impl Mesh {
     }
 
     /// One round: splits every edge of `tris` longer than √h2. Appends the midpoints to the
-    /// vertex arrays and returns the new triangles, or `None` when no edge is too long.
+    /// vertex arrays and returns the new triangles with their parts (each child its
+    /// parent's), or `None` when no edge is too long.
     fn subdivision_round(
         &mut self,
         tris: &[[u32; 3]],
+        parts: Option<&[u32]>,
         h2: f32,
         max_triangles: usize,
         max_edge: f32,
-    ) -> Result<Option<Vec<[u32; 3]>>> {
+    ) -> Result<Option<Round>> {
         let positions = &self.positions;
         let too_long =
             |(a, b): (u32, u32)| positions[b as usize].distance_squared(positions[a as usize]) > h2;
@@ -296,22 +321,39 @@ impl Mesh {
         if let (Some(uvs), Some(new_uv)) = (&mut self.uvs, new_uv) {
             uvs.extend(new_uv);
         }
+        for attribute in &mut self.attributes {
+            let k = attribute.components;
+            let midpoints: Vec<f32> = edges
+                .par_iter()
+                .flat_map_iter(|&(a, b)| {
+                    let (a, b) = (a as usize * k, b as usize * k);
+                    let values = &attribute.values;
+                    (0..k).map(move |c| 0.5 * (values[a + c] + values[b + c]))
+                })
+                .collect();
+            attribute.values.extend(midpoints);
+        }
 
         let base = base as u32;
         let positions = &self.positions;
-        let next: Vec<[u32; 3]> = tris
+        // Each triangle's children, tagged with its part (0 without parts).
+        let children: Vec<([u32; 3], u32)> = tris
             .par_iter()
-            .flat_map_iter(|&t| {
+            .enumerate()
+            .flat_map_iter(|(i, &t)| {
                 let m = [
                     lookup(t[0], t[1], base),
                     lookup(t[1], t[2], base),
                     lookup(t[2], t[0], base),
                 ];
+                let part = parts.map_or(0, |p| p[i]);
                 let (out, n) = split(t, m, positions);
-                out.into_iter().take(n)
+                out.into_iter().take(n).map(move |child| (child, part))
             })
             .collect();
-        Ok(Some(next))
+        let (next, next_parts): (Vec<[u32; 3]>, Vec<u32>) = children.into_par_iter().unzip();
+        let next_parts = parts.map(|_| next_parts);
+        Ok(Some((next, next_parts)))
     }
 }
 
@@ -326,6 +368,7 @@ mod tests {
             normals: vec![Vec3::Z; 3],
             uvs: Some(vec![Vec2::ZERO, Vec2::X, Vec2::Y]),
             triangles: vec![[0, 1, 2]],
+            ..Mesh::default()
         }
     }
 
@@ -350,6 +393,41 @@ mod tests {
         }
     }
 
+    /// Two triangles of two parts, with a colour that is the position: every midpoint's
+    /// colour is its position (linear interpolation) and every child keeps the part of the
+    /// triangle it lies in.
+    #[test]
+    fn attributes_interpolate_and_children_keep_their_part() {
+        let mut m = triangle(4.0);
+        m.positions.push(Vec3::new(4.0, 4.0, 0.0));
+        m.normals.push(Vec3::Z);
+        m.uvs.as_mut().unwrap().push(Vec2::ONE);
+        m.triangles.push([1, 3, 2]);
+        m.triangle_parts = Some(vec![7, 3]);
+        m.attributes.push(crate::mesh::VertexAttribute {
+            name: "COLOR_0".into(),
+            components: 3,
+            values: m.positions.iter().flat_map(|p| p.to_array()).collect(),
+        });
+        m.subdivide_to_max_edge(1.0).unwrap();
+        assert!(m.validate(std::path::Path::new("two")).is_ok());
+        let colour = &m.attributes[0];
+        for (i, p) in m.positions.iter().enumerate() {
+            assert!((Vec3::from_slice(colour.get(i)) - *p).length() < 1e-5);
+        }
+        let parts = m.triangle_parts.as_ref().unwrap();
+        for (t, &part) in m.triangles.iter().zip(parts) {
+            let centre = t.iter().map(|&i| m.positions[i as usize]).sum::<Vec3>() / 3.0;
+            // Triangle 0 is below the diagonal x + y = 4, triangle 1 above it.
+            let expected = if centre.x + centre.y < 4.0 { 7 } else { 3 };
+            assert_eq!(part, expected, "{centre}");
+        }
+        // A failed subdivision leaves attributes and parts as they were.
+        let before = m.clone();
+        assert!(m.subdivide_to_max_edge_limited(0.001, 100).is_err());
+        assert_eq!(m, before);
+    }
+
     #[test]
     fn bad_parameters_and_limits() {
         let mut m = triangle(100.0);
@@ -366,6 +444,7 @@ mod tests {
             normals: vec![Vec3::Z; 3],
             uvs: None,
             triangles: vec![[0, 1, 2]],
+            ..Mesh::default()
         };
         let before = sliver.clone();
         assert!(sliver.subdivide_to_max_edge_limited(0.001, 10_000).is_err());

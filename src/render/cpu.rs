@@ -826,6 +826,7 @@ mod tests {
             normals,
             uvs: None,
             triangles,
+            ..Mesh::default()
         }
     }
 
@@ -942,6 +943,7 @@ mod tests {
             normals,
             uvs: None,
             triangles,
+            ..Mesh::default()
         }
     }
 
@@ -1197,6 +1199,7 @@ mod tests {
             normals: vec![],
             uvs: None,
             triangles: vec![[0, 2, 1]],
+            ..Mesh::default()
         };
         let scene = Scene::new(&one);
         let hit = scene
@@ -1218,6 +1221,7 @@ mod tests {
             normals: vec![Vec3::Y; 2],
             uvs: None,
             triangles: vec![[0, 1, 9], [0, 1, 3], [0, 0, 1], [1, 0, 2]],
+            ..Mesh::default()
         };
         let scene = Scene::new(&broken);
         assert_eq!(scene.triangle_count(), 1);
