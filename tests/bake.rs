@@ -703,3 +703,70 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
         );
     }
 }
+
+/// The file alone reproduces the shading: `extras.gabornorm.preset` is the look as a
+/// preset, and `render BAKED.glb --preset` of it gives the render of the source mesh with
+/// that look (the baked mesh is the one shaded: subdivided already, the same bounding box,
+/// so the same noise frame). Kenney's alien, through its hierarchy and a hexagonal
+/// spectrum, and the hat with a texture (its atlas duplicates the seam vertices, whose
+/// tangents then average fewer triangles: the difference stays on a few seam pixels).
+/// Gray LUT: a LUT's hard step would turn rounding differences into full steps.
+#[test]
+fn the_preset_in_the_file_renders_the_same_image() {
+    let dir = scratch("bake-preset");
+    for (mesh, extra, limit) in [
+        // The limit of renders that differ by f32 rounding only (GPU vs CPU): positions
+        // and normals pass through the node's inverse transform and back (3e-8 of the
+        // diagonal), which moves a ray's hit and the tangent frame by as much.
+        ("tests/data/gltf/kenney_alien.glb", vec![], 0.005),
+        ("meshes/hat.obj", vec!["--texture", "256"], 0.01),
+    ] {
+        let stem = Path::new(mesh)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        let source = root().join(mesh);
+        let baked = dir.join(format!("{stem}.glb"));
+        let look = ["--psd", "hexa", "--seed", "11", "--orientation", "20"];
+        let mut args = vec![
+            "bake",
+            source.to_str().unwrap(),
+            "-o",
+            baked.to_str().unwrap(),
+        ];
+        args.extend(look);
+        args.extend(extra);
+        let (status, out, err) = gabornorm(&args);
+        assert!(status.success(), "{out}{err}");
+        let bytes = std::fs::read(&baked).unwrap();
+        let gltf = gltf::Gltf::from_slice(&bytes).unwrap();
+        let extras = gltf.meshes().next().unwrap().extras().clone().unwrap();
+        let extras: serde_json::Value = serde_json::from_str(extras.get()).unwrap();
+        let preset = dir.join(format!("{stem}.json"));
+        std::fs::write(&preset, extras["gabornorm"]["preset"].to_string()).unwrap();
+        let render = |input: &Path, out: &str| {
+            let out = dir.join(out);
+            let (status, stdout, stderr) = gabornorm(&[
+                "render",
+                input.to_str().unwrap(),
+                "--preset",
+                preset.to_str().unwrap(),
+                "--size",
+                "160",
+                "--backend",
+                "cpu",
+                "-o",
+                out.to_str().unwrap(),
+            ]);
+            assert!(status.success(), "{stdout}{stderr}");
+            image::open(out).unwrap().to_rgb8()
+        };
+        let from_file = render(&baked, &format!("{stem}_from_file.png"));
+        let from_source = render(&source, &format!("{stem}_from_source.png"));
+        let (report, _) = gabornorm::diff::diff_images(&from_source, &from_file).unwrap();
+        let fg = report.foreground.map_or(report.flip_mean, |f| f.flip_mean);
+        println!("{stem}: render of the baked file vs of the source: {report}");
+        assert!(fg < limit, "{stem}: FLIP {fg} over the mesh");
+    }
+}

@@ -110,6 +110,8 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let mut extras = serde_json::Map::new();
     extras.insert("lut".into(), args.look.lut.clone().into());
     extras.insert("psd".into(), args.look.psd.clone().into());
+    // The look as a preset: `render BAKED.glb --preset` of it gives the render again.
+    extras.insert("preset".into(), super::preset::to_value(&args.look));
     let baked = gabornorm::gpu::backend::bake_job(
         &prepared,
         &job,

@@ -107,6 +107,12 @@ pub fn read(path: &Path) -> Result<LookArgs> {
 // The viewer loads and saves presets; `render` and `bake` only read their options.
 #[cfg_attr(not(feature = "viewer"), allow(dead_code))]
 pub fn to_json(look: &LookArgs) -> String {
+    serde_json::to_string_pretty(&to_value(look)).unwrap_or_default() + "\n"
+}
+
+/// `look` as a preset object: every option of the look, numbers in their shortest form
+/// (what `bake` writes into the file's `extras`, and [`to_json`] prints).
+pub fn to_value(look: &LookArgs) -> serde_json::Value {
     let mut value = serde_json::to_value(look).unwrap_or_default();
     if let serde_json::Value::Object(map) = &mut value {
         for v in map.values_mut() {
@@ -120,7 +126,7 @@ pub fn to_json(look: &LookArgs) -> String {
             }
         }
     }
-    serde_json::to_string_pretty(&value).unwrap_or_default() + "\n"
+    value
 }
 
 /// Writes `look` as a preset at `path` (atomically: a temporary file renamed into place).
