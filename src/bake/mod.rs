@@ -1,11 +1,13 @@
 //! Baking: the normalized noise taken out of gabornorm as a glTF 2.0 binary another
 //! renderer opens. The per-vertex contrast `C = sqrt(V)` travels as the custom vertex
-//! attribute `_CONTRAST` (with the noise parameters in the mesh's `extras`, for a shader
+//! attribute `_CONTRAST` (with the noise parameters in every mesh's `extras`, for a shader
 //! that re-evaluates the noise), and the normalized noise through the LUT as the
-//! baseColorTexture of a PBR material, baked in the mesh's UV layout or an automatic atlas
+//! baseColorTexture of the materials, baked in the mesh's UV layout or an automatic atlas
 //! ([`atlas`]) on the CPU ([`texture`]) or, for the texels inside triangles, on the GPU
-//! ([`bake_with`], as `gpu::backend::bake_job` does). [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and
-//! returns the file's bytes; [`read_baked`] reads `_CONTRAST` and the texture back.
+//! ([`bake_with`], as `gpu::backend::bake_job` does). A glTF input is written back with its
+//! structure ([`document`]: nodes, one mesh per instance, materials, names, extras).
+//! [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and returns the file's
+//! bytes; [`read_baked`] reads the mesh, `_CONTRAST` and the texture back.
 
 pub mod atlas;
 pub mod document;
