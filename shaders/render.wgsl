@@ -42,6 +42,8 @@ struct VertexIn {
     // The tangent field's direction at the vertex (UV tangent or the global direction), not
     // yet projected onto the tangent plane.
     @location(2) direction: vec3<f32>,
+    // The contrast map's value (1 without a map).
+    @location(5) contrast_map: f32,
 }
 
 struct VertexOut {
@@ -51,6 +53,8 @@ struct VertexOut {
     @location(2) INTERPOLATION direction: vec3<f32>,
     // The vertex contrast C = sqrt(V) (0 for raw renders).
     @location(3) INTERPOLATION contrast: f32,
+    // The contrast map, interpolated like the contrast.
+    @location(4) INTERPOLATION contrast_map: f32,
 }
 
 fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
@@ -60,6 +64,7 @@ fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
     out.normal = v.normal;
     out.direction = v.direction;
     out.contrast = contrast;
+    out.contrast_map = v.contrast_map;
     return out;
 }
 
@@ -107,7 +112,8 @@ fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
         ng = -ng;
     }
     let n = shading_normal(in.normal, ng);
-    return Shaded(gabornorm_unit_value(in.world, n, in.direction, in.contrast), n);
+    // The normalized noise times the contrast map (`ShadedMesh::unit_value`).
+    return Shaded(gabornorm_unit_value(in.world, n, in.direction, in.contrast) * in.contrast_map, n);
 }
 
 // The LUT colour, linearized and lit (`Lighting::shade`); the Rgba8UnormSrgb target encodes
@@ -156,6 +162,7 @@ struct BakeIn {
     @location(2) direction: vec3<f32>,
     @location(3) contrast: f32,
     @location(4) uv: vec2<f32>,
+    @location(5) contrast_map: f32,
 }
 
 @vertex
@@ -166,6 +173,7 @@ fn vs_bake(v: BakeIn) -> VertexOut {
     out.normal = v.normal;
     out.direction = v.direction;
     out.contrast = v.contrast;
+    out.contrast_map = v.contrast_map;
     return out;
 }
 
@@ -173,7 +181,7 @@ fn vs_bake(v: BakeIn) -> VertexOut {
 fn fs_bake(in: VertexOut) -> @location(0) vec4<f32> {
     let geometric = normalize_or(cross(dpdx(in.world), dpdy(in.world)), vec3<f32>(0.0, 1.0, 0.0));
     var n = normalize_or(in.normal, geometric);
-    let unit = gabornorm_unit_value(in.world, n, in.direction, in.contrast);
+    let unit = gabornorm_unit_value(in.world, n, in.direction, in.contrast) * in.contrast_map;
     let srgb = sample_lut(lut_texture, lut_sampler, lut_coordinate(unit, gabor.tone.target_contrast));
     return vec4<f32>(srgb.xyz, 1.0);
 }

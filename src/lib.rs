@@ -89,6 +89,7 @@ pub mod gpu;
 pub mod hash;
 pub mod image_io;
 pub mod lut;
+pub mod maps;
 pub mod mesh;
 pub mod noise;
 pub mod pipeline;

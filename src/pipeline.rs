@@ -170,6 +170,9 @@ pub struct JobSettings {
     pub render: RenderSettings,
     /// Subdivide edges longer than `L / 2` before estimating the contrast.
     pub subdivide: bool,
+    /// The authored contrast the normalized noise is multiplied by (seed Fig. 4 middle,
+    /// 16a), resolved at the vertices after subdivision.
+    pub contrast_map: Option<crate::maps::VertexMap>,
 }
 
 impl Default for JobSettings {
@@ -186,6 +189,7 @@ impl Default for JobSettings {
             camera: CameraSpec::default(),
             render: RenderSettings::default(),
             subdivide: true,
+            contrast_map: None,
         }
     }
 }
@@ -309,6 +313,10 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     settings.tone.validate()?;
 
     let before = mesh.triangles.len();
+    if let Some(map) = &settings.contrast_map {
+        // Checked on the mesh as loaded (cheap), so that a missing attribute fails first.
+        map.resolve(&mesh)?;
+    }
     if settings.subdivide {
         let max_edge = contrast.stationarity / 2.0;
         let estimate = mesh.estimate_subdivided_triangles(max_edge);
@@ -392,8 +400,15 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     } else {
         TangentField::for_mesh(&mesh, settings.noise.tangent_direction)
     };
+    let contrast_map = settings
+        .contrast_map
+        .as_ref()
+        .map(|map| map.resolve(&mesh))
+        .transpose()?;
+    let mut shaded = ShadedMesh::new(mesh, noise, tangents);
+    shaded.contrast_map = contrast_map;
     Ok(ConfiguredMesh {
-        shaded: ShadedMesh::new(mesh, noise, tangents),
+        shaded,
         contrast,
         frame,
         frequency,

@@ -109,6 +109,10 @@ pub struct ShadedMesh {
     pub vertex_contrast: Option<Vec<f32>>,
     /// The surface window the contrast was computed with, if any (the GPU path reuses it).
     pub surface_window: Option<SurfaceWindow>,
+    /// The authored contrast per vertex (the seed's controlled variance,
+    /// [`crate::maps::VertexMap`]): the normalized noise is multiplied by its interpolated
+    /// value. `None`: 1 everywhere.
+    pub contrast_map: Option<Vec<f32>>,
 }
 
 impl ShadedMesh {
@@ -121,6 +125,7 @@ impl ShadedMesh {
             tangents,
             vertex_contrast: None,
             surface_window: None,
+            contrast_map: None,
         }
     }
 
@@ -169,7 +174,8 @@ impl ShadedMesh {
     }
 
     /// The unit-variance noise value at a hit: raw (divided by sigma) or normalized by the
-    /// interpolated vertex contrast.
+    /// interpolated vertex contrast, times the interpolated contrast map when there is one
+    /// (then its variance is the map's square).
     pub fn unit_value(
         &self,
         evaluator: &mut Evaluator<'_>,
@@ -182,7 +188,11 @@ impl ShadedMesh {
             (Normalization::Vertex, Some(c)) => Some(hit.interpolate_scalar(c)),
             _ => None,
         };
-        normalize_value(sample.value, contrast, self.sigma, min_contrast)
+        let unit = normalize_value(sample.value, contrast, self.sigma, min_contrast);
+        match &self.contrast_map {
+            Some(map) => unit * hit.interpolate_scalar(map),
+            None => unit,
+        }
     }
 }
 

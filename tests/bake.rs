@@ -361,8 +361,8 @@ fn validator() -> Option<PathBuf> {
 
 /// Every kind of file `bake` writes (OBJ and glTF in, with and without a texture, the
 /// mesh's own layout and a generated atlas, a subdivided mesh, node hierarchies with
-/// transforms, several meshes, materials and primitives, an instanced mesh, vertex colours,
-/// a skinned mesh, source images) passes the Khronos glTF-Validator with no error and no
+/// transforms, several meshes, materials and primitives, an instanced mesh, vertex colours
+/// (as the contrast map, written as `_CONTRAST_MAP`), a skinned mesh, source images) passes the Khronos glTF-Validator with no error and no
 /// warning, but one: the shoe's material has a normal map and the shoe no TANGENT
 /// attribute, so the validator warns MESH_PRIMITIVE_GENERATED_TANGENT_SPACE, as it does for
 /// the source file itself (checked here); writing tangents is not the bake's job.
@@ -407,7 +407,7 @@ fn baked_files_pass_the_khronos_validator() {
         ),
         (
             "tests/data/gltf/box_vertex_colors.glb",
-            vec!["--texture", "128"],
+            vec!["--texture", "128", "--contrast-map", "attribute:COLOR_0"],
             None,
         ),
         ("tests/data/gltf/fox.glb", vec!["--texture", "128"], None),

@@ -222,6 +222,7 @@ fn check_gltf(bytes: &[u8], path: &Path) {
                 mesh: &local,
                 frame,
                 contrast: &contrast,
+                contrast_map: None,
                 layout: None,
                 texture_png: None,
                 parameters: serde_json::json!({}),

@@ -24,6 +24,9 @@ pub struct BakedDocument<'a> {
     pub frame: LocalFrame,
     /// The per-vertex contrast of `mesh`.
     pub contrast: &'a [f32],
+    /// The contrast map per vertex of `mesh`, when the look has one (written as
+    /// `_CONTRAST_MAP`).
+    pub contrast_map: Option<&'a [f32]>,
     /// The texture's layout over `mesh`, when a texture was baked.
     pub layout: Option<&'a Layout>,
     /// The baked texture, PNG-encoded.
@@ -59,6 +62,7 @@ struct Streams<'a> {
     mesh: &'a Mesh,
     frame: LocalFrame,
     contrast: &'a [f32],
+    contrast_map: Option<&'a [f32]>,
     layout: Option<&'a Layout>,
     triangles: &'a [[u32; 3]],
     /// The texture coordinate set the baked texture reads, when there is a texture.
@@ -166,7 +170,13 @@ impl Streams<'_> {
                 .collect();
             attributes.insert(format!("TEXCOORD_{set}"), b.floats(&data, 2, false).into());
         }
-        for attribute in &self.mesh.attributes {
+        // A file baked before carries its own contrast: this bake's replaces it.
+        for attribute in self
+            .mesh
+            .attributes
+            .iter()
+            .filter(|a| a.name != "_CONTRAST" && a.name != "_CONTRAST_MAP")
+        {
             let data: Vec<f32> = vertices
                 .iter()
                 .flat_map(|&v| attribute.get(self.mesh_vertex(v)).iter().copied())
@@ -181,6 +191,10 @@ impl Streams<'_> {
             .map(|&v| self.contrast[self.mesh_vertex(v)])
             .collect();
         attributes.insert("_CONTRAST".into(), b.floats(&contrast, 1, false).into());
+        if let Some(map) = self.contrast_map {
+            let values: Vec<f32> = vertices.iter().map(|&v| map[self.mesh_vertex(v)]).collect();
+            attributes.insert("_CONTRAST_MAP".into(), b.floats(&values, 1, false).into());
+        }
         (attributes, b.indices(&local))
     }
 }
@@ -266,6 +280,7 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
         mesh,
         frame: doc.frame,
         contrast: doc.contrast,
+        contrast_map: doc.contrast_map,
         layout: doc.layout,
         triangles,
         baked_set,

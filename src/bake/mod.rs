@@ -69,7 +69,8 @@ pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
                   frequency is in these units, frequency_world in the file's",
         "noise_centre": prepared.frame.centre.to_array(),
         "noise_scale": prepared.frame.scale,
-        "shading": "unit = noise(x, normal) / max(_CONTRAST, min_contrast * sigma); \
+        "shading": "unit = noise(x, normal) / max(_CONTRAST, min_contrast * sigma), times \
+                    _CONTRAST_MAP when the file has it; \
                     LUT coordinate = clamp(0.5 + target_contrast * unit, 0, 1)",
         "spectrum": format!("{:?}", noise.spectrum),
         "frequency": local_frequency,
@@ -166,6 +167,7 @@ pub fn bake_with(
         mesh,
         frame: prepared.frame,
         contrast,
+        contrast_map: shaded.contrast_map.as_deref(),
         layout: layout.as_ref(),
         texture_png: png.as_deref(),
         parameters,

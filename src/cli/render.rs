@@ -175,6 +175,12 @@ pub struct NoiseArgs {
     /// Do not subdivide edges longer than L/2 (only warn).
     #[arg(long)]
     pub no_subdivide: bool,
+    /// Contrast map (the seed's controlled variance), multiplying the normalized noise
+    /// before the LUT: attribute:NAME (a vertex attribute: a scalar, or a colour's
+    /// luminance, e.g. attribute:COLOR_0) or a grayscale image read through the mesh's UVs.
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contrast_map: Option<String>,
 }
 
 /// The look of a render: spectrum, noise, contrast, tone, LUT, camera and image. What a
@@ -337,6 +343,11 @@ impl NoiseArgs {
                 min_contrast: self.min_contrast,
             },
             subdivide: !self.no_subdivide,
+            contrast_map: self
+                .contrast_map
+                .as_deref()
+                .map(gabornorm::maps::VertexMap::parse)
+                .transpose()?,
             ..JobSettings::default()
         })
     }

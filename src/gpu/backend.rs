@@ -99,7 +99,7 @@ fn renderer(context: &GpuContext, prepared: &PreparedMesh) -> Result<GpuRenderer
     let renderer = GpuRenderer::with_options(
         context,
         RenderInputs {
-            mesh: MeshData::of(&shaded.mesh, &shaded.tangents),
+            mesh: MeshData::shaded(shaded),
             noise: &shaded.noise,
             contrast: prepared.contrast,
             surface_window: shaded.surface_window.as_ref(),
@@ -217,7 +217,7 @@ pub fn bake_job(
             .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
         let shade = |layout: &crate::bake::atlas::Layout, side: u32| {
             renderer.bake_texels(
-                MeshData::of(&shaded.mesh, &shaded.tangents),
+                MeshData::shaded(shaded),
                 contrast,
                 super::render::TexelLayout {
                     uvs: &layout.uvs,

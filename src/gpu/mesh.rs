@@ -10,37 +10,55 @@ use super::context::{ErrorScopes, GpuContext};
 use crate::error::{Error, Result};
 use crate::mesh::{Mesh, renderable_bounds};
 use crate::noise::SurfacePoint;
-use crate::shading::TangentField;
+use crate::shading::{ShadedMesh, TangentField};
 
-/// One vertex as the shaders read it (36 bytes): `@location(0)` position, `(1)` unit normal,
-/// `(2)` the tangent field's direction, not yet projected onto the tangent plane.
+/// One vertex as the shaders read it (40 bytes): `@location(0)` position, `(1)` unit normal,
+/// `(2)` the tangent field's direction, not yet projected onto the tangent plane, `(5)` the
+/// contrast map's value (1 without a map).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
     pub position: [f32; 3],
     pub normal: [f32; 3],
     pub direction: [f32; 3],
+    pub contrast_map: f32,
 }
 
-/// A mesh as slices: positions, unit normals (one per position), the tangent field and the
-/// triangles.
+/// A mesh as slices: positions, unit normals (one per position), the tangent field, the
+/// triangles and the contrast map.
 #[derive(Clone, Copy, Debug)]
 pub struct MeshData<'a> {
     pub positions: &'a [Vec3],
     pub normals: &'a [Vec3],
     pub tangents: &'a TangentField,
     pub triangles: &'a [[u32; 3]],
+    /// The contrast map per vertex ([`ShadedMesh::contrast_map`]); `None`: 1.
+    pub contrast_map: Option<&'a [f32]>,
 }
 
 impl<'a> MeshData<'a> {
-    /// The slices of `mesh` with the tangent field `tangents`.
+    /// The slices of `mesh` with the tangent field `tangents`, without a contrast map.
     pub fn of(mesh: &'a Mesh, tangents: &'a TangentField) -> MeshData<'a> {
         MeshData {
             positions: &mesh.positions,
             normals: &mesh.normals,
             tangents,
             triangles: &mesh.triangles,
+            contrast_map: None,
         }
+    }
+
+    /// The slices of a shaded mesh: its mesh, tangent field and contrast map.
+    pub fn shaded(shaded: &'a ShadedMesh) -> MeshData<'a> {
+        MeshData {
+            contrast_map: shaded.contrast_map.as_deref(),
+            ..Self::of(&shaded.mesh, &shaded.tangents)
+        }
+    }
+
+    /// The contrast map's value at vertex `i` (1 without a map).
+    pub fn contrast_map_at(&self, i: usize) -> f32 {
+        self.contrast_map.map_or(1.0, |m| m[i])
     }
 
     /// Checks the lengths, the indices and the finiteness of every vertex.
@@ -61,6 +79,14 @@ impl<'a> MeshData<'a> {
             return Err(Error::param(format!(
                 "{} tangents for {n} vertices",
                 t.len()
+            )));
+        }
+        if let Some(map) = self.contrast_map
+            && map.len() != n
+        {
+            return Err(Error::param(format!(
+                "{} contrast map values for {n} vertices",
+                map.len()
             )));
         }
         if let Some(i) = (0..n).find(|&i| {
@@ -137,6 +163,7 @@ impl GpuMesh {
                 position: data.positions[i].into(),
                 normal: data.normals[i].into(),
                 direction: data.direction(i).into(),
+                contrast_map: data.contrast_map_at(i),
             })
             .collect();
         let device = context.device();
@@ -170,10 +197,11 @@ impl GpuMesh {
     }
 
     /// The layout of [`GpuMesh::vertex_buffer`]: locations 0, 1, 2 (position, normal,
-    /// direction), `Float32x3` each.
+    /// direction), `Float32x3` each, and 5 (the contrast map), `Float32`.
     pub fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRIBUTES: [wgpu::VertexAttribute; 3] =
-            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+        const ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 5 => Float32
+        ];
         wgpu::VertexBufferLayout {
             array_stride: size_of::<GpuVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -227,8 +255,17 @@ mod tests {
             normals: &normals,
             tangents: &direction,
             triangles: &[[0, 1, 2]],
+            contrast_map: None,
         };
         assert!(good.validate().is_ok());
+        assert!(
+            MeshData {
+                contrast_map: Some(&[1.0, 0.5]),
+                ..good
+            }
+            .validate()
+            .is_err()
+        );
         assert!(
             MeshData {
                 triangles: &[[0, 1, 3]],

@@ -381,7 +381,7 @@ impl GpuRenderer {
         Self::with_options(
             context,
             RenderInputs {
-                mesh: MeshData::of(&shaded.mesh, &shaded.tangents),
+                mesh: MeshData::shaded(shaded),
                 noise: &shaded.noise,
                 contrast,
                 surface_window: shaded.surface_window.as_ref(),

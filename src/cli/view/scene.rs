@@ -150,7 +150,7 @@ fn build(
             )
         });
     say(format!("{}: contrast window, upload", path.display()));
-    let data = MeshData::of(&shaded.mesh, &shaded.tangents);
+    let data = MeshData::shaded(shaded);
     let window = match configured.contrast.window {
         Window::Surface { spacing } => Some(SurfaceWindow::build_with(
             &data.shading_points(),

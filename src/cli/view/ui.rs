@@ -52,6 +52,7 @@ pub struct Stats {
 pub struct Panel {
     pub psd_text: String,
     pub lut_text: String,
+    pub contrast_map_text: String,
     pub open_text: String,
     pub preset_text: String,
     pub browser: Option<Browser>,
@@ -91,6 +92,7 @@ impl Panel {
         Panel {
             psd_text: look.psd.clone(),
             lut_text: look.lut.clone(),
+            contrast_map_text: look.noise.contrast_map.clone().unwrap_or_default(),
             open_text: mesh.display().to_string(),
             preset_text: preset
                 .map(|p| p.display().to_string())
@@ -247,6 +249,22 @@ pub fn panel(
                 &mut switches.vertex_stage,
                 "every vertex gathers (real time in the vertex stage)",
             );
+            ui.horizontal(|ui| {
+                ui.label("contrast map");
+                ui.add(
+                    egui::TextEdit::singleline(&mut panel.contrast_map_text)
+                        .hint_text("attribute:COLOR_0 or map.png")
+                        .desired_width(130.0),
+                );
+                if ui.button("use").clicked() {
+                    let text = panel.contrast_map_text.trim();
+                    look.noise.contrast_map = (!text.is_empty()).then(|| text.to_string());
+                }
+                if ui.button("none").clicked() {
+                    look.noise.contrast_map = None;
+                    panel.contrast_map_text.clear();
+                }
+            });
         });
     egui::CollapsingHeader::new("Tone and view")
         .default_open(true)

@@ -77,6 +77,7 @@ impl GpuRenderer {
                     position: mesh.positions[i].into(),
                     normal: mesh.normals[i].into(),
                     direction: mesh.direction(i).into(),
+                    contrast_map: mesh.contrast_map_at(i),
                 }
             })
             .collect();

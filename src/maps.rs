@@ -1,0 +1,178 @@
+//! Authoring maps on meshes: a scalar per vertex from one of the mesh's vertex attributes
+//! or from a grayscale texture read through its UVs. The contrast map (the seed's
+//! controlled variance, Fig. 4 middle and 16a) multiplies the normalized noise before the
+//! LUT: where the map is 0.5 the noise has half the contrast, everywhere alike, because the
+//! noise it multiplies has unit variance everywhere.
+//!
+//! Maps are resolved per vertex, after subdivision (edges of at most `L / 2`), and
+//! interpolated across triangles like the contrast: detail finer than the stationarity
+//! scale is not kept, which is what a contrast map is for.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::Vec2;
+
+use crate::error::{Error, Result};
+use crate::field::Field;
+use crate::mesh::Mesh;
+
+/// Where a per-vertex map comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VertexMap {
+    /// A vertex attribute of the mesh (`COLOR_0`, `_MASK`, ...): a scalar's value, or a
+    /// colour's luminance (Rec. 709 weights of its linear RGB, as glTF stores colours).
+    Attribute(String),
+    /// A grayscale image (its stored values in [0, 1], 8 or 16 bits), sampled bilinearly
+    /// at the vertices' UVs with repeat wrapping (glTF's default sampler), `v` up.
+    Texture {
+        /// What names it in messages (its file).
+        name: String,
+        image: Arc<Field>,
+    },
+}
+
+impl VertexMap {
+    /// A map from its command-line form: `attribute:NAME` or an image file's path.
+    pub fn parse(spec: &str) -> Result<VertexMap> {
+        match spec.strip_prefix("attribute:") {
+            Some("") => Err(Error::param(
+                "a contrast map 'attribute:' needs an attribute name, e.g. attribute:COLOR_0",
+            )),
+            Some(name) => Ok(VertexMap::Attribute(name.to_string())),
+            None => {
+                let path = Path::new(spec);
+                Ok(VertexMap::Texture {
+                    name: spec.to_string(),
+                    image: Arc::new(crate::image_io::read_gray(path)?),
+                })
+            }
+        }
+    }
+
+    /// The map's value at every vertex of `mesh`: finite, not negative (negative values
+    /// clamp to 0). Fails, naming the map, when the mesh lacks the attribute or the UVs.
+    pub fn resolve(&self, mesh: &Mesh) -> Result<Vec<f32>> {
+        let values: Vec<f32> = match self {
+            VertexMap::Attribute(name) => {
+                let Some(attribute) = mesh.attributes.iter().find(|a| &a.name == name) else {
+                    let present: Vec<&str> =
+                        mesh.attributes.iter().map(|a| a.name.as_str()).collect();
+                    return Err(Error::param(format!(
+                        "the map attribute {name} is not on the mesh (it has: {})",
+                        if present.is_empty() {
+                            "none".to_string()
+                        } else {
+                            present.join(", ")
+                        }
+                    )));
+                };
+                match attribute.components {
+                    1 => attribute.values.clone(),
+                    3 | 4 => (0..mesh.positions.len())
+                        .map(|i| {
+                            let c = attribute.get(i);
+                            0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+                        })
+                        .collect(),
+                    k => {
+                        return Err(Error::param(format!(
+                            "the map attribute {name} has {k} components: use a scalar or a \
+                             colour"
+                        )));
+                    }
+                }
+            }
+            VertexMap::Texture { name, image } => {
+                let uvs = mesh.uvs.as_deref().ok_or_else(|| {
+                    Error::param(format!(
+                        "the map {name} is a texture, but the mesh has no texture coordinates"
+                    ))
+                })?;
+                uvs.iter().map(|&uv| sample_repeat(image, uv)).collect()
+            }
+        };
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(Error::param(format!(
+                "the map {self} has non-finite values"
+            )));
+        }
+        Ok(values.into_iter().map(|v| v.max(0.0)).collect())
+    }
+}
+
+impl std::fmt::Display for VertexMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            VertexMap::Attribute(name) => write!(f, "attribute:{name}"),
+            VertexMap::Texture { name, .. } => f.write_str(name),
+        }
+    }
+}
+
+/// `image` at texture coordinates `uv` (`v` up, texel centres at half-integers), bilinear
+/// with repeat wrapping.
+pub fn sample_repeat(image: &Field, uv: Vec2) -> f32 {
+    let (w, h) = (image.width as f32, image.height as f32);
+    let x = uv.x.rem_euclid(1.0) * w - 0.5;
+    let y = (1.0 - uv.y).rem_euclid(1.0) * h - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let at = |x: f32, y: f32| {
+        let xi = (x as i64).rem_euclid(image.width as i64) as usize;
+        let yi = (y as i64).rem_euclid(image.height as i64) as usize;
+        image.get(xi, yi)
+    };
+    let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1.0, y0) * fx;
+    let bottom = at(x0, y0 + 1.0) * (1.0 - fx) + at(x0 + 1.0, y0 + 1.0) * fx;
+    top * (1.0 - fy) + bottom * fy
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::VertexAttribute;
+
+    #[test]
+    fn bilinear_sampling_wraps_and_puts_v_up() {
+        // Two rows: top 0, bottom 1.
+        let image = Field::from_vec(2, 2, vec![0.0, 0.0, 1.0, 1.0]).unwrap();
+        assert_eq!(sample_repeat(&image, Vec2::new(0.25, 0.75)), 0.0);
+        assert_eq!(sample_repeat(&image, Vec2::new(0.25, 0.25)), 1.0);
+        assert_eq!(sample_repeat(&image, Vec2::new(1.25, -0.75)), 1.0);
+        assert!((sample_repeat(&image, Vec2::new(0.5, 0.5)) - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn attributes_resolve_to_scalars_or_luminance() {
+        let mut mesh = crate::mesh::generate::plane(1.0, 1);
+        let n = mesh.positions.len();
+        mesh.attributes.push(VertexAttribute {
+            name: "COLOR_0".into(),
+            components: 4,
+            values: [1.0, 1.0, 1.0, 1.0].repeat(n),
+        });
+        mesh.attributes.push(VertexAttribute {
+            name: "_MASK".into(),
+            components: 1,
+            values: vec![-2.0; n],
+        });
+        let white = VertexMap::parse("attribute:COLOR_0")
+            .unwrap()
+            .resolve(&mesh)
+            .unwrap();
+        assert!(white.iter().all(|v| (v - 1.0).abs() < 1e-6));
+        let mask = VertexMap::parse("attribute:_MASK")
+            .unwrap()
+            .resolve(&mesh)
+            .unwrap();
+        assert!(mask.iter().all(|&v| v == 0.0), "negative values clamp to 0");
+        let missing = VertexMap::parse("attribute:_NOPE").unwrap().resolve(&mesh);
+        let message = missing.unwrap_err().to_string();
+        assert!(
+            message.contains("_NOPE") && message.contains("COLOR_0"),
+            "{message}"
+        );
+        assert!(VertexMap::parse("attribute:").is_err());
+    }
+}
