@@ -4,7 +4,7 @@
 //
 // Needs: noise.wgsl, contrast.wgsl, shading.wgsl (for the three parameter structs).
 
-// Mirrors `gpu::GpuParams` (80 bytes): one uniform for noise, contrast and tone.
+// Mirrors `gpu::GpuParams` (96 bytes): one uniform for noise, contrast and tone.
 struct GaborParams {
     noise: NoiseParams,
     contrast: ContrastParams,

@@ -34,6 +34,19 @@ fn eval_solid_main(@builtin(global_invocation_id) id: vec3<u32>) {
     eval_output[2u * i + 1u] = r.y;
 }
 
+// `output_value` of (value, quadrature, contrast, has_contrast) under `gabor.tone`: (output, 0).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_output_main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= arrayLength(&eval_output) / 2u {
+        return;
+    }
+    let p = eval_input[i];
+    let tone = gabor.tone;
+    eval_output[2u * i] = output_value(p.xy, p.z, p.w > 0.5, tone.sigma, tone.min_contrast, tone.output);
+    eval_output[2u * i + 1u] = 0.0;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn eval_surface_main(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;

@@ -5,7 +5,7 @@
 //
 // Needs: noise.wgsl and bindings.wgsl (`gabornorm_unit_value` reads `gabor.tone`).
 
-// Mirrors `gpu::GpuToneParams` (16 bytes).
+// Mirrors `gpu::GpuToneParams` (32 bytes).
 struct ToneParams {
     // Analytic global standard deviation of the noise.
     sigma: f32,
@@ -15,10 +15,26 @@ struct ToneParams {
     target_contrast: f32,
     // 0: raw noise divided by sigma; 1: divided by the (interpolated) vertex contrast.
     normalization: u32,
+    // What is shown: OUTPUT_* (`NoiseOutput::code`).
+    output: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 const TONE_NORMALIZATION_NONE: u32 = 0u;
 const TONE_NORMALIZATION_VERTEX: u32 = 1u;
+
+const OUTPUT_VALUE: u32 = 0u;
+const OUTPUT_PHASE_SINE: u32 = 1u;
+const OUTPUT_PHASE_SAWTOOTH: u32 = 2u;
+const OUTPUT_PHASE_SQUARE: u32 = 3u;
+const OUTPUT_INTENSITY: u32 = 4u;
+
+// `shading::RAYLEIGH_MEAN`, `RAYLEIGH_STD`: the mean and std of a Rayleigh variable of scale 1.
+const RAYLEIGH_MEAN: f32 = 1.2533141;
+const RAYLEIGH_STD: f32 = 0.6551364;
+const PI: f32 = 3.14159265358979;
 
 // n / max(C, minC sigma) when `has_contrast`, else n / sigma: a unit-variance field.
 fn normalize_value(value: f32, contrast: f32, has_contrast: bool, sigma: f32, min_contrast: f32) -> f32 {
@@ -26,6 +42,32 @@ fn normalize_value(value: f32, contrast: f32, has_contrast: bool, sigma: f32, mi
         return value / max(contrast, min_contrast * sigma);
     }
     return value / sigma;
+}
+
+// `shading::output_value`: the unit-variance output of the complex noise (value, quadrature)
+// given the local contrast: the normalized value, a phase profile (sqrt 2 sin, sqrt 3 phi / pi,
+// the sign of sin) or the intensity |n_c| / C centred and scaled by the Rayleigh law.
+fn output_value(sample: vec2<f32>, contrast: f32, has_contrast: bool, sigma: f32, min_contrast: f32, output: u32) -> f32 {
+    // atan2(0, 0) is undefined in WGSL; Rust's is 0.
+    let phase = select(atan2(sample.y, sample.x), 0.0, sample.x == 0.0 && sample.y == 0.0);
+    switch output {
+        case OUTPUT_PHASE_SINE: {
+            return sqrt(2.0) * sin(phase);
+        }
+        case OUTPUT_PHASE_SAWTOOTH: {
+            return sqrt(3.0) * phase / PI;
+        }
+        case OUTPUT_PHASE_SQUARE: {
+            return select(-1.0, 1.0, sin(phase) >= 0.0);
+        }
+        case OUTPUT_INTENSITY: {
+            let modulus = sqrt(dot(sample, sample));
+            return (normalize_value(modulus, contrast, has_contrast, sigma, min_contrast) - RAYLEIGH_MEAN) / RAYLEIGH_STD;
+        }
+        default: {
+            return normalize_value(sample.x, contrast, has_contrast, sigma, min_contrast);
+        }
+    }
 }
 
 // The LUT coordinate of a unit-variance value: 0.5 + target_contrast v, clamped to [0, 1].
@@ -82,12 +124,13 @@ fn shading_normal(interpolated: vec3<f32>, ng: vec3<f32>) -> vec3<f32> {
     return n;
 }
 
-// The unit-variance noise at surface point `p` with unit shading normal `n`, the tangent
+// The unit-variance output at surface point `p` with unit shading normal `n`, the tangent
 // field's `direction` (projected onto the tangent plane here) and the interpolated vertex
-// contrast `contrast`: n / max(C, minC sigma), or n / sigma for raw renders (`gabor.tone`).
+// contrast `contrast`: by default n / max(C, minC sigma), or n / sigma for raw renders; the
+// phase or intensity when `gabor.tone.output` says so (`output_value`).
 fn gabornorm_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, contrast: f32) -> f32 {
     let t = projected_tangent(n, direction);
-    let value = gabor_surface(p, n, t).x;
+    let sample = gabor_surface(p, n, t);
     let tone = gabor.tone;
-    return normalize_value(value, contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast);
+    return output_value(sample, contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast, tone.output);
 }

@@ -455,7 +455,7 @@ impl PreparedMesh {
             progress,
             || shaded.noise.evaluator(),
             |evaluator, hit| {
-                let v = shaded.unit_value(evaluator, hit, normalization, tone.min_contrast);
+                let v = shaded.unit_value(evaluator, hit, normalization, &tone);
                 settings.lut.sample(lut_coordinate(v, tone.target_contrast))
             },
         )
@@ -469,14 +469,14 @@ impl PreparedMesh {
     ) -> MaskedField {
         let camera = self.camera(settings);
         let shaded = &self.shaded;
-        let min_contrast = settings.tone.min_contrast;
+        let tone = settings.tone;
         crate::render::render_scalar_with(
             &self.scene,
             &camera,
             settings.render.width,
             settings.render.height,
             || shaded.noise.evaluator(),
-            |evaluator, hit| shaded.unit_value(evaluator, hit, normalization, min_contrast),
+            |evaluator, hit| shaded.unit_value(evaluator, hit, normalization, &tone),
         )
     }
 }

@@ -9,7 +9,7 @@ use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::mesh::Mesh;
-use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
+use crate::noise::{Evaluator, GaborNoise, NoiseSample, SurfacePoint};
 use crate::progress::Progress;
 use crate::render::{Scene, SurfaceHit};
 
@@ -52,6 +52,53 @@ pub enum Normalization {
     Vertex,
 }
 
+/// What the complex noise `n_c = value + i quadrature` outputs, as a unit-variance value
+/// (Blender's Gabor node has the same three: Value, Phase, Intensity).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NoiseOutput {
+    /// The real part, divided by the local contrast `C` (the paper's output).
+    #[default]
+    Value,
+    /// A profile of the phase `phi = atan2(quadrature, value)` (phasor noise, Tricard et
+    /// al. 2019), scaled to unit variance for a uniform phase. Its contrast is constant by
+    /// construction, whatever the local variance: normalization does not change it.
+    Phase(PhaseProfile),
+    /// The modulus `|n_c|` divided by `C`, centred and scaled by the Rayleigh law's mean
+    /// `sqrt(pi/2)` and std `sqrt(2 - pi/2)`: for Gaussian noise `|n_c| / C` is Rayleigh of
+    /// scale 1, since the window's `V` is the local mean of `|n_c|^2 / 2`.
+    Intensity,
+}
+
+/// The wave shape a phase output draws.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PhaseProfile {
+    /// `sqrt(2) sin(phi)`.
+    #[default]
+    Sine,
+    /// `sqrt(3) phi / pi`, a ramp from -sqrt(3) to sqrt(3) per period.
+    Sawtooth,
+    /// The sign of `sin(phi)`: +1 or -1.
+    Square,
+}
+
+/// `sqrt(pi / 2)`: the mean of a Rayleigh variable of scale 1.
+pub const RAYLEIGH_MEAN: f32 = 1.253_314_1;
+/// `sqrt(2 - pi / 2)`: its standard deviation.
+pub const RAYLEIGH_STD: f32 = 0.655_136_4;
+
+impl NoiseOutput {
+    /// The output's code in the WGSL `ToneParams` (`OUTPUT_*` in shading.wgsl).
+    pub fn code(self) -> u32 {
+        match self {
+            NoiseOutput::Value => 0,
+            NoiseOutput::Phase(PhaseProfile::Sine) => 1,
+            NoiseOutput::Phase(PhaseProfile::Sawtooth) => 2,
+            NoiseOutput::Phase(PhaseProfile::Square) => 3,
+            NoiseOutput::Intensity => 4,
+        }
+    }
+}
+
 /// How a normalized value becomes a LUT coordinate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToneParams {
@@ -59,6 +106,8 @@ pub struct ToneParams {
     pub target_contrast: f32,
     /// Floor of the contrast, as a fraction of the global sigma (the seed's `minC`).
     pub min_contrast: f32,
+    /// What of the complex noise is shown.
+    pub output: NoiseOutput,
 }
 
 impl ToneParams {
@@ -80,6 +129,7 @@ impl Default for ToneParams {
         ToneParams {
             target_contrast: crate::presets::TARGET_CONTRAST,
             min_contrast: crate::presets::MIN_CONTRAST,
+            output: NoiseOutput::Value,
         }
     }
 }
@@ -90,6 +140,36 @@ pub fn normalize_value(value: f32, contrast: Option<f32>, sigma: f32, min_contra
     match contrast {
         Some(c) => value / c.max(min_contrast * sigma),
         None => value / sigma,
+    }
+}
+
+/// The unit-variance output of a noise sample (value and quadrature) given the local
+/// contrast (as [`normalize_value`]): see [`NoiseOutput`].
+pub fn output_value(
+    sample: NoiseSample,
+    contrast: Option<f32>,
+    sigma: f32,
+    min_contrast: f32,
+    output: NoiseOutput,
+) -> f32 {
+    let phase = || sample.quadrature.atan2(sample.value);
+    match output {
+        NoiseOutput::Value => normalize_value(sample.value, contrast, sigma, min_contrast),
+        NoiseOutput::Phase(PhaseProfile::Sine) => std::f32::consts::SQRT_2 * phase().sin(),
+        NoiseOutput::Phase(PhaseProfile::Sawtooth) => {
+            3f32.sqrt() * phase() * std::f32::consts::FRAC_1_PI
+        }
+        NoiseOutput::Phase(PhaseProfile::Square) => {
+            if phase().sin() >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            }
+        }
+        NoiseOutput::Intensity => {
+            let modulus = sample.value.hypot(sample.quadrature);
+            (normalize_value(modulus, contrast, sigma, min_contrast) - RAYLEIGH_MEAN) / RAYLEIGH_STD
+        }
     }
 }
 
@@ -173,22 +253,22 @@ impl ShadedMesh {
         Ok(())
     }
 
-    /// The unit-variance noise value at a hit: raw (divided by sigma) or normalized by the
-    /// interpolated vertex contrast, times the interpolated contrast map when there is one
-    /// (then its variance is the map's square).
+    /// The unit-variance output at a hit (`tone.output`, see [`output_value`]): raw
+    /// (divided by sigma) or normalized by the interpolated vertex contrast, times the
+    /// interpolated contrast map when there is one (then its variance is the map's square).
     pub fn unit_value(
         &self,
         evaluator: &mut Evaluator<'_>,
         hit: &SurfaceHit,
         normalization: Normalization,
-        min_contrast: f32,
+        tone: &ToneParams,
     ) -> f32 {
         let sample = evaluator.eval_surface(&self.hit_point(hit));
         let contrast = match (normalization, &self.vertex_contrast) {
             (Normalization::Vertex, Some(c)) => Some(hit.interpolate_scalar(c)),
             _ => None,
         };
-        let unit = normalize_value(sample.value, contrast, self.sigma, min_contrast);
+        let unit = output_value(sample, contrast, self.sigma, tone.min_contrast, tone.output);
         match &self.contrast_map {
             Some(map) => unit * hit.interpolate_scalar(map),
             None => unit,

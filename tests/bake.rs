@@ -204,12 +204,7 @@ fn the_baked_texture_is_the_procedural_noise() {
             view_dir: Vec3::Y,
             distance: 0.0,
         };
-        let unit = shaded.unit_value(
-            &mut evaluator,
-            &hit,
-            Normalization::Vertex,
-            job.tone.min_contrast,
-        );
+        let unit = shaded.unit_value(&mut evaluator, &hit, Normalization::Vertex, &job.tone);
         let expected = lut.sample(lut_coordinate(unit, job.tone.target_contrast)).x;
         errors.push((texture.sample(uv).x - expected).abs() * 255.0);
     }

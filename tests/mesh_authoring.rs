@@ -1,5 +1,7 @@
 //! The paper's authoring on meshes (issue 12): a contrast map (controlled variance, seed
-//! Fig. 4 middle and 16a) is followed on the boot, on the CPU and on the GPU alike.
+//! Fig. 4 middle and 16a) is followed on the boot, on the CPU and on the GPU alike; the
+//! phase and intensity outputs have the distributions they promise, and the WGSL outputs
+//! equal the CPU's point by point.
 
 mod common;
 
@@ -182,4 +184,177 @@ fn the_gpu_applies_the_contrast_map_as_the_cpu() {
         apart.flip_mean > 2.0 * report.flip_mean.max(0.005),
         "{apart}"
     );
+}
+
+/// Outputs (issue 12.5). `unit` values of a field, where covered.
+fn covered_values(field: &MaskedField) -> Vec<f64> {
+    field
+        .field
+        .data
+        .iter()
+        .zip(&field.covered)
+        .filter(|(_, c)| **c)
+        .map(|(v, _)| f64::from(*v))
+        .collect()
+}
+
+/// The phase is uniform on [-pi, pi): on the plane (bi-lobe noise, 10 pixels a wavelength,
+/// 256^2 pixels, about 650 independent wavelength cells), the sawtooth output read back as
+/// a phase fills 8 equal bins within 15 % of 1/8 each; the square profile has mean 0
+/// within 0.05. The intensity's mean matches the Rayleigh value: |n_c| / C has mean
+/// sqrt(pi/2) = 1.2533 within 3 % normalized, and |n_c| / sigma within 5 % raw (the
+/// plane's raw contrast varies around sigma).
+#[test]
+fn phase_is_uniform_and_intensity_has_the_rayleigh_mean() {
+    use gabornorm::shading::{NoiseOutput, PhaseProfile, RAYLEIGH_MEAN, RAYLEIGH_STD};
+    let mut job = common::plane_job(3, 1);
+    let prepared = prepare(gabornorm::mesh::generate::plane(1.0, 64), &job).unwrap();
+    job.tone.output = NoiseOutput::Phase(PhaseProfile::Sawtooth);
+    let phases: Vec<f64> = covered_values(&prepared.render_unit_field(&job, Normalization::Vertex))
+        .iter()
+        .map(|u| u * std::f64::consts::PI / 3f64.sqrt())
+        .collect();
+    let mut bins = [0usize; 8];
+    for phi in &phases {
+        let k = ((phi + std::f64::consts::PI) / (2.0 * std::f64::consts::PI) * 8.0) as usize;
+        bins[k.min(7)] += 1;
+    }
+    let shares: Vec<f64> = bins
+        .iter()
+        .map(|&b| b as f64 / phases.len() as f64)
+        .collect();
+    println!(
+        "phase bins (share of {} pixels): {shares:.4?}",
+        phases.len()
+    );
+    assert!(
+        phases
+            .iter()
+            .all(|p| p.abs() <= std::f64::consts::PI + 1e-4)
+    );
+    for share in &shares {
+        assert!((share - 0.125).abs() < 0.15 * 0.125, "{shares:?}");
+    }
+    job.tone.output = NoiseOutput::Phase(PhaseProfile::Square);
+    let square = covered_values(&prepared.render_unit_field(&job, Normalization::Vertex));
+    let mean = square.iter().sum::<f64>() / square.len() as f64;
+    assert!(
+        square.iter().all(|v| v.abs() == 1.0) && mean.abs() < 0.05,
+        "square mean {mean}"
+    );
+
+    job.tone.output = NoiseOutput::Intensity;
+    for (normalization, limit) in [(Normalization::Vertex, 0.03), (Normalization::None, 0.05)] {
+        let units = covered_values(&prepared.render_unit_field(&job, normalization));
+        let modulus: Vec<f64> = units
+            .iter()
+            .map(|u| u * f64::from(RAYLEIGH_STD) + f64::from(RAYLEIGH_MEAN))
+            .collect();
+        let mean = modulus.iter().sum::<f64>() / modulus.len() as f64;
+        println!(
+            "intensity {normalization:?}: mean |n_c| / C {mean:.4} (Rayleigh {RAYLEIGH_MEAN:.4})"
+        );
+        assert!(
+            modulus.iter().all(|m| *m >= -1e-4),
+            "a modulus is not negative"
+        );
+        assert!(
+            (mean / f64::from(RAYLEIGH_MEAN) - 1.0).abs() < limit,
+            "{normalization:?}: mean {mean}"
+        );
+    }
+}
+
+/// The phase output's contrast is constant by construction: on the raw boot (no
+/// normalization), the local std of the phase (sine profile) varies across 20 x 20 tiles
+/// less than half as much as the raw value's, whose contrast oscillates.
+#[test]
+fn the_phase_output_has_constant_contrast_without_normalization() {
+    use gabornorm::shading::{NoiseOutput, PhaseProfile};
+    let mut job = gabornorm::presets::demo_scenes(256, 1).remove(0).job;
+    let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
+    let value = prepared.render_unit_field(&job, Normalization::None);
+    job.tone.output = NoiseOutput::Phase(PhaseProfile::Sine);
+    let phase = prepared.render_unit_field(&job, Normalization::None);
+    let local = |field: &MaskedField| {
+        let stds: Vec<f64> = tiles(field, field, 16).iter().map(|t| t.0).collect();
+        cv(&stds)
+    };
+    let (value_cv, phase_cv) = (local(&value), local(&phase));
+    println!("raw boot, CV of the local std: value {value_cv:.3}, phase {phase_cv:.3}");
+    assert!(
+        phase_cv < 0.5 * value_cv,
+        "phase {phase_cv} vs value {value_cv}"
+    );
+}
+
+/// WGSL `output_value` equals `shading::output_value` point by point, for every output and
+/// with and without a contrast, on 4,096 samples (value and quadrature in [-3, 3] sigma, a
+/// few exact zeros). Tolerances from Vulkan's precision rules (WGSL defers to them): atan2
+/// within 4096 ulp (1e-3 rad at pi), sin within 2^-11 absolute, so the sine profile within
+/// sqrt(2) (2^-11 + 1e-3) = 2.1e-3 and the sawtooth within sqrt(3) 1e-3 / pi = 5.5e-4; the
+/// value and the intensity (a sqrt and a division, 1 and 2.5 ulp) within 1e-5 relative; the
+/// square profile exactly, except within 1e-3 rad of a sign change.
+#[test]
+fn outputs_match_between_gpu_and_cpu_point_by_point() {
+    use gabornorm::gpu::GpuNoise;
+    use gabornorm::noise::NoiseSample;
+    use gabornorm::shading::{NoiseOutput, PhaseProfile, ToneParams, output_value};
+    let Some(context) = gpu() else { return };
+    let configured = gabornorm::pipeline::configure(
+        gabornorm::mesh::generate::plane(1.0, 4),
+        &JobSettings::default(),
+    )
+    .unwrap();
+    let sigma = configured.shaded.sigma;
+    let mut gpu_noise = GpuNoise::new(context, &configured.shaded.noise).unwrap();
+    let mut state = 12345u32;
+    let mut next = || {
+        state = gabornorm::hash::pcg(state);
+        gabornorm::hash::unit_float(state) * 6.0 - 3.0
+    };
+    let mut samples: Vec<(NoiseSample, Option<f32>)> = (0..4096)
+        .map(|i| {
+            let sample = NoiseSample {
+                value: next() * sigma,
+                quadrature: next() * sigma,
+            };
+            let contrast = (i % 2 == 0).then(|| (0.5 + 0.25 * next().abs()) * sigma);
+            (sample, contrast)
+        })
+        .collect();
+    samples[0].0 = NoiseSample {
+        value: 0.0,
+        quadrature: 0.0,
+    };
+    samples[1].0.quadrature = 0.0;
+    let outputs = [
+        (NoiseOutput::Value, 1e-5, true),
+        (NoiseOutput::Phase(PhaseProfile::Sine), 2.1e-3, false),
+        (NoiseOutput::Phase(PhaseProfile::Sawtooth), 5.5e-4, false),
+        (NoiseOutput::Phase(PhaseProfile::Square), 0.0, false),
+        (NoiseOutput::Intensity, 1e-5, true),
+    ];
+    for (output, bound, relative) in outputs {
+        let tone = ToneParams {
+            output,
+            ..ToneParams::default()
+        };
+        gpu_noise.set_tone(&tone, Normalization::Vertex);
+        let gpu_values = gpu_noise.eval_output(&samples).unwrap();
+        let mut worst = 0.0f32;
+        for ((sample, contrast), g) in samples.iter().zip(&gpu_values) {
+            let c = output_value(*sample, *contrast, sigma, tone.min_contrast, output);
+            let phase = sample.quadrature.atan2(sample.value);
+            if output == NoiseOutput::Phase(PhaseProfile::Square)
+                && (phase.abs() < 1e-3 || (phase.abs() - std::f32::consts::PI).abs() < 1e-3)
+            {
+                continue;
+            }
+            let error = (g - c).abs() / if relative { c.abs().max(1.0) } else { 1.0 };
+            worst = worst.max(error);
+        }
+        println!("{output:?}: largest GPU-CPU difference {worst:.2e} (bound {bound:.1e})");
+        assert!(worst <= bound, "{output:?}: {worst}");
+    }
 }

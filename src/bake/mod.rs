@@ -88,6 +88,7 @@ pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
         "window": format!("{:?}", job.window),
         "passes": job.iterations,
         "target_contrast": job.tone.target_contrast,
+        "output": format!("{:?}", job.tone.output),
         "min_contrast": job.tone.min_contrast,
         "subdivided_triangles": prepared.added_triangles,
     })

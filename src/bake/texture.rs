@@ -275,12 +275,7 @@ pub fn bake_over(
                         view_dir: normal,
                         distance: 0.0,
                     };
-                    let unit = shaded.unit_value(
-                        &mut evaluator,
-                        &hit,
-                        Normalization::Vertex,
-                        tone.min_contrast,
-                    );
+                    let unit = shaded.unit_value(&mut evaluator, &hit, Normalization::Vertex, tone);
                     let coordinate = lut_coordinate(unit, tone.target_contrast);
                     let colour = match content {
                         TextureContent::Lut => lut.sample(coordinate),

@@ -60,6 +60,24 @@ pub enum CameraArg {
     Top,
 }
 
+/// What of the complex noise is shown.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutputArg {
+    Value,
+    Phase,
+    Intensity,
+}
+
+/// The phase output's wave shape.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ProfileArg {
+    Sine,
+    Sawtooth,
+    Square,
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WeightsArg {
@@ -166,6 +184,14 @@ pub struct NoiseArgs {
     #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST, value_parser = ranges::contrast, allow_negative_numbers = true)]
     #[serde(rename = "contrast")]
     pub target_contrast: f32,
+    /// What of the complex noise is shown: the normalized value, the phase (constant
+    /// contrast by construction) or the intensity (modulus over the local contrast).
+    /// (`--output` names the output file.)
+    #[arg(long, value_enum, default_value_t = OutputArg::Value)]
+    pub noise_output: OutputArg,
+    /// The phase output's profile.
+    #[arg(long, value_enum, default_value_t = ProfileArg::Sine)]
+    pub phase_profile: ProfileArg,
     /// Contrast floor as a fraction of the global sigma (the paper's minC).
     #[arg(long, default_value_t = presets::MIN_CONTRAST, value_parser = ranges::unit, allow_negative_numbers = true)]
     pub min_contrast: f32,
@@ -300,6 +326,24 @@ fn parse_tangent(text: &str) -> Result<(Vec3, bool)> {
 }
 
 impl NoiseArgs {
+    /// The tone: target contrast, contrast floor and output.
+    pub fn tone(&self) -> ToneParams {
+        use gabornorm::shading::{NoiseOutput, PhaseProfile};
+        ToneParams {
+            target_contrast: self.target_contrast,
+            min_contrast: self.min_contrast,
+            output: match (self.noise_output, self.phase_profile) {
+                (OutputArg::Value, _) => NoiseOutput::Value,
+                (OutputArg::Intensity, _) => NoiseOutput::Intensity,
+                (OutputArg::Phase, ProfileArg::Sine) => NoiseOutput::Phase(PhaseProfile::Sine),
+                (OutputArg::Phase, ProfileArg::Sawtooth) => {
+                    NoiseOutput::Phase(PhaseProfile::Sawtooth)
+                }
+                (OutputArg::Phase, ProfileArg::Square) => NoiseOutput::Phase(PhaseProfile::Square),
+            },
+        }
+    }
+
     /// The noise, contrast and tone of a job (the rest at its defaults).
     fn job(&self, spectrum: SpectrumChoice) -> Result<JobSettings> {
         let (tangent_direction, force_direction) = parse_tangent(&self.tangent)?;
@@ -338,10 +382,7 @@ impl NoiseArgs {
             },
             samples: self.samples,
             iterations: self.iterations,
-            tone: ToneParams {
-                target_contrast: self.target_contrast,
-                min_contrast: self.min_contrast,
-            },
+            tone: self.tone(),
             subdivide: !self.no_subdivide,
             contrast_map: self
                 .contrast_map

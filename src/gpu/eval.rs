@@ -17,6 +17,7 @@ use super::shaders::{self, WORKGROUP_SIZE};
 use crate::contrast::{ContrastConfig, Landing, Window};
 use crate::error::{Error, Result};
 use crate::noise::{GaborNoise, NoiseSample, SurfacePoint};
+use crate::shading::{Normalization, ToneParams};
 
 /// Points per batch are a multiple of this, so that sub-ranges of one output buffer stay
 /// aligned to any `min_storage_buffer_offset_alignment` (at most 256 bytes).
@@ -29,6 +30,7 @@ enum Kind {
     Noise2d,
     Solid,
     Surface,
+    Output,
 }
 
 impl Kind {
@@ -37,12 +39,13 @@ impl Kind {
             Kind::Noise2d => "eval_2d_main",
             Kind::Solid => "eval_solid_main",
             Kind::Surface => "eval_surface_main",
+            Kind::Output => "eval_output_main",
         }
     }
     /// vec4s of input per point.
     fn input_vec4s(self) -> usize {
         match self {
-            Kind::Noise2d | Kind::Solid => 1,
+            Kind::Noise2d | Kind::Solid | Kind::Output => 1,
             Kind::Surface => 3,
         }
     }
@@ -187,6 +190,33 @@ impl GpuNoise {
     pub fn eval_surface(&self, points: &[SurfacePoint]) -> Result<Vec<NoiseSample>> {
         let input: Vec<[f32; 4]> = points.iter().flat_map(pack_surface).collect();
         self.run(Kind::Surface, &input)
+    }
+
+    /// Sets the tone the output evaluations use ([`GpuNoise::eval_output`]).
+    pub fn set_tone(&mut self, tone: &ToneParams, normalization: Normalization) {
+        self.material.set_tone(tone, normalization);
+    }
+
+    /// WGSL `output_value` (shading.wgsl) of each sample with its local contrast (`None`:
+    /// none), under the tone set with [`GpuNoise::set_tone`]: the GPU twin of
+    /// [`crate::shading::output_value`].
+    pub fn eval_output(&self, samples: &[(NoiseSample, Option<f32>)]) -> Result<Vec<f32>> {
+        let input: Vec<[f32; 4]> = samples
+            .iter()
+            .map(|(s, c)| {
+                [
+                    s.value,
+                    s.quadrature,
+                    c.unwrap_or(0.0),
+                    f32::from(u8::from(c.is_some())),
+                ]
+            })
+            .collect();
+        Ok(self
+            .run(Kind::Output, &input)?
+            .into_iter()
+            .map(|pair| pair.value)
+            .collect())
     }
 
     /// The tangent-window contrast `C = sqrt(V)` at every point with `config`, read back:

@@ -56,7 +56,7 @@ impl MaterialBinding {
         &self.bind_group
     }
 
-    /// Rewrites the parameters (80 bytes through the queue; takes effect at the next
+    /// Rewrites the parameters (96 bytes through the queue; takes effect at the next
     /// submission).
     pub fn write(&self, queue: &wgpu::Queue, params: &GpuParams) {
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(params));

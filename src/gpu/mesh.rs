@@ -237,12 +237,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn vertex_is_36_bytes_like_its_layout() {
-        assert_eq!(size_of::<GpuVertex>(), 36);
+    fn vertex_is_40_bytes_like_its_layout() {
+        assert_eq!(size_of::<GpuVertex>(), 40);
         let layout = GpuMesh::vertex_layout();
-        assert_eq!(layout.array_stride, 36);
+        assert_eq!(layout.array_stride, 40);
         let offsets: Vec<u64> = layout.attributes.iter().map(|a| a.offset).collect();
-        assert_eq!(offsets, [0, 12, 24]);
+        assert_eq!(offsets, [0, 12, 24, 36]);
+        let locations: Vec<u32> = layout
+            .attributes
+            .iter()
+            .map(|a| a.shader_location)
+            .collect();
+        assert_eq!(locations, [0, 1, 2, 5]);
     }
 
     #[test]

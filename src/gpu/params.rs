@@ -94,7 +94,7 @@ impl GpuContrastParams {
     }
 }
 
-/// WGSL `ToneParams` (16 bytes): normalization and LUT coordinate (`shading.rs`).
+/// WGSL `ToneParams` (32 bytes): normalization, output and LUT coordinate (`shading.rs`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuToneParams {
@@ -106,6 +106,9 @@ pub struct GpuToneParams {
     pub target_contrast: f32,
     /// 0: none (divide by sigma), 1: vertex contrast.
     pub normalization: u32,
+    /// [`crate::shading::NoiseOutput::code`].
+    pub output: u32,
+    pub _pad: [u32; 3],
 }
 
 impl GpuToneParams {
@@ -119,11 +122,13 @@ impl GpuToneParams {
                 Normalization::None => 0,
                 Normalization::Vertex => 1,
             },
+            output: tone.output.code(),
+            _pad: [0; 3],
         }
     }
 }
 
-/// WGSL `GaborParams` (80 bytes): the one uniform of the noise bind group (binding 0).
+/// WGSL `GaborParams` (96 bytes): the one uniform of the noise bind group (binding 0).
 /// Offsets: `noise` 0, `contrast` 48, `tone` 64.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -190,8 +195,8 @@ mod tests {
     fn sizes_and_offsets_match_the_wgsl_layout() {
         assert_eq!(size_of::<GpuNoiseParams>(), 48);
         assert_eq!(size_of::<GpuContrastParams>(), 16);
-        assert_eq!(size_of::<GpuToneParams>(), 16);
-        assert_eq!(size_of::<GpuParams>(), 80);
+        assert_eq!(size_of::<GpuToneParams>(), 32);
+        assert_eq!(size_of::<GpuParams>(), 96);
         assert_eq!(offset_of!(GpuParams, contrast), 48);
         assert_eq!(offset_of!(GpuParams, tone), 64);
     }

@@ -354,8 +354,18 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
         let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(
             names,
-            ["sigma", "min_contrast", "target_contrast", "normalization"]
+            [
+                "sigma",
+                "min_contrast",
+                "target_contrast",
+                "normalization",
+                "output",
+                "_pad0",
+                "_pad1",
+                "_pad2"
+            ]
         );
+        assert_eq!(members[4].1 as usize, offset_of!(GpuToneParams, output));
         assert_eq!(
             members[3].1 as usize,
             offset_of!(GpuToneParams, normalization)

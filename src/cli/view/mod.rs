@@ -296,6 +296,8 @@ fn rebuild_key(look: &LookArgs) -> LookArgs {
     key.lut = String::new();
     key.noise.target_contrast = 0.0;
     key.noise.min_contrast = 0.0;
+    key.noise.noise_output = super::render::OutputArg::Value;
+    key.noise.phase_profile = super::render::ProfileArg::Sine;
     key.unlit = false;
     key.yaw = 0.0;
     key.pitch = 0.0;
@@ -521,10 +523,7 @@ impl Gfx {
     }
 
     fn tone(&self) -> ToneParams {
-        ToneParams {
-            target_contrast: self.look.noise.target_contrast,
-            min_contrast: self.look.noise.min_contrast,
-        }
+        self.look.noise.tone()
     }
 
     /// Takes the worker's reports: a built renderer goes on screen; a failure is shown and
@@ -618,13 +617,8 @@ impl Gfx {
             if look.lut != before.lut {
                 shown.view.set_lut(&Lut::parse(&look.lut)?);
             }
-            let tone = ToneParams {
-                target_contrast: look.noise.target_contrast,
-                min_contrast: look.noise.min_contrast,
-            };
-            if (look.noise.target_contrast, look.noise.min_contrast)
-                != (before.noise.target_contrast, before.noise.min_contrast)
-            {
+            let tone = look.noise.tone();
+            if tone != before.noise.tone() {
                 shown.view.set_tone(tone)?;
             }
             if look.supersampling != before.supersampling {

@@ -8,7 +8,9 @@ use egui::{ComboBox, Slider, Ui};
 use gabornorm::lut::Lut;
 use gabornorm::pipeline::SpectrumChoice;
 
-use crate::cli::render::{CameraArg, EstimatorArg, LookArgs, NormalizeArg, WeightsArg, WindowArg};
+use crate::cli::render::{
+    CameraArg, EstimatorArg, LookArgs, NormalizeArg, OutputArg, ProfileArg, WeightsArg, WindowArg,
+};
 
 /// The viewer's own switches (not part of a preset).
 #[derive(Clone, Debug, PartialEq)]
@@ -288,6 +290,28 @@ pub fn panel(
             });
             ui.add(Slider::new(&mut look.noise.target_contrast, 0.0..=1.0).text("contrast"));
             ui.add(Slider::new(&mut look.noise.min_contrast, 0.0..=1.0).text("min contrast"));
+            combo(
+                ui,
+                "output",
+                &mut look.noise.noise_output,
+                &[
+                    (OutputArg::Value, "value"),
+                    (OutputArg::Phase, "phase"),
+                    (OutputArg::Intensity, "intensity"),
+                ],
+            );
+            if look.noise.noise_output == OutputArg::Phase {
+                combo(
+                    ui,
+                    "profile",
+                    &mut look.noise.phase_profile,
+                    &[
+                        (ProfileArg::Sine, "sine"),
+                        (ProfileArg::Sawtooth, "sawtooth"),
+                        (ProfileArg::Square, "square"),
+                    ],
+                );
+            }
             ui.checkbox(&mut look.unlit, "unlit");
             combo(
                 ui,
