@@ -358,3 +358,92 @@ fn outputs_match_between_gpu_and_cpu_point_by_point() {
         assert!(worst <= bound, "{output:?}: {worst}");
     }
 }
+
+/// Spots and peaks on meshes (issue 12.4, seed Fig. 11), as the image-space test
+/// `normalized_spots_are_even` measures them: ring noise totally normalized (`L` = 0.3
+/// wavelengths, the spot size: every peak reaches about the same height), thresholded at
+/// 1.4 std, on the hat's brim seen from the top. Measured: area CV 0.627 raw, 0.484
+/// normalized; missed peaks 34.3 % raw, 8.8 % normalized. Normalization helps as in image
+/// space (raw 0.601 and 26 % there) but does not reach the image-space normalized figures
+/// (0.346 and 0.5 %, with quality reprofiling, which the mesh path does not have): what
+/// this asserts is the improvement, not parity (issue 12 stays open on it).
+#[test]
+fn normalized_ring_noise_gives_even_spots_on_the_hat() {
+    use gabornorm::authoring::{find_spots, spot_stats};
+    use gabornorm::field::Field;
+    use gabornorm::pipeline::SpectrumChoice;
+    const THRESHOLD: f32 = 1.4;
+    let loaded = Mesh::load(&root().join("meshes/hat.obj")).unwrap();
+    let (lo, hi) = loaded.bounds();
+    let mut job = gabornorm::presets::demo_scenes(320, 1).remove(1).job;
+    job.camera = gabornorm::render::CameraSpec::Top;
+    job.noise.spectrum = SpectrumChoice::Ring;
+    job.stationarity_wavelengths = 0.3;
+    // 24 cycles across the diagonal: about 12 pixels a wavelength in the 320^2 view.
+    job.noise.frequency = Some(24.0 / (hi - lo).length());
+    let prepared = prepare(loaded, &job).unwrap();
+    let raw = prepared.render_unit_field(&job, Normalization::None);
+    let normalized = prepared.render_unit_field(&job, Normalization::Vertex);
+    let (w, h) = (raw.field.width, raw.field.height);
+    let at = |f: &MaskedField, x: usize, y: usize| f.field.data[y * w + x];
+    // The brim: the flat annulus that faces the camera (the crown is seen at grazing
+    // angles, where foreshortening, not the noise, sets the spots' areas).
+    let radius = |x: f32, y: f32| (x - w as f32 / 2.0).hypot(y - h as f32 / 2.0) / (w as f32 / 2.0);
+    let brim = |x: usize, y: usize| {
+        (0.66..0.92).contains(&radius(x as f32, y as f32)) && raw.covered[y * w + x]
+    };
+    // Spots the annulus' edges cut are left out (their centres within 5 pixels of an edge).
+    let margin = 5.0 / (w as f32 / 2.0);
+    // Local maxima (5 x 5 neighbourhood) of the raw field above 0, on the brim.
+    let mut maxima = Vec::new();
+    for y in 2..h - 2 {
+        for x in 2..w - 2 {
+            let v = at(&raw, x, y);
+            let peak = (y - 2..=y + 2).all(|yy| {
+                (x - 2..=x + 2)
+                    .all(|xx| brim(xx, yy) && ((xx, yy) == (x, y) || at(&raw, xx, yy) < v))
+            });
+            if v > 0.0 && peak {
+                maxima.push((x, y));
+            }
+        }
+    }
+    let mut measures = Vec::new();
+    for (name, field) in [("raw", &raw), ("normalized", &normalized)] {
+        let mask = Field::from_fn(w, h, |x, y| match brim(x, y) {
+            false => f32::NAN,
+            true => f32::from(u8::from(at(field, x, y) > THRESHOLD)),
+        });
+        let spots: Vec<_> = find_spots(&mask, 0.5)
+            .into_iter()
+            .filter(|s| {
+                (0.66 + margin..0.92 - margin).contains(&radius(s.centroid.x, s.centroid.y))
+            })
+            .collect();
+        let stats = spot_stats(&spots, w, h);
+        let near = |x: usize, y: usize| {
+            (y.saturating_sub(3)..=(y + 3).min(h - 1)).any(|yy| {
+                (x.saturating_sub(3)..=(x + 3).min(w - 1)).any(|xx| mask.get(xx, yy) == 1.0)
+            })
+        };
+        let missed =
+            maxima.iter().filter(|&&(x, y)| !near(x, y)).count() as f64 / maxima.len() as f64;
+        println!(
+            "hat {name}: {} spots, area mean {:.1} CV {:.3}, missed peaks {:.1} % of {}",
+            stats.count,
+            stats.mean_area,
+            stats.area_cv,
+            100.0 * missed,
+            maxima.len()
+        );
+        measures.push((stats.area_cv, missed));
+    }
+    let [(raw_cv, raw_missed), (norm_cv, norm_missed)] = measures[..] else {
+        unreachable!()
+    };
+    assert!(norm_cv < 0.85 * raw_cv, "area CV {norm_cv} vs raw {raw_cv}");
+    assert!(
+        norm_missed < 0.5 * raw_missed,
+        "missed {norm_missed} vs raw {raw_missed}"
+    );
+}
