@@ -344,7 +344,15 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
                 }
                 json.insert("bufferView".into(), b.image(bytes).into());
             }
-            _ => {
+            unreadable => {
+                // The loader warned about bytes it could not read; these it read but
+                // cannot name the type of, which a GLB's embedded image must have.
+                if unreadable.is_some() {
+                    log::warn!(
+                        "image {}: unknown image format and no mimeType; a grey texel stands in",
+                        images.len()
+                    );
+                }
                 json.insert("mimeType".into(), "image/png".into());
                 json.insert("bufferView".into(), b.image(&grey_png()?).into());
             }

@@ -173,7 +173,11 @@ pub(super) fn fig04(c: &Ctx) -> Result<FigureEntry> {
              sparse-convolution surface Gabor noise), rendered by the CPU reference renderer \
              exactly as `gabornorm demo` does: the boot (hexa-lobe, boot LUT) and the hat (blue \
              noise, felt LUT), each raw (left) vs normalized (right). `gabornorm demo` writes \
-             them at full size.",
+             them at full size. Bottom row, the seed's Fig. 4 left on a mesh: bi-lobe strips \
+             (stripes LUT) and blue-noise spots (ring noise normalized at L = 0.3 wavelengths, \
+             the spot size, through the peak-selecting LUT) on the hat, raw then normalized: \
+             normalization evens the strips' contrast and the spots' size and density \
+             (measured on the hat's brim in `tests/mesh_authoring.rs`).",
         );
     } else {
         caption.push_str(
@@ -184,17 +188,44 @@ pub(super) fn fig04(c: &Ctx) -> Result<FigureEntry> {
     Ok(entry(4, "the boot, image space and meshes", caption, files))
 }
 
+/// The demo's boot and hat, then the seed's Fig. 4 left on the hat: bi-lobe strips
+/// (stripes LUT) and blue-noise spots (ring noise totally normalized, `L` = 0.3
+/// wavelengths, spots LUT), each raw then normalized.
 fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
+    use crate::pipeline::SpectrumChoice;
     let side = (c.s as u32).clamp(64, 512);
+    let mut scenes: Vec<(String, presets::DemoScene)> = presets::demo_scenes(side, 1)
+        .into_iter()
+        .map(|scene| (scene.name.to_string(), scene))
+        .collect();
+    let hat = presets::demo_scenes(side, 1).remove(1);
+    let mut strips = hat.job.clone();
+    strips.noise.spectrum = SpectrumChoice::BiLobe;
+    strips.lut = Lut::stripes();
+    let mut spots = hat.job.clone();
+    spots.noise.spectrum = SpectrumChoice::Ring;
+    spots.stationarity_wavelengths = 0.3;
+    spots.lut = Lut::spots();
+    for (label, job) in [("strips", strips), ("spots", spots)] {
+        scenes.push((label.to_string(), presets::DemoScene { job, ..hat.clone() }));
+    }
     let mut panels = Vec::new();
-    for presets::DemoScene { name, job } in presets::demo_scenes(side, 1) {
+    for (label, presets::DemoScene { name, mut job }) in scenes {
         let mesh = presets::demo_mesh(&c.options.mesh_dir, name)?;
+        if job.stationarity_wavelengths < 1.0 {
+            // Spots of about 12 pixels a wavelength at 320^2, whatever the mesh's size.
+            let (lo, hi) = mesh.bounds();
+            job.noise.frequency = Some(24.0 / (hi - lo).length());
+        }
         let prepared = crate::pipeline::prepare(mesh, &job)?;
         for (n, what) in [
             (crate::shading::Normalization::None, "raw"),
             (crate::shading::Normalization::Vertex, "normalized"),
         ] {
-            panels.push(lab(prepared.render_rgb(&job, n), &format!("{name} {what}")));
+            panels.push(lab(
+                prepared.render_rgb(&job, n),
+                &format!("{label} {what}"),
+            ));
         }
     }
     Ok(c.sheet(&panels, 4))
