@@ -34,7 +34,6 @@ const OUTPUT_INTENSITY: u32 = 4u;
 // `shading::RAYLEIGH_MEAN`, `RAYLEIGH_STD`: the mean and std of a Rayleigh variable of scale 1.
 const RAYLEIGH_MEAN: f32 = 1.2533141;
 const RAYLEIGH_STD: f32 = 0.6551364;
-const PI: f32 = 3.14159265358979;
 
 // n / max(C, minC sigma) when `has_contrast`, else n / sigma: a unit-variance field.
 fn normalize_value(value: f32, contrast: f32, has_contrast: bool, sigma: f32, min_contrast: f32) -> f32 {
@@ -55,7 +54,8 @@ fn output_value(sample: vec2<f32>, contrast: f32, has_contrast: bool, sigma: f32
             return sqrt(2.0) * sin(phase);
         }
         case OUTPUT_PHASE_SAWTOOTH: {
-            return sqrt(3.0) * phase / PI;
+            // sqrt(3) phi / pi, with noise.wgsl's TAU.
+            return 2.0 * sqrt(3.0) * phase / TAU;
         }
         case OUTPUT_PHASE_SQUARE: {
             return select(-1.0, 1.0, sin(phase) >= 0.0);

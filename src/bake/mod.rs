@@ -199,14 +199,25 @@ pub struct BakedFile {
 /// Reads a baked GLB back: the mesh and its `_CONTRAST` through the glTF loader, and the
 /// baked texture with the coordinate set it is read with.
 pub fn read_baked(path: &Path) -> Result<BakedFile> {
-    let mesh = crate::mesh::Mesh::load(path)?;
+    let options = crate::mesh::LoadOptions::default();
+    let bytes = crate::budget::read_bounded(
+        path,
+        options.max_file_bytes,
+        "the loader's file size limit",
+        Error::mesh,
+    )?;
+    let mesh = crate::mesh::gltf::load_gltf_bytes(
+        &bytes,
+        crate::mesh::gltf::asset_folder(path),
+        path,
+        &options,
+    )?;
     let attribute = |name: &str| mesh.attributes.iter().find(|a| a.name == name);
     let contrast = attribute("_CONTRAST")
         .filter(|a| a.components == 1)
         .ok_or_else(|| Error::mesh(path, "no _CONTRAST attribute on every primitive"))?
         .values
         .clone();
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::mesh(path, e.to_string()))?;
     let base_colour = gltf
         .materials()

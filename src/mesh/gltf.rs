@@ -89,18 +89,22 @@ pub fn load_gltf(path: &Path) -> Result<Mesh> {
     load_gltf_with(path, &LoadOptions::default())
 }
 
-/// [`load_gltf`] with explicit [`LoadOptions`].
-pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
-    let bytes = super::read_bounded(path, options.max_file_bytes, super::FILE_LIMIT)?;
-    // A bare file name's parent is the empty path: the current folder.
-    let folder = path.parent().map(|p| {
+/// The folder a glTF file's external resources resolve in: its parent (a bare file name's
+/// parent is the empty path, the current folder).
+pub fn asset_folder(path: &Path) -> Option<&Path> {
+    path.parent().map(|p| {
         if p.as_os_str().is_empty() {
             Path::new(".")
         } else {
             p
         }
-    });
-    load_gltf_bytes(&bytes, folder, path, options)
+    })
+}
+
+/// [`load_gltf`] with explicit [`LoadOptions`].
+pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
+    let bytes = super::read_bounded(path, options.max_file_bytes, super::FILE_LIMIT)?;
+    load_gltf_bytes(&bytes, asset_folder(path), path, options)
 }
 
 /// Loads glTF JSON or GLB bytes into a mesh that passes [`Mesh::validate`]. External
@@ -121,14 +125,7 @@ pub fn load_gltf_bytes(
 /// [`Mesh::triangle_parts`] indexes [`SourceScene::parts`].
 pub fn load_gltf_scene(path: &Path, options: &LoadOptions) -> Result<(Mesh, SourceScene)> {
     let bytes = super::read_bounded(path, options.max_file_bytes, super::FILE_LIMIT)?;
-    let folder = path.parent().map(|p| {
-        if p.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            p
-        }
-    });
-    load_gltf_scene_bytes(&bytes, folder, path, options)
+    load_gltf_scene_bytes(&bytes, asset_folder(path), path, options)
 }
 
 /// [`load_gltf_bytes`] and the [`SourceScene`] the mesh came from ([`load_gltf_scene`]).
