@@ -61,6 +61,59 @@ impl ImpulseBatch {
         self.fw.push(frequency.z);
     }
 
+    /// Replaces `out` with the impulses whose squared distance to the box `[lo, hi]` is below
+    /// `reach2`, in order, padded. `kept` is scratch. A mask pass that vectorizes, then a
+    /// branch-free compaction of the indices (each is written, the end advances over kept
+    /// ones only) and one gather per field, so that culling costs little next to the kernel
+    /// sums it saves.
+    pub fn cull_into(
+        &self,
+        lo: Vec3,
+        hi: Vec3,
+        reach2: f32,
+        kept: &mut Vec<u32>,
+        out: &mut ImpulseBatch,
+    ) {
+        // max without NaN handling (positions are finite): one instruction per lane.
+        #[inline(always)]
+        fn gap(lo: f32, hi: f32, x: f32) -> f32 {
+            let below = lo - x;
+            let above = x - hi;
+            let outside = if below > above { below } else { above };
+            if outside > 0.0 { outside } else { 0.0 }
+        }
+        let n = self.len();
+        // The mask pass, over whole arrays so that it vectorizes; the flags are stored as
+        // indices' increments in `kept`'s tail to need no second scratch.
+        kept.clear();
+        kept.resize(2 * n + 1, 0);
+        let (indices, inside) = kept.split_at_mut(n + 1);
+        for (((flag, &x), &y), &z) in inside.iter_mut().zip(&self.x).zip(&self.y).zip(&self.z) {
+            let (gx, gy, gz) = (gap(lo.x, hi.x, x), gap(lo.y, hi.y, y), gap(lo.z, hi.z, z));
+            *flag = u32::from(gx * gx + gy * gy + gz * gz < reach2);
+        }
+        let mut end = 0;
+        for (i, &flag) in inside.iter().enumerate() {
+            indices[end] = i as u32;
+            end += flag as usize;
+        }
+        let kept = &indices[..end];
+        let fields = [
+            (&self.x, &mut out.x),
+            (&self.y, &mut out.y),
+            (&self.z, &mut out.z),
+            (&self.weight, &mut out.weight),
+            (&self.fu, &mut out.fu),
+            (&self.fv, &mut out.fv),
+            (&self.fw, &mut out.fw),
+        ];
+        for (src, dst) in fields {
+            dst.clear();
+            dst.extend(kept.iter().map(|&i| src[i as usize]));
+        }
+        out.pad();
+    }
+
     /// Pads to a multiple of [`LANES`] with zero-weight impulses far outside any kernel.
     pub fn pad(&mut self) {
         while !self.len().is_multiple_of(LANES) {
@@ -126,11 +179,17 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
 }
 
 /// The sum over `batch` of `w exp(-LN_20 |d|^2) (cos, sin)(2 pi phase)` at `q`, with
-/// `d = q - x_i` and `phase = (d.t) fu + (d.b) fv`: tangent-frame frequencies (2D noise uses
-/// `t = x`, `b = y`; surface noise the shading point's tangent frame). Returns
-/// `(real, quadrature)`.
+/// `d = q - x_i` and `phase = (d.t) fu + (d.b) fv`: tangent-frame frequencies (surface noise
+/// uses the shading point's tangent frame). `PLANAR` is the 2D case (`z = 0`, `t = x`,
+/// `b = y`, or world frequencies seen from `+z`), where the same sum drops its zero terms.
+/// Returns `(real, quadrature)`.
 #[inline(always)]
-fn sum_tangent_lanes(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+fn sum_tangent_lanes<const PLANAR: bool>(
+    batch: &ImpulseBatch,
+    q: Vec3,
+    t: Vec3,
+    b: Vec3,
+) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
     let n = batch.len() / LANES * LANES;
@@ -142,11 +201,18 @@ fn sum_tangent_lanes(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f
         let fu: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
         let fv: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
         for k in 0..LANES {
-            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
-            let s = dx * dx + dy * dy + dz * dz;
+            let (dx, dy) = (q.x - x[k], q.y - y[k]);
+            let (s, du, dv) = if PLANAR {
+                (dx * dx + dy * dy, dx, dy)
+            } else {
+                let dz = q.z - z[k];
+                (
+                    dx * dx + dy * dy + dz * dz,
+                    dx * t.x + dy * t.y + dz * t.z,
+                    dx * b.x + dy * b.y + dz * b.z,
+                )
+            };
             let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
-            let du = dx * t.x + dy * t.y + dz * t.z;
-            let dv = dx * b.x + dy * b.y + dz * b.z;
             let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
             re[k] += gain * cos;
             im[k] += gain * sin;
@@ -188,7 +254,13 @@ fn sum_world_lanes(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn sum_tangent_avx2(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
-    sum_tangent_lanes(batch, q, t, b)
+    sum_tangent_lanes::<false>(batch, q, t, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sum_plane_avx2(batch: &ImpulseBatch, q: Vec3) -> (f32, f32) {
+    sum_tangent_lanes::<true>(batch, q, Vec3::X, Vec3::Y)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -216,7 +288,18 @@ pub fn sum_tangent(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
         // SAFETY: the CPU supports avx2 and fma (checked above).
         return unsafe { sum_tangent_avx2(batch, q, t, b) };
     }
-    sum_tangent_lanes(batch, q, t, b)
+    sum_tangent_lanes::<false>(batch, q, t, b)
+}
+
+/// Kernel sum of 2D noise (a batch in `z = 0`, frequencies `(fu, fv)` along `x` and `y`):
+/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world(batch, q, Z)`.
+pub fn sum_plane(batch: &ImpulseBatch, q: Vec3) -> (f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports avx2 and fma (checked above).
+        return unsafe { sum_plane_avx2(batch, q) };
+    }
+    sum_tangent_lanes::<true>(batch, q, Vec3::X, Vec3::Y)
 }
 
 /// Kernel sum for world-space frequencies (see `sum_world_lanes`).
@@ -271,7 +354,14 @@ mod tests {
         batch.pad();
         let q = Vec3::new(0.3, 0.7, 0.0);
         let (a, b) = sum_tangent(&batch, q, Vec3::X, Vec3::Y);
-        let (c, d) = sum_tangent_lanes(&batch, q, Vec3::X, Vec3::Y);
+        let (c, d) = sum_tangent_lanes::<false>(&batch, q, Vec3::X, Vec3::Y);
         assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
+        // The 2D specialisation drops only zero terms: equal to the last bit.
+        assert_eq!(
+            sum_plane(&batch, q),
+            sum_tangent_lanes::<true>(&batch, q, Vec3::X, Vec3::Y)
+        );
+        let (e, f) = sum_plane(&batch, q);
+        assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);
     }
 }

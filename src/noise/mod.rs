@@ -5,6 +5,12 @@
 //! Impulses live on a grid of cells whose size is the kernel radius `r`, so a point sees the
 //! 3x3 (2D) or 3x3x3 (3D) cells around its own. Every random decision comes from
 //! [`crate::hash`], which the WGSL shaders reproduce bit for bit.
+//!
+//! Most of those candidates lie out of reach (the disc is 35 % of the 3x3 square, the ball
+//! 15 % of the 3x3x3 cube), so the CPU evaluator culls them once per *sub-cell*: the centre
+//! cell is split into 64 sub-cells (8x8 or 4x4x4) and each sub-cell keeps only the impulses
+//! within one radius of its box. The sum is the same (the culled kernels were exactly zero);
+//! the GPU keeps the plain 3^d loop, where divergent lists would cost more than they save.
 
 mod kernel;
 #[cfg(feature = "noise")]
@@ -18,7 +24,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::hash::{cell_key, stream, unit_float};
 use crate::spectrum::{FrequencyFrame, SamplingTable, TABLE_BITS, TABLE_SIZE};
-use kernel::{ImpulseBatch, sum_tangent, sum_world};
+use kernel::{ImpulseBatch, sum_plane, sum_tangent, sum_world};
 
 /// How many impulses a cell holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -288,8 +294,7 @@ impl GaborNoise {
     pub fn evaluator(&self) -> Evaluator<'_> {
         Evaluator {
             noise: self,
-            batch: ImpulseBatch::default(),
-            cached: None,
+            neighbourhoods: NeighbourhoodCache::new(),
             cells: CellCache::new(),
         }
     }
@@ -307,16 +312,15 @@ impl GaborNoise {
         let mut evaluator = match scratch {
             Some(s) if s.noise_id == self.id => Evaluator {
                 noise: self,
-                batch: s.batch,
-                cached: s.cached,
+                neighbourhoods: s.neighbourhoods,
                 cells: s.cells,
             },
             Some(mut s) => {
                 s.cells.clear();
+                s.neighbourhoods.clear();
                 Evaluator {
                     noise: self,
-                    batch: s.batch,
-                    cached: None,
+                    neighbourhoods: s.neighbourhoods,
                     cells: s.cells,
                 }
             }
@@ -324,16 +328,14 @@ impl GaborNoise {
         };
         let value = f(&mut evaluator);
         let Evaluator {
-            batch,
-            cached,
+            neighbourhoods,
             cells,
             ..
         } = evaluator;
         SCRATCH.with(|s| {
             *s.borrow_mut() = Some(Scratch {
                 noise_id: self.id,
-                batch,
-                cached,
+                neighbourhoods,
                 cells,
             })
         });
@@ -376,17 +378,17 @@ impl GaborNoise {
         eval: impl Fn(&mut Evaluator<'_>, &T) -> NoiseSample + Sync,
     ) -> Vec<NoiseSample> {
         let mut out = vec![NoiseSample::default(); points.len()];
-        // One evaluator (and cell cache) per rayon job, reused across its chunks.
+        // Each worker's own scratch, kept across chunks (and calls): its culled neighbourhoods
+        // serve the next chunk, which lies next to the last in raster order.
         out.par_chunks_mut(1024)
             .zip(points.par_chunks(1024))
-            .for_each_init(
-                || self.evaluator(),
-                |evaluator, (out, points)| {
+            .for_each(|(out, points)| {
+                self.with_evaluator(|evaluator| {
                     for (o, p) in out.iter_mut().zip(points) {
                         *o = eval(evaluator, p);
                     }
-                },
-            );
+                })
+            });
         out
     }
 
@@ -425,8 +427,7 @@ impl GaborNoise {
 /// ([`GaborNoise::with_evaluator`]).
 struct Scratch {
     noise_id: u64,
-    batch: ImpulseBatch,
-    cached: Option<(IVec3, usize)>,
+    neighbourhoods: NeighbourhoodCache,
     cells: CellCache,
 }
 
@@ -518,65 +519,152 @@ pub fn impulse_weight(bits: u32, distribution: WeightDistribution) -> f32 {
     }
 }
 
-/// Evaluates one noise at many points, reusing generated cells and the last neighbourhood.
+/// Sub-cells per axis of a centre cell in 2D and in 3D (64 either way, one bit each of
+/// [`Neighbourhood::culled`]). A sub-cell of side `s` keeps the impulses of its box grown by
+/// one radius: `s^2 + 4 s + pi` of the 9 cell areas in 2D (41 % at `s = 1/8`, the kernel
+/// disc alone being 35 %), `s^3 + 6 s^2 + 3 pi s + 4 pi / 3` of 27 in 3D (19 % at `s = 1/4`).
+const SUBDIVISIONS: [usize; 2] = [4, 4];
+
+/// Neighbourhoods kept by an evaluator (direct-mapped by centre cell): a raster row of cells
+/// stays cached while the rows of points inside it are evaluated.
+const NEIGHBOURHOOD_SLOTS: usize = 64;
+
+/// The impulses of the 3^dims cells around `center` (relative to its origin), with the
+/// culled lists of the sub-cells evaluated so far.
+struct Neighbourhood {
+    center: IVec3,
+    dims: usize,
+    candidates: ImpulseBatch,
+    /// Scratch of [`ImpulseBatch::cull_into`].
+    kept: Vec<u32>,
+    /// One batch per sub-cell, valid where `culled` has its bit.
+    sub_batches: Vec<ImpulseBatch>,
+    culled: u64,
+}
+
+impl Neighbourhood {
+    /// The batch of the sub-cell at `index` (`sub` its integer corner), culled on first use
+    /// (always, even for a point alone: a value must not depend on what was evaluated before,
+    /// and the lanes of a culled list sum in another order than the whole neighbourhood's):
+    /// an impulse is kept when its squared distance to the sub-cell's box is below 1 (with a
+    /// margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
+    fn sub_batch(&mut self, index: usize, sub: Vec3) -> &ImpulseBatch {
+        let bit = 1u64 << index;
+        if self.culled & bit == 0 {
+            let step = 1.0 / SUBDIVISIONS[usize::from(self.dims == 3)] as f32;
+            let lo = sub * step;
+            let hi = if self.dims == 3 {
+                lo + Vec3::splat(step)
+            } else {
+                (lo.truncate() + glam::Vec2::splat(step)).extend(0.0)
+            };
+            self.candidates.cull_into(
+                lo,
+                hi,
+                1.0 + 1e-4,
+                &mut self.kept,
+                &mut self.sub_batches[index],
+            );
+            self.culled |= bit;
+        }
+        &self.sub_batches[index]
+    }
+}
+
+/// An evaluator's neighbourhoods, allocated on first use and reused.
+struct NeighbourhoodCache {
+    slots: Vec<Option<Neighbourhood>>,
+}
+
+impl NeighbourhoodCache {
+    fn new() -> Self {
+        NeighbourhoodCache {
+            slots: (0..NEIGHBOURHOOD_SLOTS).map(|_| None).collect(),
+        }
+    }
+
+    /// Forgets every neighbourhood (they belong to another noise), keeping the allocations.
+    fn clear(&mut self) {
+        for n in self.slots.iter_mut().flatten() {
+            n.dims = 0;
+        }
+    }
+}
+
+/// Evaluates one noise at many points, reusing generated cells and culled neighbourhoods.
 pub struct Evaluator<'a> {
     noise: &'a GaborNoise,
-    batch: ImpulseBatch,
-    cached: Option<(IVec3, usize)>,
+    neighbourhoods: NeighbourhoodCache,
     cells: CellCache,
 }
 
 impl Evaluator<'_> {
-    /// Fills the batch with the impulses of the 3^dims cells around `center`, positions
-    /// relative to the centre cell's origin.
-    fn gather(&mut self, center: IVec3, dims: usize) {
-        self.batch.clear();
-        let z_range = if dims == 3 { -1..=1 } else { 0..=0 };
-        for dz in z_range {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let offset = IVec3::new(dx, dy, dz);
-                    let shift = offset.as_vec3();
-                    for impulse in self.cells.get(self.noise, center + offset, dims) {
-                        self.batch.push(
-                            shift + impulse.position,
-                            impulse.weight,
-                            impulse.frequency,
-                        );
+    /// The cell of `q` (cell units), `q` relative to that cell's origin, and the culled
+    /// impulses of the sub-cell holding it.
+    fn locate(&mut self, q: Vec3, dims: usize) -> (Vec3, &ImpulseBatch) {
+        let cell = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
+        let center = cell.as_ivec3();
+        let local = q - cell;
+        let h = (center.x as u32).wrapping_mul(73_856_093)
+            ^ (center.y as u32).wrapping_mul(19_349_663)
+            ^ (center.z as u32).wrapping_mul(83_492_791);
+        let slot = &mut self.neighbourhoods.slots[h as usize & (NEIGHBOURHOOD_SLOTS - 1)];
+        let neighbourhood = slot.get_or_insert_with(|| Neighbourhood {
+            center,
+            dims: 0,
+            candidates: ImpulseBatch::default(),
+            kept: Vec::new(),
+            sub_batches: Vec::new(),
+            culled: 0,
+        });
+        if neighbourhood.center != center || neighbourhood.dims != dims {
+            neighbourhood.center = center;
+            neighbourhood.dims = dims;
+            neighbourhood.culled = 0;
+            neighbourhood.candidates.clear();
+            let z_range = if dims == 3 { -1..=1 } else { 0..=0 };
+            for dz in z_range {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let offset = IVec3::new(dx, dy, dz);
+                        let shift = offset.as_vec3();
+                        for impulse in self.cells.get(self.noise, center + offset, dims) {
+                            neighbourhood.candidates.push(
+                                shift + impulse.position,
+                                impulse.weight,
+                                impulse.frequency,
+                            );
+                        }
                     }
                 }
             }
+            neighbourhood.sub_batches.resize_with(64, Default::default);
         }
-        self.batch.pad();
-    }
-
-    /// The cell of `q` (cell units) and `q` relative to that cell's origin; the batch is
-    /// refreshed when the cell changes.
-    fn locate(&mut self, q: Vec3, dims: usize) -> Vec3 {
-        let cell = q.floor();
-        let center = cell.as_ivec3();
-        if self.cached != Some((center, dims)) {
-            self.gather(center, dims);
-            self.cached = Some((center, dims));
+        let n = SUBDIVISIONS[usize::from(dims == 3)];
+        // `local` may round to exactly 1.0 just below a cell edge: clamp into the last one.
+        let scaled = local * n as f32;
+        let mut sub = Vec3::new(floor(scaled.x), floor(scaled.y), floor(scaled.z))
+            .clamp(Vec3::ZERO, Vec3::splat((n - 1) as f32));
+        if dims == 2 {
+            sub.z = 0.0;
         }
-        q - cell
+        let index = sub.x as usize + n * (sub.y as usize + n * sub.z as usize);
+        (local, neighbourhood.sub_batch(index, sub))
     }
 
     /// 2D noise at `p` (world units).
     pub fn eval_2d(&mut self, p: Vec2) -> NoiseSample {
         let q = (p * self.noise.inv_radius).extend(0.0);
-        let local = self.locate(q, 2);
-        let (value, quadrature) = match self.noise.table.frame {
-            FrequencyFrame::Tangent => sum_tangent(&self.batch, local, Vec3::X, Vec3::Y),
-            FrequencyFrame::World => sum_world(&self.batch, local, Vec3::Z),
-        };
+        // Tangent (u, v) = (x, y), and world frequencies seen from +z: the same planar sum.
+        let (local, batch) = self.locate(q, 2);
+        let (value, quadrature) = sum_plane(batch, local);
         NoiseSample { value, quadrature }
     }
 
     /// Solid noise at `p`: harmonic `cos(2 pi f.d)` with 3D `f` (2D tables lie in `z = 0`).
     pub fn eval_solid(&mut self, p: Vec3) -> NoiseSample {
-        let local = self.locate(p * self.noise.inv_radius, 3);
-        let (value, quadrature) = sum_world(&self.batch, local, Vec3::ZERO);
+        let (local, batch) = self.locate(p * self.noise.inv_radius, 3);
+        let (value, quadrature) = sum_world(batch, local, Vec3::ZERO);
         NoiseSample { value, quadrature }
     }
 
@@ -584,14 +672,26 @@ impl Evaluator<'_> {
     /// plane of `point` (tangent-frame tables use its tangent frame; world tables are
     /// projected onto the plane).
     pub fn eval_surface(&mut self, point: &SurfacePoint) -> NoiseSample {
-        let local = self.locate(point.position * self.noise.inv_radius, 3);
-        let (value, quadrature) = match self.noise.table.frame {
-            FrequencyFrame::Tangent => {
-                sum_tangent(&self.batch, local, point.tangent, point.bitangent())
-            }
-            FrequencyFrame::World => sum_world(&self.batch, local, point.normal),
+        let frame = self.noise.table.frame;
+        let (local, batch) = self.locate(point.position * self.noise.inv_radius, 3);
+        let (value, quadrature) = match frame {
+            FrequencyFrame::Tangent => sum_tangent(batch, local, point.tangent, point.bitangent()),
+            FrequencyFrame::World => sum_world(batch, local, point.normal),
         };
         NoiseSample { value, quadrature }
+    }
+}
+
+/// `x.floor()`, exactly, without the libm call that x86-64 needs before SSE4.1: below 2^23
+/// the truncation is corrected by one where it rounded up; above, every f32 is an integer
+/// (and NaN passes through).
+#[inline(always)]
+fn floor(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x
     }
 }
 
@@ -624,6 +724,104 @@ fn erf(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sum over all 3^dims cells at `q` (cell units), no culling: what the evaluator's
+    /// culled sub-cells must reproduce.
+    fn uncull_sum(noise: &GaborNoise, q: Vec3, dims: usize, t: Vec3, b: Vec3) -> (f32, f32) {
+        let cell = q.floor();
+        let mut batch = ImpulseBatch::default();
+        let mut impulses = Vec::new();
+        let z_range = if dims == 3 { -1..=1 } else { 0..=0 };
+        for dz in z_range {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let offset = IVec3::new(dx, dy, dz);
+                    noise.cell_impulses(cell.as_ivec3() + offset, dims, &mut impulses);
+                    for i in &impulses {
+                        batch.push(offset.as_vec3() + i.position, i.weight, i.frequency);
+                    }
+                }
+            }
+        }
+        batch.pad();
+        sum_tangent(&batch, q - cell, t, b)
+    }
+
+    #[test]
+    fn culled_sub_cells_sum_what_the_whole_neighbourhood_sums() {
+        let table = crate::spectrum::Spectrum::BiLobe {
+            frequency: 0.0625,
+            orientation: 0.5,
+            width: 0.014,
+        }
+        .compile()
+        .unwrap();
+        let noise = GaborNoise::new(table, ImpulseConfig::default()).unwrap();
+        let mut evaluator = noise.evaluator();
+        let mut worst = 0.0f32;
+        // Raster rows (sub-cells culled after their first point) then a scattered pass over
+        // the same cells, with points on cell and sub-cell edges included.
+        let raster = (0..4000).map(|i| Vec2::new((i % 80) as f32 * 0.8, (i / 80) as f32 * 0.8));
+        let edges = (0..400).map(|i| Vec2::splat(noise.radius() * (i as f32 * 0.25 - 50.0)));
+        let scattered = (0..2000u32).map(|i| {
+            let h = crate::hash::cell_key(i as i32, 1, 2, 3);
+            Vec2::new((h & 0xFFFF) as f32 * 0.001, (h >> 16) as f32 * 0.001)
+        });
+        for p in raster.chain(edges).chain(scattered) {
+            let got = evaluator.eval_2d(p);
+            let q = (p * noise.inv_radius()).extend(0.0);
+            let (value, quadrature) = uncull_sum(&noise, q, 2, Vec3::X, Vec3::Y);
+            worst = worst.max(
+                (got.value - value)
+                    .abs()
+                    .max((got.quadrature - quadrature).abs()),
+            );
+        }
+        for i in 0..6000 {
+            let p = Vec3::new(
+                (i % 40) as f32,
+                (i / 40 % 30) as f32 * 1.3,
+                (i / 1200) as f32 * 2.1,
+            );
+            let point = SurfacePoint::with_projected_tangent(p, Vec3::new(0.3, 1.0, 0.2), Vec3::X);
+            let got = evaluator.eval_surface(&point);
+            let q = p * noise.inv_radius();
+            let (value, quadrature) = uncull_sum(&noise, q, 3, point.tangent, point.bitangent());
+            worst = worst.max(
+                (got.value - value)
+                    .abs()
+                    .max((got.quadrature - quadrature).abs()),
+            );
+        }
+        // Only the order of the f32 sums differs (values are O(10)).
+        assert!(worst < 2e-5, "largest difference {worst}");
+    }
+
+    #[test]
+    fn fast_floor_is_floor() {
+        for x in [
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1e-9,
+            2.999_999_8,
+            -8_388_607.5,
+            8_388_608.0,
+            -8_388_609.0,
+            3e9,
+            -3e9,
+            1e38,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ] {
+            // Equal as numbers: -0.0 floors to +0.0 here, the same cell.
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+        assert!(floor(f32::NAN).is_nan());
+    }
 
     #[test]
     fn erf_known_values() {
