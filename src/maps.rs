@@ -4,6 +4,12 @@
 //! LUT: where the map is 0.5 the noise has half the contrast, everywhere alike, because the
 //! noise it multiplies has unit variance everywhere.
 //!
+//! The orientation map (the seed's Fig. 12 on a surface) turns the tangent field that
+//! orients tangent-frame spectra: by an angle from a scalar map, or to a direction from a
+//! 3-component attribute. The contrast estimator sees the turned field (its samples
+//! interpolate the same per-vertex tangents the renderer does), so normalization stays right
+//! where the orientation varies.
+//!
 //! Maps are resolved per vertex, after subdivision (edges of at most `L / 2`), and
 //! interpolated across triangles like the contrast: detail finer than the stationarity
 //! scale is not kept, which is what a contrast map is for.
@@ -11,11 +17,13 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
 use crate::field::Field;
 use crate::mesh::Mesh;
+use crate::noise::SurfacePoint;
+use crate::shading::TangentField;
 
 /// Where a per-vertex map comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,7 +45,7 @@ impl VertexMap {
     pub fn parse(spec: &str) -> Result<VertexMap> {
         match spec.strip_prefix("attribute:") {
             Some("") => Err(Error::param(
-                "a contrast map 'attribute:' needs an attribute name, e.g. attribute:COLOR_0",
+                "a map 'attribute:' needs an attribute name, e.g. attribute:COLOR_0",
             )),
             Some(name) => Ok(VertexMap::Attribute(name.to_string())),
             None => {
@@ -56,15 +64,9 @@ impl VertexMap {
         let values: Vec<f32> = match self {
             VertexMap::Attribute(name) => {
                 let Some(attribute) = mesh.attributes.iter().find(|a| &a.name == name) else {
-                    let present: Vec<&str> =
-                        mesh.attributes.iter().map(|a| a.name.as_str()).collect();
                     return Err(Error::param(format!(
                         "the map attribute {name} is not on the mesh (it has: {})",
-                        if present.is_empty() {
-                            "none".to_string()
-                        } else {
-                            present.join(", ")
-                        }
+                        attribute_names(mesh)
                     )));
                 };
                 match attribute.components {
@@ -98,6 +100,111 @@ impl VertexMap {
             )));
         }
         Ok(values.into_iter().map(|v| v.max(0.0)).collect())
+    }
+}
+
+/// Where the orientation of tangent-frame spectra comes from, per vertex.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OrientationMap {
+    /// A scalar map whose value `v` turns the tangent field by `v` half turns (180 degrees)
+    /// about the normal: a Gabor noise's spectrum is point-symmetric, so its orientations
+    /// repeat every half turn and `[0, 1]` covers them all.
+    Angle(VertexMap),
+    /// A 3-component vertex attribute read as a direction in the mesh's frame, projected
+    /// onto each tangent plane (a painted or computed direction field).
+    Direction(String),
+}
+
+impl OrientationMap {
+    /// A map from its command-line form: `direction:NAME`, or a scalar map as
+    /// [`VertexMap::parse`] reads it (`attribute:NAME` or an image file).
+    pub fn parse(spec: &str) -> Result<OrientationMap> {
+        match spec.strip_prefix("direction:") {
+            Some("") => Err(Error::param(
+                "an orientation map 'direction:' needs an attribute name, e.g. direction:_FLOW",
+            )),
+            Some(name) => Ok(OrientationMap::Direction(name.to_string())),
+            None => VertexMap::parse(spec).map(OrientationMap::Angle),
+        }
+    }
+
+    /// The tangent direction at every vertex of `mesh`: `base` turned by the map's angle, or
+    /// the map's direction. Fails, naming the map, when the mesh lacks what it reads; a
+    /// direction that vanishes or lies along the normal falls back to `base` there.
+    pub fn resolve(&self, mesh: &Mesh, base: &TangentField) -> Result<Vec<Vec3>> {
+        let point = |i: usize, direction: Vec3| {
+            SurfacePoint::with_projected_tangent(mesh.positions[i], mesh.normals[i], direction)
+        };
+        match self {
+            OrientationMap::Angle(map) => {
+                let turns = map.resolve(mesh)?;
+                Ok(turns
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| {
+                        let p = point(i, base.at_vertex(i));
+                        let (sin, cos) = (std::f32::consts::PI * v).sin_cos();
+                        p.tangent * cos + p.bitangent() * sin
+                    })
+                    .collect())
+            }
+            OrientationMap::Direction(name) => {
+                let attribute = mesh
+                    .attributes
+                    .iter()
+                    .find(|a| &a.name == name)
+                    .ok_or_else(|| {
+                        Error::param(format!(
+                            "the direction attribute {name} is not on the mesh (it has: {})",
+                            attribute_names(mesh)
+                        ))
+                    })?;
+                if attribute.components != 3 {
+                    return Err(Error::param(format!(
+                        "the direction attribute {name} has {} components, not 3",
+                        attribute.components
+                    )));
+                }
+                (0..mesh.positions.len())
+                    .map(|i| {
+                        let d = Vec3::from_slice(&attribute.get(i)[..3]);
+                        if !d.is_finite() {
+                            return Err(Error::param(format!(
+                                "the direction attribute {name} has non-finite values"
+                            )));
+                        }
+                        let n = mesh.normals[i];
+                        let along = d - n * n.dot(d);
+                        Ok(
+                            if along.length_squared() > 1e-12 * d.length_squared().max(1e-30) {
+                                along.normalize()
+                            } else {
+                                point(i, base.at_vertex(i)).tangent
+                            },
+                        )
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for OrientationMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OrientationMap::Angle(map) => map.fmt(f),
+            OrientationMap::Direction(name) => write!(f, "direction:{name}"),
+        }
+    }
+}
+
+/// The names of `mesh`'s attributes, for messages.
+fn attribute_names(mesh: &Mesh) -> String {
+    if mesh.attributes.is_empty() {
+        "none".to_string()
+    } else {
+        let names: Vec<&str> = mesh.attributes.iter().map(|a| a.name.as_str()).collect();
+        names.join(", ")
     }
 }
 

@@ -173,6 +173,9 @@ pub struct JobSettings {
     /// The authored contrast the normalized noise is multiplied by (seed Fig. 4 middle,
     /// 16a), resolved at the vertices after subdivision.
     pub contrast_map: Option<crate::maps::VertexMap>,
+    /// The orientation of tangent-frame spectra (seed Fig. 12 on a surface): the tangent
+    /// field turned by a map's angle or replaced by a direction attribute, after subdivision.
+    pub orientation_map: Option<crate::maps::OrientationMap>,
 }
 
 impl Default for JobSettings {
@@ -190,6 +193,7 @@ impl Default for JobSettings {
             render: RenderSettings::default(),
             subdivide: true,
             contrast_map: None,
+            orientation_map: None,
         }
     }
 }
@@ -317,6 +321,9 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         // Checked on the mesh as loaded (cheap), so that a missing attribute fails first.
         map.resolve(&mesh)?;
     }
+    if let Some(map) = &settings.orientation_map {
+        map.resolve(&mesh, &TangentField::Direction(Vec3::X))?;
+    }
     if settings.subdivide {
         let max_edge = contrast.stationarity / 2.0;
         let estimate = mesh.estimate_subdivided_triangles(max_edge);
@@ -395,11 +402,14 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         );
     }
     let added_triangles = mesh.triangles.len() - before;
-    let tangents = if settings.noise.force_direction {
+    let mut tangents = if settings.noise.force_direction {
         TangentField::Direction(settings.noise.tangent_direction)
     } else {
         TangentField::for_mesh(&mesh, settings.noise.tangent_direction)
     };
+    if let Some(map) = &settings.orientation_map {
+        tangents = TangentField::Vertex(map.resolve(&mesh, &tangents)?);
+    }
     let contrast_map = settings
         .contrast_map
         .as_ref()

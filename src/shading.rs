@@ -30,6 +30,11 @@ impl TangentField {
             .unwrap_or(TangentField::Direction(fallback))
     }
 
+    /// The field's direction at vertex `i` (not yet projected onto the tangent plane).
+    pub fn at_vertex(&self, i: usize) -> Vec3 {
+        self.direction_at(Some(i), None)
+    }
+
     fn direction_at(&self, vertex: Option<usize>, hit: Option<&SurfaceHit>) -> Vec3 {
         match self {
             TangentField::Direction(d) => *d,

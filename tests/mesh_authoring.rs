@@ -8,11 +8,11 @@ mod common;
 use common::{gpu, root};
 use gabornorm::diff::diff_images;
 use gabornorm::gpu::{GpuMode, GpuRenderer};
-use gabornorm::maps::VertexMap;
+use gabornorm::maps::{OrientationMap, VertexMap};
 use gabornorm::mesh::{Mesh, VertexAttribute};
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
 use gabornorm::render::MaskedField;
-use gabornorm::shading::Normalization;
+use gabornorm::shading::{Normalization, TangentField};
 
 /// The demo boot with `_MAP`: 0.2 at the toe, 1 at the top of the shaft, a smooth ramp
 /// along the boot's longest axis (several stationarity scales long).
@@ -446,4 +446,211 @@ fn normalized_ring_noise_gives_even_spots_on_the_hat() {
         norm_missed < 0.5 * raw_missed,
         "missed {norm_missed} vs raw {raw_missed}"
     );
+}
+
+/// Orientation fields (issue 12.2). The test plane (bi-lobe at 30 degrees, 10 pixels a
+/// wavelength, top view) with `_ANGLE`: 0 on the left edge to 0.5 half turns (90 degrees) on
+/// the right, a smooth ramp.
+fn plane_with_angle() -> Mesh {
+    let mut mesh = gabornorm::mesh::generate::plane(1.0, 64);
+    let (lo, hi) = mesh.bounds();
+    let values = mesh
+        .positions
+        .iter()
+        .map(|p| 0.5 * ((p.x - lo.x) / (hi.x - lo.x)).clamp(0.0, 1.0))
+        .collect();
+    mesh.attributes.push(VertexAttribute {
+        name: "_ANGLE".into(),
+        components: 1,
+        values,
+    });
+    mesh
+}
+
+fn oriented_job() -> JobSettings {
+    let mut job = common::plane_job(1, JobSettings::default().iterations);
+    job.orientation_map = Some(OrientationMap::Angle(VertexMap::Attribute("_ANGLE".into())));
+    job
+}
+
+/// Per column of `tile`-pixel tiles: the dominant gradient orientation of `field` (the
+/// stripes' wave vector; structure tensor over the column's tiles, radians in [0, pi)), one
+/// value per tile.
+fn tile_orientations(field: &gabornorm::field::Field, tile: usize) -> Vec<(usize, f64)> {
+    let (w, h) = (field.width, field.height);
+    let at = |x: usize, y: usize| f64::from(field.data[y * w + x]);
+    let mut out = Vec::new();
+    for ty in (1..h - tile).step_by(tile) {
+        for tx in (1..w - tile).step_by(tile) {
+            let (mut jxx, mut jxy, mut jyy) = (0.0, 0.0, 0.0);
+            for y in ty..ty + tile {
+                for x in tx..tx + tile {
+                    let gx = 0.5 * (at(x + 1, y) - at(x - 1, y));
+                    let gy = 0.5 * (at(x, y + 1) - at(x, y - 1));
+                    jxx += gx * gx;
+                    jxy += gx * gy;
+                    jyy += gy * gy;
+                }
+            }
+            let angle = 0.5 * (2.0 * jxy).atan2(jxx - jyy);
+            out.push((tx + tile / 2, angle.rem_euclid(std::f64::consts::PI)));
+        }
+    }
+    out
+}
+
+/// The distance between two orientations (period pi).
+fn orientation_gap(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::PI);
+    d.min(std::f64::consts::PI - d)
+}
+
+/// The rendered stripes follow the field: per 32-pixel tile of the 256^2 top view (49
+/// tiles), the structure tensor's orientation against the field's (offset read off the left
+/// column for the lobe's own 30 degrees and the image's handedness) has a mean error of 2.6
+/// degrees (limit 5) across the 90 degree turn, and the right columns have turned 71 degrees
+/// from the left (their field: 76 to 87). The normalized noise stays stationary where the
+/// orientation varies: contrast CV 0.011 with the field, 0.023 on the unturned plane (limit
+/// 1.3x that) and 0.075 raw (limit half of it).
+#[test]
+fn an_orientation_field_is_followed_and_stays_stationary() {
+    let job = oriented_job();
+    let prepared = prepare(plane_with_angle(), &job).unwrap();
+    let normalized = prepared.render_unit_field(&job, Normalization::Vertex);
+    let tile = 32;
+    let measured = tile_orientations(&normalized.field, tile);
+    let side = job.render.width as f64;
+    let left: Vec<f64> = measured
+        .iter()
+        .filter(|(x, _)| *x == 1 + tile / 2)
+        .map(|(_, a)| *a)
+        .collect();
+    // The image's y axis may run against the plane's: the field turns the way the lobe's
+    // own 30 degrees appear. The left column sits at the field's turn there.
+    let left_mean = left.iter().sum::<f64>() / left.len() as f64;
+    let handed = if left_mean < std::f64::consts::FRAC_PI_2 {
+        1.0
+    } else {
+        -1.0
+    };
+    let field_turn = |x: usize| 0.5 * std::f64::consts::PI * (x as f64 / side);
+    let base = left_mean - handed * field_turn(1 + tile / 2);
+    let errors: Vec<f64> = measured
+        .iter()
+        .map(|&(x, a)| orientation_gap(a, base + handed * field_turn(x)).to_degrees())
+        .collect();
+    let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
+    let right_turn: Vec<f64> = measured
+        .iter()
+        .filter(|(x, _)| *x > 200)
+        .map(|(_, a)| orientation_gap(*a, base).to_degrees())
+        .collect();
+    let right_turn = right_turn.iter().sum::<f64>() / right_turn.len() as f64;
+
+    let l_px = prepared.contrast.stationarity * prepared.frame.scale as f32 * side as f32;
+    let raw = prepared.render_unit_field(&job, Normalization::None);
+    let cv_turned = gabornorm::analysis::contrast_cv(&normalized.field, l_px);
+    let cv_raw = gabornorm::analysis::contrast_cv(&raw.field, l_px);
+    let mut plain = job.clone();
+    plain.orientation_map = None;
+    let unturned = prepare(plane_with_angle(), &plain).unwrap();
+    let cv_plain = gabornorm::analysis::contrast_cv(
+        &unturned
+            .render_unit_field(&plain, Normalization::Vertex)
+            .field,
+        l_px,
+    );
+    println!(
+        "{} tiles: mean orientation error {mean_error:.2} deg (left column at {:.1} deg), \
+         right columns turned {right_turn:.1} deg; contrast CV turned {cv_turned:.3}, \
+         unturned {cv_plain:.3}, raw {cv_raw:.3}",
+        errors.len(),
+        base.to_degrees()
+    );
+    assert!(mean_error < 5.0, "mean orientation error {mean_error} deg");
+    assert!(right_turn > 60.0, "the right edge turned {right_turn} deg");
+    assert!(cv_turned < 1.3 * cv_plain, "CV {cv_turned} vs {cv_plain}");
+    assert!(cv_turned < 0.5 * cv_raw, "CV {cv_turned} vs raw {cv_raw}");
+}
+
+/// The GPU renders the turned field as the CPU does: one sample per pixel, the noise differs
+/// by the WGSL accuracy (~1e-3 of sigma, `tests/gpu_render.rs`), so pixels are within 3/255
+/// (measured 2/255, mean 0.24/255) and FLIP is no worse than the unturned plane's own GPU vs
+/// CPU (both 0.0064: this plane's 6-pixel stripes make FLIP see 1/255 steps; the boot's
+/// 0.005 bound does not carry over). The unturned GPU render is far from the turned one. A
+/// direction attribute along the turned tangents gives the angle map's field exactly, and a
+/// missing or wrong-sized direction attribute is one error naming it.
+#[test]
+fn orientation_fields_agree_on_the_gpu_and_as_directions() {
+    let mut job = oriented_job();
+    job.render.width = 160;
+    job.render.height = 160;
+    job.render.supersampling = 1;
+    let prepared = prepare(plane_with_angle(), &job).unwrap();
+
+    // The same field as a direction attribute (in the plane, the turned x axis).
+    let mut with_direction = plane_with_angle();
+    let directions: Vec<f32> = {
+        let angle = &with_direction.attributes[0].values;
+        let turned = OrientationMap::Angle(VertexMap::Attribute("_ANGLE".into()))
+            .resolve(&with_direction, &TangentField::Direction(glam::Vec3::X))
+            .unwrap();
+        assert_eq!(turned.len(), angle.len());
+        turned.iter().flat_map(|d| d.to_array()).collect()
+    };
+    with_direction.attributes.push(VertexAttribute {
+        name: "_FLOW".into(),
+        components: 3,
+        values: directions,
+    });
+    let mut direction_job = job.clone();
+    direction_job.orientation_map = Some(OrientationMap::parse("direction:_FLOW").unwrap());
+    let by_direction = prepare(with_direction.clone(), &direction_job).unwrap();
+    let (a, b) = (
+        prepared.render_rgb(&job, Normalization::Vertex),
+        by_direction.render_rgb(&direction_job, Normalization::Vertex),
+    );
+    let (same, _) = diff_images(&a, &b).unwrap();
+    println!("angle map vs direction attribute: {same}");
+    assert!(same.flip_mean < 0.002, "{same}");
+
+    for (spec, expect) in [
+        ("direction:_NONE", "_NONE"),
+        ("direction:_ANGLE", "components"),
+    ] {
+        let mut bad = job.clone();
+        bad.orientation_map = Some(OrientationMap::parse(spec).unwrap());
+        let Err(e) = prepare(with_direction.clone(), &bad) else {
+            panic!("{spec} prepared")
+        };
+        assert!(e.to_string().contains(expect), "{spec}: {e}");
+    }
+    assert!(OrientationMap::parse("direction:").is_err());
+
+    let Some(context) = gpu() else { return };
+    let renderer = GpuRenderer::new(context, &prepared).unwrap();
+    let gpu_image = renderer.render(&job, GpuMode::Cached).unwrap();
+    let (report, _) = diff_images(&a, &gpu_image).unwrap();
+    let mut plain = job.clone();
+    plain.orientation_map = None;
+    let unturned = prepare(plane_with_angle(), &plain).unwrap();
+    let unturned_gpu = GpuRenderer::new(context, &unturned)
+        .unwrap()
+        .render(&plain, GpuMode::Cached)
+        .unwrap();
+    let (apart, _) = diff_images(&a, &unturned_gpu).unwrap();
+    let plain_cpu = unturned.render_rgb(&plain, Normalization::Vertex);
+    let (plain_pair, _) = diff_images(&plain_cpu, &unturned_gpu).unwrap();
+    println!(
+        "GPU vs CPU with the orientation field: {report}; without it: {plain_pair}; turned \
+         CPU vs unturned GPU: FLIP {:.4}",
+        apart.flip_mean
+    );
+    assert!(report.max_abs <= 3.0 / 255.0, "{report}");
+    assert!(report.mean_abs <= 0.5 / 255.0, "{report}");
+    assert!(
+        report.flip_mean <= 1.2 * plain_pair.flip_mean.max(0.005),
+        "{report} vs {plain_pair}"
+    );
+    assert!(apart.flip_mean > 0.05, "{apart}");
 }

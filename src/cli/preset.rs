@@ -199,7 +199,13 @@ mod tests {
         look.noise.poisson = true;
         look.noise.seed = 99;
         look.noise.iterations = 3;
+        look.noise.contrast_map = Some("attribute:COLOR_0".into());
+        look.noise.orientation_map = Some("direction:_FLOW".into());
         let json = to_json(&look);
+        assert!(
+            json.contains("\"orientation-map\": \"direction:_FLOW\""),
+            "{json}"
+        );
         assert!(json.contains("\"min-contrast\": 0.15"), "{json}");
         let path = scratch("all.json", &json);
         assert_eq!(read(&path).unwrap(), look);

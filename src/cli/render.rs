@@ -207,6 +207,12 @@ pub struct NoiseArgs {
     #[arg(long)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contrast_map: Option<String>,
+    /// Orientation field of tangent-frame spectra (the seed's Fig. 12 on a surface):
+    /// attribute:NAME or a grayscale image, whose value v turns the tangent field by v x 180
+    /// degrees, or direction:NAME, a 3-component attribute used as the direction itself.
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub orientation_map: Option<String>,
 }
 
 /// The look of a render: spectrum, noise, contrast, tone, LUT, camera and image. What a
@@ -388,6 +394,11 @@ impl NoiseArgs {
                 .contrast_map
                 .as_deref()
                 .map(gabornorm::maps::VertexMap::parse)
+                .transpose()?,
+            orientation_map: self
+                .orientation_map
+                .as_deref()
+                .map(gabornorm::maps::OrientationMap::parse)
                 .transpose()?,
             ..JobSettings::default()
         })

@@ -7,6 +7,8 @@
 //! `|d|^2 < 1`. The transcendental functions are branch-free polynomials (accurate to about
 //! 2e-6 absolute), far inside the tolerance the GPU comparison needs.
 
+use std::ops::Range;
+
 use glam::Vec3;
 
 /// Width of the SIMD batches (AVX2: 8 f32 lanes).
@@ -61,19 +63,19 @@ impl ImpulseBatch {
         self.fw.push(frequency.z);
     }
 
-    /// Replaces `out` with the impulses whose squared distance to the box `[lo, hi]` is below
-    /// `reach2`, in order, padded. `kept` is scratch. A mask pass that vectorizes, then a
-    /// branch-free compaction of the indices (each is written, the end advances over kept
-    /// ones only) and one gather per field, so that culling costs little next to the kernel
-    /// sums it saves.
-    pub fn cull_into(
+    /// Appends to `out` (whose length is a multiple of [`LANES`]) the impulses whose squared
+    /// distance to the box `[lo, hi]` is below `reach2`, in order, padded, and returns their
+    /// range. `kept` is scratch. A mask pass that vectorizes, then a branch-free compaction
+    /// of the indices (each is written, the end advances over kept ones only) and one gather
+    /// per field, so that culling costs little next to the kernel sums it saves.
+    pub fn cull_append(
         &self,
         lo: Vec3,
         hi: Vec3,
         reach2: f32,
         kept: &mut Vec<u32>,
         out: &mut ImpulseBatch,
-    ) {
+    ) -> Range<usize> {
         // max without NaN handling (positions are finite): one instruction per lane.
         #[inline(always)]
         fn gap(lo: f32, hi: f32, x: f32) -> f32 {
@@ -83,8 +85,8 @@ impl ImpulseBatch {
             if outside > 0.0 { outside } else { 0.0 }
         }
         let n = self.len();
-        // The mask pass, over whole arrays so that it vectorizes; the flags are stored as
-        // indices' increments in `kept`'s tail to need no second scratch.
+        // The mask pass, over whole arrays so that it vectorizes; its flags live in `kept`'s
+        // tail so that one scratch serves both passes.
         kept.clear();
         kept.resize(2 * n + 1, 0);
         let (indices, inside) = kept.split_at_mut(n + 1);
@@ -98,6 +100,7 @@ impl ImpulseBatch {
             end += flag as usize;
         }
         let kept = &indices[..end];
+        let start = out.len();
         let fields = [
             (&self.x, &mut out.x),
             (&self.y, &mut out.y),
@@ -108,10 +111,43 @@ impl ImpulseBatch {
             (&self.fw, &mut out.fw),
         ];
         for (src, dst) in fields {
-            dst.clear();
             dst.extend(kept.iter().map(|&i| src[i as usize]));
         }
         out.pad();
+        start..out.len()
+    }
+
+    /// The impulses in `range` (which starts and ends on a multiple of [`LANES`]), as the sums
+    /// read them.
+    pub fn view(&self, range: Range<usize>) -> BatchView<'_> {
+        BatchView {
+            x: &self.x[range.clone()],
+            y: &self.y[range.clone()],
+            z: &self.z[range.clone()],
+            weight: &self.weight[range.clone()],
+            fu: &self.fu[range.clone()],
+            fv: &self.fv[range.clone()],
+            fw: &self.fw[range],
+        }
+    }
+
+    /// Appends impulses from `(position, weight, frequency)` triples, each moved by `shift`
+    /// (one reserve per field rather than a capacity check per impulse and field).
+    pub fn extend_shifted<'a>(
+        &mut self,
+        impulses: impl ExactSizeIterator<Item = (&'a Vec3, &'a f32, &'a Vec3)> + Clone,
+        shift: Vec3,
+    ) {
+        self.x
+            .extend(impulses.clone().map(|(p, _, _)| shift.x + p.x));
+        self.y
+            .extend(impulses.clone().map(|(p, _, _)| shift.y + p.y));
+        self.z
+            .extend(impulses.clone().map(|(p, _, _)| shift.z + p.z));
+        self.weight.extend(impulses.clone().map(|(_, w, _)| *w));
+        self.fu.extend(impulses.clone().map(|(_, _, f)| f.x));
+        self.fv.extend(impulses.clone().map(|(_, _, f)| f.y));
+        self.fw.extend(impulses.map(|(_, _, f)| f.z));
     }
 
     /// Pads to a multiple of [`LANES`] with zero-weight impulses far outside any kernel.
@@ -119,6 +155,24 @@ impl ImpulseBatch {
         while !self.len().is_multiple_of(LANES) {
             self.push(Vec3::splat(1.0e4), 0.0, Vec3::ZERO);
         }
+    }
+}
+
+/// A run of a padded [`ImpulseBatch`]: what the kernel sums read.
+#[derive(Clone, Copy, Debug)]
+pub struct BatchView<'a> {
+    x: &'a [f32],
+    y: &'a [f32],
+    z: &'a [f32],
+    weight: &'a [f32],
+    fu: &'a [f32],
+    fv: &'a [f32],
+    fw: &'a [f32],
+}
+
+impl BatchView<'_> {
+    fn len(&self) -> usize {
+        self.x.len()
     }
 }
 
@@ -185,7 +239,7 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
 /// Returns `(real, quadrature)`.
 #[inline(always)]
 fn sum_tangent_lanes<const PLANAR: bool>(
-    batch: &ImpulseBatch,
+    batch: BatchView<'_>,
     q: Vec3,
     t: Vec3,
     b: Vec3,
@@ -224,7 +278,7 @@ fn sum_tangent_lanes<const PLANAR: bool>(
 /// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
 /// normal `n`: `phase = d.f - (d.n)(f.n)`. Solid noise passes `n = 0` (no projection).
 #[inline(always)]
-fn sum_world_lanes(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
+fn sum_world_lanes(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
     let len = batch.len() / LANES * LANES;
@@ -253,19 +307,19 @@ fn sum_world_lanes(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_tangent_avx2(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+fn sum_tangent_avx2(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
     sum_tangent_lanes::<false>(batch, q, t, b)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_plane_avx2(batch: &ImpulseBatch, q: Vec3) -> (f32, f32) {
+fn sum_plane_avx2(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
     sum_tangent_lanes::<true>(batch, q, Vec3::X, Vec3::Y)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_world_avx2(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
+fn sum_world_avx2(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
     sum_world_lanes(batch, q, n)
 }
 
@@ -282,7 +336,7 @@ fn has_avx2() -> bool {
 
 /// Kernel sum for tangent-frame frequencies (see `sum_tangent_lanes`); picks the AVX2
 /// build at run time where the CPU has it.
-pub fn sum_tangent(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
@@ -293,7 +347,7 @@ pub fn sum_tangent(batch: &ImpulseBatch, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
 
 /// Kernel sum of 2D noise (a batch in `z = 0`, frequencies `(fu, fv)` along `x` and `y`):
 /// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world(batch, q, Z)`.
-pub fn sum_plane(batch: &ImpulseBatch, q: Vec3) -> (f32, f32) {
+pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
@@ -303,7 +357,7 @@ pub fn sum_plane(batch: &ImpulseBatch, q: Vec3) -> (f32, f32) {
 }
 
 /// Kernel sum for world-space frequencies (see `sum_world_lanes`).
-pub fn sum_world(batch: &ImpulseBatch, q: Vec3, n: Vec3) -> (f32, f32) {
+pub fn sum_world(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
@@ -352,16 +406,17 @@ mod tests {
             );
         }
         batch.pad();
+        let view = batch.view(0..batch.len());
         let q = Vec3::new(0.3, 0.7, 0.0);
-        let (a, b) = sum_tangent(&batch, q, Vec3::X, Vec3::Y);
-        let (c, d) = sum_tangent_lanes::<false>(&batch, q, Vec3::X, Vec3::Y);
+        let (a, b) = sum_tangent(view, q, Vec3::X, Vec3::Y);
+        let (c, d) = sum_tangent_lanes::<false>(view, q, Vec3::X, Vec3::Y);
         assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
         // The 2D specialisation drops only zero terms: equal to the last bit.
         assert_eq!(
-            sum_plane(&batch, q),
-            sum_tangent_lanes::<true>(&batch, q, Vec3::X, Vec3::Y)
+            sum_plane(view, q),
+            sum_tangent_lanes::<true>(view, q, Vec3::X, Vec3::Y)
         );
-        let (e, f) = sum_plane(&batch, q);
+        let (e, f) = sum_plane(view, q);
         assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);
     }
 }

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::hash::{cell_key, stream, unit_float};
 use crate::spectrum::{FrequencyFrame, SamplingTable, TABLE_BITS, TABLE_SIZE};
-use kernel::{ImpulseBatch, sum_plane, sum_tangent, sum_world};
+use kernel::{BatchView, ImpulseBatch, sum_plane, sum_tangent, sum_world};
 
 /// How many impulses a cell holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -535,10 +535,12 @@ struct Neighbourhood {
     center: IVec3,
     dims: usize,
     candidates: ImpulseBatch,
-    /// Scratch of [`ImpulseBatch::cull_into`].
+    /// Scratch of [`ImpulseBatch::cull_append`].
     kept: Vec<u32>,
-    /// One batch per sub-cell, valid where `culled` has its bit.
-    sub_batches: Vec<ImpulseBatch>,
+    /// The culled lists of the sub-cells, one after the other (one allocation for all).
+    lists: ImpulseBatch,
+    /// Each sub-cell's range of `lists`, valid where `culled` has its bit.
+    ranges: [(u32, u32); 64],
     culled: u64,
 }
 
@@ -548,7 +550,7 @@ impl Neighbourhood {
     /// and the lanes of a culled list sum in another order than the whole neighbourhood's):
     /// an impulse is kept when its squared distance to the sub-cell's box is below 1 (with a
     /// margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
-    fn sub_batch(&mut self, index: usize, sub: Vec3) -> &ImpulseBatch {
+    fn sub_batch(&mut self, index: usize, sub: Vec3) -> BatchView<'_> {
         let bit = 1u64 << index;
         if self.culled & bit == 0 {
             let step = 1.0 / SUBDIVISIONS[usize::from(self.dims == 3)] as f32;
@@ -558,16 +560,14 @@ impl Neighbourhood {
             } else {
                 (lo.truncate() + glam::Vec2::splat(step)).extend(0.0)
             };
-            self.candidates.cull_into(
-                lo,
-                hi,
-                1.0 + 1e-4,
-                &mut self.kept,
-                &mut self.sub_batches[index],
-            );
+            let range =
+                self.candidates
+                    .cull_append(lo, hi, 1.0 + 1e-4, &mut self.kept, &mut self.lists);
+            self.ranges[index] = (range.start as u32, range.end as u32);
             self.culled |= bit;
         }
-        &self.sub_batches[index]
+        let (start, end) = self.ranges[index];
+        self.lists.view(start as usize..end as usize)
     }
 }
 
@@ -601,7 +601,7 @@ pub struct Evaluator<'a> {
 impl Evaluator<'_> {
     /// The cell of `q` (cell units), `q` relative to that cell's origin, and the culled
     /// impulses of the sub-cell holding it.
-    fn locate(&mut self, q: Vec3, dims: usize) -> (Vec3, &ImpulseBatch) {
+    fn locate(&mut self, q: Vec3, dims: usize) -> (Vec3, BatchView<'_>) {
         let cell = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
         let center = cell.as_ivec3();
         let local = q - cell;
@@ -614,7 +614,8 @@ impl Evaluator<'_> {
             dims: 0,
             candidates: ImpulseBatch::default(),
             kept: Vec::new(),
-            sub_batches: Vec::new(),
+            lists: ImpulseBatch::default(),
+            ranges: [(0, 0); 64],
             culled: 0,
         });
         if neighbourhood.center != center || neighbourhood.dims != dims {
@@ -628,27 +629,29 @@ impl Evaluator<'_> {
                     for dx in -1..=1 {
                         let offset = IVec3::new(dx, dy, dz);
                         let shift = offset.as_vec3();
-                        for impulse in self.cells.get(self.noise, center + offset, dims) {
-                            neighbourhood.candidates.push(
-                                shift + impulse.position,
-                                impulse.weight,
-                                impulse.frequency,
-                            );
-                        }
+                        let cell = self.cells.get(self.noise, center + offset, dims);
+                        neighbourhood.candidates.extend_shifted(
+                            cell.iter().map(|i| (&i.position, &i.weight, &i.frequency)),
+                            shift,
+                        );
                     }
                 }
             }
-            neighbourhood.sub_batches.resize_with(64, Default::default);
+            neighbourhood.lists.clear();
         }
         let n = SUBDIVISIONS[usize::from(dims == 3)];
-        // `local` may round to exactly 1.0 just below a cell edge: clamp into the last one.
+        // `local` lies in [0, 1] (exactly 1.0 where it rounds up just below a cell edge, which
+        // joins the last sub-cell), so truncation is the floor.
+        let last = n as u32 - 1;
         let scaled = local * n as f32;
-        let mut sub = Vec3::new(floor(scaled.x), floor(scaled.y), floor(scaled.z))
-            .clamp(Vec3::ZERO, Vec3::splat((n - 1) as f32));
-        if dims == 2 {
-            sub.z = 0.0;
-        }
-        let index = sub.x as usize + n * (sub.y as usize + n * sub.z as usize);
+        let (sx, sy) = ((scaled.x as u32).min(last), (scaled.y as u32).min(last));
+        let sz = if dims == 3 {
+            (scaled.z as u32).min(last)
+        } else {
+            0
+        };
+        let index = (sx + n as u32 * (sy + n as u32 * sz)) as usize;
+        let sub = Vec3::new(sx as f32, sy as f32, sz as f32);
         (local, neighbourhood.sub_batch(index, sub))
     }
 
@@ -744,7 +747,7 @@ mod tests {
             }
         }
         batch.pad();
-        sum_tangent(&batch, q - cell, t, b)
+        sum_tangent(batch.view(0..batch.len()), q - cell, t, b)
     }
 
     #[test]

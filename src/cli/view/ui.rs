@@ -55,6 +55,7 @@ pub struct Panel {
     pub psd_text: String,
     pub lut_text: String,
     pub contrast_map_text: String,
+    pub orientation_map_text: String,
     pub open_text: String,
     pub preset_text: String,
     pub browser: Option<Browser>,
@@ -95,6 +96,7 @@ impl Panel {
             psd_text: look.psd.clone(),
             lut_text: look.lut.clone(),
             contrast_map_text: look.noise.contrast_map.clone().unwrap_or_default(),
+            orientation_map_text: look.noise.orientation_map.clone().unwrap_or_default(),
             open_text: mesh.display().to_string(),
             preset_text: preset
                 .map(|p| p.display().to_string())
@@ -265,6 +267,22 @@ pub fn panel(
                 if ui.button("none").clicked() {
                     look.noise.contrast_map = None;
                     panel.contrast_map_text.clear();
+                }
+            });
+            ui.horizontal(|ui| {
+                ui.label("orientation map");
+                ui.add(
+                    egui::TextEdit::singleline(&mut panel.orientation_map_text)
+                        .hint_text("attribute:_ANGLE or direction:_FLOW")
+                        .desired_width(130.0),
+                );
+                if ui.button("use").clicked() {
+                    let text = panel.orientation_map_text.trim();
+                    look.noise.orientation_map = (!text.is_empty()).then(|| text.to_string());
+                }
+                if ui.button("none").clicked() {
+                    look.noise.orientation_map = None;
+                    panel.orientation_map_text.clear();
                 }
             });
         });
