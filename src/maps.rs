@@ -21,7 +21,7 @@ use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
 use crate::field::Field;
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, VertexAttribute};
 use crate::noise::SurfacePoint;
 use crate::shading::TangentField;
 
@@ -58,39 +58,50 @@ impl VertexMap {
         }
     }
 
+    /// Whether `mesh` provides what the map reads (the attribute, scalar or colour, with
+    /// finite values; or texture coordinates), without computing it: the early check before
+    /// subdivision. Fails naming the map.
+    pub fn check(&self, mesh: &Mesh) -> Result<()> {
+        match self {
+            VertexMap::Attribute(name) => {
+                let attribute = find_attribute(mesh, "map", name)?;
+                if !matches!(attribute.components, 1 | 3 | 4) {
+                    return Err(Error::param(format!(
+                        "the map attribute {name} has {} components: use a scalar or a colour",
+                        attribute.components
+                    )));
+                }
+                finite(attribute, "map")
+            }
+            VertexMap::Texture { name, .. } => match mesh.uvs {
+                Some(_) => Ok(()),
+                None => Err(Error::param(format!(
+                    "the map {name} is a texture, but the mesh has no texture coordinates"
+                ))),
+            },
+        }
+    }
+
     /// The map's value at every vertex of `mesh`: finite, not negative (negative values
     /// clamp to 0). Fails, naming the map, when the mesh lacks the attribute or the UVs.
     pub fn resolve(&self, mesh: &Mesh) -> Result<Vec<f32>> {
+        self.check(mesh)?;
         let values: Vec<f32> = match self {
             VertexMap::Attribute(name) => {
-                let Some(attribute) = mesh.attributes.iter().find(|a| &a.name == name) else {
-                    return Err(Error::param(format!(
-                        "the map attribute {name} is not on the mesh (it has: {})",
-                        attribute_names(mesh)
-                    )));
-                };
-                match attribute.components {
-                    1 => attribute.values.clone(),
-                    3 | 4 => (0..mesh.positions.len())
+                let attribute = find_attribute(mesh, "map", name)?;
+                if attribute.components == 1 {
+                    attribute.values.clone()
+                } else {
+                    (0..mesh.positions.len())
                         .map(|i| {
                             let c = attribute.get(i);
                             0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
                         })
-                        .collect(),
-                    k => {
-                        return Err(Error::param(format!(
-                            "the map attribute {name} has {k} components: use a scalar or a \
-                             colour"
-                        )));
-                    }
+                        .collect()
                 }
             }
-            VertexMap::Texture { name, image } => {
-                let uvs = mesh.uvs.as_deref().ok_or_else(|| {
-                    Error::param(format!(
-                        "the map {name} is a texture, but the mesh has no texture coordinates"
-                    ))
-                })?;
+            VertexMap::Texture { image, .. } => {
+                let uvs = mesh.uvs.as_deref().unwrap_or_default();
                 uvs.iter().map(|&uv| sample_repeat(image, uv)).collect()
             }
         };
@@ -128,6 +139,15 @@ impl OrientationMap {
         }
     }
 
+    /// Whether `mesh` provides what the map reads, without computing it (see
+    /// [`VertexMap::check`]).
+    pub fn check(&self, mesh: &Mesh) -> Result<()> {
+        match self {
+            OrientationMap::Angle(map) => map.check(mesh),
+            OrientationMap::Direction(name) => direction_attribute(mesh, name).map(|_| ()),
+        }
+    }
+
     /// The tangent direction at every vertex of `mesh`: `base` turned by the map's angle, or
     /// the map's direction. Fails, naming the map, when the mesh lacks what it reads; a
     /// direction that vanishes or lies along the normal falls back to `base` there.
@@ -149,41 +169,19 @@ impl OrientationMap {
                     .collect())
             }
             OrientationMap::Direction(name) => {
-                let attribute = mesh
-                    .attributes
-                    .iter()
-                    .find(|a| &a.name == name)
-                    .ok_or_else(|| {
-                        Error::param(format!(
-                            "the direction attribute {name} is not on the mesh (it has: {})",
-                            attribute_names(mesh)
-                        ))
-                    })?;
-                if attribute.components != 3 {
-                    return Err(Error::param(format!(
-                        "the direction attribute {name} has {} components, not 3",
-                        attribute.components
-                    )));
-                }
-                (0..mesh.positions.len())
+                let attribute = direction_attribute(mesh, name)?;
+                Ok((0..mesh.positions.len())
                     .map(|i| {
                         let d = Vec3::from_slice(&attribute.get(i)[..3]);
-                        if !d.is_finite() {
-                            return Err(Error::param(format!(
-                                "the direction attribute {name} has non-finite values"
-                            )));
-                        }
                         let n = mesh.normals[i];
                         let along = d - n * n.dot(d);
-                        Ok(
-                            if along.length_squared() > 1e-12 * d.length_squared().max(1e-30) {
-                                along.normalize()
-                            } else {
-                                point(i, base.at_vertex(i)).tangent
-                            },
-                        )
+                        if along.length_squared() > 1e-12 * d.length_squared().max(1e-30) {
+                            along.normalize()
+                        } else {
+                            point(i, base.at_vertex(i)).tangent
+                        }
                     })
-                    .collect()
+                    .collect())
             }
         }
     }
@@ -196,6 +194,44 @@ impl std::fmt::Display for OrientationMap {
             OrientationMap::Direction(name) => write!(f, "direction:{name}"),
         }
     }
+}
+
+/// The attribute `name` of `mesh`, or an error naming it (`what`: "map", "direction") and
+/// listing those the mesh has.
+fn find_attribute<'m>(mesh: &'m Mesh, what: &str, name: &str) -> Result<&'m VertexAttribute> {
+    mesh.attributes
+        .iter()
+        .find(|a| a.name == name)
+        .ok_or_else(|| {
+            Error::param(format!(
+                "the {what} attribute {name} is not on the mesh (it has: {})",
+                attribute_names(mesh)
+            ))
+        })
+}
+
+/// An error unless every value of `attribute` is finite.
+fn finite(attribute: &VertexAttribute, what: &str) -> Result<()> {
+    match attribute.values.iter().all(|v| v.is_finite()) {
+        true => Ok(()),
+        false => Err(Error::param(format!(
+            "the {what} attribute {} has non-finite values",
+            attribute.name
+        ))),
+    }
+}
+
+/// The 3-component, finite attribute `name` of `mesh`: a direction field.
+fn direction_attribute<'m>(mesh: &'m Mesh, name: &str) -> Result<&'m VertexAttribute> {
+    let attribute = find_attribute(mesh, "direction", name)?;
+    if attribute.components != 3 {
+        return Err(Error::param(format!(
+            "the direction attribute {name} has {} components, not 3",
+            attribute.components
+        )));
+    }
+    finite(attribute, "direction")?;
+    Ok(attribute)
 }
 
 /// The names of `mesh`'s attributes, for messages.

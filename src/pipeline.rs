@@ -319,10 +319,10 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     let before = mesh.triangles.len();
     if let Some(map) = &settings.contrast_map {
         // Checked on the mesh as loaded (cheap), so that a missing attribute fails first.
-        map.resolve(&mesh)?;
+        map.check(&mesh)?;
     }
     if let Some(map) = &settings.orientation_map {
-        map.resolve(&mesh, &TangentField::Direction(Vec3::X))?;
+        map.check(&mesh)?;
     }
     if settings.subdivide {
         let max_edge = contrast.stationarity / 2.0;
