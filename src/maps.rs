@@ -43,11 +43,8 @@ pub enum VertexMap {
 impl VertexMap {
     /// A map from its command-line form: `attribute:NAME` or an image file's path.
     pub fn parse(spec: &str) -> Result<VertexMap> {
-        match spec.strip_prefix("attribute:") {
-            Some("") => Err(Error::param(
-                "a map 'attribute:' needs an attribute name, e.g. attribute:COLOR_0",
-            )),
-            Some(name) => Ok(VertexMap::Attribute(name.to_string())),
+        match named(spec, "attribute:", "COLOR_0")? {
+            Some(name) => Ok(VertexMap::Attribute(name)),
             None => {
                 let path = Path::new(spec);
                 Ok(VertexMap::Texture {
@@ -130,11 +127,8 @@ impl OrientationMap {
     /// A map from its command-line form: `direction:NAME`, or a scalar map as
     /// [`VertexMap::parse`] reads it (`attribute:NAME` or an image file).
     pub fn parse(spec: &str) -> Result<OrientationMap> {
-        match spec.strip_prefix("direction:") {
-            Some("") => Err(Error::param(
-                "an orientation map 'direction:' needs an attribute name, e.g. direction:_FLOW",
-            )),
-            Some(name) => Ok(OrientationMap::Direction(name.to_string())),
+        match named(spec, "direction:", "_FLOW")? {
+            Some(name) => Ok(OrientationMap::Direction(name)),
             None => VertexMap::parse(spec).map(OrientationMap::Angle),
         }
     }
@@ -193,6 +187,17 @@ impl std::fmt::Display for OrientationMap {
             OrientationMap::Angle(map) => map.fmt(f),
             OrientationMap::Direction(name) => write!(f, "direction:{name}"),
         }
+    }
+}
+
+/// The attribute name after `prefix` in `spec` (`None` without the prefix); an error when
+/// the name is empty, with `example` as a hint.
+fn named(spec: &str, prefix: &str, example: &str) -> Result<Option<String>> {
+    match spec.strip_prefix(prefix) {
+        Some("") => Err(Error::param(format!(
+            "a map '{prefix}' needs an attribute name, e.g. {prefix}{example}"
+        ))),
+        name => Ok(name.map(str::to_string)),
     }
 }
 

@@ -8,7 +8,7 @@
 //!
 //! Most of those candidates lie out of reach (the disc is 35 % of the 3x3 square, the ball
 //! 15 % of the 3x3x3 cube), so the CPU evaluator culls them once per *sub-cell*: the centre
-//! cell is split into 64 sub-cells (8x8 or 4x4x4) and each sub-cell keeps only the impulses
+//! cell is split into 4x4 (2D) or 4x4x4 (3D) sub-cells and each sub-cell keeps only the impulses
 //! within one radius of its box. The sum is the same (the culled kernels were exactly zero);
 //! the GPU keeps the plain 3^d loop, where divergent lists would cost more than they save.
 
@@ -445,6 +445,14 @@ struct CellCache {
     slots: Vec<Option<(IVec3, usize, Vec<CachedImpulse>)>>,
 }
 
+/// The slot hash of a cell for the direct-mapped caches (masked to a power of two there).
+#[inline(always)]
+fn slot_hash(cell: IVec3) -> usize {
+    ((cell.x as u32).wrapping_mul(73_856_093)
+        ^ (cell.y as u32).wrapping_mul(19_349_663)
+        ^ (cell.z as u32).wrapping_mul(83_492_791)) as usize
+}
+
 /// Number of cache slots (a power of two; three rows of cells of a 2K-pixel render).
 const CACHE_SLOTS: usize = 512;
 
@@ -466,10 +474,7 @@ impl CellCache {
 
     /// The impulses of `cell`, generated on a miss.
     fn get(&mut self, noise: &GaborNoise, cell: IVec3, dims: usize) -> &[CachedImpulse] {
-        let h = (cell.x as u32).wrapping_mul(73_856_093)
-            ^ (cell.y as u32).wrapping_mul(19_349_663)
-            ^ (cell.z as u32).wrapping_mul(83_492_791);
-        let slot = &mut self.slots[h as usize & (CACHE_SLOTS - 1)];
+        let slot = &mut self.slots[slot_hash(cell) & (CACHE_SLOTS - 1)];
         let hit = matches!(slot, Some((c, d, _)) if *c == cell && *d == dims);
         if !hit {
             let mut impulses = slot.take().map(|(_, _, v)| v).unwrap_or_default();
@@ -519,11 +524,12 @@ pub fn impulse_weight(bits: u32, distribution: WeightDistribution) -> f32 {
     }
 }
 
-/// Sub-cells per axis of a centre cell in 2D and in 3D (64 either way, one bit each of
-/// [`Neighbourhood::culled`]). A sub-cell of side `s` keeps the impulses of its box grown by
-/// one radius: `s^2 + 4 s + pi` of the 9 cell areas in 2D (41 % at `s = 1/8`, the kernel
-/// disc alone being 35 %), `s^3 + 6 s^2 + 3 pi s + 4 pi / 3` of 27 in 3D (19 % at `s = 1/4`).
-const SUBDIVISIONS: [usize; 2] = [4, 4];
+/// Sub-cells per axis of a centre cell (16 in 2D, 64 in 3D: one bit each of
+/// [`Neighbourhood::culled`]). A sub-cell of side `s = 1/4` keeps the impulses of its box
+/// grown by one radius: `s^2 + 4 s + pi` of the 9 cell areas in 2D (47 %, the kernel disc
+/// alone being 35 %), `s^3 + 6 s^2 + 3 pi s + 4 pi / 3` of 27 in 3D (19 %). Finer sub-cells
+/// cost more in culls than they save in kernels (8x8 in 2D measured 1.9x slower).
+const SUBDIVISIONS: usize = 4;
 
 /// Neighbourhoods kept by an evaluator (direct-mapped by centre cell): a raster row of cells
 /// stays cached while the rows of points inside it are evaluated.
@@ -535,8 +541,6 @@ struct Neighbourhood {
     center: IVec3,
     dims: usize,
     candidates: ImpulseBatch,
-    /// Scratch of [`ImpulseBatch::cull_append`].
-    kept: Vec<u32>,
     /// The culled lists of the sub-cells, one after the other (one allocation for all).
     lists: ImpulseBatch,
     /// Each sub-cell's range of `lists`, valid where `culled` has its bit.
@@ -550,19 +554,19 @@ impl Neighbourhood {
     /// and the lanes of a culled list sum in another order than the whole neighbourhood's):
     /// an impulse is kept when its squared distance to the sub-cell's box is below 1 (with a
     /// margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
-    fn sub_batch(&mut self, index: usize, sub: Vec3) -> BatchView<'_> {
+    fn sub_batch(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) -> BatchView<'_> {
         let bit = 1u64 << index;
         if self.culled & bit == 0 {
-            let step = 1.0 / SUBDIVISIONS[usize::from(self.dims == 3)] as f32;
+            let step = 1.0 / SUBDIVISIONS as f32;
             let lo = sub * step;
             let hi = if self.dims == 3 {
                 lo + Vec3::splat(step)
             } else {
                 (lo.truncate() + glam::Vec2::splat(step)).extend(0.0)
             };
-            let range =
-                self.candidates
-                    .cull_append(lo, hi, 1.0 + 1e-4, &mut self.kept, &mut self.lists);
+            let range = self
+                .candidates
+                .cull_append(lo, hi, 1.0 + 1e-4, kept, &mut self.lists);
             self.ranges[index] = (range.start as u32, range.end as u32);
             self.culled |= bit;
         }
@@ -574,12 +578,15 @@ impl Neighbourhood {
 /// An evaluator's neighbourhoods, allocated on first use and reused.
 struct NeighbourhoodCache {
     slots: Vec<Option<Neighbourhood>>,
+    /// Scratch of [`ImpulseBatch::cull_append`], shared by the slots.
+    kept: Vec<u32>,
 }
 
 impl NeighbourhoodCache {
     fn new() -> Self {
         NeighbourhoodCache {
             slots: (0..NEIGHBOURHOOD_SLOTS).map(|_| None).collect(),
+            kept: Vec::new(),
         }
     }
 
@@ -605,15 +612,11 @@ impl Evaluator<'_> {
         let cell = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
         let center = cell.as_ivec3();
         let local = q - cell;
-        let h = (center.x as u32).wrapping_mul(73_856_093)
-            ^ (center.y as u32).wrapping_mul(19_349_663)
-            ^ (center.z as u32).wrapping_mul(83_492_791);
-        let slot = &mut self.neighbourhoods.slots[h as usize & (NEIGHBOURHOOD_SLOTS - 1)];
+        let slot = &mut self.neighbourhoods.slots[slot_hash(center) & (NEIGHBOURHOOD_SLOTS - 1)];
         let neighbourhood = slot.get_or_insert_with(|| Neighbourhood {
             center,
             dims: 0,
             candidates: ImpulseBatch::default(),
-            kept: Vec::new(),
             lists: ImpulseBatch::default(),
             ranges: [(0, 0); 64],
             culled: 0,
@@ -639,10 +642,10 @@ impl Evaluator<'_> {
             }
             neighbourhood.lists.clear();
         }
-        let n = SUBDIVISIONS[usize::from(dims == 3)];
+        let n = SUBDIVISIONS as u32;
         // `local` lies in [0, 1] (exactly 1.0 where it rounds up just below a cell edge, which
         // joins the last sub-cell), so truncation is the floor.
-        let last = n as u32 - 1;
+        let last = n - 1;
         let scaled = local * n as f32;
         let (sx, sy) = ((scaled.x as u32).min(last), (scaled.y as u32).min(last));
         let sz = if dims == 3 {
@@ -650,9 +653,12 @@ impl Evaluator<'_> {
         } else {
             0
         };
-        let index = (sx + n as u32 * (sy + n as u32 * sz)) as usize;
+        let index = (sx + n * (sy + n * sz)) as usize;
         let sub = Vec3::new(sx as f32, sy as f32, sz as f32);
-        (local, neighbourhood.sub_batch(index, sub))
+        (
+            local,
+            neighbourhood.sub_batch(index, sub, &mut self.neighbourhoods.kept),
+        )
     }
 
     /// 2D noise at `p` (world units).

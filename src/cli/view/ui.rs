@@ -106,6 +106,26 @@ impl Panel {
     }
 }
 
+/// A map's row: its text field, "use" (an empty field means no map) and "none".
+fn map_row(ui: &mut Ui, label: &str, hint: &str, text: &mut String, map: &mut Option<String>) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        ui.add(
+            egui::TextEdit::singleline(text)
+                .hint_text(hint)
+                .desired_width(130.0),
+        );
+        if ui.button("use").clicked() {
+            let trimmed = text.trim();
+            *map = (!trimmed.is_empty()).then(|| trimmed.to_string());
+        }
+        if ui.button("none").clicked() {
+            *map = None;
+            text.clear();
+        }
+    });
+}
+
 fn combo<T: PartialEq + Copy>(ui: &mut Ui, label: &str, value: &mut T, options: &[(T, &str)]) {
     let current = options
         .iter()
@@ -253,38 +273,20 @@ pub fn panel(
                 &mut switches.vertex_stage,
                 "every vertex gathers (real time in the vertex stage)",
             );
-            ui.horizontal(|ui| {
-                ui.label("contrast map");
-                ui.add(
-                    egui::TextEdit::singleline(&mut panel.contrast_map_text)
-                        .hint_text("attribute:COLOR_0 or map.png")
-                        .desired_width(130.0),
-                );
-                if ui.button("use").clicked() {
-                    let text = panel.contrast_map_text.trim();
-                    look.noise.contrast_map = (!text.is_empty()).then(|| text.to_string());
-                }
-                if ui.button("none").clicked() {
-                    look.noise.contrast_map = None;
-                    panel.contrast_map_text.clear();
-                }
-            });
-            ui.horizontal(|ui| {
-                ui.label("orientation map");
-                ui.add(
-                    egui::TextEdit::singleline(&mut panel.orientation_map_text)
-                        .hint_text("attribute:_ANGLE or direction:_FLOW")
-                        .desired_width(130.0),
-                );
-                if ui.button("use").clicked() {
-                    let text = panel.orientation_map_text.trim();
-                    look.noise.orientation_map = (!text.is_empty()).then(|| text.to_string());
-                }
-                if ui.button("none").clicked() {
-                    look.noise.orientation_map = None;
-                    panel.orientation_map_text.clear();
-                }
-            });
+            map_row(
+                ui,
+                "contrast map",
+                "attribute:COLOR_0 or map.png",
+                &mut panel.contrast_map_text,
+                &mut look.noise.contrast_map,
+            );
+            map_row(
+                ui,
+                "orientation map",
+                "attribute:_ANGLE or direction:_FLOW",
+                &mut panel.orientation_map_text,
+                &mut look.noise.orientation_map,
+            );
         });
     egui::CollapsingHeader::new("Tone and view")
         .default_open(true)
