@@ -49,6 +49,7 @@ struct VertexOut {
     @location(1) normal: vec3<f32>,
     @location(2) direction: vec3<f32>,
     @location(3) contrast: f32,
+    @location(4) frequency_scale: f32,
 }
 
 @vertex
@@ -57,8 +58,9 @@ fn vs_main(
     @location(1) normal: vec3<f32>,
     @location(2) direction: vec3<f32>,
     @location(3) contrast: f32,
+    @location(6) frequency_scale: f32,
 ) -> VertexOut {
-    return VertexOut(app.view_proj * vec4<f32>(position, 1.0), position, normal, direction, contrast);
+    return VertexOut(app.view_proj * vec4<f32>(position, 1.0), position, normal, direction, contrast, frequency_scale);
 }
 
 @fragment
@@ -71,7 +73,7 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     }
     let n = shading_normal(in.normal, ng);
     // gabornorm's fragment logic: noise / max(C, minC sigma), then the LUT.
-    let unit = gabornorm_unit_value(in.world, n, in.direction, in.contrast);
+    let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast);
     let srgb = sample_lut(lut, lut_sampler, lut_coordinate(unit, gabor.tone.target_contrast));
     let albedo = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
     let ambient = app.light.w;

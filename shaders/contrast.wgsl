@@ -24,14 +24,14 @@ const CONTRAST_SQUARED: u32 = 0u;
 const CONTRAST_ENVELOPE: u32 = 1u;
 
 // The estimator's quantity at window sample `k` of surface point `p` (unit normal `n`, unit
-// tangent `t`): `n^2` or `0.5 |n_c|^2` of the noise at q_k = p + L (u_k t + v_k b), b = n x t,
-// evaluated with the same normal and tangent. The per-sample term of `windowed_variance`, also
+// tangent `t`, frequency scale `scale`): `n^2` or `0.5 |n_c|^2` of the noise at
+// q_k = p + L (u_k t + v_k b), b = n x t, evaluated with the same normal, tangent and scale. The per-sample term of `windowed_variance`, also
 // stored per sample by the refinement passes (refine.wgsl).
-fn window_energy(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, k: u32, estimator: u32, stationarity: f32) -> f32 {
+fn window_energy(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, k: u32, estimator: u32, stationarity: f32) -> f32 {
     let b = cross(n, t);
     let uv = window_pattern[k];
     let offset = (t * uv.x + b * uv.y) * stationarity;
-    let s = gabor_surface(p + offset, n, t);
+    let s = gabor_surface(p + offset, n, t, scale);
     if estimator == CONTRAST_SQUARED {
         return s.x * s.x;
     }
@@ -40,16 +40,16 @@ fn window_energy(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, k: u32, estimator: u3
 
 // The windowed variance V at surface point `p` (unit normal `n`, unit tangent `t`): the mean
 // of `window_energy` over the M window samples.
-fn windowed_variance(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, estimator: u32, samples: u32, stationarity: f32) -> f32 {
+fn windowed_variance(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, estimator: u32, samples: u32, stationarity: f32) -> f32 {
     var sum = 0.0;
     for (var k = 0u; k < samples; k += 1u) {
-        sum += window_energy(p, n, t, k, estimator, stationarity);
+        sum += window_energy(p, n, t, scale, k, estimator, stationarity);
     }
     return sum / f32(max(samples, 1u));
 }
 
 // The contrast C = sqrt(max(V, 0)) with the configured estimator, samples and scale.
-fn local_contrast(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>) -> f32 {
+fn local_contrast(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32) -> f32 {
     let c = gabor.contrast;
-    return sqrt(max(windowed_variance(p, n, t, c.estimator, c.samples, c.stationarity), 0.0));
+    return sqrt(max(windowed_variance(p, n, t, scale, c.estimator, c.samples, c.stationarity), 0.0));
 }

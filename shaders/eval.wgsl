@@ -7,7 +7,7 @@
 const WORKGROUP_SIZE: u32 = 64u;
 
 // Input points, vec4 each (w unused): 2D points use xy, solid points xyz; surface points are
-// three vec4s, position, normal, tangent.
+// three vec4s, position, normal, tangent (w: the frequency scale).
 @group(1) @binding(0) var<storage, read> eval_input: array<vec4<f32>>;
 // Output: (value, quadrature) pairs.
 @group(1) @binding(1) var<storage, read_write> eval_output: array<f32>;
@@ -53,7 +53,8 @@ fn eval_surface_main(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= arrayLength(&eval_output) / 2u {
         return;
     }
-    let r = gabor_surface(eval_input[3u * i].xyz, eval_input[3u * i + 1u].xyz, eval_input[3u * i + 2u].xyz);
+    let tangent = eval_input[3u * i + 2u];
+    let r = gabor_surface(eval_input[3u * i].xyz, eval_input[3u * i + 1u].xyz, tangent.xyz, tangent.w);
     eval_output[2u * i] = r.x;
     eval_output[2u * i + 1u] = r.y;
 }

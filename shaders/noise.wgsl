@@ -84,9 +84,10 @@ fn harmonic(phase: f32) -> vec2<f32> {
 }
 
 // The kernel sum at `q` (cell units) over the 3^dims cells around floor(q).
-// frame NOISE_FRAME_TANGENT: phase = (d.a) f.x + (d.b) f.y (a, b: the tangent frame).
-// frame NOISE_FRAME_WORLD:   phase = d.f - (d.a)(f.a)      (a: unit normal, or 0 for solid).
-fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>) -> vec2<f32> {
+// frame NOISE_FRAME_TANGENT: phase = (d.a) f.x + (d.b) f.y (a, b: the tangent frame, scaled
+//                            by the frequency scale).
+// frame NOISE_FRAME_WORLD:   phase = scale (d.f - (d.a)(f.a)) (a: unit normal, or 0 for solid).
+fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, scale: f32) -> vec2<f32> {
     let cell = floor(q);
     let center = vec3<i32>(cell);
     let local = q - cell;
@@ -130,7 +131,7 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>) 
                         } else {
                             let dn = d.x * a.x + d.y * a.y + d.z * a.z;
                             let f_n = f.x * a.x + f.y * a.y + f.z * a.z;
-                            phase = d.x * f.x + d.y * f.y + d.z * f.z - dn * f_n;
+                            phase = (d.x * f.x + d.y * f.y + d.z * f.z - dn * f_n) * scale;
                         }
                         acc += (w * exp(-LN_20 * s)) * harmonic(phase);
                     }
@@ -145,23 +146,24 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>) 
 fn gabor_2d(p: vec2<f32>) -> vec2<f32> {
     let q = vec3<f32>(p * gabor.noise.inv_radius, 0.0);
     if gabor.noise.frame == NOISE_FRAME_TANGENT {
-        return gabor_cells(q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0));
+        return gabor_cells(q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), 1.0);
     }
-    return gabor_cells(q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0));
+    return gabor_cells(q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0);
 }
 
 // Solid noise at `p`: 3D harmonic cos(2 pi f.d) (tangent tables lie in z = 0).
 fn gabor_solid(p: vec3<f32>) -> vec2<f32> {
-    return gabor_cells(p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0));
+    return gabor_cells(p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0), 1.0);
 }
 
 // Surface noise at `p` with unit normal `n` and unit tangent `t` (orthogonal to n): 3D
 // impulses and envelope, harmonic in the tangent plane (tangent tables use the frame
-// (t, n x t); world tables are projected onto the plane).
-fn gabor_surface(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>) -> vec2<f32> {
+// (t, n x t); world tables are projected onto the plane), its frequencies times `scale` (a
+// frequency field's value; 1: the spectrum as given).
+fn gabor_surface(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32) -> vec2<f32> {
     let q = p * gabor.noise.inv_radius;
     if gabor.noise.frame == NOISE_FRAME_TANGENT {
-        return gabor_cells(q, 3u, NOISE_FRAME_TANGENT, t, cross(n, t));
+        return gabor_cells(q, 3u, NOISE_FRAME_TANGENT, t * scale, cross(n, t) * scale, 1.0);
     }
-    return gabor_cells(q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0));
+    return gabor_cells(q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0), scale);
 }

@@ -27,7 +27,8 @@ struct RefineParams {
 }
 
 @group(1) @binding(0) var<uniform> refine: RefineParams;
-// Shading points, three vec4s per vertex: position, normal, tangent (as eval.wgsl).
+// Shading points, three vec4s per vertex: position, normal, tangent and frequency scale (as
+// eval.wgsl).
 @group(1) @binding(1) var<storage, read> refine_points: array<vec4<f32>>;
 // M energies per vertex, written by the first pass when `store_energies` is 1.
 @group(1) @binding(2) var<storage, read_write> refine_energies_out: array<f32>;
@@ -52,10 +53,11 @@ fn refine_energies_main(@builtin(global_invocation_id) id: vec3<u32>) {
     let p = refine_points[3u * i].xyz;
     let n = refine_points[3u * i + 1u].xyz;
     let t = refine_points[3u * i + 2u].xyz;
+    let scale = refine_points[3u * i + 2u].w;
     let c = gabor.contrast;
     var sum = 0.0;
     for (var k = 0u; k < c.samples; k += 1u) {
-        let e = window_energy(p, n, t, k, c.estimator, c.stationarity);
+        let e = window_energy(p, n, t, scale, k, c.estimator, c.stationarity);
         if refine.store_energies != 0u {
             refine_energies_out[i * c.samples + k] = e;
         }

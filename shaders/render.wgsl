@@ -44,6 +44,8 @@ struct VertexIn {
     @location(2) direction: vec3<f32>,
     // The contrast map's value (1 without a map).
     @location(5) contrast_map: f32,
+    // The frequency scale (1 without a frequency field).
+    @location(6) frequency_scale: f32,
 }
 
 struct VertexOut {
@@ -55,6 +57,7 @@ struct VertexOut {
     @location(3) INTERPOLATION contrast: f32,
     // The contrast map, interpolated like the contrast.
     @location(4) INTERPOLATION contrast_map: f32,
+    @location(5) INTERPOLATION frequency_scale: f32,
 }
 
 fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
@@ -65,6 +68,7 @@ fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
     out.direction = v.direction;
     out.contrast = contrast;
     out.contrast_map = v.contrast_map;
+    out.frequency_scale = v.frequency_scale;
     return out;
 }
 
@@ -80,7 +84,7 @@ fn vs_raw(v: VertexIn) -> VertexOut {
 fn vs_realtime(v: VertexIn) -> VertexOut {
     let n = normalize_or(v.normal, vec3<f32>(0.0, 1.0, 0.0));
     let t = projected_tangent(n, v.direction);
-    return vertex_out(v, local_contrast(v.position, n, t));
+    return vertex_out(v, local_contrast(v.position, n, t, v.frequency_scale));
 }
 
 // Real-time in the vertex stage, surface window: the Gaussian-weighted mean of the sample
@@ -113,7 +117,8 @@ fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
     }
     let n = shading_normal(in.normal, ng);
     // The normalized noise times the contrast map (`ShadedMesh::unit_value`).
-    return Shaded(gabornorm_unit_value(in.world, n, in.direction, in.contrast) * in.contrast_map, n);
+    let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast);
+    return Shaded(unit * in.contrast_map, n);
 }
 
 // The LUT colour, linearized and lit (`Lighting::shade`); the Rgba8UnormSrgb target encodes
@@ -163,6 +168,7 @@ struct BakeIn {
     @location(3) contrast: f32,
     @location(4) uv: vec2<f32>,
     @location(5) contrast_map: f32,
+    @location(6) frequency_scale: f32,
 }
 
 @vertex
@@ -174,6 +180,7 @@ fn vs_bake(v: BakeIn) -> VertexOut {
     out.direction = v.direction;
     out.contrast = v.contrast;
     out.contrast_map = v.contrast_map;
+    out.frequency_scale = v.frequency_scale;
     return out;
 }
 
@@ -181,7 +188,7 @@ fn vs_bake(v: BakeIn) -> VertexOut {
 fn fs_bake(in: VertexOut) -> @location(0) vec4<f32> {
     let geometric = normalize_or(cross(dpdx(in.world), dpdy(in.world)), vec3<f32>(0.0, 1.0, 0.0));
     var n = normalize_or(in.normal, geometric);
-    let unit = gabornorm_unit_value(in.world, n, in.direction, in.contrast) * in.contrast_map;
+    let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast) * in.contrast_map;
     let srgb = sample_lut(lut_texture, lut_sampler, lut_coordinate(unit, gabor.tone.target_contrast));
     return vec4<f32>(srgb.xyz, 1.0);
 }

@@ -125,12 +125,12 @@ fn shading_normal(interpolated: vec3<f32>, ng: vec3<f32>) -> vec3<f32> {
 }
 
 // The unit-variance output at surface point `p` with unit shading normal `n`, the tangent
-// field's `direction` (projected onto the tangent plane here) and the interpolated vertex
-// contrast `contrast`: by default n / max(C, minC sigma), or n / sigma for raw renders; the
+// field's `direction` (projected onto the tangent plane here), the frequency scale `scale`
+// (1 without a frequency field) and the interpolated vertex contrast `contrast`: by default n / max(C, minC sigma), or n / sigma for raw renders; the
 // phase or intensity when `gabor.tone.output` says so (`output_value`).
-fn gabornorm_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, contrast: f32) -> f32 {
+fn gabornorm_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, scale: f32, contrast: f32) -> f32 {
     let t = projected_tangent(n, direction);
-    let sample = gabor_surface(p, n, t);
+    let sample = gabor_surface(p, n, t, scale);
     let tone = gabor.tone;
     return output_value(sample, contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast, tone.output);
 }

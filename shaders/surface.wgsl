@@ -37,7 +37,8 @@ struct SurfaceParams {
 }
 
 @group(1) @binding(0) var<uniform> surface: SurfaceParams;
-// Shading points of the samples, three vec4s each (position, normal, tangent).
+// Shading points of the samples, three vec4s each (position, normal, tangent; w of the
+// tangent: the frequency scale).
 @group(1) @binding(1) var<storage, read> surface_points: array<vec4<f32>>;
 @group(1) @binding(2) var<storage, read_write> surface_energies_out: array<f32>;
 @group(1) @binding(3) var<storage, read> surface_energies: array<f32>;
@@ -77,11 +78,12 @@ fn surface_energy_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
     let p = surface_points[3u * k].xyz;
     let n = surface_points[3u * k + 1u].xyz;
     let t = surface_points[3u * k + 2u].xyz;
+    let scale = surface_points[3u * k + 2u].w;
     let b = cross(n, t);
     var sum = 0.0;
     for (var j = 0u; j < 4u; j += 1u) {
         let uv = SURFACE_STENCIL[j];
-        let s = gabor_surface(p + (t * uv.x + b * uv.y) * surface.spacing, n, t);
+        let s = gabor_surface(p + (t * uv.x + b * uv.y) * surface.spacing, n, t, scale);
         if gabor.contrast.estimator == CONTRAST_SQUARED {
             sum += s.x * s.x;
         } else {

@@ -10,6 +10,12 @@
 //! interpolate the same per-vertex tangents the renderer does), so normalization stays right
 //! where the orientation varies.
 //!
+//! The frequency map scales the spectrum's frequencies per vertex (finer or coarser
+//! stripes), between the two scales of its range. The kernels keep their envelope, so the
+//! spectrum's lobes move while keeping their width: the contrast oscillations the window
+//! averages away keep their scale (it is the lobes' width, not their position), and the
+//! estimator's samples carry the same interpolated scale as the rendered noise.
+//!
 //! Maps are resolved per vertex, after subdivision (edges of at most `L / 2`), and
 //! interpolated across triangles like the contrast: detail finer than the stationarity
 //! scale is not kept, which is what a contrast map is for.
@@ -187,6 +193,55 @@ impl std::fmt::Display for OrientationMap {
             OrientationMap::Angle(map) => map.fmt(f),
             OrientationMap::Direction(name) => write!(f, "direction:{name}"),
         }
+    }
+}
+
+/// A frequency field: a scalar map whose value `v` in `[0, 1]` (clamped) sets the frequency
+/// scale `low (high / low)^v` at each vertex, geometric so that equal steps of `v` are equal
+/// ratios of wavelength.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrequencyMap {
+    pub map: VertexMap,
+    /// The scale where the map is 0.
+    pub low: f32,
+    /// The scale where the map is 1.
+    pub high: f32,
+}
+
+impl FrequencyMap {
+    /// The scales a frequency map may span, `[1/4, 4]`. Below, a kernel holds less than a
+    /// period and its real part gains a mean the quadrature lacks (the envelope estimator
+    /// then misjudges it); above, the stripes alias long before the renderer can filter
+    /// them.
+    pub const SCALE_RANGE: (f32, f32) = (0.25, 4.0);
+    /// The default range: an octave either side of the spectrum as given.
+    pub const DEFAULT_RANGE: (f32, f32) = (0.5, 2.0);
+
+    /// A map with the scales `range` (low, high), checked against [`Self::SCALE_RANGE`].
+    pub fn new(map: VertexMap, range: (f32, f32)) -> Result<FrequencyMap> {
+        let (low, high) = range;
+        let (min, max) = Self::SCALE_RANGE;
+        if !(low.is_finite() && high.is_finite() && min <= low.min(high) && low.max(high) <= max) {
+            return Err(Error::param(format!(
+                "frequency scales {low} and {high} must lie in [{min}, {max}]"
+            )));
+        }
+        Ok(FrequencyMap { map, low, high })
+    }
+
+    /// The frequency scale of map value `v`.
+    pub fn scale(&self, v: f32) -> f32 {
+        self.low * (self.high / self.low).powf(v.clamp(0.0, 1.0))
+    }
+
+    /// The frequency scale at every vertex of `mesh` (see [`VertexMap::resolve`]).
+    pub fn resolve(&self, mesh: &Mesh) -> Result<Vec<f32>> {
+        Ok(self
+            .map
+            .resolve(mesh)?
+            .into_iter()
+            .map(|v| self.scale(v))
+            .collect())
     }
 }
 

@@ -176,6 +176,9 @@ pub struct JobSettings {
     /// The orientation of tangent-frame spectra (seed Fig. 12 on a surface): the tangent
     /// field turned by a map's angle or replaced by a direction attribute, after subdivision.
     pub orientation_map: Option<crate::maps::OrientationMap>,
+    /// The frequency field (Fig. 12's other half): a map scaling the spectrum's frequencies
+    /// per vertex, resolved after subdivision.
+    pub frequency_map: Option<crate::maps::FrequencyMap>,
 }
 
 impl Default for JobSettings {
@@ -194,6 +197,7 @@ impl Default for JobSettings {
             subdivide: true,
             contrast_map: None,
             orientation_map: None,
+            frequency_map: None,
         }
     }
 }
@@ -324,6 +328,9 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     if let Some(map) = &settings.orientation_map {
         map.check(&mesh)?;
     }
+    if let Some(field) = &settings.frequency_map {
+        field.map.check(&mesh)?;
+    }
     if settings.subdivide {
         let max_edge = contrast.stationarity / 2.0;
         let estimate = mesh.estimate_subdivided_triangles(max_edge);
@@ -415,8 +422,14 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         .as_ref()
         .map(|map| map.resolve(&mesh))
         .transpose()?;
+    let frequency_scale = settings
+        .frequency_map
+        .as_ref()
+        .map(|field| field.resolve(&mesh))
+        .transpose()?;
     let mut shaded = ShadedMesh::new(mesh, noise, tangents);
     shaded.contrast_map = contrast_map;
+    shaded.frequency_scale = frequency_scale;
     Ok(ConfiguredMesh {
         shaded,
         contrast,

@@ -198,6 +198,9 @@ pub struct ShadedMesh {
     /// [`crate::maps::VertexMap`]): the normalized noise is multiplied by its interpolated
     /// value. `None`: 1 everywhere.
     pub contrast_map: Option<Vec<f32>>,
+    /// The frequency scale per vertex ([`crate::maps::FrequencyMap`]), interpolated into
+    /// every shading point, window samples included. `None`: 1 everywhere.
+    pub frequency_scale: Option<Vec<f32>>,
 }
 
 impl ShadedMesh {
@@ -211,6 +214,7 @@ impl ShadedMesh {
             vertex_contrast: None,
             surface_window: None,
             contrast_map: None,
+            frequency_scale: None,
         }
     }
 
@@ -221,14 +225,20 @@ impl ShadedMesh {
             self.mesh.normals[i],
             self.tangents.direction_at(Some(i), None),
         )
+        .with_frequency_scale(self.frequency_scale.as_ref().map_or(1.0, |s| s[i]))
     }
 
-    /// The shading point at a hit (interpolated normal and tangent).
+    /// The shading point at a hit (interpolated normal, tangent and frequency scale).
     fn hit_point(&self, hit: &SurfaceHit) -> SurfacePoint {
         SurfacePoint::with_projected_tangent(
             hit.position,
             hit.normal,
             self.tangents.direction_at(None, Some(hit)),
+        )
+        .with_frequency_scale(
+            self.frequency_scale
+                .as_ref()
+                .map_or(1.0, |s| hit.interpolate_scalar(s)),
         )
     }
 

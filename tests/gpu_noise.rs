@@ -248,8 +248,9 @@ fn check(label: &str, gpu: &[NoiseSample], cpu: &[NoiseSample], bounds: &[f64]) 
 }
 
 /// Random surface points over several cells (box of +-4 radii around an off-origin centre,
-/// negative coordinates included), random normals and tangents.
-fn surface_points(noise: &GaborNoise, n: usize, seed: u32) -> Vec<SurfacePoint> {
+/// negative coordinates included), random normals and tangents; with `scaled`, random
+/// frequency scales over a frequency map's whole range (log-uniform in [1/4, 4]).
+fn surface_points(noise: &GaborNoise, n: usize, seed: u32, scaled: bool) -> Vec<SurfacePoint> {
     let mut rng = Rng(seed);
     let r = noise.radius();
     let centre = Vec3::new(1.7, -2.3, 0.4) * r;
@@ -261,7 +262,14 @@ fn surface_points(noise: &GaborNoise, n: usize, seed: u32) -> Vec<SurfacePoint> 
                     rng.range(-4.0, 4.0),
                     rng.range(-4.0, 4.0),
                 ) * r;
-            SurfacePoint::with_projected_tangent(p, rng.unit_vector(), rng.unit_vector())
+            let point =
+                SurfacePoint::with_projected_tangent(p, rng.unit_vector(), rng.unit_vector());
+            let scale = if scaled {
+                4f32.powf(rng.range(-1.0, 1.0))
+            } else {
+                1.0
+            };
+            point.with_frequency_scale(scale)
         })
         .collect()
 }
@@ -312,9 +320,28 @@ fn surface_noise_matches_cpu() {
                 WeightDistribution::Uniform,
             ),
         ),
+        (
+            "surface bi-lobe, frequency scales in [1/4, 4]",
+            noise(
+                bilobe(),
+                32.0,
+                ImpulseCount::Fixed,
+                WeightDistribution::Bernoulli,
+            ),
+        ),
+        (
+            "surface solid (world table), frequency scales in [1/4, 4]",
+            noise(
+                solid(),
+                32.0,
+                ImpulseCount::Fixed,
+                WeightDistribution::Bernoulli,
+            ),
+        ),
     ];
     for (k, (label, noise)) in cases.iter().enumerate() {
-        let points = surface_points(noise, 12_000, 100 + k as u32);
+        let scaled = label.contains("frequency scales");
+        let points = surface_points(noise, 12_000, 100 + k as u32, scaled);
         let mut gpu_noise = GpuNoise::new(context, noise).unwrap();
         // Exercise the batching: 12 000 points in batches of 4096.
         gpu_noise.set_max_batch(4096);
@@ -476,7 +503,7 @@ fn vertex_contrast_matches_cpu() {
         WeightDistribution::Bernoulli,
     );
     let gpu_noise = GpuNoise::new(context, &noise).unwrap();
-    let points = surface_points(&noise, 1500, 400);
+    let points = surface_points(&noise, 1500, 400, true);
     for (estimator, samples) in [
         (Estimator::Squared, 16),
         (Estimator::Envelope, 16),
@@ -542,7 +569,7 @@ fn contrast_pass_schedules_follow_the_material() {
         ImpulseCount::Fixed,
         WeightDistribution::Bernoulli,
     );
-    let points = surface_points(&noise, 700, 9);
+    let points = surface_points(&noise, 700, 9, false);
     let config = ContrastConfig {
         estimator: Estimator::Envelope,
         window: Window::Tangent,
@@ -655,7 +682,7 @@ fn empty_inputs_and_bad_configs() {
         stationarity: 32.0,
         iterations: 1,
     };
-    let points = surface_points(&noise, 4, 1);
+    let points = surface_points(&noise, 4, 1, false);
     assert!(gpu_noise.vertex_contrast(&points, &bad, None).is_err());
     assert!(
         gpu_noise
@@ -682,7 +709,8 @@ fn missing_adapter_is_an_error_not_a_panic() {
 /// The surface window's passes (`gpu::contrast::surface`: stencil energies, gather,
 /// refinement with interpolated sample contrasts) equal the CPU's `SurfaceWindow::contrast`
 /// for both estimators, on a sphere (curved: normals vary, the 60-degree cut matters), with
-/// the gather at every vertex and at nodes (the sphere is finer than L: edges of L / 5).
+/// the gather at every vertex and at nodes (the sphere is finer than L: edges of L / 5), and a
+/// frequency field (scales 1/2 to 2 around the sphere) that the samples interpolate.
 #[test]
 fn surface_window_contrast_matches_cpu() {
     use gabornorm::contrast::surface::{FLOOR, Gather, SurfaceWindow};
@@ -702,7 +730,9 @@ fn surface_window_contrast_matches_cpu() {
         .positions
         .iter()
         .zip(&mesh.normals)
-        .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
+        .map(|(&p, &n)| {
+            SurfacePoint::with_projected_tangent(p, n, Vec3::X).with_frequency_scale(2f32.powf(n.y))
+        })
         .collect();
     let floor = FLOOR * noise.variance_3d().sqrt();
     for (gather, estimator) in [
@@ -809,7 +839,7 @@ fn a_caller_owned_device_runs_the_material_and_keeps_its_handlers() {
         ImpulseCount::Fixed,
         WeightDistribution::Bernoulli,
     );
-    let points = surface_points(&noise, 300, 5);
+    let points = surface_points(&noise, 300, 5, false);
     let config = ContrastConfig {
         estimator: Estimator::Envelope,
         window: Window::Tangent,

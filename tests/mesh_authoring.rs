@@ -8,7 +8,7 @@ mod common;
 use common::{gpu, root};
 use gabornorm::diff::diff_images;
 use gabornorm::gpu::{GpuMode, GpuRenderer};
-use gabornorm::maps::{OrientationMap, VertexMap};
+use gabornorm::maps::{FrequencyMap, OrientationMap, VertexMap};
 use gabornorm::mesh::{Mesh, VertexAttribute};
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
 use gabornorm::render::MaskedField;
@@ -644,6 +644,201 @@ fn orientation_fields_agree_on_the_gpu_and_as_directions() {
     println!(
         "GPU vs CPU with the orientation field: {report}; without it: {plain_pair}; turned \
          CPU vs unturned GPU: FLIP {:.4}",
+        apart.flip_mean
+    );
+    assert!(report.max_abs <= 3.0 / 255.0, "{report}");
+    assert!(report.mean_abs <= 0.5 / 255.0, "{report}");
+    assert!(
+        report.flip_mean <= 1.2 * plain_pair.flip_mean.max(0.005),
+        "{report} vs {plain_pair}"
+    );
+    assert!(apart.flip_mean > 0.05, "{apart}");
+}
+
+/// Frequency fields (issue 12.2). The test plane (bi-lobe at 30 degrees, 10 pixels a
+/// wavelength) with `_SCALE`: 0 on the left edge to 1 on the right, so that the default range
+/// scales the frequency from 1/2 to 2, by equal ratios per pixel (20 to 5 pixels a wavelength).
+fn plane_with_scale() -> Mesh {
+    let mut mesh = gabornorm::mesh::generate::plane(1.0, 64);
+    let (lo, hi) = mesh.bounds();
+    let values = mesh
+        .positions
+        .iter()
+        .map(|p| ((p.x - lo.x) / (hi.x - lo.x)).clamp(0.0, 1.0))
+        .collect();
+    mesh.attributes.push(VertexAttribute {
+        name: "_SCALE".into(),
+        components: 1,
+        values,
+    });
+    mesh
+}
+
+fn scaled_job() -> JobSettings {
+    let mut job = common::plane_job(1, JobSettings::default().iterations);
+    job.frequency_map = Some(
+        FrequencyMap::new(
+            VertexMap::Attribute("_SCALE".into()),
+            FrequencyMap::DEFAULT_RANGE,
+        )
+        .unwrap(),
+    );
+    job
+}
+
+/// The local frequency of `field` (cycles per pixel) per `tile`-pixel tile, with the tile's
+/// centre column: the rms frequency from the ratio of the gradient's energy to the value's,
+/// `R = mean |grad n|^2 / mean n^2`, inverting the central difference's response to stripes
+/// at `angle` (`R = sin^2(2 pi f cos a) + sin^2(2 pi f sin a)`), so that 5-pixel stripes are
+/// not read 17 % too coarse.
+fn tile_frequencies(field: &gabornorm::field::Field, tile: usize, angle: f64) -> Vec<(usize, f64)> {
+    use std::f64::consts::TAU;
+    let (w, h) = (field.width, field.height);
+    let at = |x: usize, y: usize| f64::from(field.data[y * w + x]);
+    let response =
+        |f: f64| (TAU * f * angle.cos()).sin().powi(2) + (TAU * f * angle.sin()).sin().powi(2);
+    let mut out = Vec::new();
+    for ty in (1..h - tile).step_by(tile) {
+        for tx in (1..w - tile).step_by(tile) {
+            let (mut gradient, mut value) = (0.0, 0.0);
+            for y in ty..ty + tile {
+                for x in tx..tx + tile {
+                    let gx = 0.5 * (at(x + 1, y) - at(x - 1, y));
+                    let gy = 0.5 * (at(x, y + 1) - at(x, y - 1));
+                    gradient += gx * gx + gy * gy;
+                    value += at(x, y).powi(2);
+                }
+            }
+            let ratio = gradient / value;
+            // The response rises monotonically up to f = 0.25 / cos(a).
+            let (mut lo, mut hi) = (0.0, 0.25 / angle.cos().max(angle.sin()));
+            for _ in 0..50 {
+                let mid = 0.5 * (lo + hi);
+                if response(mid) < ratio {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            out.push((tx + tile / 2, 0.5 * (lo + hi)));
+        }
+    }
+    out
+}
+
+/// The rendered stripes follow the frequency field: per 32-pixel tile of the 256^2 top view
+/// (49 tiles), the rms frequency against the field's. The lobes move and keep their width
+/// (the envelope is unchanged), so a tile at scale `s` has the rms frequency
+/// `sqrt((s f0)^2 + w^2)`, with the lobe's own width `w` read off the unscaled plane: the mean
+/// error is 3.9 % (limit 7 %), and the right column's frequency is 2.48x the left's (field
+/// 2.83x at the column centres, expected rms 2.61x, limit 10 % off). The normalized noise stays stationary where the
+/// frequency varies: contrast CV 0.018 with the field, 0.023 unscaled (limit 1.3x that) and
+/// 0.096 raw (limit half of it).
+#[test]
+fn a_frequency_field_is_followed_and_stays_stationary() {
+    let job = scaled_job();
+    let prepared = prepare(plane_with_scale(), &job).unwrap();
+    let normalized = prepared.render_unit_field(&job, Normalization::Vertex);
+    let (tile, angle) = (32, 30f64.to_radians());
+    let side = job.render.width as f64;
+    let measured = tile_frequencies(&normalized.field, tile, angle);
+
+    let mut plain = job.clone();
+    plain.frequency_map = None;
+    let unscaled = prepare(plane_with_scale(), &plain).unwrap();
+    let unscaled_field = unscaled.render_unit_field(&plain, Normalization::Vertex);
+    let plain_rms = tile_frequencies(&unscaled_field.field, tile, angle);
+    let plain_rms = plain_rms.iter().map(|p| p.1).sum::<f64>() / plain_rms.len() as f64;
+    let f0 = 0.1; // `plane_job`: 10 pixels a wavelength
+    let width2 = (plain_rms * plain_rms - f0 * f0).max(0.0);
+
+    let field = scaled_job().frequency_map.unwrap();
+    let expected = |x: usize| {
+        let s = f64::from(field.scale(x as f32 / side as f32));
+        ((s * f0).powi(2) + width2).sqrt()
+    };
+    let errors: Vec<f64> = measured
+        .iter()
+        .map(|&(x, f)| (f / expected(x) - 1.0).abs())
+        .collect();
+    let mean_error = errors.iter().sum::<f64>() / errors.len() as f64;
+    let column = |x: usize| {
+        let c: Vec<f64> = measured.iter().filter(|p| p.0 == x).map(|p| p.1).collect();
+        c.iter().sum::<f64>() / c.len() as f64
+    };
+    let (left, right) = (1 + tile / 2, 1 + tile / 2 + 6 * tile);
+    let spread = column(right) / column(left);
+    let expected_spread = expected(right) / expected(left);
+
+    let l_px = prepared.contrast.stationarity * prepared.frame.scale as f32 * side as f32;
+    let raw = prepared.render_unit_field(&job, Normalization::None);
+    let cv_scaled = gabornorm::analysis::contrast_cv(&normalized.field, l_px);
+    let cv_raw = gabornorm::analysis::contrast_cv(&raw.field, l_px);
+    let cv_plain = gabornorm::analysis::contrast_cv(&unscaled_field.field, l_px);
+    println!(
+        "{} tiles: mean rms-frequency error {:.1} % (unscaled plane {plain_rms:.4} cycles/px, \
+         lobe width {:.4}); right / left column {spread:.2} (expected {expected_spread:.2}); \
+         contrast CV scaled {cv_scaled:.3}, unscaled {cv_plain:.3}, raw {cv_raw:.3}",
+        errors.len(),
+        100.0 * mean_error,
+        width2.sqrt()
+    );
+    assert!(mean_error < 0.07, "mean frequency error {mean_error}");
+    assert!(
+        (spread / expected_spread - 1.0).abs() < 0.1,
+        "right / left {spread} vs {expected_spread}"
+    );
+    assert!(cv_scaled < 1.3 * cv_plain, "CV {cv_scaled} vs {cv_plain}");
+    assert!(cv_scaled < 0.5 * cv_raw, "CV {cv_scaled} vs raw {cv_raw}");
+}
+
+/// The GPU renders the frequency field as the CPU does (tolerances as for the orientation
+/// field: the same plane, the same WGSL accuracy), and a field that would leave the scales a
+/// kernel supports, or reads a missing attribute, is one error naming it.
+#[test]
+fn frequency_fields_agree_on_the_gpu_and_fail_cleanly() {
+    let mut job = scaled_job();
+    job.render.width = 160;
+    job.render.height = 160;
+    job.render.supersampling = 1;
+    let prepared = prepare(plane_with_scale(), &job).unwrap();
+    let cpu_image = prepared.render_rgb(&job, Normalization::Vertex);
+
+    let map = || VertexMap::Attribute("_SCALE".into());
+    for range in [(0.1, 2.0), (0.5, 8.0), (f32::NAN, 1.0)] {
+        let e = FrequencyMap::new(map(), range).unwrap_err().to_string();
+        assert!(e.contains("[0.25, 4]"), "{range:?}: {e}");
+    }
+    let mut missing = job.clone();
+    missing.frequency_map =
+        Some(FrequencyMap::new(VertexMap::Attribute("_NONE".into()), (0.5, 2.0)).unwrap());
+    let Err(e) = prepare(plane_with_scale(), &missing) else {
+        panic!("a missing frequency attribute prepared")
+    };
+    assert!(e.to_string().contains("_NONE"), "{e}");
+
+    let Some(context) = gpu() else { return };
+    let gpu_image = GpuRenderer::new(context, &prepared)
+        .unwrap()
+        .render(&job, GpuMode::Cached)
+        .unwrap();
+    let (report, _) = diff_images(&cpu_image, &gpu_image).unwrap();
+    let mut plain = job.clone();
+    plain.frequency_map = None;
+    let unscaled = prepare(plane_with_scale(), &plain).unwrap();
+    let unscaled_gpu = GpuRenderer::new(context, &unscaled)
+        .unwrap()
+        .render(&plain, GpuMode::Cached)
+        .unwrap();
+    let (apart, _) = diff_images(&cpu_image, &unscaled_gpu).unwrap();
+    let (plain_pair, _) = diff_images(
+        &unscaled.render_rgb(&plain, Normalization::Vertex),
+        &unscaled_gpu,
+    )
+    .unwrap();
+    println!(
+        "GPU vs CPU with the frequency field: {report}; without it: {plain_pair}; scaled CPU \
+         vs unscaled GPU: FLIP {:.4}",
         apart.flip_mean
     );
     assert!(report.max_abs <= 3.0 / 255.0, "{report}");

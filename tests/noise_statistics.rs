@@ -78,6 +78,7 @@ fn plane_moments(
                     position: Vec3::new((i % 256) as f32 * 8.0, 3.7, (i / 256) as f32 * 8.0),
                     normal: Vec3::Y,
                     tangent: Vec3::X,
+                    frequency_scale: 1.0,
                 })
                 .collect();
             noise.eval_surface_batch(&points)

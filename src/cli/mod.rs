@@ -175,7 +175,7 @@ impl std::str::FromStr for Size {
 
 /// Value parsers of the ranged options: clap reports a failure as `invalid value 'TEXT' for
 /// '--option <X>': REASON`, quoting what the user typed and naming the option.
-mod ranges {
+pub(crate) mod ranges {
     fn number(text: &str) -> Result<f32, String> {
         text.trim()
             .parse::<f32>()
@@ -244,6 +244,21 @@ mod ranges {
     /// A field of view in degrees, in `(0, 180)`.
     pub fn fov(text: &str) -> Result<f32, String> {
         within(text, 0.0, 180.0, true)
+    }
+
+    /// Two frequency scales `LOW:HIGH`, each in `FrequencyMap::SCALE_RANGE` (the text is
+    /// kept; [`parse_scale_range`] reads it).
+    pub fn scale_range(text: &str) -> Result<String, String> {
+        parse_scale_range(text).map(|_| text.to_string())
+    }
+
+    /// The scales of a `LOW:HIGH` text.
+    pub fn parse_scale_range(text: &str) -> Result<(f32, f32), String> {
+        let (lo, hi) = gabornorm::maps::FrequencyMap::SCALE_RANGE;
+        let (low, high) = text
+            .split_once(':')
+            .ok_or_else(|| "expected LOW:HIGH, e.g. 0.5:2".to_string())?;
+        Ok((within(low, lo, hi, false)?, within(high, lo, hi, false)?))
     }
 
     /// An image-space frequency in cycles per pixel, in `(0, 0.5)`.

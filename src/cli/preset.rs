@@ -201,6 +201,8 @@ mod tests {
         look.noise.iterations = 3;
         look.noise.contrast_map = Some("attribute:COLOR_0".into());
         look.noise.orientation_map = Some("direction:_FLOW".into());
+        look.noise.frequency_map = Some("attribute:_SCALE".into());
+        look.noise.frequency_range = "0.25:4".into();
         let json = to_json(&look);
         assert!(
             json.contains("\"orientation-map\": \"direction:_FLOW\""),

@@ -213,6 +213,15 @@ pub struct NoiseArgs {
     #[arg(long)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub orientation_map: Option<String>,
+    /// Frequency field (the seed's Fig. 12 on a surface): attribute:NAME or a grayscale
+    /// image whose value v in [0, 1] scales the spectrum's frequencies by LOW (HIGH/LOW)^v,
+    /// the kernel envelope unchanged (see --frequency-range).
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frequency_map: Option<String>,
+    /// The frequency scales LOW:HIGH where a frequency map is 0 and 1, each in [0.25, 4].
+    #[arg(long, default_value = "0.5:2", value_parser = ranges::scale_range)]
+    pub frequency_range: String,
 }
 
 /// The look of a render: spectrum, noise, contrast, tone, LUT, camera and image. What a
@@ -399,6 +408,16 @@ impl NoiseArgs {
                 .orientation_map
                 .as_deref()
                 .map(gabornorm::maps::OrientationMap::parse)
+                .transpose()?,
+            frequency_map: self
+                .frequency_map
+                .as_deref()
+                .map(|spec| {
+                    let map = gabornorm::maps::VertexMap::parse(spec)?;
+                    let range =
+                        ranges::parse_scale_range(&self.frequency_range).map_err(Error::param)?;
+                    gabornorm::maps::FrequencyMap::new(map, range)
+                })
                 .transpose()?,
             ..JobSettings::default()
         })

@@ -428,6 +428,9 @@ impl SurfaceWindow {
                     (a.normal * w.x + b.normal * w.y + d.normal * w.z).normalize_or(a.normal),
                     a.tangent * w.x + b.tangent * w.y + d.tangent * w.z,
                 )
+                .with_frequency_scale(
+                    a.frequency_scale * w.x + b.frequency_scale * w.y + d.frequency_scale * w.z,
+                )
             })
             .collect();
 

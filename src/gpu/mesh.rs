@@ -12,9 +12,9 @@ use crate::mesh::{Mesh, renderable_bounds};
 use crate::noise::SurfacePoint;
 use crate::shading::{ShadedMesh, TangentField};
 
-/// One vertex as the shaders read it (40 bytes): `@location(0)` position, `(1)` unit normal,
+/// One vertex as the shaders read it (44 bytes): `@location(0)` position, `(1)` unit normal,
 /// `(2)` the tangent field's direction, not yet projected onto the tangent plane, `(5)` the
-/// contrast map's value (1 without a map).
+/// contrast map's value (1 without a map), `(6)` the frequency scale (1 without a field).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
@@ -22,10 +22,11 @@ pub struct GpuVertex {
     pub normal: [f32; 3],
     pub direction: [f32; 3],
     pub contrast_map: f32,
+    pub frequency_scale: f32,
 }
 
 /// A mesh as slices: positions, unit normals (one per position), the tangent field, the
-/// triangles and the contrast map.
+/// triangles, the contrast map and the frequency scales.
 #[derive(Clone, Copy, Debug)]
 pub struct MeshData<'a> {
     pub positions: &'a [Vec3],
@@ -34,6 +35,8 @@ pub struct MeshData<'a> {
     pub triangles: &'a [[u32; 3]],
     /// The contrast map per vertex ([`ShadedMesh::contrast_map`]); `None`: 1.
     pub contrast_map: Option<&'a [f32]>,
+    /// The frequency scale per vertex ([`ShadedMesh::frequency_scale`]); `None`: 1.
+    pub frequency_scale: Option<&'a [f32]>,
 }
 
 impl<'a> MeshData<'a> {
@@ -45,13 +48,16 @@ impl<'a> MeshData<'a> {
             tangents,
             triangles: &mesh.triangles,
             contrast_map: None,
+            frequency_scale: None,
         }
     }
 
-    /// The slices of a shaded mesh: its mesh, tangent field and contrast map.
+    /// The slices of a shaded mesh: its mesh, tangent field, contrast map and frequency
+    /// scales.
     pub fn shaded(shaded: &'a ShadedMesh) -> MeshData<'a> {
         MeshData {
             contrast_map: shaded.contrast_map.as_deref(),
+            frequency_scale: shaded.frequency_scale.as_deref(),
             ..Self::of(&shaded.mesh, &shaded.tangents)
         }
     }
@@ -59,6 +65,22 @@ impl<'a> MeshData<'a> {
     /// The contrast map's value at vertex `i` (1 without a map).
     pub fn contrast_map_at(&self, i: usize) -> f32 {
         self.contrast_map.map_or(1.0, |m| m[i])
+    }
+
+    /// The frequency scale at vertex `i` (1 without a field).
+    pub fn frequency_scale_at(&self, i: usize) -> f32 {
+        self.frequency_scale.map_or(1.0, |s| s[i])
+    }
+
+    /// Vertex `i` as the shaders read it.
+    pub fn gpu_vertex(&self, i: usize) -> GpuVertex {
+        GpuVertex {
+            position: self.positions[i].into(),
+            normal: self.normals[i].into(),
+            direction: self.direction(i).into(),
+            contrast_map: self.contrast_map_at(i),
+            frequency_scale: self.frequency_scale_at(i),
+        }
     }
 
     /// Checks the lengths, the indices and the finiteness of every vertex.
@@ -89,10 +111,19 @@ impl<'a> MeshData<'a> {
                 map.len()
             )));
         }
+        if let Some(scales) = self.frequency_scale
+            && scales.len() != n
+        {
+            return Err(Error::param(format!(
+                "{} frequency scales for {n} vertices",
+                scales.len()
+            )));
+        }
         if let Some(i) = (0..n).find(|&i| {
             !(self.positions[i].is_finite()
                 && self.normals[i].is_finite()
-                && self.direction(i).is_finite())
+                && self.direction(i).is_finite()
+                && self.frequency_scale_at(i).is_finite())
         }) {
             return Err(Error::param(format!("vertex {i} is not finite")));
         }
@@ -126,6 +157,7 @@ impl<'a> MeshData<'a> {
                     self.normals[i],
                     self.direction(i),
                 )
+                .with_frequency_scale(self.frequency_scale_at(i))
             })
             .collect()
     }
@@ -159,12 +191,7 @@ impl GpuMesh {
         let index_count = u32::try_from(data.triangles.len() * 3)
             .map_err(|_| Error::param("too many triangles for one draw"))?;
         let vertices: Vec<GpuVertex> = (0..data.positions.len())
-            .map(|i| GpuVertex {
-                position: data.positions[i].into(),
-                normal: data.normals[i].into(),
-                direction: data.direction(i).into(),
-                contrast_map: data.contrast_map_at(i),
-            })
+            .map(|i| data.gpu_vertex(i))
             .collect();
         let device = context.device();
         let (vertices_buffer, indices) =
@@ -197,10 +224,11 @@ impl GpuMesh {
     }
 
     /// The layout of [`GpuMesh::vertex_buffer`]: locations 0, 1, 2 (position, normal,
-    /// direction), `Float32x3` each, and 5 (the contrast map), `Float32`.
+    /// direction), `Float32x3` each, 5 and 6 (the contrast map, the frequency scale),
+    /// `Float32`.
     pub fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 5 => Float32
+        const ATTRIBUTES: [wgpu::VertexAttribute; 5] = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 5 => Float32, 6 => Float32
         ];
         wgpu::VertexBufferLayout {
             array_stride: size_of::<GpuVertex>() as u64,
@@ -237,18 +265,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn vertex_is_40_bytes_like_its_layout() {
-        assert_eq!(size_of::<GpuVertex>(), 40);
+    fn vertex_is_44_bytes_like_its_layout() {
+        assert_eq!(size_of::<GpuVertex>(), 44);
         let layout = GpuMesh::vertex_layout();
-        assert_eq!(layout.array_stride, 40);
+        assert_eq!(layout.array_stride, 44);
         let offsets: Vec<u64> = layout.attributes.iter().map(|a| a.offset).collect();
-        assert_eq!(offsets, [0, 12, 24, 36]);
+        assert_eq!(offsets, [0, 12, 24, 36, 40]);
         let locations: Vec<u32> = layout
             .attributes
             .iter()
             .map(|a| a.shader_location)
             .collect();
-        assert_eq!(locations, [0, 1, 2, 5]);
+        assert_eq!(locations, [0, 1, 2, 5, 6]);
     }
 
     #[test]
@@ -262,11 +290,20 @@ mod tests {
             tangents: &direction,
             triangles: &[[0, 1, 2]],
             contrast_map: None,
+            frequency_scale: None,
         };
         assert!(good.validate().is_ok());
         assert!(
             MeshData {
                 contrast_map: Some(&[1.0, 0.5]),
+                ..good
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            MeshData {
+                frequency_scale: Some(&[1.0, f32::NAN, 1.0]),
                 ..good
             }
             .validate()

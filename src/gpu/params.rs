@@ -181,9 +181,14 @@ pub(crate) fn pack_3d(p: Vec3) -> [f32; 4] {
     [p.x, p.y, p.z, 0.0]
 }
 
-/// A surface point as three `eval_input` vec4s: position, normal, tangent.
+/// A surface point as three `eval_input` vec4s: position, normal, tangent (w: the frequency
+/// scale).
 pub(crate) fn pack_surface(p: &SurfacePoint) -> [[f32; 4]; 3] {
-    [pack_3d(p.position), pack_3d(p.normal), pack_3d(p.tangent)]
+    [
+        pack_3d(p.position),
+        pack_3d(p.normal),
+        p.tangent.extend(p.frequency_scale).to_array(),
+    ]
 }
 
 #[cfg(test)]

@@ -247,7 +247,7 @@ fn vs(@location(0) p: vec3<f32>, @builtin(vertex_index) i: u32) -> VertexOut {
 }
 @fragment
 fn fs(v: VertexOut) -> @location(0) vec4<f32> {
-    let u = gabornorm_unit_value(v.world, vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(1.0, 0.0, 0.0), v.contrast);
+    let u = gabornorm_unit_value(v.world, vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(1.0, 0.0, 0.0), 1.0, v.contrast);
     return vec4<f32>(sample_lut(lut_texture, lut_sampler, lut_coordinate(u, gabor.tone.target_contrast)), 1.0);
 }
 "#;

@@ -276,9 +276,10 @@ fn sum_tangent_lanes<const PLANAR: bool>(
 }
 
 /// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
-/// normal `n`: `phase = d.f - (d.n)(f.n)`. Solid noise passes `n = 0` (no projection).
+/// normal `n` and scaled by `scale`: `phase = scale (d.f - (d.n)(f.n))`. Solid noise passes
+/// `n = 0` (no projection).
 #[inline(always)]
-fn sum_world_lanes(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
+fn sum_world_lanes(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
     let len = batch.len() / LANES * LANES;
@@ -297,7 +298,7 @@ fn sum_world_lanes(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
             let dn = dx * n.x + dy * n.y + dz * n.z;
             let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
             let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
-            let (sin, cos) = sincos_turns(phase);
+            let (sin, cos) = sincos_turns(phase * scale);
             re[k] += gain * cos;
             im[k] += gain * sin;
         }
@@ -319,8 +320,8 @@ fn sum_plane_avx2(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_world_avx2(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
-    sum_world_lanes(batch, q, n)
+fn sum_world_avx2(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f32) {
+    sum_world_lanes(batch, q, n, scale)
 }
 
 fn has_avx2() -> bool {
@@ -346,7 +347,7 @@ pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
 }
 
 /// Kernel sum of 2D noise (a batch in `z = 0`, frequencies `(fu, fv)` along `x` and `y`):
-/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world(batch, q, Z)`.
+/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world(batch, q, Z, 1)`.
 pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
@@ -357,13 +358,13 @@ pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
 }
 
 /// Kernel sum for world-space frequencies (see `sum_world_lanes`).
-pub fn sum_world(batch: BatchView<'_>, q: Vec3, n: Vec3) -> (f32, f32) {
+pub fn sum_world(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_world_avx2(batch, q, n) };
+        return unsafe { sum_world_avx2(batch, q, n, scale) };
     }
-    sum_world_lanes(batch, q, n)
+    sum_world_lanes(batch, q, n, scale)
 }
 
 #[cfg(test)]

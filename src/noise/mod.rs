@@ -85,12 +85,16 @@ impl NoiseSample {
 }
 
 /// A shading point on a surface: position, unit normal and a unit tangent orthogonal to it
-/// (the `u` axis of tangent-frame spectra; the bitangent is `normal x tangent`).
+/// (the `u` axis of tangent-frame spectra; the bitangent is `normal x tangent`), and the
+/// local frequency scale of a frequency field (1: the spectrum as given).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfacePoint {
     pub position: Vec3,
     pub normal: Vec3,
     pub tangent: Vec3,
+    /// Multiplies every harmonic frequency at this point, the kernel envelope unchanged (so
+    /// the lobes move, their width stays: see [`crate::maps::FrequencyMap`]).
+    pub frequency_scale: f32,
 }
 
 impl SurfacePoint {
@@ -111,6 +115,15 @@ impl SurfacePoint {
             position,
             normal,
             tangent: tangent.normalize(),
+            frequency_scale: 1.0,
+        }
+    }
+
+    /// The same point with frequency scale `scale`.
+    pub fn with_frequency_scale(self, scale: f32) -> Self {
+        SurfacePoint {
+            frequency_scale: scale,
+            ..self
         }
     }
 
@@ -673,19 +686,26 @@ impl Evaluator<'_> {
     /// Solid noise at `p`: harmonic `cos(2 pi f.d)` with 3D `f` (2D tables lie in `z = 0`).
     pub fn eval_solid(&mut self, p: Vec3) -> NoiseSample {
         let (local, batch) = self.locate(p * self.noise.inv_radius, 3);
-        let (value, quadrature) = sum_world(batch, local, Vec3::ZERO);
+        let (value, quadrature) = sum_world(batch, local, Vec3::ZERO, 1.0);
         NoiseSample { value, quadrature }
     }
 
     /// Surface noise: 3D impulses, 3D Gaussian envelope, harmonic evaluated in the tangent
     /// plane of `point` (tangent-frame tables use its tangent frame; world tables are
-    /// projected onto the plane).
+    /// projected onto the plane), its frequencies times the point's frequency scale.
     pub fn eval_surface(&mut self, point: &SurfacePoint) -> NoiseSample {
         let frame = self.noise.table.frame;
+        let scale = point.frequency_scale;
         let (local, batch) = self.locate(point.position * self.noise.inv_radius, 3);
         let (value, quadrature) = match frame {
-            FrequencyFrame::Tangent => sum_tangent(batch, local, point.tangent, point.bitangent()),
-            FrequencyFrame::World => sum_world(batch, local, point.normal),
+            // Scaling the frame scales the phase (d.t) f_u + (d.b) f_v, as the WGSL does.
+            FrequencyFrame::Tangent => sum_tangent(
+                batch,
+                local,
+                point.tangent * scale,
+                point.bitangent() * scale,
+            ),
+            FrequencyFrame::World => sum_world(batch, local, point.normal, scale),
         };
         NoiseSample { value, quadrature }
     }

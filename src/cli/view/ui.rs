@@ -56,6 +56,7 @@ pub struct Panel {
     pub lut_text: String,
     pub contrast_map_text: String,
     pub orientation_map_text: String,
+    pub frequency_map_text: String,
     pub open_text: String,
     pub preset_text: String,
     pub browser: Option<Browser>,
@@ -97,6 +98,7 @@ impl Panel {
             lut_text: look.lut.clone(),
             contrast_map_text: look.noise.contrast_map.clone().unwrap_or_default(),
             orientation_map_text: look.noise.orientation_map.clone().unwrap_or_default(),
+            frequency_map_text: look.noise.frequency_map.clone().unwrap_or_default(),
             open_text: mesh.display().to_string(),
             preset_text: preset
                 .map(|p| p.display().to_string())
@@ -122,6 +124,31 @@ fn map_row(ui: &mut Ui, label: &str, hint: &str, text: &mut String, map: &mut Op
         if ui.button("none").clicked() {
             *map = None;
             text.clear();
+        }
+    });
+}
+
+/// Two logarithmic sliders for a frequency map's scales, written back as `LOW:HIGH`.
+fn frequency_range_row(ui: &mut Ui, range: &mut String) {
+    let (min, max) = gabornorm::maps::FrequencyMap::SCALE_RANGE;
+    let (mut low, mut high) = crate::cli::ranges::parse_scale_range(range)
+        .unwrap_or(gabornorm::maps::FrequencyMap::DEFAULT_RANGE);
+    ui.horizontal(|ui| {
+        let changed = ui
+            .add(
+                Slider::new(&mut low, min..=max)
+                    .logarithmic(true)
+                    .text("at 0"),
+            )
+            .changed()
+            | ui.add(
+                Slider::new(&mut high, min..=max)
+                    .logarithmic(true)
+                    .text("at 1"),
+            )
+            .changed();
+        if changed {
+            *range = format!("{low}:{high}");
         }
     });
 }
@@ -287,6 +314,14 @@ pub fn panel(
                 &mut panel.orientation_map_text,
                 &mut look.noise.orientation_map,
             );
+            map_row(
+                ui,
+                "frequency map",
+                "attribute:_SCALE or map.png",
+                &mut panel.frequency_map_text,
+                &mut look.noise.frequency_map,
+            );
+            frequency_range_row(ui, &mut look.noise.frequency_range);
         });
     egui::CollapsingHeader::new("Tone and view")
         .default_open(true)

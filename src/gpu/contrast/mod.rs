@@ -39,7 +39,7 @@ pub enum ContrastSchedule {
     /// since the last time ([`NoiseMaterial::generation`]), and records nothing otherwise.
     Cached,
     /// The contrast is estimated in the caller's vertex stage (the seed's Fig. 4 shape):
-    /// `local_contrast(p, n, t)` for the tangent window, `surface_window_mean(vertex, p)`
+    /// `local_contrast(p, n, t, scale)` for the tangent window, `surface_window_mean(vertex, p)`
     /// for the surface window, whose per-sample energies [`ContrastPass::record`] computes
     /// every frame and [`ContrastPass::vertex_stage_window`] binds. Single pass; no
     /// contrast buffer is written. Not for a surface window that gathers at nodes (its

@@ -71,15 +71,7 @@ impl GpuRenderer {
         let vertices: Vec<GpuVertex> = layout
             .xref
             .iter()
-            .map(|&i| {
-                let i = i as usize;
-                GpuVertex {
-                    position: mesh.positions[i].into(),
-                    normal: mesh.normals[i].into(),
-                    direction: mesh.direction(i).into(),
-                    contrast_map: mesh.contrast_map_at(i),
-                }
-            })
+            .map(|&i| mesh.gpu_vertex(i as usize))
             .collect();
         let contrast: Vec<f32> = layout.xref.iter().map(|&i| contrast[i as usize]).collect();
         let indices: Vec<u32> = layout.triangles.iter().flatten().copied().collect();
