@@ -470,7 +470,10 @@ fn an_interrupted_render_leaves_nothing_behind() {
         let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let before = files(&dir);
         let mut child = Command::new(env!("CARGO_BIN_EXE_gabornorm"))
+            // 3x3 samples a pixel: several seconds, so that every signal lands mid-render or
+            // mid-write.
             .args(["render", "ico.obj", "-o", "big.png", "--size", "1500"])
+            .args(["--supersampling", "3"])
             .args(["--backend", "cpu"])
             .current_dir(&dir)
             .stderr(Stdio::null())
@@ -485,8 +488,13 @@ fn an_interrupted_render_leaves_nothing_behind() {
         let status = child.wait().unwrap();
         let after = files(&dir);
         let added: Vec<_> = after.difference(&before).collect();
+        // A signal after the rename that publishes the PNG may still end the process with
+        // 130/143; what must never be left is a partial file (or a temporary one).
+        let complete = || {
+            image::open(dir.join("big.png")).is_ok_and(|i| i.width() == 1500 && i.height() == 1500)
+        };
         assert!(
-            added.is_empty() || (status.success() && added == ["big.png"]),
+            added.is_empty() || (added == ["big.png"] && complete()),
             "SIGINT after {k}: exit {status}, left {added:?}"
         );
         let _ = std::fs::remove_file(dir.join("big.png"));
