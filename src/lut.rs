@@ -237,6 +237,92 @@ impl Lut {
     }
 }
 
+/// Rows of a [`LutStack`]: blur widths from 0 to [`LUT_BLUR_MAX`] in equal steps.
+pub const LUT_BLUR_ROWS: usize = 64;
+/// The widest blur of a [`LutStack`]: a Gaussian of std 1 in LUT coordinates (the whole
+/// table averaged, ends weighted by the clamp).
+pub const LUT_BLUR_MAX: f32 = 1.0;
+
+/// A LUT blurred by Gaussians of growing width, for filtered noise: where the pixel filter
+/// removed variance `lost` from a unit value `u`, the pixel's expected colour is the LUT
+/// averaged over the missing detail, `E[LUT(0.5 + c (u + sqrt(lost) z))]` with `z` standard
+/// normal, i.e. the LUT blurred by a Gaussian of std `c sqrt(lost)` read at `0.5 + c u`.
+/// Row `k` is the LUT convolved in linear light, ends held (as the coordinate clamps), with a
+/// Gaussian of std `k / (rows - 1) * LUT_BLUR_MAX`; row 0 is the LUT itself. In the distance
+/// a filtered render so tends to the pattern's mean colour, not to the LUT's middle entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LutStack {
+    /// `LUT_BLUR_ROWS` rows of `LUT_SIZE` sRGB entries.
+    rows: Vec<Vec<Vec3>>,
+}
+
+impl Lut {
+    /// This table blurred at every width of a [`LutStack`].
+    pub fn blur_stack(&self) -> LutStack {
+        use crate::render::{linear_to_srgb_vec3, srgb_to_linear_vec3};
+        let linear: Vec<Vec3> = self
+            .entries
+            .iter()
+            .map(|&c| srgb_to_linear_vec3(c))
+            .collect();
+        let last = LUT_SIZE as i64 - 1;
+        let rows = (0..LUT_BLUR_ROWS)
+            .map(|k| {
+                let sigma = LUT_BLUR_MAX * k as f32 / (LUT_BLUR_ROWS - 1) as f32 * last as f32;
+                if sigma < 0.25 {
+                    return self.entries.clone();
+                }
+                let reach = (4.0 * sigma).ceil() as i64;
+                let weights: Vec<f32> = (-reach..=reach)
+                    .map(|m| (-(m * m) as f32 / (2.0 * sigma * sigma)).exp())
+                    .collect();
+                let total: f32 = weights.iter().sum();
+                (0..=last)
+                    .map(|i| {
+                        let sum: Vec3 = (-reach..=reach)
+                            .zip(&weights)
+                            .map(|(m, &w)| linear[(i + m).clamp(0, last) as usize] * w)
+                            .sum();
+                        linear_to_srgb_vec3(sum / total)
+                    })
+                    .collect()
+            })
+            .collect();
+        LutStack { rows }
+    }
+}
+
+impl LutStack {
+    /// The colour at LUT coordinate `t` blurred by std `blur` (both clamped to their ranges),
+    /// sRGB: bilinear between entries and rows, as a `256 x rows` texture with linear filtering
+    /// samples it at `((t 255 + 0.5) / 256, (blur / max (rows - 1) + 0.5) / rows)`.
+    pub fn sample(&self, t: f32, blur: f32) -> Vec3 {
+        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+        let r = if blur.is_nan() {
+            0.0
+        } else {
+            (blur / LUT_BLUR_MAX).clamp(0.0, 1.0) * (LUT_BLUR_ROWS - 1) as f32
+        };
+        let x = t * (LUT_SIZE - 1) as f32;
+        let i0 = (x.floor() as usize).min(LUT_SIZE - 1);
+        let i1 = (i0 + 1).min(LUT_SIZE - 1);
+        let r0 = (r.floor() as usize).min(LUT_BLUR_ROWS - 1);
+        let r1 = (r0 + 1).min(LUT_BLUR_ROWS - 1);
+        let row = |k: usize| self.rows[k][i0].lerp(self.rows[k][i1], x - i0 as f32);
+        row(r0).lerp(row(r1), r - r0 as f32)
+    }
+
+    /// The rows as 8-bit sRGB with opaque alpha, row after row (a `256 x LUT_BLUR_ROWS`
+    /// RGBA8 texture).
+    pub fn as_rgba8(&self) -> Vec<[u8; 4]> {
+        self.rows
+            .iter()
+            .flatten()
+            .map(|c| [to_u8(c.x), to_u8(c.y), to_u8(c.z), 255])
+            .collect()
+    }
+}
+
 fn clamp01(v: f32) -> f32 {
     if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) }
 }
@@ -248,6 +334,26 @@ fn to_u8(v: f32) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_blurred_lut_averages_in_linear_light() {
+        let stack = Lut::boot().blur_stack();
+        // Row 0 is the table; a zero blur reads it.
+        for i in 0..=20 {
+            let t = i as f32 / 20.0;
+            assert!((stack.sample(t, 0.0) - Lut::boot().sample(t)).length() < 1e-6);
+        }
+        // A hard black/white step blurred by std 0.1 at its edge: half black, half white in
+        // linear light, so sRGB 0.735, not 0.5.
+        let step = Lut::from_stops(&[(0.5, [0, 0, 0]), (0.5, [255, 255, 255])]).unwrap();
+        let edge = step.blur_stack().sample(0.5, 0.1).x;
+        assert!((edge - 0.735).abs() < 0.01, "{edge}");
+        // At the widest blur the middle reads nearly the table's mean over the clamped
+        // Gaussian: for the step, symmetric about 0.5, again half and half.
+        let wide = step.blur_stack().sample(0.5, LUT_BLUR_MAX).x;
+        assert!((wide - 0.735).abs() < 0.01, "{wide}");
+        assert_eq!(stack.as_rgba8().len(), LUT_SIZE * LUT_BLUR_ROWS);
+    }
 
     fn luminance(c: Vec3) -> f32 {
         c.dot(Vec3::new(0.2126, 0.7152, 0.0722))

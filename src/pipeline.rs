@@ -468,18 +468,38 @@ impl PreparedMesh {
         normalization: Normalization,
         progress: &dyn Progress,
     ) -> image::RgbImage {
-        let camera = self.camera(settings);
+        self.render_rgb_through(&self.camera(settings), settings, normalization, progress)
+    }
+
+    /// [`PreparedMesh::render_rgb_with_progress`] through another camera than the job's
+    /// (a viewer's, a close-up, a view towards the horizon).
+    pub fn render_rgb_through(
+        &self,
+        camera: &Camera,
+        settings: &JobSettings,
+        normalization: Normalization,
+        progress: &dyn Progress,
+    ) -> image::RgbImage {
         let shaded = &self.shaded;
         let tone = settings.tone;
+        let stack = settings.render.filter.then(|| settings.lut.blur_stack());
         crate::render::render_rgb_with(
             &self.scene,
-            &camera,
+            camera,
             &settings.render,
             progress,
             || shaded.noise.evaluator(),
-            |evaluator, hit| {
-                let v = shaded.unit_value(evaluator, hit, normalization, &tone);
-                settings.lut.sample(lut_coordinate(v, tone.target_contrast))
+            |evaluator, hit| match &stack {
+                Some(stack) => {
+                    let (v, lost) =
+                        shaded.filtered_unit_value(evaluator, hit, normalization, &tone);
+                    let c = tone.target_contrast;
+                    stack.sample(lut_coordinate(v, c), c * lost.sqrt())
+                }
+                None => {
+                    let v = shaded.unit_value(evaluator, hit, normalization, &tone);
+                    settings.lut.sample(lut_coordinate(v, tone.target_contrast))
+                }
             },
         )
     }

@@ -9,7 +9,7 @@ use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::mesh::Mesh;
-use crate::noise::{Evaluator, GaborNoise, NoiseSample, SurfacePoint};
+use crate::noise::{Evaluator, FilteredSample, GaborNoise, NoiseSample, SurfacePoint};
 use crate::progress::Progress;
 use crate::render::{Scene, SurfaceHit};
 
@@ -178,6 +178,30 @@ pub fn output_value(
     }
 }
 
+/// The output of a footprint-filtered sample (see [`output_value`]) and the variance the
+/// filter removed from it, `(unit, lost)`. The sample is first brought back to the unfiltered
+/// noise's scale (divided by the square root of the variance it kept), its output computed,
+/// and that output scaled down again: so the value output is the filtered value divided by
+/// the *unfiltered* contrast `C`, and every output fades towards its mean as the footprint
+/// grows, by the same law. Dividing by the filtered variance instead would restore full
+/// contrast to noise the filter flattened, which is the aliasing the filter removes.
+pub fn filtered_output(
+    filtered: FilteredSample,
+    contrast: Option<f32>,
+    sigma: f32,
+    min_contrast: f32,
+    output: NoiseOutput,
+) -> (f32, f32) {
+    let kept = filtered.kept_variance.clamp(1e-6, 1.0);
+    let root = kept.sqrt();
+    let restored = NoiseSample {
+        value: filtered.sample.value / root,
+        quadrature: filtered.sample.quadrature / root,
+    };
+    let unit = output_value(restored, contrast, sigma, min_contrast, output) * root;
+    (unit, 1.0 - kept)
+}
+
 /// The LUT coordinate of a unit-variance value: `0.5 + target_contrast * v`, clamped.
 pub fn lut_coordinate(unit_value: f32, target_contrast: f32) -> f32 {
     (0.5 + target_contrast * unit_value).clamp(0.0, 1.0)
@@ -287,6 +311,38 @@ impl ShadedMesh {
         match &self.contrast_map {
             Some(map) => unit * hit.interpolate_scalar(map),
             None => unit,
+        }
+    }
+
+    /// [`ShadedMesh::unit_value`] with the noise filtered by the hit's footprint
+    /// ([`filtered_output`]): `(unit, lost)`, the variance `lost` (in squared output units,
+    /// the contrast map's square included) what the LUT must be blurred by
+    /// ([`crate::lut::LutStack`], std `target_contrast sqrt(lost)`).
+    pub fn filtered_unit_value(
+        &self,
+        evaluator: &mut Evaluator<'_>,
+        hit: &SurfaceHit,
+        normalization: Normalization,
+        tone: &ToneParams,
+    ) -> (f32, f32) {
+        let filtered = evaluator.eval_surface_filtered(&self.hit_point(hit), &hit.footprint);
+        let contrast = match (normalization, &self.vertex_contrast) {
+            (Normalization::Vertex, Some(c)) => Some(hit.interpolate_scalar(c)),
+            _ => None,
+        };
+        let (unit, lost) = filtered_output(
+            filtered,
+            contrast,
+            self.sigma,
+            tone.min_contrast,
+            tone.output,
+        );
+        match &self.contrast_map {
+            Some(map) => {
+                let m = hit.interpolate_scalar(map);
+                (unit * m, lost * m * m)
+            }
+            None => (unit, lost),
         }
     }
 }

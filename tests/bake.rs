@@ -203,6 +203,7 @@ fn the_baked_texture_is_the_procedural_noise() {
             barycentric: w,
             view_dir: Vec3::Y,
             distance: 0.0,
+            footprint: Default::default(),
         };
         let unit = shaded.unit_value(&mut evaluator, &hit, Normalization::Vertex, &job.tone);
         let expected = lut.sample(lut_coordinate(unit, job.tone.target_contrast)).x;

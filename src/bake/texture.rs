@@ -274,6 +274,7 @@ pub fn bake_over(
                         barycentric: w,
                         view_dir: normal,
                         distance: 0.0,
+                        footprint: Default::default(),
                     };
                     let unit = shaded.unit_value(&mut evaluator, &hit, Normalization::Vertex, tone);
                     let coordinate = lut_coordinate(unit, tone.target_contrast);

@@ -232,6 +232,143 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
     (s * r, c)
 }
 
+/// `exp(-x)` for `x >= 0` (larger arguments than the envelope's: the footprint filter's
+/// attenuation), by `2^-y = 2^-i e^(-f ln 2)` with `i` the nearest integer to `y = x log2 e`
+/// and a degree-6 Taylor polynomial for `|f ln 2| <= 0.35`; relative error below
+/// `3e-7 + 7e-8 x` (the rounding of `x log2 e`), and `2^-126` (not 0) from `x = 87.3` on.
+#[inline(always)]
+pub fn exp_neg(x: f32) -> f32 {
+    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23
+    let y = (x * std::f32::consts::LOG2_E).clamp(0.0, 126.0);
+    let i = (y + ROUND) - ROUND;
+    let f = (y - i) * std::f32::consts::LN_2;
+    const C: [f32; 7] = [
+        1.0,
+        -1.0,
+        0.5,
+        -1.0 / 6.0,
+        1.0 / 24.0,
+        -1.0 / 120.0,
+        1.0 / 720.0,
+    ];
+    let mut p = C[6];
+    for &c in C[..6].iter().rev() {
+        p = p * f + c;
+    }
+    p * f32::from_bits(((127 - i as i32) as u32) << 23)
+}
+
+/// The pixel footprint as the filtered kernel sums see it: two vectors whose dot products
+/// with an impulse's frequency (cycles per cell) give the exponent of its attenuation,
+/// `exp(-((f.kx)^2 + (f.ky)^2))`. Tangent-frame sums use `(u, v)` components, world sums
+/// `(x, y, z)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterAxes {
+    pub kx: Vec3,
+    pub ky: Vec3,
+}
+
+/// As [`sum_tangent_lanes`] with each kernel convolved with the pixel footprint (Lagae and
+/// Drettakis 2011, for an envelope wide against the footprint): its harmonic attenuated by
+/// the footprint's Fourier transform at its frequency, `exp(-((f.kx)^2 + (f.ky)^2))`, folded
+/// into the envelope. Also returns the share of the variance the filter keeps here, `sum (g
+/// A)^2 / sum g^2` over the same impulses (`g` the kernel gains, `A` their attenuations; 1
+/// where no kernel reaches): `(real, quadrature, kept)`.
+#[inline(always)]
+fn sum_tangent_filtered_lanes(
+    batch: BatchView<'_>,
+    q: Vec3,
+    t: Vec3,
+    b: Vec3,
+    axes: FilterAxes,
+) -> (f32, f32, f32) {
+    let mut re = [0.0f32; LANES];
+    let mut im = [0.0f32; LANES];
+    let mut energy = [0.0f32; LANES];
+    let mut kept = [0.0f32; LANES];
+    let n = batch.len() / LANES * LANES;
+    let (kx, ky) = (axes.kx, axes.ky);
+    for base in (0..n).step_by(LANES) {
+        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
+        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
+        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
+        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
+        let fu: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
+        let fv: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
+        for k in 0..LANES {
+            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
+            let s = dx * dx + dy * dy + dz * dz;
+            let du = dx * t.x + dy * t.y + dz * t.z;
+            let dv = dx * b.x + dy * b.y + dz * b.z;
+            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
+            let (ax, ay) = (fu[k] * kx.x + fv[k] * kx.y, fu[k] * ky.x + fv[k] * ky.y);
+            let filtered = gain * exp_neg(ax * ax + ay * ay);
+            let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
+            re[k] += filtered * cos;
+            im[k] += filtered * sin;
+            energy[k] += gain * gain;
+            kept[k] += filtered * filtered;
+        }
+    }
+    let energy: f32 = energy.iter().sum();
+    let kept = if energy > 0.0 {
+        kept.iter().sum::<f32>() / energy
+    } else {
+        1.0
+    };
+    (re.iter().sum(), im.iter().sum(), kept)
+}
+
+/// As [`sum_world_lanes`], filtered like [`sum_tangent_filtered_lanes`] (`axes` in world
+/// components, scaled like the phase).
+#[inline(always)]
+fn sum_world_filtered_lanes(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+    axes: FilterAxes,
+) -> (f32, f32, f32) {
+    let mut re = [0.0f32; LANES];
+    let mut im = [0.0f32; LANES];
+    let mut energy = [0.0f32; LANES];
+    let mut kept = [0.0f32; LANES];
+    let len = batch.len() / LANES * LANES;
+    let (kx, ky) = (axes.kx, axes.ky);
+    for base in (0..len).step_by(LANES) {
+        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
+        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
+        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
+        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
+        let fx: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
+        let fy: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
+        let fz: &[f32; LANES] = batch.fw[base..base + LANES].try_into().unwrap();
+        for k in 0..LANES {
+            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
+            let s = dx * dx + dy * dy + dz * dz;
+            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
+            let dn = dx * n.x + dy * n.y + dz * n.z;
+            let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
+            let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
+            let ax = fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z;
+            let ay = fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z;
+            let filtered = gain * exp_neg(ax * ax + ay * ay);
+            let (sin, cos) = sincos_turns(phase * scale);
+            re[k] += filtered * cos;
+            im[k] += filtered * sin;
+            energy[k] += gain * gain;
+            kept[k] += filtered * filtered;
+        }
+    }
+    let energy: f32 = energy.iter().sum();
+    let kept = if energy > 0.0 {
+        kept.iter().sum::<f32>() / energy
+    } else {
+        1.0
+    };
+    (re.iter().sum(), im.iter().sum(), kept)
+}
+
 /// The sum over `batch` of `w exp(-LN_20 |d|^2) (cos, sin)(2 pi phase)` at `q`, with
 /// `d = q - x_i` and `phase = (d.t) fu + (d.b) fv`: tangent-frame frequencies (surface noise
 /// uses the shading point's tangent frame). `PLANAR` is the 2D case (`z = 0`, `t = x`,
@@ -324,6 +461,30 @@ fn sum_world_avx2(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f
     sum_world_lanes(batch, q, n, scale)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sum_tangent_filtered_avx2(
+    batch: BatchView<'_>,
+    q: Vec3,
+    t: Vec3,
+    b: Vec3,
+    axes: FilterAxes,
+) -> (f32, f32, f32) {
+    sum_tangent_filtered_lanes(batch, q, t, b, axes)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sum_world_filtered_avx2(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+    axes: FilterAxes,
+) -> (f32, f32, f32) {
+    sum_world_filtered_lanes(batch, q, n, scale, axes)
+}
+
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -367,6 +528,38 @@ pub fn sum_world(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f3
     sum_world_lanes(batch, q, n, scale)
 }
 
+/// Filtered kernel sum for tangent-frame frequencies (see `sum_tangent_filtered_lanes`).
+pub fn sum_tangent_filtered(
+    batch: BatchView<'_>,
+    q: Vec3,
+    t: Vec3,
+    b: Vec3,
+    axes: FilterAxes,
+) -> (f32, f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports avx2 and fma (checked above).
+        return unsafe { sum_tangent_filtered_avx2(batch, q, t, b, axes) };
+    }
+    sum_tangent_filtered_lanes(batch, q, t, b, axes)
+}
+
+/// Filtered kernel sum for world-space frequencies (see `sum_world_filtered_lanes`).
+pub fn sum_world_filtered(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+    axes: FilterAxes,
+) -> (f32, f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports avx2 and fma (checked above).
+        return unsafe { sum_world_filtered_avx2(batch, q, n, scale, axes) };
+    }
+    sum_world_filtered_lanes(batch, q, n, scale, axes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -378,6 +571,21 @@ mod tests {
             let exact = (-LN_20 as f64 * s as f64).exp();
             assert!((envelope(s) as f64 - exact).abs() < 2e-6, "s = {s}");
         }
+    }
+
+    #[test]
+    fn exp_neg_matches_exp() {
+        for i in 0..=20_000 {
+            let x = i as f32 * 0.004_37;
+            let exact = (-(x as f64)).exp();
+            let relative = (exp_neg(x) as f64 - exact).abs() / exact;
+            assert!(
+                relative < 3e-7 + 7e-8 * x as f64 || x > 87.0,
+                "x = {x}: {relative}"
+            );
+        }
+        assert!(exp_neg(1e9) > 0.0 && exp_neg(1e9) < 1e-37);
+        assert_eq!(exp_neg(0.0), 1.0);
     }
 
     #[test]

@@ -24,7 +24,10 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::hash::{cell_key, stream, unit_float};
 use crate::spectrum::{FrequencyFrame, SamplingTable, TABLE_BITS, TABLE_SIZE};
-use kernel::{BatchView, ImpulseBatch, sum_plane, sum_tangent, sum_world};
+use kernel::{
+    BatchView, FilterAxes, ImpulseBatch, sum_plane, sum_tangent, sum_tangent_filtered, sum_world,
+    sum_world_filtered,
+};
 
 /// How many impulses a cell holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -131,6 +134,25 @@ impl SurfacePoint {
     pub fn bitangent(&self) -> Vec3 {
         self.normal.cross(self.tangent)
     }
+}
+
+/// A shading sample's footprint on the surface: the world-space offsets to the points its
+/// neighbouring samples see along the image's x and y (ray differentials on the CPU, screen
+/// derivatives on the GPU). Filtered noise is convolved with the Gaussian of the footprint's
+/// box (variance 1/12 along each offset), which attenuates a kernel of frequency `f` by
+/// `exp(-(pi^2 / 6) ((f.dx)^2 + (f.dy)^2))` (Lagae and Drettakis 2011).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Footprint {
+    pub dx: Vec3,
+    pub dy: Vec3,
+}
+
+/// Filtered noise at a point: the sample and the share of the noise's variance the filter
+/// kept there (1 for a point footprint, towards 0 where the footprint spans many periods).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilteredSample {
+    pub sample: NoiseSample,
+    pub kept_variance: f32,
 }
 
 /// Gabor noise ready to evaluate: the spectrum's table in cell units and the impulse
@@ -368,6 +390,15 @@ impl GaborNoise {
     /// Surface noise at a shading point.
     pub fn eval_surface(&self, point: &SurfacePoint) -> NoiseSample {
         self.with_evaluator(|e| e.eval_surface(point))
+    }
+
+    /// Filtered surface noise at a shading point (see [`Evaluator::eval_surface_filtered`]).
+    pub fn eval_surface_filtered(
+        &self,
+        point: &SurfacePoint,
+        footprint: &Footprint,
+    ) -> FilteredSample {
+        self.with_evaluator(|e| e.eval_surface_filtered(point, footprint))
     }
 
     /// 2D noise at many points, in parallel (nearby consecutive points share impulses).
@@ -708,6 +739,44 @@ impl Evaluator<'_> {
             FrequencyFrame::World => sum_world(batch, local, point.normal, scale),
         };
         NoiseSample { value, quadrature }
+    }
+}
+
+impl Evaluator<'_> {
+    /// Surface noise filtered by the footprint (see [`Footprint`]): the same kernels with
+    /// their harmonics attenuated, and the share of the variance kept. A zero footprint gives
+    /// [`Evaluator::eval_surface`]'s value.
+    pub fn eval_surface_filtered(
+        &mut self,
+        point: &SurfacePoint,
+        footprint: &Footprint,
+    ) -> FilteredSample {
+        let frame = self.noise.table.frame;
+        let scale = point.frequency_scale;
+        // The footprint in cell units, in the tangent plane, with the filter's constant
+        // pi / sqrt(6) and the frequency scale folded in.
+        let factor = std::f32::consts::PI / 6f32.sqrt() * scale * self.noise.inv_radius;
+        let n = point.normal;
+        let planar = |d: Vec3| (d - n * n.dot(d)) * factor;
+        let (dx, dy) = (planar(footprint.dx), planar(footprint.dy));
+        let (local, batch) = self.locate(point.position * self.noise.inv_radius, 3);
+        let (value, quadrature, kept_variance) = match frame {
+            FrequencyFrame::Tangent => {
+                let (t, b) = (point.tangent, point.bitangent());
+                let axes = FilterAxes {
+                    kx: Vec3::new(t.dot(dx), b.dot(dx), 0.0),
+                    ky: Vec3::new(t.dot(dy), b.dot(dy), 0.0),
+                };
+                sum_tangent_filtered(batch, local, t * scale, b * scale, axes)
+            }
+            FrequencyFrame::World => {
+                sum_world_filtered(batch, local, n, scale, FilterAxes { kx: dx, ky: dy })
+            }
+        };
+        FilteredSample {
+            sample: NoiseSample { value, quadrature },
+            kept_variance,
+        }
     }
 }
 

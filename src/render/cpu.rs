@@ -19,6 +19,7 @@ use rayon::prelude::*;
 use super::camera::Camera;
 use crate::field::Field;
 use crate::mesh::{Mesh, renderable_bounds, renderable_triangle};
+use crate::noise::Footprint;
 use crate::progress::{NoProgress, Progress};
 use crate::{Error, Result};
 
@@ -239,6 +240,9 @@ pub struct SurfaceHit {
     pub view_dir: Vec3,
     /// Distance along the (unit) ray from its origin to the hit.
     pub distance: f32,
+    /// The sample's footprint on the hit's plane (ray differentials towards the next sample
+    /// along x and y), filled by the renderers; zero from [`Scene::trace`] alone.
+    pub footprint: crate::noise::Footprint,
 }
 
 impl SurfaceHit {
@@ -440,7 +444,34 @@ impl Scene {
             barycentric,
             view_dir,
             distance: t,
+            footprint: crate::noise::Footprint::default(),
         }
+    }
+}
+
+/// The footprint of the sample at camera pixel coordinates `(px, py)` whose ray made `hit`:
+/// the rays `step` pixels further along x and along y, met with the hit's plane. A ray
+/// (nearly) parallel to the plane gives a footprint far larger than any kernel (the noise
+/// filters to its mean there), never a non-finite one.
+pub fn ray_footprint(camera: &Camera, px: f32, py: f32, step: Vec2, hit: &SurfaceHit) -> Footprint {
+    let ng = hit.geometric_normal;
+    let far = (1.0 + hit.distance) * 1e4;
+    let offset = |qx: f32, qy: f32, fallback: Vec3| {
+        let (o, d) = camera.ray(qx, qy);
+        let denominator = d.dot(ng);
+        let t = (hit.position - o).dot(ng) / denominator;
+        let on_plane = o + d * t;
+        let delta = on_plane - hit.position;
+        if denominator.abs() > 1e-6 && t > 0.0 && delta.is_finite() && delta.length() < far {
+            delta
+        } else {
+            fallback * far
+        }
+    };
+    let (u, v) = ng.any_orthonormal_pair();
+    Footprint {
+        dx: offset(px + step.x, py, u),
+        dy: offset(px, py + step.y, v),
     }
 }
 
@@ -496,6 +527,10 @@ pub struct RenderSettings {
     /// Background colour, sRGB in [0, 1]; counts as the sample where a ray misses.
     pub background: Vec3,
     pub lighting: Lighting,
+    /// Filter the noise by each sample's footprint (Lagae and Drettakis 2011), so that
+    /// distant and grazing surfaces fade to the pattern's mean colour instead of aliasing;
+    /// see [`crate::shading::ShadedMesh::filtered_unit_value`].
+    pub filter: bool,
 }
 
 impl Default for RenderSettings {
@@ -506,6 +541,7 @@ impl Default for RenderSettings {
             supersampling: crate::presets::SUPERSAMPLING,
             background: Vec3::splat(0.8),
             lighting: Lighting::default(),
+            filter: false,
         }
     }
 }
@@ -615,6 +651,8 @@ where
     let inv_n = 1.0 / n as f32;
     let inv_samples = 1.0 / (n * n) as f32;
     let (kx, ky) = pixel_scale(camera, w, h);
+    // One sample's extent in camera pixels: the footprint's ray differentials.
+    let step = Vec2::new(kx, ky) * inv_n;
     let background = srgb_to_linear_vec3(settings.background);
     let lighting = settings.lighting;
     progress.begin("rendering", h as u64);
@@ -631,7 +669,8 @@ where
                         let sx = x as f32 + (i as f32 + 0.5) * inv_n;
                         let (o, d) = camera.ray(sx * kx, sy * ky);
                         sum += match scene.trace(o, d) {
-                            Some(hit) => {
+                            Some(mut hit) => {
+                                hit.footprint = ray_footprint(camera, sx * kx, sy * ky, step, &hit);
                                 let a = albedo(state, &hit);
                                 lighting.shade(srgb_to_linear_vec3(a), hit.normal)
                             }
@@ -719,8 +758,10 @@ where
             .enumerate()
             .for_each_init(&init, |state, (y, (vrow, crow))| {
                 for x in 0..width as usize {
-                    let (o, d) = camera.ray((x as f32 + 0.5) * kx, (y as f32 + 0.5) * ky);
-                    if let Some(hit) = scene.trace(o, d) {
+                    let (px, py) = ((x as f32 + 0.5) * kx, (y as f32 + 0.5) * ky);
+                    let (o, d) = camera.ray(px, py);
+                    if let Some(mut hit) = scene.trace(o, d) {
+                        hit.footprint = ray_footprint(camera, px, py, Vec2::new(kx, ky), &hit);
                         vrow[x] = f(state, &hit);
                         crow[x] = true;
                     }
@@ -1327,6 +1368,7 @@ mod tests {
             supersampling: 4,
             background: bg,
             lighting: Lighting::Unlit,
+            filter: false,
         };
         assert!(settings.validate().is_ok());
         let img = render_rgb(&scene, &cam, &settings, |_| albedo);
