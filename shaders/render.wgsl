@@ -19,7 +19,8 @@ struct Frame {
     view_proj: mat4x4<f32>,
     // xyz: eye position; w: 1 for a perspective camera, 0 for an orthographic one.
     eye: vec4<f32>,
-    // xyz: unit viewing direction (the orthographic rays' direction).
+    // xyz: unit viewing direction (the orthographic rays' direction); w: the footprint filter,
+    // 0 off, else the sample's footprint in units of the pixel derivatives.
     forward: vec4<f32>,
     // xyz: unit direction towards the light; w: ambient fraction.
     light: vec4<f32>,
@@ -31,7 +32,8 @@ const LIGHTING_UNLIT: u32 = 0u;
 const LIGHTING_LAMBERT: u32 = 1u;
 
 @group(1) @binding(0) var<uniform> frame: Frame;
-// 256 x 1, Rgba8Unorm, `Lut::as_rgba8()` (see shading.wgsl's `sample_lut`).
+// 256 x 1, Rgba8Unorm, `Lut::as_rgba8()`, or 256 x rows, `LutStack::as_rgba8()` for filtered
+// renders (see shading.wgsl's `sample_lut_blurred`).
 @group(1) @binding(1) var lut_texture: texture_2d<f32>;
 @group(1) @binding(2) var lut_sampler: sampler;
 
@@ -106,6 +108,8 @@ fn vs_cached(v: VertexIn, @location(3) contrast: f32) -> VertexOut {
 struct Shaded {
     unit_value: f32,
     normal: vec3<f32>,
+    // The LUT blur the footprint filter asks for (0 unfiltered).
+    blur: f32,
 }
 
 fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
@@ -116,9 +120,16 @@ fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
         ng = -ng;
     }
     let n = shading_normal(in.normal, ng);
-    // The normalized noise times the contrast map (`ShadedMesh::unit_value`).
+    // The normalized noise times the contrast map (`ShadedMesh::unit_value`), filtered
+    // (`ShadedMesh::filtered_unit_value`) when the frame asks for it.
+    let footprint = frame.forward.w;
+    if footprint > 0.0 {
+        let filtered = gabornorm_filtered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, dpx * footprint, dpy * footprint);
+        let m = in.contrast_map;
+        return Shaded(filtered.x * m, n, gabor.tone.target_contrast * m * sqrt(filtered.y));
+    }
     let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast);
-    return Shaded(unit * in.contrast_map, n);
+    return Shaded(unit * in.contrast_map, n, 0.0);
 }
 
 // The LUT colour, linearized and lit (`Lighting::shade`); the Rgba8UnormSrgb target encodes
@@ -128,7 +139,7 @@ fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let dpx = dpdx(in.world);
     let dpy = dpdy(in.world);
     let s = shade_point(in, dpx, dpy);
-    let srgb = sample_lut(lut_texture, lut_sampler, lut_coordinate(s.unit_value, gabor.tone.target_contrast));
+    let srgb = sample_lut_blurred(lut_texture, lut_sampler, lut_coordinate(s.unit_value, gabor.tone.target_contrast), s.blur);
     var color = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
     if frame.mode.x == LIGHTING_LAMBERT {
         let ambient = frame.light.w;

@@ -70,6 +70,16 @@ fn output_value(sample: vec2<f32>, contrast: f32, has_contrast: bool, sigma: f32
     }
 }
 
+// `shading::filtered_output`: the output of a filtered sample (value, quadrature, variance
+// kept), computed on the sample brought back to the unfiltered scale and scaled down again,
+// so that the value is divided by the unfiltered contrast: (unit value, variance lost).
+fn filtered_output(sample: vec3<f32>, contrast: f32, has_contrast: bool, sigma: f32, min_contrast: f32, output: u32) -> vec2<f32> {
+    let kept = clamp(sample.z, 1e-6, 1.0);
+    let root = sqrt(kept);
+    let unit = output_value(sample.xy / root, contrast, has_contrast, sigma, min_contrast, output) * root;
+    return vec2<f32>(unit, 1.0 - kept);
+}
+
 // The LUT coordinate of a unit-variance value: 0.5 + target_contrast v, clamped to [0, 1].
 fn lut_coordinate(unit_value: f32, target_contrast: f32) -> f32 {
     return clamp(0.5 + target_contrast * unit_value, 0.0, 1.0);
@@ -78,10 +88,23 @@ fn lut_coordinate(unit_value: f32, target_contrast: f32) -> f32 {
 // The colour at LUT coordinate `t` from a 256 x 1 texture holding `Lut::as_rgba8()` in a
 // non-sRGB format (Rgba8Unorm, so filtering interpolates the sRGB encoding as the CPU does)
 // with a linear, clamp-to-edge sampler: texel centres at (t 255 + 0.5) / 256. Returns sRGB.
+// A `LutStack` texture (256 x rows) reads its row 0, the LUT itself.
 fn sample_lut(lut: texture_2d<f32>, lut_sampler: sampler, t: f32) -> vec3<f32> {
-    let u = (clamp(t, 0.0, 1.0) * 255.0 + 0.5) / 256.0;
-    return textureSampleLevel(lut, lut_sampler, vec2<f32>(u, 0.5), 0.0).rgb;
+    return sample_lut_blurred(lut, lut_sampler, t, 0.0);
 }
+
+// `LutStack::sample`: the colour at `t` of the LUT blurred by std `blur` (LUT coordinates),
+// from a texture holding `LutStack::as_rgba8()`: rows spaced LUT_BLUR_MAX / (rows - 1) apart,
+// interpolated. A 256 x 1 texture is a stack of one row (no blur).
+fn sample_lut_blurred(lut: texture_2d<f32>, lut_sampler: sampler, t: f32, blur: f32) -> vec3<f32> {
+    let rows = f32(textureDimensions(lut).y);
+    let u = (clamp(t, 0.0, 1.0) * 255.0 + 0.5) / 256.0;
+    let row = clamp(blur / LUT_BLUR_MAX, 0.0, 1.0) * (rows - 1.0);
+    return textureSampleLevel(lut, lut_sampler, vec2<f32>(u, (row + 0.5) / rows), 0.0).rgb;
+}
+
+// `lut::LUT_BLUR_MAX`.
+const LUT_BLUR_MAX: f32 = 1.0;
 
 // glam's `normalize_or`: v / |v|, or `fallback` when |v| is zero or not finite.
 fn normalize_or(v: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
@@ -128,6 +151,16 @@ fn shading_normal(interpolated: vec3<f32>, ng: vec3<f32>) -> vec3<f32> {
 // field's `direction` (projected onto the tangent plane here), the frequency scale `scale`
 // (1 without a frequency field) and the interpolated vertex contrast `contrast`: by default n / max(C, minC sigma), or n / sigma for raw renders; the
 // phase or intensity when `gabor.tone.output` says so (`output_value`).
+// The same, filtered by the footprint `dx`, `dy` (world offsets to the next sample along x
+// and y: screen derivatives of the position, scaled to the sample): (unit value, variance
+// lost), for `sample_lut_blurred` with blur `target_contrast sqrt(lost)`.
+fn gabornorm_filtered_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, scale: f32, contrast: f32, dx: vec3<f32>, dy: vec3<f32>) -> vec2<f32> {
+    let t = projected_tangent(n, direction);
+    let sample = gabor_surface_filtered(p, n, t, scale, dx, dy);
+    let tone = gabor.tone;
+    return filtered_output(sample, contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast, tone.output);
+}
+
 fn gabornorm_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, scale: f32, contrast: f32) -> f32 {
     let t = projected_tangent(n, direction);
     let sample = gabor_surface(p, n, t, scale);

@@ -275,3 +275,43 @@ fn filtered_kernels_keep_the_variance_they_report() {
         );
     }
 }
+
+/// The GPU filters as the CPU does: the horizon plane filtered on the GPU (screen derivatives
+/// for the footprint, the LUT stack as a 256 x 64 texture) against the CPU's filtered render
+/// (ray differentials), over the plane's rows: FLIP 0.0084, |d| mean 0.38/255, max 3/255
+/// (limits 0.012, 0.75/255, 4/255). Unfiltered, the same pair is 0.0002 apart: what filtering
+/// adds is the footprint's finite difference, one-sided within each 2x2 quad on the GPU
+/// (`dpdx`), towards the next pixel on the CPU, which differ by the footprint's change over a
+/// pixel (large near the horizon). Filtered CPU against unfiltered GPU: 0.107.
+#[test]
+fn the_gpu_filters_as_the_cpu_does() {
+    use gabornorm::gpu::{GpuMode, GpuRenderer};
+    let Some(context) = common::gpu() else { return };
+    let (prepared, mut job, camera) = horizon();
+    let renderer = GpuRenderer::new(context, &prepared).unwrap();
+    let mut pair = |filter: bool| {
+        job.render.filter = filter;
+        let cpu = prepared.render_rgb_through(&camera, &job, Normalization::Vertex, &NoProgress);
+        let gpu = renderer
+            .render_through(&camera, &job, GpuMode::Cached)
+            .unwrap();
+        (cpu, gpu)
+    };
+    let (cpu, gpu) = pair(true);
+    let (cpu_plain, gpu_plain) = pair(false);
+    let top = horizon_row(&cpu);
+    let plane = |image: &RgbImage| band(image, top..SIDE);
+    let (filtered, _) = diff_images(&plane(&cpu), &plane(&gpu)).unwrap();
+    let (unfiltered, _) = diff_images(&plane(&cpu_plain), &plane(&gpu_plain)).unwrap();
+    let (apart, _) = diff_images(&plane(&cpu), &plane(&gpu_plain)).unwrap();
+    println!(
+        "GPU vs CPU filtered: {filtered}; unfiltered: {unfiltered}; filtered CPU vs unfiltered \
+         GPU: FLIP {:.4}",
+        apart.flip_mean
+    );
+    assert!(unfiltered.flip_mean < 0.002, "{unfiltered}");
+    assert!(filtered.flip_mean < 0.012, "{filtered}");
+    assert!(filtered.mean_abs <= 0.75 / 255.0, "{filtered}");
+    assert!(filtered.max_abs <= 4.0 / 255.0, "{filtered}");
+    assert!(apart.flip_mean > 0.05, "{apart}");
+}

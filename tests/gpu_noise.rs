@@ -358,6 +358,83 @@ fn surface_noise_matches_cpu() {
     }
 }
 
+/// Filtered surface noise (`gabor_surface_filtered`) equals the CPU's
+/// `eval_surface_filtered`: random points and scales as above, random footprints up to three
+/// wavelengths long (and some zero), both table frames. Filtering only shrinks each kernel's
+/// gain, so the unfiltered per-point bounds hold; the variance kept agrees within 1e-4 (two
+/// sums of squared gains in f32, their ratio's rounding is a few 1e-7 relative).
+#[test]
+fn filtered_surface_noise_matches_cpu() {
+    use gabornorm::noise::Footprint;
+    let Some(context) = gpu() else { return };
+    for (label, noise) in [
+        (
+            "filtered bi-lobe",
+            noise(
+                bilobe(),
+                32.0,
+                ImpulseCount::Fixed,
+                WeightDistribution::Bernoulli,
+            ),
+        ),
+        (
+            "filtered solid (world table)",
+            noise(
+                solid(),
+                32.0,
+                ImpulseCount::Poisson,
+                WeightDistribution::Uniform,
+            ),
+        ),
+    ] {
+        let points = surface_points(&noise, 6000, 77, true);
+        let wavelength = 1.0 / noise.table().mean_frequency();
+        let mut rng = Rng(5);
+        let footprints: Vec<Footprint> = points
+            .iter()
+            .enumerate()
+            .map(|(i, _)| {
+                let reach = if i % 10 == 0 { 0.0 } else { 3.0 * wavelength };
+                Footprint {
+                    dx: rng.unit_vector() * rng.range(0.0, reach),
+                    dy: rng.unit_vector() * rng.range(0.0, reach),
+                }
+            })
+            .collect();
+        let gpu_noise = GpuNoise::new(context, &noise).unwrap();
+        let gpu_samples = gpu_noise
+            .eval_surface_filtered(&points, &footprints)
+            .unwrap();
+        let cpu_samples: Vec<_> = points
+            .iter()
+            .zip(&footprints)
+            .map(|(p, f)| noise.eval_surface_filtered(p, f))
+            .collect();
+        let bounds: Vec<f64> = points
+            .iter()
+            .map(|p| tight_bound(&noise, p.position * noise.inv_radius(), 3))
+            .collect();
+        let values = |s: &[gabornorm::noise::FilteredSample]| -> Vec<NoiseSample> {
+            s.iter().map(|f| f.sample).collect()
+        };
+        check(label, &values(&gpu_samples), &values(&cpu_samples), &bounds);
+        let kept_error = gpu_samples
+            .iter()
+            .zip(&cpu_samples)
+            .map(|(g, c)| (g.kept_variance - c.kept_variance).abs())
+            .fold(0.0f32, f32::max);
+        let mean_kept = cpu_samples.iter().map(|c| c.kept_variance).sum::<f32>() / 6000.0;
+        println!(
+            "{label}: kept variance max |gpu - cpu| {kept_error:.2e} (mean kept {mean_kept:.3})"
+        );
+        assert!(kept_error < 1e-4, "{label}: {kept_error}");
+        assert!(
+            mean_kept < 0.8,
+            "{label}: the footprints filter ({mean_kept})"
+        );
+    }
+}
+
 #[test]
 fn noise_2d_matches_cpu() {
     let Some(context) = gpu() else { return };

@@ -16,7 +16,7 @@ use super::params::{pack_2d, pack_3d, pack_surface};
 use super::shaders::{self, WORKGROUP_SIZE};
 use crate::contrast::{ContrastConfig, Landing, Window};
 use crate::error::{Error, Result};
-use crate::noise::{GaborNoise, NoiseSample, SurfacePoint};
+use crate::noise::{FilteredSample, Footprint, GaborNoise, NoiseSample, SurfacePoint};
 use crate::shading::{Normalization, ToneParams};
 
 /// Points per batch are a multiple of this, so that sub-ranges of one output buffer stay
@@ -30,6 +30,7 @@ enum Kind {
     Noise2d,
     Solid,
     Surface,
+    SurfaceFiltered,
     Output,
 }
 
@@ -39,6 +40,7 @@ impl Kind {
             Kind::Noise2d => "eval_2d_main",
             Kind::Solid => "eval_solid_main",
             Kind::Surface => "eval_surface_main",
+            Kind::SurfaceFiltered => "eval_surface_filtered_main",
             Kind::Output => "eval_output_main",
         }
     }
@@ -47,6 +49,14 @@ impl Kind {
         match self {
             Kind::Noise2d | Kind::Solid | Kind::Output => 1,
             Kind::Surface => 3,
+            Kind::SurfaceFiltered => 5,
+        }
+    }
+    /// `(value, quadrature)`-sized pairs of output per point.
+    fn output_pairs(self) -> usize {
+        match self {
+            Kind::SurfaceFiltered => 2,
+            _ => 1,
         }
     }
 }
@@ -192,6 +202,38 @@ impl GpuNoise {
         self.run(Kind::Surface, &input)
     }
 
+    /// Filtered surface noise at shading points, each with its footprint: the GPU twin of
+    /// [`crate::noise::Evaluator::eval_surface_filtered`].
+    pub fn eval_surface_filtered(
+        &self,
+        points: &[SurfacePoint],
+        footprints: &[Footprint],
+    ) -> Result<Vec<FilteredSample>> {
+        if points.len() != footprints.len() {
+            return Err(Error::param(format!(
+                "{} footprints for {} points",
+                footprints.len(),
+                points.len()
+            )));
+        }
+        let input: Vec<[f32; 4]> = points
+            .iter()
+            .zip(footprints)
+            .flat_map(|(p, f)| {
+                let [a, b, c] = pack_surface(p);
+                [a, b, c, pack_3d(f.dx), pack_3d(f.dy)]
+            })
+            .collect();
+        Ok(self
+            .run(Kind::SurfaceFiltered, &input)?
+            .chunks_exact(2)
+            .map(|pair| FilteredSample {
+                sample: pair[0],
+                kept_variance: pair[1].value,
+            })
+            .collect())
+    }
+
     /// Sets the tone the output evaluations use ([`GpuNoise::eval_output`]).
     pub fn set_tone(&mut self, tone: &ToneParams, normalization: Normalization) {
         self.material.set_tone(tone, normalization);
@@ -243,7 +285,8 @@ impl GpuNoise {
         .compute_and_read(&material)
     }
 
-    /// Runs `kind` over `input` in batches and reads the `(value, quadrature)` pairs back.
+    /// Runs `kind` over `input` in batches and reads the `(value, quadrature)` pairs back
+    /// (`kind.output_pairs()` a point).
     fn run(&self, kind: Kind, input: &[[f32; 4]]) -> Result<Vec<NoiseSample>> {
         let points = input.len() / kind.input_vec4s();
         let mut out = Vec::with_capacity(points);
@@ -258,7 +301,7 @@ impl GpuNoise {
         while start < points {
             let n = batch.min(points - start);
             let chunk = &input[start * kind.input_vec4s()..(start + n) * kind.input_vec4s()];
-            let out_bytes = (n * 8) as u64;
+            let out_bytes = (n * 8 * kind.output_pairs()) as u64;
             let what = format!("{} on points {start}..{}", kind.entry(), start + n);
             let staging = scope.run(&what, || {
                 let input_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -317,7 +360,7 @@ impl GpuNoise {
             }));
             start += n;
         }
-        if out.len() != points {
+        if out.len() != points * kind.output_pairs() {
             return Err(Error::Gpu(format!(
                 "{} results for {points} points",
                 out.len()

@@ -109,6 +109,17 @@ impl Default for GpuRenderOptions {
     }
 }
 
+/// The footprint filter's `Frame.forward.w`: 0 off; else the shaded sample's extent in units
+/// of the pixel derivatives, `1 / sqrt(samples)` where MSAA shades every sample (as the CPU's
+/// `N x N` subpixel rays filter by `1 / N` of a pixel), 1 where it shades once a pixel.
+fn footprint_scale(filter: bool, samples: u32, interpolation: Interpolation) -> f32 {
+    match (filter, interpolation) {
+        (false, _) => 0.0,
+        (true, Interpolation::Sample) => 1.0 / (samples as f32).sqrt(),
+        (true, _) => 1.0,
+    }
+}
+
 /// WGSL `Frame` of `render.wgsl` (128 bytes): camera, light and lighting mode.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -117,7 +128,7 @@ pub struct GpuFrameParams {
     pub view_proj: [[f32; 4]; 4],
     /// xyz: eye; w: 1 perspective, 0 orthographic.
     pub eye: [f32; 4],
-    /// xyz: viewing direction.
+    /// xyz: viewing direction; w: the footprint filter ([`footprint_scale`]).
     pub forward: [f32; 4],
     /// xyz: unit direction towards the light; w: ambient.
     pub light: [f32; 4],
@@ -739,6 +750,19 @@ impl GpuRenderer {
         frame.read_rgb()
     }
 
+    /// [`GpuRenderer::render`] through `camera` instead of the job's (the twin of
+    /// [`PreparedMesh::render_rgb_through`]).
+    pub fn render_through(
+        &self,
+        camera: &Camera,
+        job: &JobSettings,
+        mode: GpuMode,
+    ) -> Result<image::RgbImage> {
+        let frame = self.build_frame_through(Some(camera), job, mode, Target::Rgb)?;
+        frame.submit(true)?;
+        frame.read_rgb()
+    }
+
     /// The unit-variance noise field, one sample per pixel centre, unlit (the GPU twin of
     /// [`PreparedMesh::render_unit_field`]).
     pub fn render_unit_field(&self, job: &JobSettings, mode: GpuMode) -> Result<MaskedField> {
@@ -817,6 +841,17 @@ impl GpuRenderer {
     }
 
     fn build_frame(&self, job: &JobSettings, mode: GpuMode, target: Target) -> Result<GpuFrame> {
+        self.build_frame_through(None, job, mode, target)
+    }
+
+    /// A frame through `camera`, or the job's camera framed on the mesh.
+    fn build_frame_through(
+        &self,
+        camera: Option<&Camera>,
+        job: &JobSettings,
+        mode: GpuMode,
+        target: Target,
+    ) -> Result<GpuFrame> {
         let mode = self.effective_mode(mode);
         // Every check before any GPU work.
         job.render.validate()?;
@@ -854,6 +889,7 @@ impl GpuRenderer {
         } else {
             Interpolation::Centroid
         };
+        let footprint = footprint_scale(job.render.filter, samples, interpolation);
         let pipeline = self.pipeline(PipelineKey {
             mode,
             target,
@@ -877,7 +913,9 @@ impl GpuRenderer {
         let noise = self.tone_binding(&tone, mode)?;
 
         let bounds = self.mesh.bounds();
-        let camera = Camera::frame(job.camera, bounds.0, bounds.1, width, height);
+        let camera = camera
+            .copied()
+            .unwrap_or_else(|| Camera::frame(job.camera, bounds.0, bounds.1, width, height));
         let view_proj = view_projection(&camera, bounds);
         let (light, mode_bits) = match job.render.lighting {
             Lighting::Unlit => (Vec4::ZERO, 0),
@@ -896,7 +934,7 @@ impl GpuRenderer {
         let device = self.context.device();
 
         self.scope.run("setting up the frame", || {
-            let lut = view::lut_texture(self, &job.lut, "gabornorm LUT");
+            let lut = view::lut_texture(self, &job.lut, job.render.filter, "gabornorm LUT");
             let lut_view = lut.create_view(&Default::default());
             let texture = |label, format, sample_count, usage| {
                 device.create_texture(&wgpu::TextureDescriptor {
@@ -943,7 +981,7 @@ impl GpuRenderer {
                         view_proj: (tile_matrix(width, height, tile) * view_proj)
                             .to_cols_array_2d(),
                         eye: camera.position().extend(perspective as u32 as f32).into(),
-                        forward: camera.forward().extend(0.0).into(),
+                        forward: camera.forward().extend(footprint).into(),
                         light: light.into(),
                         mode: [mode_bits, 0, 0, 0],
                     };

@@ -114,7 +114,7 @@ impl GpuRenderer {
                 usage: wgpu::BufferUsages::UNIFORM,
                 mapped_at_creation: false,
             });
-            let lut = lut_texture(self, lut, "gabornorm bake LUT");
+            let lut = lut_texture(self, lut, false, "gabornorm bake LUT");
             let frame =
                 self.frame_bind_group(&frame_uniform, &lut.create_view(&Default::default()));
             let layout_desc = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

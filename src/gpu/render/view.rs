@@ -60,20 +60,28 @@ pub struct GpuView {
     frame_group: wgpu::BindGroup,
     heat_group: wgpu::BindGroup,
     tone: ToneParams,
+    filter: bool,
     bindings: HashMap<bool, MaterialBinding>,
     draws: HashMap<(GpuMode, ViewShading), Draw>,
 }
 
-/// The 256 x 1 LUT texture of `lut`.
-pub(super) fn lut_texture(renderer: &GpuRenderer, lut: &Lut, label: &str) -> wgpu::Texture {
+/// The LUT texture of `lut`: 256 x 1, or its [`crate::lut::LutStack`] (256 x
+/// `LUT_BLUR_ROWS`) for `blurred` (filtered) renders.
+pub(super) fn lut_texture(
+    renderer: &GpuRenderer,
+    lut: &Lut,
+    blurred: bool,
+    label: &str,
+) -> wgpu::Texture {
     use wgpu::util::DeviceExt;
+    let (rows, texels) = lut_texels(lut, blurred);
     renderer.context.device().create_texture_with_data(
         renderer.context.queue(),
         &wgpu::TextureDescriptor {
             label: Some(label),
             size: wgpu::Extent3d {
                 width: crate::lut::LUT_SIZE as u32,
-                height: 1,
+                height: rows,
                 depth_or_array_layers: 1,
             },
             mip_level_count: 1,
@@ -84,8 +92,20 @@ pub(super) fn lut_texture(renderer: &GpuRenderer, lut: &Lut, label: &str) -> wgp
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::LayerMajor,
-        bytemuck::cast_slice(&lut.as_rgba8()),
+        bytemuck::cast_slice(&texels),
     )
+}
+
+/// The rows and RGBA8 texels of [`lut_texture`].
+fn lut_texels(lut: &Lut, blurred: bool) -> (u32, Vec<[u8; 4]>) {
+    if blurred {
+        (
+            crate::lut::LUT_BLUR_ROWS as u32,
+            lut.blur_stack().as_rgba8(),
+        )
+    } else {
+        (1, lut.as_rgba8())
+    }
 }
 
 impl GpuView {
@@ -105,8 +125,9 @@ impl GpuView {
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                let texture = lut_texture(&renderer, lut, "gabornorm view LUT");
-                let heat = lut_texture(&renderer, &Lut::heat(), "gabornorm heat LUT");
+                // The stack, so that the footprint filter can be switched on and off.
+                let texture = lut_texture(&renderer, lut, true, "gabornorm view LUT");
+                let heat = lut_texture(&renderer, &Lut::heat(), false, "gabornorm heat LUT");
                 let frame_group =
                     renderer.frame_bind_group(&uniform, &texture.create_view(&Default::default()));
                 let heat_group =
@@ -129,6 +150,7 @@ impl GpuView {
             frame_group,
             heat_group,
             tone,
+            filter: false,
             bindings: HashMap::new(),
             draws: HashMap::new(),
         };
@@ -159,7 +181,14 @@ impl GpuView {
         let params = GpuFrameParams {
             view_proj: view_projection(camera, bounds).to_cols_array_2d(),
             eye: camera.position().extend(perspective as u32 as f32).into(),
-            forward: camera.forward().extend(0.0).into(),
+            forward: camera
+                .forward()
+                .extend(super::footprint_scale(
+                    self.filter,
+                    self.target.samples,
+                    self.interpolation,
+                ))
+                .into(),
             light: light.into(),
             mode: [mode, 0, 0, 0],
         };
@@ -169,15 +198,22 @@ impl GpuView {
             .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&params));
     }
 
+    /// Filters the noise by each sample's footprint (`RenderSettings::filter`), from the next
+    /// [`GpuView::set_camera`] on.
+    pub fn set_filter(&mut self, filter: bool) {
+        self.filter = filter;
+    }
+
     /// Replaces the colour LUT.
     pub fn set_lut(&self, lut: &Lut) {
+        let (rows, texels) = lut_texels(lut, true);
         self.renderer.context.queue().write_texture(
             self.lut.as_image_copy(),
-            bytemuck::cast_slice(&lut.as_rgba8()),
+            bytemuck::cast_slice(&texels),
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
                 bytes_per_row: Some(4 * crate::lut::LUT_SIZE as u32),
-                rows_per_image: Some(1),
+                rows_per_image: Some(rows),
             },
             self.lut.size(),
         );
