@@ -197,10 +197,22 @@ fn vs_bake(v: BakeIn) -> VertexOut {
 
 @fragment
 fn fs_bake(in: VertexOut) -> @location(0) vec4<f32> {
-    let geometric = normalize_or(cross(dpdx(in.world), dpdy(in.world)), vec3<f32>(0.0, 1.0, 0.0));
+    // Texture space: the derivatives are the texel's footprint on the surface.
+    let dpx = dpdx(in.world);
+    let dpy = dpdy(in.world);
+    let geometric = normalize_or(cross(dpx, dpy), vec3<f32>(0.0, 1.0, 0.0));
     var n = normalize_or(in.normal, geometric);
-    let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast) * in.contrast_map;
-    let srgb = sample_lut(lut_texture, lut_sampler, lut_coordinate(unit, gabor.tone.target_contrast));
+    let m = in.contrast_map;
+    var unit: f32;
+    var blur = 0.0;
+    if frame.forward.w > 0.0 {
+        let filtered = gabornorm_filtered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, dpx, dpy);
+        unit = filtered.x * m;
+        blur = gabor.tone.target_contrast * m * sqrt(filtered.y);
+    } else {
+        unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast) * m;
+    }
+    let srgb = sample_lut_blurred(lut_texture, lut_sampler, lut_coordinate(unit, gabor.tone.target_contrast), blur);
     return vec4<f32>(srgb.xyz, 1.0);
 }
 

@@ -504,7 +504,8 @@ impl PreparedMesh {
         )
     }
 
-    /// The unit-variance noise field, one ray per pixel, unlit (for measurements).
+    /// The unit-variance noise field, one ray per pixel, unlit (for measurements; filtered by
+    /// the pixel footprint with `settings.render.filter`).
     pub fn render_unit_field(
         &self,
         settings: &JobSettings,
@@ -519,7 +520,14 @@ impl PreparedMesh {
             settings.render.width,
             settings.render.height,
             || shaded.noise.evaluator(),
-            |evaluator, hit| shaded.unit_value(evaluator, hit, normalization, &tone),
+            |evaluator, hit| match settings.render.filter {
+                true => {
+                    shaded
+                        .filtered_unit_value(evaluator, hit, normalization, &tone)
+                        .0
+                }
+                false => shaded.unit_value(evaluator, hit, normalization, &tone),
+            },
         )
     }
 }

@@ -15,6 +15,7 @@ use std::process::Command;
 
 use common::{PLANE_SIDE, gabornorm, plane_job, root, scratch};
 use gabornorm::analysis::contrast_cv;
+use gabornorm::bake::texture::{TexelLook, TextureContent, bake_over};
 use gabornorm::bake::{BakeSettings, bake, read_baked, render_textured};
 use gabornorm::lut::Lut;
 use gabornorm::mesh::{Mesh, generate};
@@ -480,6 +481,99 @@ fn the_gpu_bakes_the_cpu_texture() {
         100.0 * over
     );
     assert!(mean < 0.5 && over < 1e-3, "mean {mean}, over {over}");
+}
+
+/// Baking with the footprint filter (`--filter`): a small texture's texels are the surface
+/// patches they cover, not point samples of it. The boot (gray LUT) at 256^2, filtered and
+/// not, against a 2048^2 unfiltered bake of the same layout averaged over each texel's 8 x 8
+/// block (in linear light; 13,805 blocks wholly inside triangles): mean |d| 6.7/255
+/// filtered, 12.6/255 unfiltered (limit 0.75x). The GPU's texture-space bake filters as the
+/// CPU does (its screen derivatives are the texel's footprint): mean |d| 0.07/255 (limit
+/// 0.75/255).
+#[test]
+fn a_filtered_bake_averages_what_a_texel_covers() {
+    use gabornorm::render::{linear_to_srgb, srgb_to_linear};
+    let mut job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
+    job.lut = Lut::gray();
+    // One layout for both sizes (an atlas made for 256^2), so that a texel and its block
+    // cover the same patch.
+    let layout =
+        gabornorm::bake::atlas::layout(&prepared.shaded.mesh, 256, Default::default()).unwrap();
+    let texture = |size: u32, filter: bool| {
+        let look = TexelLook {
+            lut: &job.lut,
+            tone: &job.tone,
+            content: TextureContent::Lut,
+            filter,
+        };
+        bake_over(&prepared.shaded, &layout, size, &look, None).unwrap()
+    };
+    let fine = texture(2048, false);
+    let plain = texture(256, false);
+    let filtered = texture(256, true);
+    job.render.filter = true;
+    let (mut d_plain, mut d_filtered, mut blocks) = (0.0f64, 0.0f64, 0usize);
+    for y in 0..256usize {
+        for x in 0..256usize {
+            let block: Vec<usize> = (0..64)
+                .map(|k| (8 * y + k / 8) * 2048 + 8 * x + k % 8)
+                .collect();
+            if !plain.inside[y * 256 + x] || !block.iter().all(|&i| fine.inside[i]) {
+                continue;
+            }
+            for c in 0..3 {
+                let mean = block
+                    .iter()
+                    .map(|&i| srgb_to_linear(f32::from(fine.rgb[i][c]) / 255.0))
+                    .sum::<f32>()
+                    / 64.0;
+                let target = f64::from(linear_to_srgb(mean)) * 255.0;
+                d_plain += (f64::from(plain.rgb[y * 256 + x][c]) - target).abs();
+                d_filtered += (f64::from(filtered.rgb[y * 256 + x][c]) - target).abs();
+            }
+            blocks += 1;
+        }
+    }
+    let (d_plain, d_filtered) = (
+        d_plain / (3 * blocks) as f64,
+        d_filtered / (3 * blocks) as f64,
+    );
+    println!(
+        "{blocks} texels: mean |d| from the 2048^2 block means: unfiltered {d_plain:.2}/255, \
+         filtered {d_filtered:.2}/255"
+    );
+    assert!(blocks > 5_000, "{blocks}");
+    assert!(d_filtered < 0.75 * d_plain, "{d_filtered} vs {d_plain}");
+
+    let Some(_) = common::gpu() else { return };
+    let gpu = gabornorm::gpu::backend::bake_job(
+        &prepared,
+        &job,
+        &settings(Some(256)),
+        gabornorm::gpu::Backend::Gpu,
+    )
+    .unwrap()
+    .texture
+    .unwrap();
+    let cpu = bake(&prepared, &job, &settings(Some(256)))
+        .unwrap()
+        .texture
+        .unwrap();
+    let differences: Vec<i32> = cpu
+        .rgb
+        .iter()
+        .flatten()
+        .zip(gpu.rgb.iter().flatten())
+        .map(|(x, y)| (*x as i32 - *y as i32).abs())
+        .collect();
+    let mean = differences.iter().sum::<i32>() as f64 / differences.len() as f64;
+    let over = differences.iter().filter(|&&d| d > 2).count() as f64 / differences.len() as f64;
+    println!(
+        "GPU vs CPU filtered bake, 256^2: mean |d| {mean:.3}/255, {:.3} % over 2/255",
+        100.0 * over
+    );
+    assert!(mean < 0.75, "mean {mean}, over {over}");
 }
 
 /// Mip level 2 of the boot's atlas texture (4 x 4 texel blocks) over the layout's edges:

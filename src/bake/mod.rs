@@ -138,15 +138,13 @@ pub fn bake_with(
                 .filter(|_| settings.content == texture::TextureContent::Lut)
                 .map(|shade| shade(&layout, side))
                 .transpose()?;
-            let texture = texture::bake_over(
-                shaded,
-                &layout,
-                side,
-                &job.lut,
-                &job.tone,
-                settings.content,
-                given.as_deref(),
-            )?;
+            let look = texture::TexelLook {
+                lut: &job.lut,
+                tone: &job.tone,
+                content: settings.content,
+                filter: job.render.filter,
+            };
+            let texture = texture::bake_over(shaded, &layout, side, &look, given.as_deref())?;
             (Some(texture), Some(layout))
         }
     };

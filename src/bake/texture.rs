@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use super::atlas::Layout;
 use crate::error::{Error, Result};
 use crate::lut::Lut;
+use crate::noise::Footprint;
 use crate::render::SurfaceHit;
 use crate::shading::{Normalization, ShadedMesh, ToneParams, lut_coordinate};
 
@@ -155,7 +156,46 @@ pub fn bake(
     lut: &Lut,
     tone: &ToneParams,
 ) -> Result<BakedTexture> {
-    bake_over(shaded, layout, size, lut, tone, TextureContent::Lut, None)
+    let look = TexelLook {
+        lut,
+        tone,
+        content: TextureContent::Lut,
+        filter: false,
+    };
+    bake_over(shaded, layout, size, &look, None)
+}
+
+/// How [`bake_over`] shades a texel.
+#[derive(Clone, Copy, Debug)]
+pub struct TexelLook<'a> {
+    pub lut: &'a Lut,
+    pub tone: &'a ToneParams,
+    pub content: TextureContent,
+    /// Filter the noise by the texel's footprint on the surface (the UV layout's Jacobian),
+    /// the LUT blurred by what the filter removed (`RenderSettings::filter`).
+    pub filter: bool,
+}
+
+/// The footprint of one texel of a `size`-texel texture on the triangle `positions` laid out
+/// at texel positions `corners`: the world offsets of one texel along x and y (zero for a
+/// degenerate layout: no filter there).
+fn texel_footprint(positions: [Vec3; 3], corners: [Vec2; 3]) -> Footprint {
+    let (t1, t2) = (corners[1] - corners[0], corners[2] - corners[0]);
+    let det = t1.perp_dot(t2);
+    if det.is_nan() || det.abs() <= 1e-12 {
+        return Footprint::default();
+    }
+    let (e1, e2) = (positions[1] - positions[0], positions[2] - positions[0]);
+    // d(position) = E T^-1 d(texel), T^-1 = [t2.y, -t2.x; -t1.y, t1.x] / det.
+    let footprint = Footprint {
+        dx: (e1 * t2.y - e2 * t1.y) / det,
+        dy: (e2 * t1.x - e1 * t2.x) / det,
+    };
+    if footprint.dx.is_finite() && footprint.dy.is_finite() {
+        footprint
+    } else {
+        Footprint::default()
+    }
 }
 
 /// [`bake`] around texels shaded elsewhere: where `given` (row-major, `size^2`) holds a
@@ -166,11 +206,15 @@ pub fn bake_over(
     shaded: &ShadedMesh,
     layout: &Layout,
     size: u32,
-    lut: &Lut,
-    tone: &ToneParams,
-    content: TextureContent,
+    look: &TexelLook<'_>,
     given: Option<&[Option<[u8; 3]>]>,
 ) -> Result<BakedTexture> {
+    let TexelLook {
+        lut,
+        tone,
+        content,
+        filter,
+    } = *look;
     let mesh = &shaded.mesh;
     if layout.triangles.len() != mesh.triangles.len()
         || layout
@@ -237,6 +281,16 @@ pub fn bake_over(
         }
     }
     let normals = &mesh.normals;
+    let footprints: Vec<Footprint> = layout
+        .triangles
+        .iter()
+        .zip(&mesh.triangles)
+        .map(|(tri, corners)| {
+            let texels = tri.map(|i| texel_position(layout.uvs[i as usize], size));
+            texel_footprint(corners.map(|v| mesh.positions[v as usize]), texels)
+        })
+        .collect();
+    let stack = filter.then(|| lut.blur_stack());
     // Per texel: the LUT coordinate (16 bits) or the colour.
     let values: Vec<Option<([u8; 3], u16)>> = map
         .par_chunks(n)
@@ -274,13 +328,27 @@ pub fn bake_over(
                         barycentric: w,
                         view_dir: normal,
                         distance: 0.0,
-                        footprint: Default::default(),
+                        footprint: footprints[texel.triangle as usize],
                     };
-                    let unit = shaded.unit_value(&mut evaluator, &hit, Normalization::Vertex, tone);
+                    let (unit, lost) = match filter {
+                        true => shaded.filtered_unit_value(
+                            &mut evaluator,
+                            &hit,
+                            Normalization::Vertex,
+                            tone,
+                        ),
+                        false => (
+                            shaded.unit_value(&mut evaluator, &hit, Normalization::Vertex, tone),
+                            0.0,
+                        ),
+                    };
                     let coordinate = lut_coordinate(unit, tone.target_contrast);
-                    let colour = match content {
-                        TextureContent::Lut => lut.sample(coordinate),
-                        TextureContent::UnitGray16 => Vec3::splat(coordinate),
+                    let colour = match (content, &stack) {
+                        (TextureContent::Lut, Some(stack)) => {
+                            stack.sample(coordinate, tone.target_contrast * lost.sqrt())
+                        }
+                        (TextureContent::Lut, None) => lut.sample(coordinate),
+                        (TextureContent::UnitGray16, _) => Vec3::splat(coordinate),
                     };
                     Some((
                         colour

@@ -203,6 +203,7 @@ mod tests {
         look.noise.orientation_map = Some("direction:_FLOW".into());
         look.noise.frequency_map = Some("attribute:_SCALE".into());
         look.noise.frequency_range = "0.25:4".into();
+        look.filter = true;
         let json = to_json(&look);
         assert!(
             json.contains("\"orientation-map\": \"direction:_FLOW\""),

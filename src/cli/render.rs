@@ -261,6 +261,11 @@ pub struct LookArgs {
     /// No lighting: the LUT colour as is.
     #[arg(long)]
     pub unlit: bool,
+    /// Filter the noise by each sample's footprint (Lagae & Drettakis 2011): distant and
+    /// grazing surfaces fade to the pattern's mean colour instead of aliasing, with the LUT
+    /// blurred by the detail the filter removed. `bake`: the texel's footprint.
+    #[arg(long)]
+    pub filter: bool,
     #[command(flatten)]
     #[serde(flatten)]
     pub noise: NoiseArgs,
@@ -453,6 +458,7 @@ impl LookArgs {
             } else {
                 Lighting::default()
             },
+            filter: self.filter,
             ..RenderSettings::default()
         };
         job.render.validate()?;

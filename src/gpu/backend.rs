@@ -227,6 +227,7 @@ pub fn bake_job(
                 side,
                 &job.lut,
                 &job.tone,
+                job.render.filter,
             )
         };
         crate::bake::bake_with(prepared, job, settings, Some(&shade))

@@ -288,7 +288,7 @@ fn camera_spec(look: &LookArgs) -> CameraSpec {
 }
 
 /// The look with the settings a frame applies directly (tone, LUT, normalization, camera,
-/// lighting, supersampling, size) at their defaults: two looks with the same key share a
+/// lighting, footprint filter, supersampling, size) at their defaults: two looks with the same key share a
 /// renderer.
 fn rebuild_key(look: &LookArgs) -> LookArgs {
     let mut key = look.clone();
@@ -299,6 +299,7 @@ fn rebuild_key(look: &LookArgs) -> LookArgs {
     key.noise.noise_output = super::render::OutputArg::Value;
     key.noise.phase_profile = super::render::ProfileArg::Sine;
     key.unlit = false;
+    key.filter = false;
     key.yaw = 0.0;
     key.pitch = 0.0;
     key.fov = 1.0;
@@ -918,6 +919,7 @@ impl Gfx {
         if let Some(shown) = &mut self.shown {
             let bounds = shown.built.renderer.mesh().bounds();
             let camera = self.orbit.camera(bounds, width, height);
+            shown.view.set_filter(self.look.filter);
             shown.view.set_camera(&camera, lighting);
             shown
                 .overlays

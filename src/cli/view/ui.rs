@@ -368,6 +368,7 @@ pub fn panel(
                 );
             }
             ui.checkbox(&mut look.unlit, "unlit");
+            ui.checkbox(&mut look.filter, "filter by the pixel footprint");
             combo(
                 ui,
                 "camera",

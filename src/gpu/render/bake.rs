@@ -29,7 +29,9 @@ impl GpuRenderer {
     /// The sRGB colours of the texel centres inside the triangles of `layout` in a `size x
     /// size` texture (row 0 at the top), `None` elsewhere: `mesh` (the renderer's mesh)
     /// shaded with the renderer's noise, normalized by `contrast` (one value per mesh
-    /// vertex), through `lut` with `tone`.
+    /// vertex), through `lut` with `tone`; with `filter`, the noise filtered by each texel's
+    /// footprint and the LUT blurred by what it removed (`bake::texture::TexelLook::filter`).
+    #[allow(clippy::too_many_arguments)] // the texel layout's inputs and the look, as the CPU's
     pub fn bake_texels(
         &self,
         mesh: MeshData<'_>,
@@ -38,6 +40,7 @@ impl GpuRenderer {
         size: u32,
         lut: &Lut,
         tone: &ToneParams,
+        filter: bool,
     ) -> Result<Vec<Option<[u8; 3]>>> {
         mesh.validate()?;
         tone.validate()?;
@@ -108,13 +111,17 @@ impl GpuRenderer {
                 bytemuck::cast_slice(&indices),
                 wgpu::BufferUsages::INDEX,
             );
-            let frame_uniform = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("gabornorm bake frame"),
-                size: size_of::<super::GpuFrameParams>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM,
-                mapped_at_creation: false,
-            });
-            let lut = lut_texture(self, lut, false, "gabornorm bake LUT");
+            // Only the footprint filter of the frame is read: the texel is the footprint.
+            let frame_params = super::GpuFrameParams {
+                forward: [0.0, 0.0, 0.0, if filter { 1.0 } else { 0.0 }],
+                ..bytemuck::Zeroable::zeroed()
+            };
+            let frame_uniform = buffer(
+                "gabornorm bake frame",
+                bytemuck::bytes_of(&frame_params),
+                wgpu::BufferUsages::UNIFORM,
+            );
+            let lut = lut_texture(self, lut, filter, "gabornorm bake LUT");
             let frame =
                 self.frame_bind_group(&frame_uniform, &lut.create_view(&Default::default()));
             let layout_desc = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
