@@ -6,7 +6,9 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use gabornorm::contrast::{ContrastConfig, Estimator, Window, contrast_at_points};
-use gabornorm::noise::{GaborNoise, ImpulseConfig, ImpulseCount, SurfacePoint, WeightDistribution};
+use gabornorm::noise::{
+    Footprint, GaborNoise, ImpulseConfig, ImpulseCount, SurfacePoint, WeightDistribution,
+};
 use gabornorm::spectrum::Spectrum;
 use glam::{Vec2, Vec3};
 use std::hint::black_box;
@@ -183,6 +185,22 @@ fn bench_noise(c: &mut Criterion) {
             let mut acc = 0.0f32;
             for p in &surface {
                 acc += evaluator.eval_surface(p).value;
+            }
+            black_box(acc)
+        })
+    });
+    // The same points filtered by their spacing (the footprint of a 128^2 render of them):
+    // the cost of `--filter` (one more exp and two squared sums a kernel).
+    let footprint = Footprint {
+        dx: Vec3::X,
+        dy: Vec3::new(0.0, 0.5, 1.0),
+    };
+    group.bench_function("filtered_one_core", |b| {
+        b.iter(|| {
+            let mut evaluator = n.evaluator();
+            let mut acc = 0.0f32;
+            for p in &surface {
+                acc += evaluator.eval_surface_filtered(p, &footprint).sample.value;
             }
             black_box(acc)
         })

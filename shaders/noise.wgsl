@@ -87,18 +87,16 @@ fn harmonic(phase: f32) -> vec2<f32> {
 // frame NOISE_FRAME_TANGENT: phase = (d.a) f.x + (d.b) f.y (a, b: the tangent frame, scaled
 //                            by the frequency scale).
 // frame NOISE_FRAME_WORLD:   phase = scale (d.f - (d.a)(f.a)) (a: unit normal, or 0 for solid).
-// Each kernel is attenuated by the footprint filter exp(-((f.kx)^2 + (f.ky)^2)) (`FilterAxes`
-// of src/noise/kernel.rs; zero axes: no filter). Returns (value, quadrature, sum of squared
-// gains, sum of squared filtered gains).
-fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, scale: f32, kx: vec3<f32>, ky: vec3<f32>) -> vec4<f32> {
+// Each kernel is attenuated by the footprint filter exp(-((f.kx)^2 + (f.ky)^2)) folded into
+// its envelope (`FilterAxes` of src/noise/kernel.rs; zero axes: no filter).
+fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, scale: f32, kx: vec3<f32>, ky: vec3<f32>) -> vec2<f32> {
     let cell = floor(q);
     let center = vec3<i32>(cell);
     let local = q - cell;
     let seed = gabor.noise.seed;
     let shift_bits = 32u - gabor.noise.table_bits;
     let zr = select(0, 1, dims == 3u);
-    var acc = vec4<f32>(0.0);
-    let filtering = dot(kx, kx) + dot(ky, ky) > 0.0;
+    var acc = vec2<f32>(0.0);
     for (var dz = -zr; dz <= zr; dz += 1) {
         for (var dy = -1; dy <= 1; dy += 1) {
             for (var dx = -1; dx <= 1; dx += 1) {
@@ -137,15 +135,9 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, 
                             let f_n = f.x * a.x + f.y * a.y + f.z * a.z;
                             phase = (d.x * f.x + d.y * f.y + d.z * f.z - dn * f_n) * scale;
                         }
-                        let gain = w * exp(-LN_20 * s);
-                        var filtered = gain;
-                        if filtering {
-                            let fx = dot(f, kx);
-                            let fy = dot(f, ky);
-                            filtered = gain * exp(-(fx * fx + fy * fy));
-                        }
-                        let wave = harmonic(phase);
-                        acc += vec4<f32>(filtered * wave, gain * gain, filtered * filtered);
+                        let fx = dot(f, kx);
+                        let fy = dot(f, ky);
+                        acc += (w * exp(-(LN_20 * s + fx * fx + fy * fy))) * harmonic(phase);
                     }
                 }
             }
@@ -158,14 +150,14 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, 
 fn gabor_2d(p: vec2<f32>) -> vec2<f32> {
     let q = vec3<f32>(p * gabor.noise.inv_radius, 0.0);
     if gabor.noise.frame == NOISE_FRAME_TANGENT {
-        return gabor_cells(q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0)).xy;
+        return gabor_cells(q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
     }
-    return gabor_cells(q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0)).xy;
+    return gabor_cells(q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 // Solid noise at `p`: 3D harmonic cos(2 pi f.d) (tangent tables lie in z = 0).
 fn gabor_solid(p: vec3<f32>) -> vec2<f32> {
-    return gabor_cells(p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0)).xy;
+    return gabor_cells(p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 // Surface noise at `p` with unit normal `n` and unit tangent `t` (orthogonal to n): 3D
@@ -178,22 +170,40 @@ fn gabor_surface(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32) -> vec2<f
 
 // `Evaluator::eval_surface_filtered`: surface noise filtered by the footprint `dx`, `dy`
 // (world units; the Gaussian of its box, variance 1/12 along each): (value, quadrature, share
-// of the variance kept, 1 where no kernel reaches).
+// of the variance kept, `GaborNoise::kept_variance`).
 fn gabor_surface_filtered(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, dx: vec3<f32>, dy: vec3<f32>) -> vec3<f32> {
     let q = p * gabor.noise.inv_radius;
     // pi / sqrt(6), the frequency scale and the cell units folded in; in the tangent plane.
     let factor = 1.2825498 * scale * gabor.noise.inv_radius;
     let fx = (dx - n * dot(n, dx)) * factor;
     let fy = (dy - n * dot(n, dy)) * factor;
-    var sums: vec4<f32>;
+    var sum: vec2<f32>;
+    var kx = fx;
+    var ky = fy;
     if gabor.noise.frame == NOISE_FRAME_TANGENT {
         let b = cross(n, t);
-        let kx = vec3<f32>(dot(t, fx), dot(b, fx), 0.0);
-        let ky = vec3<f32>(dot(t, fy), dot(b, fy), 0.0);
-        sums = gabor_cells(q, 3u, NOISE_FRAME_TANGENT, t * scale, b * scale, 1.0, kx, ky);
+        kx = vec3<f32>(dot(t, fx), dot(b, fx), 0.0);
+        ky = vec3<f32>(dot(t, fy), dot(b, fy), 0.0);
+        sum = gabor_cells(q, 3u, NOISE_FRAME_TANGENT, t * scale, b * scale, 1.0, kx, ky);
     } else {
-        sums = gabor_cells(q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0), scale, fx, fy);
+        sum = gabor_cells(q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0), scale, kx, ky);
     }
-    let kept = select(1.0, sums.w / sums.z, sums.z > 0.0);
-    return vec3<f32>(sums.xy, kept);
+    return vec3<f32>(sum, kept_variance(kx, ky));
+}
+
+// `noise::KEPT_SAMPLES`.
+const KEPT_SAMPLES: u32 = 16u;
+
+// `GaborNoise::kept_variance`: the mean squared attenuation over every
+// (TABLE_SIZE / KEPT_SAMPLES)-th table frequency.
+fn kept_variance(kx: vec3<f32>, ky: vec3<f32>) -> f32 {
+    let step = (1u << gabor.noise.table_bits) / KEPT_SAMPLES;
+    var sum = 0.0;
+    for (var j = 0u; j < KEPT_SAMPLES; j += 1u) {
+        let f = noise_table[j * step].xyz;
+        let ax = dot(f, kx);
+        let ay = dot(f, ky);
+        sum += exp(-2.0 * (ax * ax + ay * ay));
+    }
+    return sum / f32(KEPT_SAMPLES);
 }

@@ -155,14 +155,14 @@ fn the_blurred_lut_keeps_the_distant_mean_colour() {
     assert!((middle - reference_mean).abs() > 0.15);
 }
 
-/// The filtered kernels at the noise level: a zero footprint gives the unfiltered noise bit
-/// for bit (tangent and world tables); a footprint of length `D` along a bi-lobe's wave
+/// The filtered kernels at the noise level: a zero footprint gives the unfiltered noise
+/// (within 2e-5; tangent and world tables); a footprint of length `D` along a bi-lobe's wave
 /// vector keeps `A^2 = exp(-(pi^2 / 3) (f D)^2)` of the variance, and the `kept_variance`
-/// the evaluator reports is that share (the filtered variance over 20,000 points, and the
-/// mean reported share, each within 5 % of `A^2`, at `f D` = 0.25, 0.5 and 0.8: equal to 4
-/// digits, the lobe being narrow). On a ring each orientation keeps its own share: at `f D` =
-/// 0.5 and 1 the variance kept is 0.684 and 0.335, the reported share 0.686 and 0.340, the
-/// circle's mean of `A^2` 0.691 and 0.347.
+/// the evaluator reports (the mean of `A^2` over 16 table frequencies) is that share: the
+/// filtered variance over 20,000 points and the reported share each within 5 % of `A^2` at
+/// `f D` = 0.25, 0.5 and 0.8 (equal to 4 digits, the lobe being narrow). On a ring each
+/// orientation keeps its own share: at `f D` = 0.5 and 1 the variance kept is 0.684 and
+/// 0.335, the reported share 0.691 and 0.347, the circle's mean of `A^2` 0.691 and 0.347.
 #[test]
 fn filtered_kernels_keep_the_variance_they_report() {
     use gabornorm::noise::{Footprint, GaborNoise, ImpulseConfig, SurfacePoint};
@@ -188,7 +188,13 @@ fn filtered_kernels_keep_the_variance_they_report() {
         let noise = GaborNoise::new(table(spectrum), ImpulseConfig::default()).unwrap();
         for p in points.iter().take(2000) {
             let f = noise.eval_surface_filtered(p, &Footprint::default());
-            assert_eq!(f.sample, noise.eval_surface(p));
+            let plain = noise.eval_surface(p);
+            // The filtered envelope is an `exp` of its own (2e-6 from the polynomial's).
+            assert!(
+                (f.sample.value - plain.value).abs() < 2e-5,
+                "{f:?} vs {plain:?}"
+            );
+            assert!((f.sample.quadrature - plain.quadrature).abs() < 2e-5);
             assert_eq!(f.kept_variance, 1.0);
         }
     }
@@ -196,7 +202,7 @@ fn filtered_kernels_keep_the_variance_they_report() {
         values.iter().map(|&v| f64::from(v).powi(2)).sum::<f64>() / values.len() as f64
     };
     // The ring: each orientation attenuated by its own A, so the share kept is the mean of
-    // A^2 over the circle and the reported share is an estimate from the impulses in reach.
+    // A^2 over the circle, which the reported share estimates from table frequencies.
     let ring = Spectrum::Ring {
         frequency,
         width: 1.0 / 192.0,

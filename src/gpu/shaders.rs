@@ -263,6 +263,14 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
         use crate::noise::LN_20;
         let render = validate(&render_shader(""));
         assert_eq!(constant(&render, "LN_20"), [LN_20 as f64]);
+        assert_eq!(
+            constant(&render, "KEPT_SAMPLES"),
+            [crate::noise::KEPT_SAMPLES as f64]
+        );
+        assert_eq!(
+            constant(&render, "LUT_BLUR_MAX"),
+            [crate::lut::LUT_BLUR_MAX as f64]
+        );
         let surface = validate(&surface_shader());
         let stencil: Vec<f64> = STENCIL.iter().flatten().map(|&v| v as f64).collect();
         assert_eq!(constant(&surface, "SURFACE_STENCIL"), stencil);

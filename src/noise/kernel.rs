@@ -234,28 +234,23 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
 
 /// `exp(-x)` for `x >= 0` (larger arguments than the envelope's: the footprint filter's
 /// attenuation), by `2^-y = 2^-i e^(-f ln 2)` with `i` the nearest integer to `y = x log2 e`
-/// and a degree-6 Taylor polynomial for `|f ln 2| <= 0.35`; relative error below
-/// `3e-7 + 7e-8 x` (the rounding of `x log2 e`), and `2^-126` (not 0) from `x = 87.3` on.
+/// and a degree-5 Taylor polynomial for `|f ln 2| <= 0.35`; relative error below
+/// `4e-6 + 7e-8 x` (the polynomial, then the rounding of `x log2 e`), and `2^-126` (not 0)
+/// from `x = 87.3` on. `i` is read from the bits of the rounding sum itself (no float-to-int
+/// conversion, which is slow in SIMD).
 #[inline(always)]
 pub fn exp_neg(x: f32) -> f32 {
-    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23
+    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: i sits in the low mantissa bits
     let y = (x * std::f32::consts::LOG2_E).clamp(0.0, 126.0);
-    let i = (y + ROUND) - ROUND;
-    let f = (y - i) * std::f32::consts::LN_2;
-    const C: [f32; 7] = [
-        1.0,
-        -1.0,
-        0.5,
-        -1.0 / 6.0,
-        1.0 / 24.0,
-        -1.0 / 120.0,
-        1.0 / 720.0,
-    ];
-    let mut p = C[6];
-    for &c in C[..6].iter().rev() {
+    let rounded = y + ROUND;
+    let i = rounded.to_bits().wrapping_sub(ROUND.to_bits());
+    let f = (y - (rounded - ROUND)) * std::f32::consts::LN_2;
+    const C: [f32; 6] = [1.0, -1.0, 0.5, -1.0 / 6.0, 1.0 / 24.0, -1.0 / 120.0];
+    let mut p = C[5];
+    for &c in C[..5].iter().rev() {
         p = p * f + c;
     }
-    p * f32::from_bits(((127 - i as i32) as u32) << 23)
+    p * f32::from_bits((127 - i) << 23)
 }
 
 /// The pixel footprint as the filtered kernel sums see it: two vectors whose dot products
@@ -271,9 +266,7 @@ pub struct FilterAxes {
 /// As [`sum_tangent_lanes`] with each kernel convolved with the pixel footprint (Lagae and
 /// Drettakis 2011, for an envelope wide against the footprint): its harmonic attenuated by
 /// the footprint's Fourier transform at its frequency, `exp(-((f.kx)^2 + (f.ky)^2))`, folded
-/// into the envelope. Also returns the share of the variance the filter keeps here, `sum (g
-/// A)^2 / sum g^2` over the same impulses (`g` the kernel gains, `A` their attenuations; 1
-/// where no kernel reaches): `(real, quadrature, kept)`.
+/// into the envelope's exponent (one `exp_neg` in place of the envelope's polynomial).
 #[inline(always)]
 fn sum_tangent_filtered_lanes(
     batch: BatchView<'_>,
@@ -281,11 +274,9 @@ fn sum_tangent_filtered_lanes(
     t: Vec3,
     b: Vec3,
     axes: FilterAxes,
-) -> (f32, f32, f32) {
+) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
-    let mut energy = [0.0f32; LANES];
-    let mut kept = [0.0f32; LANES];
     let n = batch.len() / LANES * LANES;
     let (kx, ky) = (axes.kx, axes.ky);
     for base in (0..n).step_by(LANES) {
@@ -300,23 +291,15 @@ fn sum_tangent_filtered_lanes(
             let s = dx * dx + dy * dy + dz * dz;
             let du = dx * t.x + dy * t.y + dz * t.z;
             let dv = dx * b.x + dy * b.y + dz * b.z;
-            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
             let (ax, ay) = (fu[k] * kx.x + fv[k] * kx.y, fu[k] * ky.x + fv[k] * ky.y);
-            let filtered = gain * exp_neg(ax * ax + ay * ay);
+            let exponent = LN_20 * s.min(1.0) + ax * ax + ay * ay;
+            let gain = if s < 1.0 { w[k] } else { 0.0 } * exp_neg(exponent);
             let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
-            re[k] += filtered * cos;
-            im[k] += filtered * sin;
-            energy[k] += gain * gain;
-            kept[k] += filtered * filtered;
+            re[k] += gain * cos;
+            im[k] += gain * sin;
         }
     }
-    let energy: f32 = energy.iter().sum();
-    let kept = if energy > 0.0 {
-        kept.iter().sum::<f32>() / energy
-    } else {
-        1.0
-    };
-    (re.iter().sum(), im.iter().sum(), kept)
+    (re.iter().sum(), im.iter().sum())
 }
 
 /// As [`sum_world_lanes`], filtered like [`sum_tangent_filtered_lanes`] (`axes` in world
@@ -328,11 +311,9 @@ fn sum_world_filtered_lanes(
     n: Vec3,
     scale: f32,
     axes: FilterAxes,
-) -> (f32, f32, f32) {
+) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
-    let mut energy = [0.0f32; LANES];
-    let mut kept = [0.0f32; LANES];
     let len = batch.len() / LANES * LANES;
     let (kx, ky) = (axes.kx, axes.ky);
     for base in (0..len).step_by(LANES) {
@@ -346,27 +327,19 @@ fn sum_world_filtered_lanes(
         for k in 0..LANES {
             let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
             let s = dx * dx + dy * dy + dz * dz;
-            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
             let dn = dx * n.x + dy * n.y + dz * n.z;
             let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
             let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
             let ax = fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z;
             let ay = fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z;
-            let filtered = gain * exp_neg(ax * ax + ay * ay);
+            let exponent = LN_20 * s.min(1.0) + ax * ax + ay * ay;
+            let gain = if s < 1.0 { w[k] } else { 0.0 } * exp_neg(exponent);
             let (sin, cos) = sincos_turns(phase * scale);
-            re[k] += filtered * cos;
-            im[k] += filtered * sin;
-            energy[k] += gain * gain;
-            kept[k] += filtered * filtered;
+            re[k] += gain * cos;
+            im[k] += gain * sin;
         }
     }
-    let energy: f32 = energy.iter().sum();
-    let kept = if energy > 0.0 {
-        kept.iter().sum::<f32>() / energy
-    } else {
-        1.0
-    };
-    (re.iter().sum(), im.iter().sum(), kept)
+    (re.iter().sum(), im.iter().sum())
 }
 
 /// The sum over `batch` of `w exp(-LN_20 |d|^2) (cos, sin)(2 pi phase)` at `q`, with
@@ -469,7 +442,7 @@ fn sum_tangent_filtered_avx2(
     t: Vec3,
     b: Vec3,
     axes: FilterAxes,
-) -> (f32, f32, f32) {
+) -> (f32, f32) {
     sum_tangent_filtered_lanes(batch, q, t, b, axes)
 }
 
@@ -481,7 +454,7 @@ fn sum_world_filtered_avx2(
     n: Vec3,
     scale: f32,
     axes: FilterAxes,
-) -> (f32, f32, f32) {
+) -> (f32, f32) {
     sum_world_filtered_lanes(batch, q, n, scale, axes)
 }
 
@@ -535,7 +508,7 @@ pub fn sum_tangent_filtered(
     t: Vec3,
     b: Vec3,
     axes: FilterAxes,
-) -> (f32, f32, f32) {
+) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
@@ -551,7 +524,7 @@ pub fn sum_world_filtered(
     n: Vec3,
     scale: f32,
     axes: FilterAxes,
-) -> (f32, f32, f32) {
+) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
@@ -580,7 +553,7 @@ mod tests {
             let exact = (-(x as f64)).exp();
             let relative = (exp_neg(x) as f64 - exact).abs() / exact;
             assert!(
-                relative < 3e-7 + 7e-8 * x as f64 || x > 87.0,
+                relative < 4e-6 + 7e-8 * x as f64 || x > 87.0,
                 "x = {x}: {relative}"
             );
         }

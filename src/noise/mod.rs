@@ -148,7 +148,7 @@ pub struct Footprint {
 }
 
 /// Filtered noise at a point: the sample and the share of the noise's variance the filter
-/// kept there (1 for a point footprint, towards 0 where the footprint spans many periods).
+/// keeps at its footprint (1 for a point footprint, towards 0 where it spans many periods).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FilteredSample {
     pub sample: NoiseSample,
@@ -187,6 +187,9 @@ pub struct GaborNoise {
     inv_radius: f32,
     /// Table frequencies in cycles per cell.
     cell_frequencies: Vec<Vec3>,
+    /// The table frequencies [`GaborNoise::kept_variance`] averages over (cells units),
+    /// by component, for the vectorized sum.
+    kept_frequencies: [[f32; KEPT_SAMPLES]; 3],
     /// Mean impulses per cell in 2D and in 3D.
     mean_per_cell: [f32; 2],
     /// The analytic variances of 2D and of solid/surface noise.
@@ -214,7 +217,14 @@ impl GaborNoise {
         }
         // Truncate where the Gaussian falls to 5 %: exp(-pi a^2 r^2) = 0.05.
         let radius = (kernel::LN_20 / std::f32::consts::PI).sqrt() / a;
-        let cell_frequencies = table.frequencies.iter().map(|f| *f * radius).collect();
+        let cell_frequencies: Vec<Vec3> = table.frequencies.iter().map(|f| *f * radius).collect();
+        let mut kept_frequencies = [[0.0; KEPT_SAMPLES]; 3];
+        for j in 0..KEPT_SAMPLES {
+            let f = cell_frequencies[j * (TABLE_SIZE / KEPT_SAMPLES)];
+            for (axis, component) in kept_frequencies.iter_mut().zip(f.to_array()) {
+                axis[j] = component;
+            }
+        }
         let mean_2d = n / std::f32::consts::PI;
         let mean_3d = n / (4.0 / 3.0 * std::f32::consts::PI);
         let mean_per_cell = [mean_2d, mean_3d];
@@ -229,6 +239,7 @@ impl GaborNoise {
             radius,
             inv_radius: 1.0 / radius,
             cell_frequencies,
+            kept_frequencies,
             mean_per_cell,
             variance: [0.0; 2],
         };
@@ -760,23 +771,47 @@ impl Evaluator<'_> {
         let planar = |d: Vec3| (d - n * n.dot(d)) * factor;
         let (dx, dy) = (planar(footprint.dx), planar(footprint.dy));
         let (local, batch) = self.locate(point.position * self.noise.inv_radius, 3);
-        let (value, quadrature, kept_variance) = match frame {
+        let (t, b) = (point.tangent, point.bitangent());
+        let axes = match frame {
+            // (u, v) components, as the table's.
+            FrequencyFrame::Tangent => FilterAxes {
+                kx: Vec3::new(t.dot(dx), b.dot(dx), 0.0),
+                ky: Vec3::new(t.dot(dy), b.dot(dy), 0.0),
+            },
+            FrequencyFrame::World => FilterAxes { kx: dx, ky: dy },
+        };
+        let (value, quadrature) = match frame {
             FrequencyFrame::Tangent => {
-                let (t, b) = (point.tangent, point.bitangent());
-                let axes = FilterAxes {
-                    kx: Vec3::new(t.dot(dx), b.dot(dx), 0.0),
-                    ky: Vec3::new(t.dot(dy), b.dot(dy), 0.0),
-                };
                 sum_tangent_filtered(batch, local, t * scale, b * scale, axes)
             }
-            FrequencyFrame::World => {
-                sum_world_filtered(batch, local, n, scale, FilterAxes { kx: dx, ky: dy })
-            }
+            FrequencyFrame::World => sum_world_filtered(batch, local, n, scale, axes),
         };
         FilteredSample {
             sample: NoiseSample { value, quadrature },
-            kept_variance,
+            kept_variance: self.noise.kept_variance(axes),
         }
+    }
+}
+
+/// How many table frequencies estimate the variance the footprint filter keeps.
+pub const KEPT_SAMPLES: usize = 16;
+
+impl GaborNoise {
+    /// The share of the variance the footprint filter with `axes` keeps: the mean over the
+    /// spectrum of the squared attenuation, `E_f[exp(-2 ((f.kx)^2 + (f.ky)^2))]`, from every
+    /// `TABLE_SIZE / KEPT_SAMPLES`-th table frequency (the table samples the spectrum, in no
+    /// particular order). The same everywhere for the same footprint, so the LUT blur it sets
+    /// is smooth across pixels.
+    fn kept_variance(&self, axes: FilterAxes) -> f32 {
+        let [x, y, z] = &self.kept_frequencies;
+        let (kx, ky) = (axes.kx, axes.ky);
+        let mut sum = [0.0f32; KEPT_SAMPLES];
+        for j in 0..KEPT_SAMPLES {
+            let ax = x[j] * kx.x + y[j] * kx.y + z[j] * kx.z;
+            let ay = x[j] * ky.x + y[j] * ky.y + z[j] * ky.z;
+            sum[j] = kernel::exp_neg(2.0 * (ax * ax + ay * ay));
+        }
+        sum.iter().sum::<f32>() / KEPT_SAMPLES as f32
     }
 }
 
