@@ -88,6 +88,7 @@ pub mod fourier;
 pub mod gpu;
 pub mod hash;
 pub mod image_io;
+pub mod layers;
 pub mod lut;
 pub mod maps;
 pub mod mesh;

@@ -8,6 +8,7 @@ use log::info;
 
 use crate::contrast::{ContrastConfig, Estimator, Window};
 use crate::error::{Change, Error, Remedy, Result, Setting};
+use crate::layers::NoiseLayer;
 use crate::lut::Lut;
 use crate::mesh::{LocalFrame, Mesh};
 use crate::noise::{GaborNoise, ImpulseConfig};
@@ -179,6 +180,12 @@ pub struct JobSettings {
     /// The frequency field (Fig. 12's other half): a map scaling the spectrum's frequencies
     /// per vertex, resolved after subdivision.
     pub frequency_map: Option<crate::maps::FrequencyMap>,
+    /// Layered noise (seed Fig. 17, 16b,c): octaves or lobe groups of the spectrum, each
+    /// normalized with its own `L` (the job's, in the layer's own wavelengths).
+    pub layering: crate::layers::Layering,
+    /// Which layer dominates where: a map moving the weight from the first layer (0) to
+    /// the others (1), resolved at the vertices after subdivision.
+    pub dominance_map: Option<crate::maps::VertexMap>,
 }
 
 impl Default for JobSettings {
@@ -198,6 +205,8 @@ impl Default for JobSettings {
             contrast_map: None,
             orientation_map: None,
             frequency_map: None,
+            layering: crate::layers::Layering::Single,
+            dominance_map: None,
         }
     }
 }
@@ -298,8 +307,27 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
             "frequency must be positive and finite, got {frequency}"
         )));
     }
-    let table = settings.noise.spectrum(local_frequency)?.compile()?;
-    let noise = GaborNoise::new(table, settings.noise.impulses)?;
+    let spectrum = settings.noise.spectrum(local_frequency)?;
+    let layer_specs = settings.layering.layers(&spectrum, local_frequency)?;
+    if settings.dominance_map.is_some() && layer_specs.len() < 2 {
+        return Err(Error::param(
+            "a dominance map needs layers (--layers lobes, scales or octaves:N)",
+        ));
+    }
+    // Each layer its own noise: its spectrum, and a seed of its own.
+    let noises = layer_specs
+        .iter()
+        .enumerate()
+        .map(|(k, spec)| {
+            let base = settings.noise.impulses;
+            let seed = match k {
+                0 => base.seed,
+                k => crate::hash::cell_key(k as i32, 0, 0, base.seed),
+            };
+            GaborNoise::new(spec.spectrum.compile()?, ImpulseConfig { seed, ..base })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let noise = noises[0].clone();
     let wavelength = 1.0 / noise.table().mean_frequency();
     let contrast = ContrastConfig {
         estimator: settings.estimator,
@@ -331,8 +359,16 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     if let Some(field) = &settings.frequency_map {
         field.map.check(&mesh)?;
     }
+    if let Some(map) = &settings.dominance_map {
+        map.check(&mesh)?;
+    }
+    // The finest layer's window decides the subdivision.
+    let finest = layer_specs
+        .iter()
+        .map(|l| l.frequency_ratio)
+        .fold(1.0f32, f32::max);
     if settings.subdivide {
-        let max_edge = contrast.stationarity / 2.0;
+        let max_edge = contrast.stationarity / finest / 2.0;
         let estimate = mesh.estimate_subdivided_triangles(max_edge);
         let limit = crate::mesh::subdivision_limit() as f64;
         let raise_l = |factor: f64| {
@@ -427,9 +463,35 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         .as_ref()
         .map(|field| field.resolve(&mesh))
         .transpose()?;
+    let dominance = settings
+        .dominance_map
+        .as_ref()
+        .map(|map| map.resolve(&mesh))
+        .transpose()?;
     let mut shaded = ShadedMesh::new(mesh, noise, tangents);
     shaded.contrast_map = contrast_map;
     shaded.frequency_scale = frequency_scale;
+    shaded.dominance = dominance;
+    shaded.weight = layer_specs[0].weight;
+    shaded.layers = layer_specs
+        .iter()
+        .zip(noises)
+        .skip(1)
+        .map(|(spec, noise)| {
+            let layer_contrast = ContrastConfig {
+                stationarity: contrast.stationarity / spec.frequency_ratio,
+                ..contrast
+            };
+            NoiseLayer {
+                sigma: noise.variance_3d().sqrt(),
+                noise,
+                weight: spec.weight,
+                contrast: layer_contrast,
+                vertex_contrast: None,
+                surface_window: None,
+            }
+        })
+        .collect();
     Ok(ConfiguredMesh {
         shaded,
         contrast,
@@ -488,7 +550,7 @@ impl PreparedMesh {
             camera,
             &settings.render,
             progress,
-            || shaded.noise.evaluator(),
+            || shaded.evaluators(),
             |evaluator, hit| match &stack {
                 Some(stack) => {
                     let (v, lost) =
@@ -519,7 +581,7 @@ impl PreparedMesh {
             &camera,
             settings.render.width,
             settings.render.height,
-            || shaded.noise.evaluator(),
+            || shaded.evaluators(),
             |evaluator, hit| match settings.render.filter {
                 true => {
                     shaded

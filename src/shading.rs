@@ -8,10 +8,20 @@ use glam::Vec3;
 use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
+use crate::layers::{MAX_LAYERS, NoiseLayer};
 use crate::mesh::Mesh;
 use crate::noise::{Evaluator, FilteredSample, GaborNoise, NoiseSample, SurfacePoint};
 use crate::progress::Progress;
 use crate::render::{Scene, SurfaceHit};
+
+/// The layers' samples at one hit (`layer_samples`).
+#[derive(Default)]
+struct LayerSamples {
+    units: [NoiseSample; MAX_LAYERS],
+    kept: [f32; MAX_LAYERS],
+    amplitudes: [f32; MAX_LAYERS],
+    count: usize,
+}
 
 /// How tangent-frame spectra are oriented on a surface.
 #[derive(Clone, Debug, PartialEq)]
@@ -225,6 +235,21 @@ pub struct ShadedMesh {
     /// The frequency scale per vertex ([`crate::maps::FrequencyMap`]), interpolated into
     /// every shading point, window samples included. `None`: 1 everywhere.
     pub frequency_scale: Option<Vec<f32>>,
+    /// Further noises summed with this one, each normalized by its own contrast
+    /// ([`crate::layers`]); empty: one noise.
+    pub layers: Vec<NoiseLayer>,
+    /// This noise's weight in the layered sum (1 without layers).
+    pub weight: f32,
+    /// The dominance map per vertex ([`crate::layers::amplitudes`]): 0 the first layer only,
+    /// 1 the others only. `None`: the weights everywhere.
+    pub dominance: Option<Vec<f32>>,
+}
+
+/// A noise evaluator for each layer of a [`ShadedMesh`] (the per-worker state of its
+/// renders).
+pub struct MeshEvaluators<'a> {
+    base: Evaluator<'a>,
+    layers: Vec<Evaluator<'a>>,
 }
 
 impl ShadedMesh {
@@ -239,6 +264,17 @@ impl ShadedMesh {
             surface_window: None,
             contrast_map: None,
             frequency_scale: None,
+            layers: Vec::new(),
+            weight: 1.0,
+            dominance: None,
+        }
+    }
+
+    /// Evaluators for every layer's noise.
+    pub fn evaluators(&self) -> MeshEvaluators<'_> {
+        MeshEvaluators {
+            base: self.noise.evaluator(),
+            layers: self.layers.iter().map(|l| l.noise.evaluator()).collect(),
         }
     }
 
@@ -289,7 +325,109 @@ impl ShadedMesh {
         )?;
         self.vertex_contrast = Some(result.contrast);
         self.surface_window = window;
+        for layer in &mut self.layers {
+            let (result, window) = mesh_contrast(
+                &layer.noise,
+                &points,
+                &self.mesh.triangles,
+                &layer.contrast,
+                projector,
+                progress,
+            )?;
+            layer.vertex_contrast = Some(result.contrast);
+            layer.surface_window = window;
+        }
         Ok(())
+    }
+
+    /// The layers' unit-variance complex samples at a hit (each divided by its interpolated
+    /// contrast, floored, or by its sigma raw) and their amplitudes there; with `filter`,
+    /// filtered by the hit's footprint, with the variance each kept.
+    fn layer_samples(
+        &self,
+        evaluators: &mut MeshEvaluators<'_>,
+        hit: &SurfaceHit,
+        normalization: Normalization,
+        tone: &ToneParams,
+        filter: bool,
+    ) -> LayerSamples {
+        let point = self.hit_point(hit);
+        let mut out = LayerSamples::default();
+        let weights: Vec<f32> = std::iter::once(self.weight)
+            .chain(self.layers.iter().map(|l| l.weight))
+            .collect();
+        let dominance = self.dominance.as_ref().map(|d| hit.interpolate_scalar(d));
+        out.amplitudes = crate::layers::amplitudes(&weights, dominance);
+        let layers = std::iter::once((&self.vertex_contrast, self.sigma, &mut evaluators.base))
+            .chain(
+                self.layers
+                    .iter()
+                    .zip(&mut evaluators.layers)
+                    .map(|(l, e)| (&l.vertex_contrast, l.sigma, e)),
+            );
+        for (k, (contrast, sigma, evaluator)) in layers.enumerate() {
+            let filtered = if filter {
+                evaluator.eval_surface_filtered(&point, &hit.footprint)
+            } else {
+                FilteredSample {
+                    sample: evaluator.eval_surface(&point),
+                    kept_variance: 1.0,
+                }
+            };
+            let divisor = match (normalization, contrast) {
+                (Normalization::Vertex, Some(c)) => {
+                    hit.interpolate_scalar(c).max(tone.min_contrast * sigma)
+                }
+                _ => sigma,
+            };
+            out.units[k] = NoiseSample {
+                value: filtered.sample.value / divisor,
+                quadrature: filtered.sample.quadrature / divisor,
+            };
+            out.kept[k] = filtered.kept_variance;
+        }
+        out.count = 1 + self.layers.len();
+        out
+    }
+
+    /// The layered output at a hit: the layers' unit samples combined with their amplitudes
+    /// ([`crate::layers::combine`]), then the output of that unit-variance sample; `(unit,
+    /// lost)` as [`ShadedMesh::filtered_unit_value`] (the lost variance the amplitude-weighted
+    /// mean of the layers').
+    fn layered_unit_value(
+        &self,
+        evaluators: &mut MeshEvaluators<'_>,
+        hit: &SurfaceHit,
+        normalization: Normalization,
+        tone: &ToneParams,
+        filter: bool,
+    ) -> (f32, f32) {
+        let s = self.layer_samples(evaluators, hit, normalization, tone, filter);
+        let a = &s.amplitudes[..s.count];
+        let sample = crate::layers::combine(&s.units[..s.count], a);
+        let energy: f32 = a.iter().map(|a| a * a).sum();
+        let kept = if energy > 0.0 {
+            a.iter().zip(&s.kept).map(|(a, k)| a * a * k).sum::<f32>() / energy
+        } else {
+            1.0
+        };
+        let (unit, lost) = filtered_output(
+            FilteredSample {
+                sample,
+                kept_variance: kept,
+            },
+            Some(1.0),
+            1.0,
+            0.0,
+            tone.output,
+        );
+        match &self.contrast_map {
+            Some(map) => {
+                let m = hit.interpolate_scalar(map);
+                (unit * m, lost * m * m)
+            }
+            None => (unit, lost),
+        }
     }
 
     /// The unit-variance output at a hit (`tone.output`, see [`output_value`]): raw
@@ -297,12 +435,17 @@ impl ShadedMesh {
     /// interpolated contrast map when there is one (then its variance is the map's square).
     pub fn unit_value(
         &self,
-        evaluator: &mut Evaluator<'_>,
+        evaluators: &mut MeshEvaluators<'_>,
         hit: &SurfaceHit,
         normalization: Normalization,
         tone: &ToneParams,
     ) -> f32 {
-        let sample = evaluator.eval_surface(&self.hit_point(hit));
+        if !self.layers.is_empty() {
+            return self
+                .layered_unit_value(evaluators, hit, normalization, tone, false)
+                .0;
+        }
+        let sample = evaluators.base.eval_surface(&self.hit_point(hit));
         let contrast = match (normalization, &self.vertex_contrast) {
             (Normalization::Vertex, Some(c)) => Some(hit.interpolate_scalar(c)),
             _ => None,
@@ -320,12 +463,17 @@ impl ShadedMesh {
     /// ([`crate::lut::LutStack`], std `target_contrast sqrt(lost)`).
     pub fn filtered_unit_value(
         &self,
-        evaluator: &mut Evaluator<'_>,
+        evaluators: &mut MeshEvaluators<'_>,
         hit: &SurfaceHit,
         normalization: Normalization,
         tone: &ToneParams,
     ) -> (f32, f32) {
-        let filtered = evaluator.eval_surface_filtered(&self.hit_point(hit), &hit.footprint);
+        if !self.layers.is_empty() {
+            return self.layered_unit_value(evaluators, hit, normalization, tone, true);
+        }
+        let filtered = evaluators
+            .base
+            .eval_surface_filtered(&self.hit_point(hit), &hit.footprint);
         let contrast = match (normalization, &self.vertex_contrast) {
             (Normalization::Vertex, Some(c)) => Some(hit.interpolate_scalar(c)),
             _ => None,

@@ -161,7 +161,7 @@ fn the_baked_texture_is_the_procedural_noise() {
     let mesh = &shaded.mesh;
     let uvs = mesh.uvs.as_ref().unwrap();
     let lut = Lut::gray();
-    let mut evaluator = shaded.noise.evaluator();
+    let mut evaluator = shaded.evaluators();
     let n = texture.size as usize;
     let mut errors = Vec::new();
     let mut state = 12345u64;

@@ -296,7 +296,7 @@ pub fn bake_over(
         .par_chunks(n)
         .enumerate()
         .flat_map_iter(|(y, row)| {
-            let mut evaluator = shaded.noise.evaluator();
+            let mut evaluator = shaded.evaluators();
             row.iter()
                 .enumerate()
                 .map(move |(x, texel)| (y * n + x, texel))

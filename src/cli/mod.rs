@@ -261,6 +261,13 @@ pub(crate) mod ranges {
         Ok((within(low, lo, hi, false)?, within(high, lo, hi, false)?))
     }
 
+    /// A layering (`gabornorm::layers::Layering::parse`; the text is kept).
+    pub fn layering(text: &str) -> Result<String, String> {
+        gabornorm::layers::Layering::parse(text)
+            .map(|_| text.to_string())
+            .map_err(|e| e.to_string())
+    }
+
     /// An image-space frequency in cycles per pixel, in `(0, 0.5)`.
     pub fn pixel_frequency(text: &str) -> Result<f32, String> {
         within(text, 0.0, 0.5, true)

@@ -204,6 +204,8 @@ mod tests {
         look.noise.frequency_map = Some("attribute:_SCALE".into());
         look.noise.frequency_range = "0.25:4".into();
         look.filter = true;
+        look.noise.layers = "octaves:3:2:0.6".into();
+        look.noise.dominance_map = Some("attribute:_DOM".into());
         let json = to_json(&look);
         assert!(
             json.contains("\"orientation-map\": \"direction:_FLOW\""),

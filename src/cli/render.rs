@@ -222,6 +222,17 @@ pub struct NoiseArgs {
     /// The frequency scales LOW:HIGH where a frequency map is 0 and 1, each in [0.25, 4].
     #[arg(long, default_value = "0.5:2", value_parser = ranges::scale_range)]
     pub frequency_range: String,
+    /// Layered noise (the seed's Fig. 17, 16b,c), each layer normalized separately with L in
+    /// its own wavelengths: single; octaves:N[:LACUNARITY[:GAIN]] (fractal, lacunarity 2,
+    /// gain 0.5 by default); lobes (one layer per lobe pair of a lobe spectrum); scales (the
+    /// lobe pairs of each frequency together, e.g. hexa-multiscale). At most 4 layers.
+    #[arg(long, default_value = "single", value_parser = ranges::layering)]
+    pub layers: String,
+    /// Which layer dominates where (Fig. 16b,c): attribute:NAME or a grayscale image, 0 the
+    /// first layer only, 1 the others only.
+    #[arg(long)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dominance_map: Option<String>,
 }
 
 /// The look of a render: spectrum, noise, contrast, tone, LUT, camera and image. What a
@@ -423,6 +434,12 @@ impl NoiseArgs {
                         ranges::parse_scale_range(&self.frequency_range).map_err(Error::param)?;
                     gabornorm::maps::FrequencyMap::new(map, range)
                 })
+                .transpose()?,
+            layering: gabornorm::layers::Layering::parse(&self.layers)?,
+            dominance_map: self
+                .dominance_map
+                .as_deref()
+                .map(gabornorm::maps::VertexMap::parse)
                 .transpose()?,
             ..JobSettings::default()
         })

@@ -135,6 +135,8 @@ fn build(
     ));
     let configured = configure(mesh.clone(), &job).map_err(|e| e.in_file(&path))?;
     let shaded = &configured.shaded;
+    // The viewer is the GPU path; a look it cannot draw is an error shown in the panel.
+    GpuRenderer::supports(shaded)?;
     let landing = (configured.contrast.window == Window::Tangent
         && configured.contrast.iterations > 1)
         .then(|| {

@@ -57,6 +57,8 @@ pub struct Panel {
     pub contrast_map_text: String,
     pub orientation_map_text: String,
     pub frequency_map_text: String,
+    pub dominance_map_text: String,
+    pub layers_text: String,
     pub open_text: String,
     pub preset_text: String,
     pub browser: Option<Browser>,
@@ -99,6 +101,8 @@ impl Panel {
             contrast_map_text: look.noise.contrast_map.clone().unwrap_or_default(),
             orientation_map_text: look.noise.orientation_map.clone().unwrap_or_default(),
             frequency_map_text: look.noise.frequency_map.clone().unwrap_or_default(),
+            dominance_map_text: look.noise.dominance_map.clone().unwrap_or_default(),
+            layers_text: look.noise.layers.clone(),
             open_text: mesh.display().to_string(),
             preset_text: preset
                 .map(|p| p.display().to_string())
@@ -322,6 +326,24 @@ pub fn panel(
                 &mut look.noise.frequency_map,
             );
             frequency_range_row(ui, &mut look.noise.frequency_range);
+            ui.horizontal(|ui| {
+                ui.label("layers");
+                ui.add(
+                    egui::TextEdit::singleline(&mut panel.layers_text)
+                        .hint_text("octaves:3, lobes, scales")
+                        .desired_width(130.0),
+                );
+                if ui.button("use").clicked() {
+                    look.noise.layers = panel.layers_text.trim().to_string();
+                }
+            });
+            map_row(
+                ui,
+                "dominance map",
+                "attribute:_DOM or map.png",
+                &mut panel.dominance_map_text,
+                &mut look.noise.dominance_map,
+            );
         });
     egui::CollapsingHeader::new("Tone and view")
         .default_open(true)
