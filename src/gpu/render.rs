@@ -128,7 +128,8 @@ pub struct GpuFrameParams {
     pub view_proj: [[f32; 4]; 4],
     /// xyz: eye; w: 1 perspective, 0 orthographic.
     pub eye: [f32; 4],
-    /// xyz: viewing direction; w: the footprint filter ([`footprint_scale`]).
+    /// xyz: viewing direction; w: the footprint filter (0 off, else the shaded sample's
+    /// extent in pixel derivatives: `1 / sqrt(samples)` with per-sample MSAA shading).
     pub forward: [f32; 4],
     /// xyz: unit direction towards the light; w: ambient.
     pub light: [f32; 4],
