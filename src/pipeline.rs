@@ -431,17 +431,16 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         let added = report.triangles_after - report.triangles_before;
         if added > 0 {
             info!(
-                "subdivided edges longer than L/2 = {:.4}: {} -> {} triangles (+{added})",
-                contrast.stationarity / 2.0,
-                report.triangles_before,
-                report.triangles_after
+                "subdivided edges longer than L/2 = {max_edge:.4}: {} -> {} triangles (+{added})",
+                report.triangles_before, report.triangles_after
             );
         }
-    } else if mesh.max_edge_length() > contrast.stationarity / 2.0 {
+    } else if mesh.max_edge_length() > contrast.stationarity / finest / 2.0 {
         log::warn!(
-            "edges up to {:.4} exceed L/2 = {:.4}: the contrast field is under-resolved",
+            "edges up to {:.4} exceed L/2 = {:.4} (of the finest layer): the contrast field is \
+             under-resolved",
             mesh.max_edge_length(),
-            contrast.stationarity / 2.0
+            contrast.stationarity / finest / 2.0
         );
     }
     let added_triangles = mesh.triangles.len() - before;
