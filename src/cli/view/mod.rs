@@ -729,7 +729,10 @@ impl Gfx {
         }
         if let Some(path) = actions.load_preset.take() {
             match super::preset::read(&path) {
-                Ok(look) => self.look = look,
+                Ok(look) => {
+                    self.panel.show_look(&look);
+                    self.look = look;
+                }
                 Err(e) => self.message = Some(e.to_string()),
             }
         }

@@ -95,20 +95,33 @@ impl Browser {
 
 impl Panel {
     pub fn new(look: &LookArgs, mesh: &std::path::Path, preset: Option<&std::path::Path>) -> Panel {
-        Panel {
-            psd_text: look.psd.clone(),
-            lut_text: look.lut.clone(),
-            contrast_map_text: look.noise.contrast_map.clone().unwrap_or_default(),
-            orientation_map_text: look.noise.orientation_map.clone().unwrap_or_default(),
-            frequency_map_text: look.noise.frequency_map.clone().unwrap_or_default(),
-            dominance_map_text: look.noise.dominance_map.clone().unwrap_or_default(),
-            layers_text: look.noise.layers.clone(),
+        let mut panel = Panel {
+            psd_text: String::new(),
+            lut_text: String::new(),
+            contrast_map_text: String::new(),
+            orientation_map_text: String::new(),
+            frequency_map_text: String::new(),
+            dominance_map_text: String::new(),
+            layers_text: String::new(),
             open_text: mesh.display().to_string(),
             preset_text: preset
                 .map(|p| p.display().to_string())
                 .unwrap_or_else(|| "gabornorm-preset.json".into()),
             browser: None,
-        }
+        };
+        panel.show_look(look);
+        panel
+    }
+
+    /// Fills the look's text fields from `look` (at start and when a preset is loaded).
+    pub fn show_look(&mut self, look: &LookArgs) {
+        self.psd_text = look.psd.clone();
+        self.lut_text = look.lut.clone();
+        self.contrast_map_text = look.noise.contrast_map.clone().unwrap_or_default();
+        self.orientation_map_text = look.noise.orientation_map.clone().unwrap_or_default();
+        self.frequency_map_text = look.noise.frequency_map.clone().unwrap_or_default();
+        self.dominance_map_text = look.noise.dominance_map.clone().unwrap_or_default();
+        self.layers_text = look.noise.layers.clone();
     }
 }
 
