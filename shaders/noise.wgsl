@@ -33,7 +33,8 @@ struct NoiseParams {
     max_impulses: u32,
     // log2 of the table size (the frequency index is the top `table_bits` bits).
     table_bits: u32,
-    _pad0: u32,
+    // Where this noise's table starts in `noise_table` (layers share the buffer).
+    table_offset: u32,
 }
 
 const NOISE_COUNT_FIXED: u32 = 0u;
@@ -48,8 +49,7 @@ const LN_20: f32 = 2.9957323;
 const TAU: f32 = 6.2831855;
 
 // Number of impulses of the cell with key `key`, 2D (dims = 2) or 3D cells.
-fn impulse_count(key: u32, dims: u32) -> u32 {
-    let p = gabor.noise;
+fn impulse_count(p: NoiseParams, key: u32, dims: u32) -> u32 {
     if p.count_mode == NOISE_COUNT_FIXED {
         return select(p.fixed_count_2d, p.fixed_count_3d, dims == 3u);
     }
@@ -68,8 +68,8 @@ fn impulse_count(key: u32, dims: u32) -> u32 {
 }
 
 // An impulse's weight from the low 20 bits of its last draw.
-fn impulse_weight(bits: u32) -> f32 {
-    if gabor.noise.weight_mode == NOISE_WEIGHTS_UNIFORM {
+fn impulse_weight(p: NoiseParams, bits: u32) -> f32 {
+    if p.weight_mode == NOISE_WEIGHTS_UNIFORM {
         return f32(bits & 0xFFFFFu) * (2.0 / 1048576.0) - 1.0;
     }
     return select(1.0, -1.0, (bits & 1u) == 1u);
@@ -89,12 +89,12 @@ fn harmonic(phase: f32) -> vec2<f32> {
 // frame NOISE_FRAME_WORLD:   phase = scale (d.f - (d.a)(f.a)) (a: unit normal, or 0 for solid).
 // Each kernel is attenuated by the footprint filter exp(-((f.kx)^2 + (f.ky)^2)) folded into
 // its envelope (`FilterAxes` of src/noise/kernel.rs; zero axes: no filter).
-fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, scale: f32, kx: vec3<f32>, ky: vec3<f32>) -> vec2<f32> {
+fn gabor_cells(p: NoiseParams, q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, scale: f32, kx: vec3<f32>, ky: vec3<f32>) -> vec2<f32> {
     let cell = floor(q);
     let center = vec3<i32>(cell);
     let local = q - cell;
-    let seed = gabor.noise.seed;
-    let shift_bits = 32u - gabor.noise.table_bits;
+    let seed = p.seed;
+    let shift_bits = 32u - p.table_bits;
     let zr = select(0, 1, dims == 3u);
     var acc = vec2<f32>(0.0);
     for (var dz = -zr; dz <= zr; dz += 1) {
@@ -108,7 +108,7 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, 
                     continue;
                 }
                 let key = cell_key(center.x + dx, center.y + dy, center.z + dz, seed);
-                let count = impulse_count(key, dims);
+                let count = impulse_count(p, key, dims);
                 for (var i = 0u; i < count; i += 1u) {
                     var position = vec3<f32>(
                         unit_float(stream(key, 4u * i)),
@@ -123,8 +123,8 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, 
                     let s = d.x * d.x + d.y * d.y + d.z * d.z;
                     if s < 1.0 {
                         let bits = stream(key, 4u * i + 3u);
-                        let w = impulse_weight(bits);
-                        let f = noise_table[bits >> shift_bits].xyz;
+                        let w = impulse_weight(p, bits);
+                        let f = noise_table[p.table_offset + (bits >> shift_bits)].xyz;
                         var phase: f32;
                         if frame == NOISE_FRAME_TANGENT {
                             let du = d.x * a.x + d.y * a.y + d.z * a.z;
@@ -150,14 +150,14 @@ fn gabor_cells(q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, 
 fn gabor_2d(p: vec2<f32>) -> vec2<f32> {
     let q = vec3<f32>(p * gabor.noise.inv_radius, 0.0);
     if gabor.noise.frame == NOISE_FRAME_TANGENT {
-        return gabor_cells(q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
+        return gabor_cells(gabor.noise, q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
     }
-    return gabor_cells(q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
+    return gabor_cells(gabor.noise, q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 // Solid noise at `p`: 3D harmonic cos(2 pi f.d) (tangent tables lie in z = 0).
 fn gabor_solid(p: vec3<f32>) -> vec2<f32> {
-    return gabor_cells(p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
+    return gabor_cells(gabor.noise, p * gabor.noise.inv_radius, 3u, NOISE_FRAME_WORLD, vec3<f32>(0.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 // Surface noise at `p` with unit normal `n` and unit tangent `t` (orthogonal to n): 3D
@@ -172,23 +172,28 @@ fn gabor_surface(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32) -> vec2<f
 // (world units; the Gaussian of its box, variance 1/12 along each): (value, quadrature, share
 // of the variance kept, `GaborNoise::kept_variance`).
 fn gabor_surface_filtered(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, dx: vec3<f32>, dy: vec3<f32>) -> vec3<f32> {
-    let q = p * gabor.noise.inv_radius;
+    return gabor_surface_of(gabor.noise, p, n, t, scale, dx, dy);
+}
+
+// `gabor_surface_filtered` of the noise `params` (a layer's, `gabor_layers`).
+fn gabor_surface_of(params: NoiseParams, p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, dx: vec3<f32>, dy: vec3<f32>) -> vec3<f32> {
+    let q = p * params.inv_radius;
     // pi / sqrt(6), the frequency scale and the cell units folded in; in the tangent plane.
-    let factor = 1.2825498 * scale * gabor.noise.inv_radius;
+    let factor = 1.2825498 * scale * params.inv_radius;
     let fx = (dx - n * dot(n, dx)) * factor;
     let fy = (dy - n * dot(n, dy)) * factor;
     var sum: vec2<f32>;
     var kx = fx;
     var ky = fy;
-    if gabor.noise.frame == NOISE_FRAME_TANGENT {
+    if params.frame == NOISE_FRAME_TANGENT {
         let b = cross(n, t);
         kx = vec3<f32>(dot(t, fx), dot(b, fx), 0.0);
         ky = vec3<f32>(dot(t, fy), dot(b, fy), 0.0);
-        sum = gabor_cells(q, 3u, NOISE_FRAME_TANGENT, t * scale, b * scale, 1.0, kx, ky);
+        sum = gabor_cells(params, q, 3u, NOISE_FRAME_TANGENT, t * scale, b * scale, 1.0, kx, ky);
     } else {
-        sum = gabor_cells(q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0), scale, kx, ky);
+        sum = gabor_cells(params, q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0), scale, kx, ky);
     }
-    return vec3<f32>(sum, kept_variance(kx, ky));
+    return vec3<f32>(sum, kept_variance(params, kx, ky));
 }
 
 // `noise::KEPT_SAMPLES`.
@@ -196,11 +201,11 @@ const KEPT_SAMPLES: u32 = 16u;
 
 // `GaborNoise::kept_variance`: the mean squared attenuation over every
 // (TABLE_SIZE / KEPT_SAMPLES)-th table frequency.
-fn kept_variance(kx: vec3<f32>, ky: vec3<f32>) -> f32 {
-    let step = (1u << gabor.noise.table_bits) / KEPT_SAMPLES;
+fn kept_variance(p: NoiseParams, kx: vec3<f32>, ky: vec3<f32>) -> f32 {
+    let step = (1u << p.table_bits) / KEPT_SAMPLES;
     var sum = 0.0;
     for (var j = 0u; j < KEPT_SAMPLES; j += 1u) {
-        let f = noise_table[j * step].xyz;
+        let f = noise_table[p.table_offset + j * step].xyz;
         let ax = dot(f, kx);
         let ay = dot(f, ky);
         sum += exp(-2.0 * (ax * ax + ay * ay));

@@ -48,6 +48,9 @@ struct VertexIn {
     @location(5) contrast_map: f32,
     // The frequency scale (1 without a frequency field).
     @location(6) frequency_scale: f32,
+    // Layered noise: the vertex contrasts of layers 1..3, and the dominance map (< 0: none).
+    @location(7) layer_contrast: vec3<f32>,
+    @location(8) dominance: f32,
 }
 
 struct VertexOut {
@@ -60,6 +63,8 @@ struct VertexOut {
     // The contrast map, interpolated like the contrast.
     @location(4) INTERPOLATION contrast_map: f32,
     @location(5) INTERPOLATION frequency_scale: f32,
+    @location(6) INTERPOLATION layer_contrast: vec3<f32>,
+    @location(7) INTERPOLATION dominance: f32,
 }
 
 fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
@@ -71,6 +76,8 @@ fn vertex_out(v: VertexIn, contrast: f32) -> VertexOut {
     out.contrast = contrast;
     out.contrast_map = v.contrast_map;
     out.frequency_scale = v.frequency_scale;
+    out.layer_contrast = v.layer_contrast;
+    out.dominance = v.dominance;
     return out;
 }
 
@@ -123,6 +130,11 @@ fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
     // The normalized noise times the contrast map (`ShadedMesh::unit_value`), filtered
     // (`ShadedMesh::filtered_unit_value`) when the frame asks for it.
     let footprint = frame.forward.w;
+    if gabor_layers.count.x > 0u {
+        let m = in.contrast_map;
+        let layered = gabornorm_layered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, in.layer_contrast, in.dominance, dpx * footprint, dpy * footprint);
+        return Shaded(layered.x * m, n, gabor.tone.target_contrast * m * sqrt(layered.y));
+    }
     if footprint > 0.0 {
         let filtered = gabornorm_filtered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, dpx * footprint, dpy * footprint);
         let m = in.contrast_map;
@@ -180,6 +192,8 @@ struct BakeIn {
     @location(4) uv: vec2<f32>,
     @location(5) contrast_map: f32,
     @location(6) frequency_scale: f32,
+    @location(7) layer_contrast: vec3<f32>,
+    @location(8) dominance: f32,
 }
 
 @vertex
@@ -192,6 +206,8 @@ fn vs_bake(v: BakeIn) -> VertexOut {
     out.contrast = v.contrast;
     out.contrast_map = v.contrast_map;
     out.frequency_scale = v.frequency_scale;
+    out.layer_contrast = v.layer_contrast;
+    out.dominance = v.dominance;
     return out;
 }
 
@@ -205,7 +221,12 @@ fn fs_bake(in: VertexOut) -> @location(0) vec4<f32> {
     let m = in.contrast_map;
     var unit: f32;
     var blur = 0.0;
-    if frame.forward.w > 0.0 {
+    if gabor_layers.count.x > 0u {
+        let footprint = frame.forward.w;
+        let layered = gabornorm_layered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, in.layer_contrast, in.dominance, dpx * footprint, dpy * footprint);
+        unit = layered.x * m;
+        blur = gabor.tone.target_contrast * m * sqrt(layered.y);
+    } else if frame.forward.w > 0.0 {
         let filtered = gabornorm_filtered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, dpx, dpy);
         unit = filtered.x * m;
         blur = gabor.tone.target_contrast * m * sqrt(filtered.y);

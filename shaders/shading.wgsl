@@ -161,6 +161,46 @@ fn gabornorm_filtered_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32
     return filtered_output(sample, contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast, tone.output);
 }
 
+// `ShadedMesh::layered_unit_value`: the layers' samples, each divided by its own contrast
+// (`layer_contrast`: the vertex contrasts of layers 1..3; raw: by their sigmas), combined
+// with their amplitudes (`dominance` < 0: no dominance map), then the output of that
+// unit-variance sample; filtered by `dx`, `dy` (zero: unfiltered). (unit value, lost).
+fn gabornorm_layered_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, scale: f32, contrast: f32, layer_contrast: vec3<f32>, dominance: f32, dx: vec3<f32>, dy: vec3<f32>) -> vec2<f32> {
+    let t = projected_tangent(n, direction);
+    let tone = gabor.tone;
+    let vertex = tone.normalization == TONE_NORMALIZATION_VERTEX;
+    let extra = min(gabor_layers.count.x, 3u);
+    var sum = vec2<f32>(0.0);
+    var energy = 0.0;
+    var kept = 0.0;
+    for (var k = 0u; k <= extra; k += 1u) {
+        var params = gabor.noise;
+        var sigma = tone.sigma;
+        var c = contrast;
+        var a = gabor_layers.weights.x;
+        if k > 0u {
+            params = gabor_layers.noise[k - 1u];
+            sigma = gabor_layers.sigmas[k];
+            c = layer_contrast[k - 1u];
+            a = gabor_layers.weights[k];
+        }
+        if dominance >= 0.0 {
+            let d = clamp(dominance, 0.0, 1.0);
+            a *= select(d, 1.0 - d, k == 0u);
+        }
+        let s = gabor_surface_of(params, p, n, t, scale, dx, dy);
+        let divisor = select(sigma, max(c, tone.min_contrast * sigma), vertex);
+        sum += a * s.xy / divisor;
+        energy += a * a;
+        kept += a * a * s.z;
+    }
+    if energy <= 0.0 {
+        return vec2<f32>(0.0, 0.0);
+    }
+    let norm = sqrt(energy);
+    return filtered_output(vec3<f32>(sum / norm, kept / energy), 1.0, true, 1.0, 0.0, tone.output);
+}
+
 fn gabornorm_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, scale: f32, contrast: f32) -> f32 {
     let t = projected_tangent(n, direction);
     let sample = gabor_surface(p, n, t, scale);

@@ -325,6 +325,24 @@ impl ShadedMesh {
         )?;
         self.vertex_contrast = Some(result.contrast);
         self.surface_window = window;
+        self.compute_layer_contrast(scene, progress)
+    }
+
+    /// The vertex contrast of the layers beyond the first only (each with its own
+    /// settings), on the CPU: what the GPU path reads as vertex attributes, the first
+    /// layer's contrast being the GPU passes' own.
+    pub fn compute_layer_contrast(
+        &mut self,
+        scene: Option<&Scene>,
+        progress: &dyn Progress,
+    ) -> Result<()> {
+        if self.layers.is_empty() {
+            return Ok(());
+        }
+        let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
+            .map(|i| self.vertex_point(i))
+            .collect();
+        let projector = scene.map(|s| s as &dyn SurfaceProjector);
         for layer in &mut self.layers {
             let (result, window) = mesh_contrast(
                 &layer.noise,

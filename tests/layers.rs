@@ -235,3 +235,57 @@ fn a_dominance_map_sets_which_lobe_dominates() {
     assert!(mean_error < 0.06, "{mean_error}");
     assert!(cv < 0.5 * raw, "{cv} vs {raw}");
 }
+
+/// The GPU renders layered noise as the CPU does (`gabornorm_layered_unit_value`, the
+/// layers' tables after the first's, their contrasts as vertex attributes): two octaves,
+/// and the dominance ramp over the quadri-lobe's two lobes, each against the CPU render at
+/// one sample a pixel. FLIP 0.0066 and 0.0064 against the single noise's own 0.0067 (limit
+/// 1.2x that), |d| mean 0.37/255 (limit 0.5/255), max 2/255 and 4/255 (one pixel in
+/// 25,600 over 2/255; limit 4/255). Filtered, FLIP 0.0108 (limit 0.012, the footprint's
+/// finite differences as in `tests/filtering.rs`).
+#[test]
+fn the_gpu_renders_layers_as_the_cpu_does() {
+    use gabornorm::diff::diff_images;
+    use gabornorm::gpu::{GpuMode, GpuRenderer};
+    let Some(context) = common::gpu() else { return };
+    let side = common::PLANE_SIDE as f32;
+    let mut octaves = common::plane_job(3, JobSettings::default().iterations);
+    octaves.noise.frequency = Some(side / 16.0);
+    octaves.layering = Layering::parse("octaves:2:3:0.5").unwrap();
+    let mut dominance = common::plane_job(4, JobSettings::default().iterations);
+    dominance.noise.spectrum = SpectrumChoice::Quadri;
+    dominance.layering = Layering::Lobes;
+    dominance.dominance_map = Some(VertexMap::Attribute("_DOM".into()));
+    let mut filtered = octaves.clone();
+    filtered.render.filter = true;
+    let mut single = octaves.clone();
+    single.layering = Layering::Single;
+    let mut reports = Vec::new();
+    for (name, mut job) in [
+        ("single", single),
+        ("octaves", octaves),
+        ("dominance", dominance),
+        ("octaves filtered", filtered),
+    ] {
+        job.render.width = 160;
+        job.render.height = 160;
+        job.render.supersampling = 1;
+        let prepared = prepare(plane_with_dominance(), &job).unwrap();
+        let cpu = prepared.render_rgb(&job, Normalization::Vertex);
+        let gpu = GpuRenderer::new(context, &prepared)
+            .unwrap()
+            .render(&job, GpuMode::Cached)
+            .unwrap();
+        let (report, _) = diff_images(&cpu, &gpu).unwrap();
+        println!("{name}: GPU vs CPU {report}");
+        reports.push(report);
+    }
+    let own = reports[0].flip_mean.max(0.005);
+    for (k, report) in reports.iter().enumerate().skip(1) {
+        assert!(report.max_abs <= 4.0 / 255.0, "{report}");
+        assert!(report.differing_pixels < 0.001, "{report}");
+        assert!(report.mean_abs <= 0.5 / 255.0, "{report}");
+        let limit = if k == 3 { 0.012 } else { 1.2 * own };
+        assert!(report.flip_mean <= limit, "{report} vs {limit}");
+    }
+}

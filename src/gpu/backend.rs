@@ -91,7 +91,6 @@ pub fn select(backend: Backend) -> Result<Option<&'static GpuContext>> {
 /// (cached compute pass with the refinement passes) only where it is missing.
 fn renderer(context: &GpuContext, prepared: &PreparedMesh) -> Result<GpuRenderer> {
     let shaded = &prepared.shaded;
-    GpuRenderer::supports(shaded)?;
     let Some(contrast) = &shaded.vertex_contrast else {
         return GpuRenderer::new(context, prepared);
     };

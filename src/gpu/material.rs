@@ -13,7 +13,9 @@
 use wgpu::util::DeviceExt;
 
 use super::context::{ErrorScopes, GpuContext};
-use super::params::{GpuContrastParams, GpuParams, GpuToneParams, pattern_data, table_data};
+use super::params::{
+    GpuContrastParams, GpuLayerParams, GpuParams, GpuToneParams, pattern_data, table_data,
+};
 use super::shaders;
 use crate::contrast::ContrastConfig;
 use crate::error::{Error, Result};
@@ -28,6 +30,8 @@ pub mod binding {
     pub const TABLE: u32 = 1;
     /// The tangent window's sample pattern, `vec2<f32>` in units of `L` (`window_pattern`).
     pub const PATTERN: u32 = 2;
+    /// The [`super::GpuLayerParams`] uniform of a layered noise (`gabor_layers`).
+    pub const LAYERS: u32 = 3;
 }
 
 /// A noise and its contrast estimator on the GPU, bound for the caller's pipelines. All its
@@ -38,6 +42,7 @@ pub struct NoiseMaterial {
     layout: wgpu::BindGroupLayout,
     table: wgpu::Buffer,
     pattern: wgpu::Buffer,
+    layers: wgpu::Buffer,
     pattern_samples: u32,
     main: MaterialBinding,
     params: GpuParams,
@@ -72,6 +77,26 @@ impl NoiseMaterial {
         noise: &GaborNoise,
         contrast: &ContrastConfig,
     ) -> Result<NoiseMaterial> {
+        Self::layered(context, noise, 1.0, &[], contrast)
+    }
+
+    /// [`NoiseMaterial::new`] for a layered noise ([`crate::layers`]): the first layer
+    /// `noise` with `weight`, then up to 3 more (noise, weight); their tables follow the
+    /// first's, their parameters are `gabor_layers`.
+    pub fn layered(
+        context: &GpuContext,
+        noise: &GaborNoise,
+        weight: f32,
+        layers: &[(&GaborNoise, f32)],
+        contrast: &ContrastConfig,
+    ) -> Result<NoiseMaterial> {
+        if layers.len() > crate::layers::MAX_LAYERS - 1 {
+            return Err(Error::param(format!(
+                "{} layers, more than the {} a noise may have",
+                layers.len() + 1,
+                crate::layers::MAX_LAYERS
+            )));
+        }
         contrast.validate()?;
         let device = context.device();
         let scope = ErrorScopes::new(device);
@@ -88,7 +113,12 @@ impl NoiseMaterial {
             ),
             ..GpuParams::new(noise)
         };
-        let (layout, table, pattern) = scope.run("uploading the noise", || {
+        let layer_params = GpuLayerParams::new(weight, layers);
+        let mut tables = table_data(noise);
+        for (layer, _) in layers {
+            tables.extend(table_data(layer));
+        }
+        let (layout, table, pattern, layer_buffer) = scope.run("uploading the noise", || {
             let storage = |binding| wgpu::BindGroupLayoutEntry {
                 binding,
                 visibility,
@@ -114,21 +144,50 @@ impl NoiseMaterial {
                     },
                     storage(binding::TABLE),
                     storage(binding::PATTERN),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: binding::LAYERS,
+                        visibility,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(
+                                size_of::<GpuLayerParams>() as u64
+                            ),
+                        },
+                        count: None,
+                    },
                 ],
             });
             let table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("gabornorm noise table"),
-                contents: bytemuck::cast_slice(&table_data(noise)),
+                contents: bytemuck::cast_slice(&tables),
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             });
-            (layout, table, pattern_buffer(device, contrast.samples))
+            let layer_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("gabornorm layers"),
+                contents: bytemuck::bytes_of(&layer_params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            (
+                layout,
+                table,
+                pattern_buffer(device, contrast.samples),
+                layer_buffer,
+            )
         })?;
-        let main = make_binding(&scope, device, &layout, &table, &pattern, &params)?;
+        let main = make_binding(
+            &scope,
+            device,
+            &layout,
+            [&table, &pattern, &layer_buffer],
+            &params,
+        )?;
         Ok(NoiseMaterial {
             context: context.clone(),
             layout,
             table,
             pattern,
+            layers: layer_buffer,
             pattern_samples: contrast.samples,
             main,
             params,
@@ -205,8 +264,7 @@ impl NoiseMaterial {
                 &scope,
                 device,
                 &self.layout,
-                &self.table,
-                &self.pattern,
+                [&self.table, &self.pattern, &self.layers],
                 &self.params,
             )?;
         } else {
@@ -231,8 +289,7 @@ impl NoiseMaterial {
             &ErrorScopes::new(device),
             device,
             &self.layout,
-            &self.table,
-            &self.pattern,
+            [&self.table, &self.pattern, &self.layers],
             params,
         )
     }
@@ -251,8 +308,7 @@ fn make_binding(
     scope: &ErrorScopes,
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
-    table: &wgpu::Buffer,
-    pattern: &wgpu::Buffer,
+    [table, pattern, layers]: [&wgpu::Buffer; 3],
     params: &GpuParams,
 ) -> Result<MaterialBinding> {
     scope.run("creating the noise bind group", || {
@@ -276,6 +332,10 @@ fn make_binding(
                 wgpu::BindGroupEntry {
                     binding: binding::PATTERN,
                     resource: pattern.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: binding::LAYERS,
+                    resource: layers.as_entire_binding(),
                 },
             ],
         });

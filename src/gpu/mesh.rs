@@ -8,13 +8,16 @@ use wgpu::util::DeviceExt;
 
 use super::context::{ErrorScopes, GpuContext};
 use crate::error::{Error, Result};
+use crate::layers::NoiseLayer;
 use crate::mesh::{Mesh, renderable_bounds};
 use crate::noise::SurfacePoint;
 use crate::shading::{ShadedMesh, TangentField};
 
-/// One vertex as the shaders read it (44 bytes): `@location(0)` position, `(1)` unit normal,
+/// One vertex as the shaders read it (60 bytes): `@location(0)` position, `(1)` unit normal,
 /// `(2)` the tangent field's direction, not yet projected onto the tangent plane, `(5)` the
-/// contrast map's value (1 without a map), `(6)` the frequency scale (1 without a field).
+/// contrast map's value (1 without a map), `(6)` the frequency scale (1 without a field),
+/// `(7)` the vertex contrasts of layers 1..3 of a layered noise, `(8)` the dominance map
+/// (-1 without one).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVertex {
@@ -23,6 +26,8 @@ pub struct GpuVertex {
     pub direction: [f32; 3],
     pub contrast_map: f32,
     pub frequency_scale: f32,
+    pub layer_contrast: [f32; 3],
+    pub dominance: f32,
 }
 
 /// A mesh as slices: positions, unit normals (one per position), the tangent field, the
@@ -37,6 +42,12 @@ pub struct MeshData<'a> {
     pub contrast_map: Option<&'a [f32]>,
     /// The frequency scale per vertex ([`ShadedMesh::frequency_scale`]); `None`: 1.
     pub frequency_scale: Option<&'a [f32]>,
+    /// The layers beyond the first ([`ShadedMesh::layers`], their vertex contrast
+    /// computed) and the first's weight; empty: one noise.
+    pub layers: &'a [NoiseLayer],
+    pub weight: f32,
+    /// The dominance map per vertex ([`ShadedMesh::dominance`]).
+    pub dominance: Option<&'a [f32]>,
 }
 
 impl<'a> MeshData<'a> {
@@ -49,6 +60,9 @@ impl<'a> MeshData<'a> {
             triangles: &mesh.triangles,
             contrast_map: None,
             frequency_scale: None,
+            layers: &[],
+            weight: 1.0,
+            dominance: None,
         }
     }
 
@@ -58,6 +72,9 @@ impl<'a> MeshData<'a> {
         MeshData {
             contrast_map: shaded.contrast_map.as_deref(),
             frequency_scale: shaded.frequency_scale.as_deref(),
+            layers: &shaded.layers,
+            weight: shaded.weight,
+            dominance: shaded.dominance.as_deref(),
             ..Self::of(&shaded.mesh, &shaded.tangents)
         }
     }
@@ -80,6 +97,13 @@ impl<'a> MeshData<'a> {
             direction: self.direction(i).into(),
             contrast_map: self.contrast_map_at(i),
             frequency_scale: self.frequency_scale_at(i),
+            layer_contrast: std::array::from_fn(|k| {
+                self.layers
+                    .get(k)
+                    .and_then(|l| l.vertex_contrast.as_ref())
+                    .map_or(0.0, |c| c[i])
+            }),
+            dominance: self.dominance.map_or(-1.0, |d| d[i]),
         }
     }
 
@@ -117,6 +141,28 @@ impl<'a> MeshData<'a> {
             return Err(Error::param(format!(
                 "{} frequency scales for {n} vertices",
                 scales.len()
+            )));
+        }
+        if self.layers.len() > crate::layers::MAX_LAYERS - 1 {
+            return Err(Error::param(format!(
+                "{} layers, more than the GPU's {}",
+                self.layers.len() + 1,
+                crate::layers::MAX_LAYERS
+            )));
+        }
+        if let Some(k) = self
+            .layers
+            .iter()
+            .position(|l| l.vertex_contrast.as_ref().is_none_or(|c| c.len() != n))
+        {
+            return Err(Error::param(format!(
+                "layer {} has no vertex contrast for the {n} vertices (compute it first)",
+                k + 1
+            )));
+        }
+        if self.dominance.is_some_and(|d| d.len() != n) {
+            return Err(Error::param(format!(
+                "the dominance map does not have {n} values"
             )));
         }
         if let Some(i) = (0..n).find(|&i| {
@@ -225,10 +271,11 @@ impl GpuMesh {
 
     /// The layout of [`GpuMesh::vertex_buffer`]: locations 0, 1, 2 (position, normal,
     /// direction), `Float32x3` each, 5 and 6 (the contrast map, the frequency scale),
-    /// `Float32`.
+    /// `Float32`, 7 (the other layers' contrast), `Float32x3`, 8 (dominance), `Float32`.
     pub fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
-        const ATTRIBUTES: [wgpu::VertexAttribute; 5] = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 5 => Float32, 6 => Float32
+        const ATTRIBUTES: [wgpu::VertexAttribute; 7] = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 5 => Float32, 6 => Float32,
+            7 => Float32x3, 8 => Float32
         ];
         wgpu::VertexBufferLayout {
             array_stride: size_of::<GpuVertex>() as u64,
@@ -265,18 +312,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn vertex_is_44_bytes_like_its_layout() {
-        assert_eq!(size_of::<GpuVertex>(), 44);
+    fn vertex_is_60_bytes_like_its_layout() {
+        assert_eq!(size_of::<GpuVertex>(), 60);
         let layout = GpuMesh::vertex_layout();
-        assert_eq!(layout.array_stride, 44);
+        assert_eq!(layout.array_stride, 60);
         let offsets: Vec<u64> = layout.attributes.iter().map(|a| a.offset).collect();
-        assert_eq!(offsets, [0, 12, 24, 36, 40]);
+        assert_eq!(offsets, [0, 12, 24, 36, 40, 44, 56]);
         let locations: Vec<u32> = layout
             .attributes
             .iter()
             .map(|a| a.shader_location)
             .collect();
-        assert_eq!(locations, [0, 1, 2, 5, 6]);
+        assert_eq!(locations, [0, 1, 2, 5, 6, 7, 8]);
     }
 
     #[test]
@@ -291,6 +338,9 @@ mod tests {
             triangles: &[[0, 1, 2]],
             contrast_map: None,
             frequency_scale: None,
+            layers: &[],
+            weight: 1.0,
+            dominance: None,
         };
         assert!(good.validate().is_ok());
         assert!(

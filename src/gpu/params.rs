@@ -33,7 +33,8 @@ pub struct GpuNoiseParams {
     pub max_impulses: u32,
     /// `log2` of the table size.
     pub table_bits: u32,
-    pub _pad0: u32,
+    /// Where the noise's table starts in the material's table (layers share it).
+    pub table_offset: u32,
 }
 
 impl GpuNoiseParams {
@@ -61,8 +62,41 @@ impl GpuNoiseParams {
             },
             max_impulses: MAX_IMPULSES_PER_CELL,
             table_bits: TABLE_BITS,
-            _pad0: 0,
+            table_offset: 0,
         }
+    }
+}
+
+/// WGSL `LayerParams` (192 bytes, binding 3 of the noise bind group): the layers beyond the
+/// first of a layered noise ([`crate::layers`]), their tables after the first's.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuLayerParams {
+    pub noise: [GpuNoiseParams; 3],
+    /// x: the first layer's weight; y, z, w: the others'.
+    pub weights: [f32; 4],
+    /// y, z, w: the other layers' analytic sigma.
+    pub sigmas: [f32; 4],
+    /// x: the number of layers beyond the first.
+    pub count: [u32; 4],
+}
+
+impl GpuLayerParams {
+    /// The layers of a noise whose first layer has `weight`: `layers` are (noise, weight)
+    /// pairs, at most 3; the `k`-th table follows at `(k + 1) TABLE_SIZE`.
+    pub fn new(weight: f32, layers: &[(&GaborNoise, f32)]) -> Self {
+        let mut params = GpuLayerParams::zeroed();
+        params.weights[0] = weight;
+        params.count[0] = layers.len().min(3) as u32;
+        for (k, (noise, w)) in layers.iter().take(3).enumerate() {
+            params.noise[k] = GpuNoiseParams {
+                table_offset: ((k + 1) * crate::spectrum::TABLE_SIZE) as u32,
+                ..GpuNoiseParams::new(noise)
+            };
+            params.weights[k + 1] = *w;
+            params.sigmas[k + 1] = noise.variance_3d().sqrt();
+        }
+        params
     }
 }
 
@@ -202,6 +236,7 @@ mod tests {
         assert_eq!(size_of::<GpuContrastParams>(), 16);
         assert_eq!(size_of::<GpuToneParams>(), 32);
         assert_eq!(size_of::<GpuParams>(), 96);
+        assert_eq!(size_of::<GpuLayerParams>(), 192);
         assert_eq!(offset_of!(GpuParams, contrast), 48);
         assert_eq!(offset_of!(GpuParams, tone), 64);
     }

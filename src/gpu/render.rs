@@ -363,20 +363,6 @@ impl std::fmt::Debug for GpuRenderer {
 }
 
 impl GpuRenderer {
-    /// Whether the GPU path renders `shaded`: not yet layered noise ([`crate::layers`]),
-    /// which is an [`Error::Gpu`] (so `Backend::Auto` renders it on the CPU).
-    pub fn supports(shaded: &crate::shading::ShadedMesh) -> Result<()> {
-        if shaded.layers.is_empty() {
-            Ok(())
-        } else {
-            Err(Error::Gpu(format!(
-                "layered noise ({} layers) renders on the CPU only: its WGSL twin is not \
-                 written yet (use --backend cpu or auto)",
-                shaded.layers.len() + 1
-            )))
-        }
-    }
-
     /// Uploads `prepared` (mesh, noise, contrast settings, its surface window; for the
     /// tangent window's refinement passes the landing points, found with its scene) with
     /// the default options.
@@ -398,7 +384,6 @@ impl GpuRenderer {
         options: GpuRenderOptions,
     ) -> Result<Self> {
         let shaded = &prepared.shaded;
-        Self::supports(shaded)?;
         let landing = (contrast.window == Window::Tangent && contrast.iterations > 1).then(|| {
             let points: Vec<SurfacePoint> = (0..shaded.mesh.positions.len())
                 .map(|i| shaded.vertex_point(i))
@@ -454,7 +439,19 @@ impl GpuRenderer {
             }
         };
         let mesh = GpuMesh::new(context, inputs.mesh)?;
-        let material = NoiseMaterial::new(context, inputs.noise, &inputs.contrast)?;
+        let layers: Vec<(&GaborNoise, f32)> = inputs
+            .mesh
+            .layers
+            .iter()
+            .map(|l| (&l.noise, l.weight))
+            .collect();
+        let material = NoiseMaterial::layered(
+            context,
+            inputs.noise,
+            inputs.mesh.weight,
+            &layers,
+            &inputs.contrast,
+        )?;
         let device = context.device();
         let scope = ErrorScopes::new(device);
         let (frame_layout, sampler) = scope.run("setting up the renderer", || {

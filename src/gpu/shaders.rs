@@ -325,6 +325,15 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
                 ("tone".to_string(), offset_of!(GpuParams, tone) as u32),
             ]
         );
+        let (layer_members, layer_span) = layout(&module, "LayerParams");
+        assert_eq!(
+            layer_span as usize,
+            size_of::<super::super::params::GpuLayerParams>()
+        );
+        let names: Vec<&str> = layer_members.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["noise", "weights", "sigmas", "count"]);
+        let offsets: Vec<u32> = layer_members.iter().map(|(_, o)| *o).collect();
+        assert_eq!(offsets, [0, 144, 160, 176]);
         let (members, span) = layout(&module, "NoiseParams");
         assert_eq!(span as usize, size_of::<GpuNoiseParams>());
         // Every field is 4 bytes: member k sits at 4 k, in the Rust declaration order.
@@ -340,7 +349,7 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
             "frame",
             "max_impulses",
             "table_bits",
-            "_pad0",
+            "table_offset",
         ];
         let expected: Vec<(String, u32)> = rust
             .iter()

@@ -133,10 +133,16 @@ fn build(
         "{}: subdividing, noise, tangent field",
         path.display()
     ));
-    let configured = configure(mesh.clone(), &job).map_err(|e| e.in_file(&path))?;
+    let mut configured = configure(mesh.clone(), &job).map_err(|e| e.in_file(&path))?;
+    if !configured.shaded.layers.is_empty() {
+        // The GPU estimates the first layer's contrast; the others' are vertex attributes.
+        say(format!("{}: the layers' contrast", path.display()));
+        let scene = Scene::new(&configured.shaded.mesh);
+        configured
+            .shaded
+            .compute_layer_contrast(Some(&scene), &NoProgress)?;
+    }
     let shaded = &configured.shaded;
-    // The viewer is the GPU path; a look it cannot draw is an error shown in the panel.
-    GpuRenderer::supports(shaded)?;
     let landing = (configured.contrast.window == Window::Tangent
         && configured.contrast.iterations > 1)
         .then(|| {
