@@ -237,7 +237,8 @@ impl NoiseMaterial {
     }
 
     /// Replaces the noise (spectrum, frequency, orientation, seed, impulses): the parameters
-    /// and the fixed-size sampling table are rewritten in place, no allocation.
+    /// and the fixed-size sampling table are rewritten in place, no allocation. Of a layered
+    /// material only the first layer is replaced; the others keep their noises.
     pub fn set_noise(&mut self, noise: &GaborNoise) {
         self.params.noise = GpuParams::new(noise).noise;
         self.params.tone.sigma = noise.variance_3d().sqrt();
