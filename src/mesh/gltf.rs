@@ -704,6 +704,17 @@ impl Loader<'_> {
                     root.nodes.len()
                 ))
             })?;
+            if let Some(m) = node.matrix
+                && [m[3], m[7], m[11], m[15]] != [0.0, 0.0, 0.0, 1.0]
+            {
+                // The spec's matrices decompose into translation, rotation and scale; a
+                // projective row would be read one way here and another by a writer.
+                return Err(self.err(format!(
+                    "node {n}: its matrix is not affine (the last row must be 0, 0, 0, 1, \
+                     got {}, {}, {}, {})",
+                    m[3], m[7], m[11], m[15]
+                )));
+            }
             let world = parent * local_transform(node);
             let visit = self.nodes.len();
             self.node_revisited |= std::mem::replace(&mut visited[n], true);
