@@ -284,7 +284,7 @@ fn filtered_kernels_keep_the_variance_they_report() {
 
 /// The GPU filters as the CPU does: the horizon plane filtered on the GPU (screen derivatives
 /// for the footprint, the LUT stack as a 256 x 64 texture) against the CPU's filtered render
-/// (ray differentials), over the plane's rows: FLIP 0.0084, |d| mean 0.38/255, max 3/255
+/// (ray differentials), over the plane's rows: FLIP 0.0091, |d| mean 0.37/255, max 3/255
 /// (limits 0.012, 0.75/255, 4/255). Unfiltered, the same pair is 0.0002 apart: what filtering
 /// adds is the footprint's finite difference, one-sided within each 2x2 quad on the GPU
 /// (`dpdx`), towards the next pixel on the CPU, which differ by the footprint's change over a
