@@ -439,13 +439,7 @@ impl ShadedMesh {
             0.0,
             tone.output,
         );
-        match &self.contrast_map {
-            Some(map) => {
-                let m = hit.interpolate_scalar(map);
-                (unit * m, lost * m * m)
-            }
-            None => (unit, lost),
-        }
+        self.with_contrast_map(hit, unit, lost)
     }
 
     /// The unit-variance output at a hit (`tone.output`, see [`output_value`]): raw
@@ -503,6 +497,12 @@ impl ShadedMesh {
             tone.min_contrast,
             tone.output,
         );
+        self.with_contrast_map(hit, unit, lost)
+    }
+
+    /// A filtered `(unit, lost)` times the interpolated contrast map (the lost variance by
+    /// its square); unchanged without a map.
+    fn with_contrast_map(&self, hit: &SurfaceHit, unit: f32, lost: f32) -> (f32, f32) {
         match &self.contrast_map {
             Some(map) => {
                 let m = hit.interpolate_scalar(map);
