@@ -27,7 +27,8 @@ struct NoiseParams {
     // exp(-mean) for 2D and 3D cells (`GaborNoise::poisson_threshold`), computed on the CPU.
     poisson_threshold_2d: f32,
     poisson_threshold_3d: f32,
-    // 0: tangent-frame table (u, v, 0), 1: world-space table (x, y, z).
+    // 0: tangent-frame table (u, v, 0), 1: world-space table (x, y, z), 2: an isotropic
+    // table's lifted directions (`FrequencyFrame::Isotropic`).
     frame: u32,
     // MAX_IMPULSES_PER_CELL (caps the Poisson loop).
     max_impulses: u32,
@@ -43,6 +44,16 @@ const NOISE_WEIGHTS_UNIFORM: u32 = 0u;
 const NOISE_WEIGHTS_BERNOULLI: u32 = 1u;
 const NOISE_FRAME_TANGENT: u32 = 0u;
 const NOISE_FRAME_WORLD: u32 = 1u;
+const NOISE_FRAME_ISOTROPIC: u32 = 2u;
+
+// `noise::kernel::isotropic_rescale`: |f| / |P f| for the lifted frequency `f` on the plane
+// of unit normal `n` (`f_n = f.n`), floored where `f` lies along `n`.
+fn isotropic_rescale(f: vec3<f32>, f_n: f32, n: vec3<f32>) -> f32 {
+    let pf = f - f_n * n;
+    let f2 = f.x * f.x + f.y * f.y + f.z * f.z;
+    let p2 = pf.x * pf.x + pf.y * pf.y + pf.z * pf.z;
+    return sqrt(f2 / max(max(p2, 1e-8 * f2), 1.17549435e-38));
+}
 
 // -ln(0.05): the envelope in cell units is exp(-LN_20 |d|^2).
 const LN_20: f32 = 2.9957323;
@@ -87,6 +98,7 @@ fn harmonic(phase: f32) -> vec2<f32> {
 // frame NOISE_FRAME_TANGENT: phase = (d.a) f.x + (d.b) f.y (a, b: the tangent frame, scaled
 //                            by the frequency scale).
 // frame NOISE_FRAME_WORLD:   phase = scale (d.f - (d.a)(f.a)) (a: unit normal, or 0 for solid).
+// frame NOISE_FRAME_ISOTROPIC: the world phase times isotropic_rescale (a: unit normal).
 // Each kernel is attenuated by the footprint filter exp(-((f.kx)^2 + (f.ky)^2)) folded into
 // its envelope (`FilterAxes` of src/noise/kernel.rs; zero axes: no filter).
 fn gabor_cells(p: NoiseParams, q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>, b: vec3<f32>, scale: f32, kx: vec3<f32>, ky: vec3<f32>) -> vec2<f32> {
@@ -126,6 +138,7 @@ fn gabor_cells(p: NoiseParams, q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>
                         let w = impulse_weight(p, bits);
                         let f = noise_table[p.table_offset + (bits >> shift_bits)].xyz;
                         var phase: f32;
+                        var rescale = 1.0;
                         if frame == NOISE_FRAME_TANGENT {
                             let du = d.x * a.x + d.y * a.y + d.z * a.z;
                             let dv = d.x * b.x + d.y * b.y + d.z * b.z;
@@ -133,10 +146,13 @@ fn gabor_cells(p: NoiseParams, q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>
                         } else {
                             let dn = d.x * a.x + d.y * a.y + d.z * a.z;
                             let f_n = f.x * a.x + f.y * a.y + f.z * a.z;
-                            phase = (d.x * f.x + d.y * f.y + d.z * f.z - dn * f_n) * scale;
+                            if frame == NOISE_FRAME_ISOTROPIC {
+                                rescale = isotropic_rescale(f, f_n, a);
+                            }
+                            phase = (d.x * f.x + d.y * f.y + d.z * f.z - dn * f_n) * rescale * scale;
                         }
-                        let fx = dot(f, kx);
-                        let fy = dot(f, ky);
+                        let fx = dot(f, kx) * rescale;
+                        let fy = dot(f, ky) * rescale;
                         acc += (w * exp(-(LN_20 * s + fx * fx + fy * fy))) * harmonic(phase);
                     }
                 }
@@ -152,7 +168,9 @@ fn gabor_2d(p: vec2<f32>) -> vec2<f32> {
     if gabor.noise.frame == NOISE_FRAME_TANGENT {
         return gabor_cells(gabor.noise, q, 2u, NOISE_FRAME_TANGENT, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
     }
-    return gabor_cells(gabor.noise, q, 2u, NOISE_FRAME_WORLD, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
+    // World tables seen from +z; isotropic ones rescaled on that plane, which gives the 2D
+    // table back (the CPU's `plane_frequencies`).
+    return gabor_cells(gabor.noise, q, 2u, gabor.noise.frame, vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0), 1.0, vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 // Solid noise at `p`: 3D harmonic cos(2 pi f.d) (tangent tables lie in z = 0).
@@ -162,7 +180,8 @@ fn gabor_solid(p: vec3<f32>) -> vec2<f32> {
 
 // Surface noise at `p` with unit normal `n` and unit tangent `t` (orthogonal to n): 3D
 // impulses and envelope, harmonic in the tangent plane (tangent tables use the frame
-// (t, n x t); world tables are projected onto the plane), its frequencies times `scale` (a
+// (t, n x t); world tables are projected onto the plane, isotropic ones projected and
+// rescaled), its frequencies times `scale` (a
 // frequency field's value; 1: the spectrum as given).
 fn gabor_surface(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32) -> vec2<f32> {
     return gabor_surface_filtered(p, n, t, scale, vec3<f32>(0.0), vec3<f32>(0.0)).xy;
@@ -191,23 +210,28 @@ fn gabor_surface_of(params: NoiseParams, p: vec3<f32>, n: vec3<f32>, t: vec3<f32
         ky = vec3<f32>(dot(t, fy), dot(b, fy), 0.0);
         sum = gabor_cells(params, q, 3u, NOISE_FRAME_TANGENT, t * scale, b * scale, 1.0, kx, ky);
     } else {
-        sum = gabor_cells(params, q, 3u, NOISE_FRAME_WORLD, n, vec3<f32>(0.0), scale, kx, ky);
+        sum = gabor_cells(params, q, 3u, params.frame, n, vec3<f32>(0.0), scale, kx, ky);
     }
-    return vec3<f32>(sum, kept_variance(params, kx, ky));
+    return vec3<f32>(sum, kept_variance(params, kx, ky, n));
 }
 
 // `noise::KEPT_SAMPLES`.
 const KEPT_SAMPLES: u32 = 16u;
 
 // `GaborNoise::kept_variance`: the mean squared attenuation over every
-// (TABLE_SIZE / KEPT_SAMPLES)-th table frequency.
-fn kept_variance(p: NoiseParams, kx: vec3<f32>, ky: vec3<f32>) -> f32 {
+// (TABLE_SIZE / KEPT_SAMPLES)-th table frequency (isotropic ones rescaled on the plane of
+// unit normal `n`).
+fn kept_variance(p: NoiseParams, kx: vec3<f32>, ky: vec3<f32>, n: vec3<f32>) -> f32 {
     let step = (1u << p.table_bits) / KEPT_SAMPLES;
     var sum = 0.0;
     for (var j = 0u; j < KEPT_SAMPLES; j += 1u) {
         let f = noise_table[p.table_offset + j * step].xyz;
-        let ax = dot(f, kx);
-        let ay = dot(f, ky);
+        var rescale = 1.0;
+        if p.frame == NOISE_FRAME_ISOTROPIC {
+            rescale = isotropic_rescale(f, dot(f, n), n);
+        }
+        let ax = dot(f, kx) * rescale;
+        let ay = dot(f, ky) * rescale;
         sum += exp(-2.0 * (ax * ax + ay * ay));
     }
     return sum / f32(KEPT_SAMPLES);

@@ -137,6 +137,13 @@ pub enum FrequencyFrame {
     /// 3D frequencies in world space (solid noise; projected onto the tangent plane on
     /// surfaces).
     World,
+    /// An isotropic 2D table (`u, v, 0`), whose orientation must not depend on a tangent
+    /// field: on surfaces each entry is lifted to a 3D direction of the same magnitude
+    /// ([`SamplingTable::surface_frequencies`]), projected onto the tangent plane and
+    /// rescaled to its magnitude, so that the kernel keeps its direction wherever the normal
+    /// does. A tangent field that turns (UV tangents around a hat's brim) would otherwise turn
+    /// every kernel with it and widen the ring. 2D noise uses the table as it is.
+    Isotropic,
 }
 
 /// A compiled spectrum: the kernel bandwidth and `TABLE_SIZE` equally likely frequencies,
@@ -157,6 +164,29 @@ impl SamplingTable {
     /// spectrum `exp(-2 pi |f|^2 / a^2)` has standard deviation `kernel_width`.
     pub fn kernel_a(&self) -> f32 {
         2.0 * PI.sqrt() * self.kernel_width
+    }
+
+    /// The frequencies surface and solid noise draw from (cycles per unit): the table itself,
+    /// except for [`FrequencyFrame::Isotropic`], whose `k`-th entry `|f| (cos a, sin a)` is
+    /// lifted to `|f| (sin t cos a, sin t sin a, cos t)` with `cos t` on the golden-ratio
+    /// sequence over `[-1, 1]` (the stratified angles and heights then cover the half-sphere
+    /// `x >= 0` evenly, and any tangent plane sees uniform directions). The `x >= 0` fold
+    /// is kept, so projected quadratures stay one-sided except where the normal is `+-x`.
+    pub fn surface_frequencies(&self) -> Vec<Vec3> {
+        match self.frame {
+            FrequencyFrame::Isotropic => self
+                .frequencies
+                .iter()
+                .enumerate()
+                .map(|(k, f)| {
+                    let golden = 0.618_034f64;
+                    let cos_t = (1.0 - 2.0 * ((k as f64 + 0.5) * golden).fract()) as f32;
+                    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                    Vec3::new(f.x * sin_t, f.y * sin_t, f.length() * cos_t)
+                })
+                .collect(),
+            FrequencyFrame::Tangent | FrequencyFrame::World => self.frequencies.clone(),
+        }
     }
 
     /// Mean magnitude of the table's frequencies: the spectrum's dominant frequency.
@@ -318,7 +348,7 @@ impl Spectrum {
                 Ok(SamplingTable {
                     kernel_width: *width,
                     frequencies,
-                    frame: FrequencyFrame::Tangent,
+                    frame: FrequencyFrame::Isotropic,
                 })
             }
             Spectrum::Image { psd, bandwidth } => compile_image(psd, *bandwidth),
@@ -458,6 +488,48 @@ fn compile_image(psd: &PsdImage, bandwidth: Option<f32>) -> Result<SamplingTable
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lifted ring, projected on any plane and rescaled, is the ring again: every
+    /// magnitude kept, directions uniform (mod pi: kernels are even) in that plane, and on
+    /// `z = 0` exactly the planar table.
+    #[test]
+    fn a_lifted_ring_is_a_ring_on_every_plane() {
+        let table = Spectrum::Ring {
+            frequency: 0.1,
+            width: 0.0125,
+        }
+        .compile()
+        .unwrap();
+        assert_eq!(table.frame, FrequencyFrame::Isotropic);
+        let lifted = table.surface_frequencies();
+        let normals = [
+            Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.8, 0.52).normalize(),
+            Vec3::new(-0.9, 0.1, 0.42).normalize(),
+        ];
+        for n in normals {
+            let u = n.any_orthonormal_vector();
+            let v = n.cross(u);
+            let mut bins = [0usize; 8];
+            for (f, planar) in lifted.iter().zip(&table.frequencies) {
+                let f_n = f.dot(n);
+                let r = crate::noise::isotropic_rescale(f.x, f.y, f.z, f_n, n);
+                let g = (*f - n * f_n) * r;
+                assert!((g.length() - 0.1).abs() < 1e-5, "{n}: {g}");
+                if n == Vec3::Z {
+                    assert!((g - *planar).length() < 1e-6, "{g} vs {planar}");
+                }
+                let angle = g.dot(v).atan2(g.dot(u)).rem_euclid(PI);
+                bins[((angle / PI * 8.0) as usize).min(7)] += 1;
+            }
+            let expected = TABLE_SIZE / 8;
+            assert!(
+                bins.iter().all(|&b| b.abs_diff(expected) < expected / 6),
+                "{n}: {bins:?}"
+            );
+        }
+    }
 
     #[test]
     fn bilobe_table_is_its_centre() {

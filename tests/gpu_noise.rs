@@ -10,8 +10,8 @@
 //!   `[-0.5, 0.5]` turns first), scaled by `|w_i| e_i`: **2^-11 sum |w_i| e_i**;
 //! - WGSL `exp`: 3 + 2|x| ULP with `|x| <= LN_20`, i.e. < 10 ULP ~ 6e-7 relative; the CPU's
 //!   polynomials: 1.7e-6 (envelope) and 1.2e-6 (sincos) absolute; phase rounding (FMA
-//!   contraction, operation order): a few ULP of a phase of a few turns, ~1e-5 absolute at
-//!   most; the f32 summation in another order: ~N eps sum |w_i| e_i. Together well under
+//!   contraction, operation order, an isotropic table's rescale `sqrt(|f|^2 / |P f|^2)`): a
+//!   few ULP of a phase of a few turns, ~1e-5 absolute at most; the f32 summation in another order: ~N eps sum |w_i| e_i. Together well under
 //!   **2e-5 sum |w_i|**.
 //!
 //! The tight bound at a point is `B = 2^-11 sum |w_i| e_i + 2e-5 sum |w_i| + 1e-6`, computed
@@ -294,7 +294,7 @@ fn surface_noise_matches_cpu() {
             ),
         ),
         (
-            "surface ring, Poisson, uniform",
+            "surface ring (isotropic table), Poisson, uniform",
             noise(
                 ring(),
                 24.0,
@@ -360,7 +360,7 @@ fn surface_noise_matches_cpu() {
 
 /// Filtered surface noise (`gabor_surface_filtered`) equals the CPU's
 /// `eval_surface_filtered`: random points and scales as above, random footprints up to three
-/// wavelengths long (and some zero), both table frames. Filtering only shrinks each kernel's
+/// wavelengths long (and some zero), all three table frames. Filtering only shrinks each kernel's
 /// gain, so the unfiltered per-point bounds hold; the variance kept agrees within 1e-4 (two
 /// sums of squared gains in f32, their ratio's rounding is a few 1e-7 relative).
 #[test]
@@ -382,6 +382,15 @@ fn filtered_surface_noise_matches_cpu() {
             noise(
                 solid(),
                 32.0,
+                ImpulseCount::Poisson,
+                WeightDistribution::Uniform,
+            ),
+        ),
+        (
+            "filtered ring (isotropic table)",
+            noise(
+                ring(),
+                24.0,
                 ImpulseCount::Poisson,
                 WeightDistribution::Uniform,
             ),
@@ -449,7 +458,7 @@ fn noise_2d_matches_cpu() {
             ),
         ),
         (
-            "2D ring, Poisson, uniform",
+            "2D ring (isotropic table, rescaled on the GPU), Poisson, uniform",
             noise(
                 ring(),
                 24.0,

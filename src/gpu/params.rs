@@ -59,6 +59,7 @@ impl GpuNoiseParams {
             frame: match noise.table().frame {
                 FrequencyFrame::Tangent => 0,
                 FrequencyFrame::World => 1,
+                FrequencyFrame::Isotropic => 2,
             },
             max_impulses: MAX_IMPULSES_PER_CELL,
             table_bits: TABLE_BITS,

@@ -282,6 +282,7 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
             ("NOISE_WEIGHTS_BERNOULLI", 1),
             ("NOISE_FRAME_TANGENT", 0),
             ("NOISE_FRAME_WORLD", 1),
+            ("NOISE_FRAME_ISOTROPIC", 2),
             ("CONTRAST_SQUARED", 0),
             ("CONTRAST_ENVELOPE", 1),
             ("TONE_NORMALIZATION_NONE", 0),

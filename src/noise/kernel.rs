@@ -303,9 +303,9 @@ fn sum_tangent_filtered_lanes(
 }
 
 /// As [`sum_world_lanes`], filtered like [`sum_tangent_filtered_lanes`] (`axes` in world
-/// components, scaled like the phase).
+/// components, in the tangent plane, scaled like the phase).
 #[inline(always)]
-fn sum_world_filtered_lanes(
+fn sum_world_filtered_lanes<const ISOTROPIC: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     n: Vec3,
@@ -330,11 +330,15 @@ fn sum_world_filtered_lanes(
             let dn = dx * n.x + dy * n.y + dz * n.z;
             let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
             let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
-            let ax = fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z;
-            let ay = fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z;
+            let rescale = match ISOTROPIC {
+                true => isotropic_rescale(fx[k], fy[k], fz[k], f_n, n),
+                false => 1.0,
+            };
+            let ax = (fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z) * rescale;
+            let ay = (fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z) * rescale;
             let exponent = LN_20 * s.min(1.0) + ax * ax + ay * ay;
             let gain = if s < 1.0 { w[k] } else { 0.0 } * exp_neg(exponent);
-            let (sin, cos) = sincos_turns(phase * scale);
+            let (sin, cos) = sincos_turns(phase * rescale * scale);
             re[k] += gain * cos;
             im[k] += gain * sin;
         }
@@ -385,11 +389,31 @@ fn sum_tangent_lanes<const PLANAR: bool>(
     (re.iter().sum(), im.iter().sum())
 }
 
+/// The factor `|f| / |P f|` that brings an isotropic table's lifted frequency `f`, projected
+/// on the plane of unit normal `n` (`P f = f - (f.n) n`, with `f_n = f.n`), back to its
+/// magnitude ([`crate::spectrum::FrequencyFrame::Isotropic`]). `P f` is formed, not
+/// `|f|^2 - f_n^2`, which cancels where `f` nearly lies along `n`; the floor bounds the
+/// factor where it lies exactly along it (the phase `d.P f` then vanishes with it), and
+/// the padding's zero frequencies get 0, not NaN.
+#[inline(always)]
+pub fn isotropic_rescale(fx: f32, fy: f32, fz: f32, f_n: f32, n: Vec3) -> f32 {
+    let (px, py, pz) = (fx - f_n * n.x, fy - f_n * n.y, fz - f_n * n.z);
+    let f2 = fx * fx + fy * fy + fz * fz;
+    let p2 = px * px + py * py + pz * pz;
+    (f2 / p2.max(1e-8 * f2).max(f32::MIN_POSITIVE)).sqrt()
+}
+
 /// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
 /// normal `n` and scaled by `scale`: `phase = scale (d.f - (d.n)(f.n))`. Solid noise passes
-/// `n = 0` (no projection).
+/// `n = 0` (no projection). `ISOTROPIC` rescales each projected frequency to its magnitude
+/// ([`isotropic_rescale`]).
 #[inline(always)]
-fn sum_world_lanes(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f32) {
+fn sum_world_lanes<const ISOTROPIC: bool>(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
     let len = batch.len() / LANES * LANES;
@@ -408,7 +432,11 @@ fn sum_world_lanes(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, 
             let dn = dx * n.x + dy * n.y + dz * n.z;
             let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
             let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
-            let (sin, cos) = sincos_turns(phase * scale);
+            let rescale = match ISOTROPIC {
+                true => isotropic_rescale(fx[k], fy[k], fz[k], f_n, n),
+                false => 1.0,
+            };
+            let (sin, cos) = sincos_turns(phase * rescale * scale);
             re[k] += gain * cos;
             im[k] += gain * sin;
         }
@@ -430,8 +458,13 @@ fn sum_plane_avx2(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_world_avx2(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f32) {
-    sum_world_lanes(batch, q, n, scale)
+fn sum_world_avx2<const ISOTROPIC: bool>(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+) -> (f32, f32) {
+    sum_world_lanes::<ISOTROPIC>(batch, q, n, scale)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -448,14 +481,14 @@ fn sum_tangent_filtered_avx2(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_world_filtered_avx2(
+fn sum_world_filtered_avx2<const ISOTROPIC: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     n: Vec3,
     scale: f32,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    sum_world_filtered_lanes(batch, q, n, scale, axes)
+    sum_world_filtered_lanes::<ISOTROPIC>(batch, q, n, scale, axes)
 }
 
 fn has_avx2() -> bool {
@@ -481,7 +514,7 @@ pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
 }
 
 /// Kernel sum of 2D noise (a batch in `z = 0`, frequencies `(fu, fv)` along `x` and `y`):
-/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world(batch, q, Z, 1)`.
+/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world::<false>(batch, q, Z, 1)`.
 pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
@@ -491,14 +524,20 @@ pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
     sum_tangent_lanes::<true>(batch, q, Vec3::X, Vec3::Y)
 }
 
-/// Kernel sum for world-space frequencies (see `sum_world_lanes`).
-pub fn sum_world(batch: BatchView<'_>, q: Vec3, n: Vec3, scale: f32) -> (f32, f32) {
+/// Kernel sum for world-space frequencies (see `sum_world_lanes`); `ISOTROPIC`: an
+/// isotropic table's lifted frequencies, each rescaled to its magnitude on the plane.
+pub fn sum_world<const ISOTROPIC: bool>(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_world_avx2(batch, q, n, scale) };
+        return unsafe { sum_world_avx2::<ISOTROPIC>(batch, q, n, scale) };
     }
-    sum_world_lanes(batch, q, n, scale)
+    sum_world_lanes::<ISOTROPIC>(batch, q, n, scale)
 }
 
 /// Filtered kernel sum for tangent-frame frequencies (see `sum_tangent_filtered_lanes`).
@@ -517,8 +556,9 @@ pub fn sum_tangent_filtered(
     sum_tangent_filtered_lanes(batch, q, t, b, axes)
 }
 
-/// Filtered kernel sum for world-space frequencies (see `sum_world_filtered_lanes`).
-pub fn sum_world_filtered(
+/// Filtered kernel sum for world-space frequencies (see `sum_world_filtered_lanes`);
+/// `ISOTROPIC` as in [`sum_world`].
+pub fn sum_world_filtered<const ISOTROPIC: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     n: Vec3,
@@ -528,9 +568,9 @@ pub fn sum_world_filtered(
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_world_filtered_avx2(batch, q, n, scale, axes) };
+        return unsafe { sum_world_filtered_avx2::<ISOTROPIC>(batch, q, n, scale, axes) };
     }
-    sum_world_filtered_lanes(batch, q, n, scale, axes)
+    sum_world_filtered_lanes::<ISOTROPIC>(batch, q, n, scale, axes)
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@ mod kernel;
 mod noise_fn;
 
 pub use kernel::LN_20;
+pub(crate) use kernel::isotropic_rescale;
 
 use glam::{IVec3, Vec2, Vec3};
 use rayon::prelude::*;
@@ -185,8 +186,12 @@ pub struct GaborNoise {
     radius: f32,
     /// `1 / radius`, computed once so every evaluator rounds the same way.
     inv_radius: f32,
-    /// Table frequencies in cycles per cell.
+    /// Surface and solid noise's table frequencies in cycles per cell
+    /// ([`SamplingTable::surface_frequencies`]).
     cell_frequencies: Vec<Vec3>,
+    /// An isotropic table's own (planar) frequencies in cycles per cell, for 2D noise; empty
+    /// for the other frames, whose 2D noise uses `cell_frequencies`.
+    plane_frequencies: Vec<Vec3>,
     /// The table frequencies [`GaborNoise::kept_variance`] averages over (cells units),
     /// by component, for the vectorized sum.
     kept_frequencies: [[f32; KEPT_SAMPLES]; 3],
@@ -217,7 +222,15 @@ impl GaborNoise {
         }
         // Truncate where the Gaussian falls to 5 %: exp(-pi a^2 r^2) = 0.05.
         let radius = (kernel::LN_20 / std::f32::consts::PI).sqrt() / a;
-        let cell_frequencies: Vec<Vec3> = table.frequencies.iter().map(|f| *f * radius).collect();
+        let cell_frequencies: Vec<Vec3> = table
+            .surface_frequencies()
+            .iter()
+            .map(|f| *f * radius)
+            .collect();
+        let plane_frequencies = match table.frame {
+            FrequencyFrame::Isotropic => table.frequencies.iter().map(|f| *f * radius).collect(),
+            FrequencyFrame::Tangent | FrequencyFrame::World => Vec::new(),
+        };
         let mut kept_frequencies = [[0.0; KEPT_SAMPLES]; 3];
         for j in 0..KEPT_SAMPLES {
             let f = cell_frequencies[j * (TABLE_SIZE / KEPT_SAMPLES)];
@@ -239,6 +252,7 @@ impl GaborNoise {
             radius,
             inv_radius: 1.0 / radius,
             cell_frequencies,
+            plane_frequencies,
             kept_frequencies,
             mean_per_cell,
             variance: [0.0; 2],
@@ -452,6 +466,10 @@ impl GaborNoise {
     fn cell_impulses(&self, cell: IVec3, dims: usize, out: &mut Vec<CachedImpulse>) {
         out.clear();
         let key = cell_key(cell.x, cell.y, cell.z, self.config.seed);
+        let frequencies = match dims == 2 && !self.plane_frequencies.is_empty() {
+            true => &self.plane_frequencies,
+            false => &self.cell_frequencies,
+        };
         let count = impulse_count(
             key,
             self.config.count,
@@ -472,7 +490,7 @@ impl GaborNoise {
             out.push(CachedImpulse {
                 position,
                 weight: impulse_weight(bits, self.config.weights),
-                frequency: self.cell_frequencies[(bits >> (32 - TABLE_BITS)) as usize],
+                frequency: frequencies[(bits >> (32 - TABLE_BITS)) as usize],
             });
         }
     }
@@ -728,7 +746,7 @@ impl Evaluator<'_> {
     /// Solid noise at `p`: harmonic `cos(2 pi f.d)` with 3D `f` (2D tables lie in `z = 0`).
     pub fn eval_solid(&mut self, p: Vec3) -> NoiseSample {
         let (local, batch) = self.locate(p * self.noise.inv_radius, 3);
-        let (value, quadrature) = sum_world(batch, local, Vec3::ZERO, 1.0);
+        let (value, quadrature) = sum_world::<false>(batch, local, Vec3::ZERO, 1.0);
         NoiseSample { value, quadrature }
     }
 
@@ -747,7 +765,8 @@ impl Evaluator<'_> {
                 point.tangent * scale,
                 point.bitangent() * scale,
             ),
-            FrequencyFrame::World => sum_world(batch, local, point.normal, scale),
+            FrequencyFrame::World => sum_world::<false>(batch, local, point.normal, scale),
+            FrequencyFrame::Isotropic => sum_world::<true>(batch, local, point.normal, scale),
         };
         NoiseSample { value, quadrature }
     }
@@ -778,17 +797,18 @@ impl Evaluator<'_> {
                 kx: Vec3::new(t.dot(dx), b.dot(dx), 0.0),
                 ky: Vec3::new(t.dot(dy), b.dot(dy), 0.0),
             },
-            FrequencyFrame::World => FilterAxes { kx: dx, ky: dy },
+            FrequencyFrame::World | FrequencyFrame::Isotropic => FilterAxes { kx: dx, ky: dy },
         };
         let (value, quadrature) = match frame {
             FrequencyFrame::Tangent => {
                 sum_tangent_filtered(batch, local, t * scale, b * scale, axes)
             }
-            FrequencyFrame::World => sum_world_filtered(batch, local, n, scale, axes),
+            FrequencyFrame::World => sum_world_filtered::<false>(batch, local, n, scale, axes),
+            FrequencyFrame::Isotropic => sum_world_filtered::<true>(batch, local, n, scale, axes),
         };
         FilteredSample {
             sample: NoiseSample { value, quadrature },
-            kept_variance: self.noise.kept_variance(axes),
+            kept_variance: self.noise.kept_variance(axes, n),
         }
     }
 }
@@ -801,14 +821,23 @@ impl GaborNoise {
     /// spectrum of the squared attenuation, `E_f[exp(-2 ((f.kx)^2 + (f.ky)^2))]`, from every
     /// `TABLE_SIZE / KEPT_SAMPLES`-th table frequency (the table samples the spectrum, in no
     /// particular order). The same everywhere for the same footprint, so the LUT blur it sets
-    /// is smooth across pixels.
-    fn kept_variance(&self, axes: FilterAxes) -> f32 {
+    /// is smooth across pixels. An isotropic table's frequencies are rescaled as on the
+    /// plane of unit normal `n` (the others ignore `n`).
+    fn kept_variance(&self, axes: FilterAxes, n: Vec3) -> f32 {
         let [x, y, z] = &self.kept_frequencies;
         let (kx, ky) = (axes.kx, axes.ky);
+        let isotropic = self.table.frame == FrequencyFrame::Isotropic;
         let mut sum = [0.0f32; KEPT_SAMPLES];
         for j in 0..KEPT_SAMPLES {
-            let ax = x[j] * kx.x + y[j] * kx.y + z[j] * kx.z;
-            let ay = x[j] * ky.x + y[j] * ky.y + z[j] * ky.z;
+            let rescale = match isotropic {
+                true => {
+                    let f_n = x[j] * n.x + y[j] * n.y + z[j] * n.z;
+                    isotropic_rescale(x[j], y[j], z[j], f_n, n)
+                }
+                false => 1.0,
+            };
+            let ax = (x[j] * kx.x + y[j] * kx.y + z[j] * kx.z) * rescale;
+            let ay = (x[j] * ky.x + y[j] * ky.y + z[j] * ky.z) * rescale;
             sum[j] = kernel::exp_neg(2.0 * (ax * ax + ay * ay));
         }
         sum.iter().sum::<f32>() / KEPT_SAMPLES as f32
@@ -928,6 +957,41 @@ mod tests {
         }
         // Only the order of the f32 sums differs (values are O(10)).
         assert!(worst < 2e-5, "largest difference {worst}");
+    }
+
+    /// An isotropic table's surface noise does not see the tangent field: the same point
+    /// and normal with any tangent gives the same sample, bit for bit, filtered or not.
+    #[test]
+    fn isotropic_surface_noise_ignores_the_tangent() {
+        let table = crate::spectrum::Spectrum::Ring {
+            frequency: 0.0625,
+            width: 0.0078,
+        }
+        .compile()
+        .unwrap();
+        let noise = GaborNoise::new(table, ImpulseConfig::default()).unwrap();
+        let mut evaluator = noise.evaluator();
+        let footprint = Footprint {
+            dx: Vec3::new(4.0, 0.0, 1.0),
+            dy: Vec3::new(0.0, 3.0, -2.0),
+        };
+        for i in 0..500 {
+            let p = Vec3::new(
+                (i % 23) as f32 * 1.7,
+                (i / 23) as f32 * 2.3,
+                i as f32 * 0.11,
+            );
+            let n = Vec3::new((i as f32 * 0.7).sin(), 1.0, (i as f32 * 0.3).cos());
+            let a = SurfacePoint::with_projected_tangent(p, n, Vec3::X);
+            let b = SurfacePoint::with_projected_tangent(p, n, Vec3::new(0.2, -0.5, 1.0));
+            assert_eq!(evaluator.eval_surface(&a), evaluator.eval_surface(&b));
+            let (fa, fb) = (
+                evaluator.eval_surface_filtered(&a, &footprint),
+                evaluator.eval_surface_filtered(&b, &footprint),
+            );
+            assert_eq!(fa.sample, fb.sample);
+            assert_eq!(fa.kept_variance, fb.kept_variance);
+        }
     }
 
     #[test]
