@@ -359,92 +359,173 @@ fn outputs_match_between_gpu_and_cpu_point_by_point() {
     }
 }
 
-/// Spots and peaks on meshes (issue 12.4, seed Fig. 11), as the image-space test
-/// `normalized_spots_are_even` measures them: ring noise totally normalized (`L` = 0.3
-/// wavelengths, the spot size: every peak reaches about the same height), thresholded at
-/// 1.4 std, on the hat's brim seen from the top. Measured: area CV 0.627 raw, 0.484
-/// normalized; missed peaks 34.3 % raw, 8.8 % normalized. Normalization helps as in image
-/// space (raw 0.601 and 26 % there) but does not reach the image-space normalized figures
-/// (0.346 and 0.5 %, with quality reprofiling, which the mesh path does not have): what
-/// this asserts is the improvement, not parity (issue 12 stays open on it).
-#[test]
-fn normalized_ring_noise_gives_even_spots_on_the_hat() {
-    use gabornorm::authoring::{find_spots, spot_stats};
+/// Fig. 11's figures of a raw and a normalized field, measured as the image-space test
+/// `normalized_spots_are_even` measures them, over the pixels where `inside` holds: each
+/// field standardized there and thresholded at 1.4 std; the spot-area CV of the spots
+/// `counted` keeps (by centroid); the share of the raw field's positive strict local maxima
+/// (9 x 9 pixels, all inside) that no spot pixel comes within 3 pixels of. Returns
+/// `[(area CV, missed share); 2]`, raw then normalized.
+fn spot_figures(
+    raw: &gabornorm::field::Field,
+    normalized: &gabornorm::field::Field,
+    inside: &dyn Fn(usize, usize) -> bool,
+    counted: &dyn Fn(glam::Vec2) -> bool,
+) -> [(f64, f64); 2] {
+    use gabornorm::authoring::{find_spots, local_maxima, spot_stats};
     use gabornorm::field::Field;
-    use gabornorm::pipeline::SpectrumChoice;
-    const THRESHOLD: f32 = 1.4;
-    let loaded = Mesh::load(&root().join("meshes/hat.obj")).unwrap();
-    let (lo, hi) = loaded.bounds();
-    let mut job = gabornorm::presets::demo_scenes(320, 1).remove(1).job;
-    job.camera = gabornorm::render::CameraSpec::Top;
-    job.noise.spectrum = SpectrumChoice::Ring;
-    job.stationarity_wavelengths = 0.3;
-    // 24 cycles across the diagonal: about 12 pixels a wavelength in the 320^2 view.
-    job.noise.frequency = Some(24.0 / (hi - lo).length());
-    let prepared = prepare(loaded, &job).unwrap();
-    let raw = prepared.render_unit_field(&job, Normalization::None);
-    let normalized = prepared.render_unit_field(&job, Normalization::Vertex);
-    let (w, h) = (raw.field.width, raw.field.height);
-    let at = |f: &MaskedField, x: usize, y: usize| f.field.data[y * w + x];
-    // The brim: the flat annulus that faces the camera (the crown is seen at grazing
-    // angles, where foreshortening, not the noise, sets the spots' areas).
-    let radius = |x: f32, y: f32| (x - w as f32 / 2.0).hypot(y - h as f32 / 2.0) / (w as f32 / 2.0);
-    let brim = |x: usize, y: usize| {
-        (0.66..0.92).contains(&radius(x as f32, y as f32)) && raw.covered[y * w + x]
-    };
-    // Spots the annulus' edges cut are left out (their centres within 5 pixels of an edge).
-    let margin = 5.0 / (w as f32 / 2.0);
-    // Local maxima (5 x 5 neighbourhood) of the raw field above 0, on the brim.
-    let mut maxima = Vec::new();
-    for y in 2..h - 2 {
-        for x in 2..w - 2 {
-            let v = at(&raw, x, y);
-            let peak = (y - 2..=y + 2).all(|yy| {
-                (x - 2..=x + 2)
-                    .all(|xx| brim(xx, yy) && ((xx, yy) == (x, y) || at(&raw, xx, yy) < v))
-            });
-            if v > 0.0 && peak {
-                maxima.push((x, y));
-            }
-        }
-    }
-    let mut measures = Vec::new();
-    for (name, field) in [("raw", &raw), ("normalized", &normalized)] {
-        let mask = Field::from_fn(w, h, |x, y| match brim(x, y) {
+    const THRESHOLD: f64 = 1.4;
+    let (w, h) = (raw.width, raw.height);
+    // Outside pixels as +inf: no maximum next to them survives.
+    let walled = Field::from_fn(w, h, |x, y| match inside(x, y) {
+        true => raw.get(x, y),
+        false => f32::INFINITY,
+    });
+    let maxima: Vec<(usize, usize)> = local_maxima(&walled, 4)
+        .into_iter()
+        .filter(|&(x, y, v)| inside(x, y) && v > 0.0)
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    [raw, normalized].map(|field| {
+        let values: Vec<f64> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| inside(x, y))
+            .map(|(x, y)| f64::from(field.get(x, y)))
+            .collect();
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        let std =
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt();
+        let mask = Field::from_fn(w, h, |x, y| match inside(x, y) {
             false => f32::NAN,
-            true => f32::from(u8::from(at(field, x, y) > THRESHOLD)),
+            true => f32::from(u8::from(
+                (f64::from(field.get(x, y)) - mean) / std > THRESHOLD,
+            )),
         });
         let spots: Vec<_> = find_spots(&mask, 0.5)
             .into_iter()
-            .filter(|s| {
-                (0.66 + margin..0.92 - margin).contains(&radius(s.centroid.x, s.centroid.y))
-            })
+            .filter(|s| counted(s.centroid))
             .collect();
-        let stats = spot_stats(&spots, w, h);
-        let near = |x: usize, y: usize| {
-            (y.saturating_sub(3)..=(y + 3).min(h - 1)).any(|yy| {
-                (x.saturating_sub(3)..=(x + 3).min(w - 1)).any(|xx| mask.get(xx, yy) == 1.0)
+        let covered = |x: usize, y: usize| {
+            (-3i64..=3).any(|dy| {
+                (-3i64..=3).any(|dx| {
+                    let xx = (x as i64 + dx).rem_euclid(w as i64) as usize;
+                    let yy = (y as i64 + dy).rem_euclid(h as i64) as usize;
+                    mask.get(xx, yy) == 1.0
+                })
             })
         };
-        let missed =
-            maxima.iter().filter(|&&(x, y)| !near(x, y)).count() as f64 / maxima.len() as f64;
-        println!(
-            "hat {name}: {} spots, area mean {:.1} CV {:.3}, missed peaks {:.1} % of {}",
-            stats.count,
-            stats.mean_area,
-            stats.area_cv,
-            100.0 * missed,
-            maxima.len()
-        );
-        measures.push((stats.area_cv, missed));
-    }
-    let [(raw_cv, raw_missed), (norm_cv, norm_missed)] = measures[..] else {
-        unreachable!()
+        let missed = maxima.iter().filter(|&&(x, y)| !covered(x, y)).count();
+        (
+            spot_stats(&spots, w, h).area_cv,
+            missed as f64 / maxima.len() as f64,
+        )
+    })
+}
+
+/// Spots and peaks on meshes (issue 12.4, seed Fig. 11): ring noise totally normalized
+/// (`L` = 0.35 wavelengths, about the spot size, so that every peak reaches about the same
+/// height; squared estimator, the default 5 contrast passes), on the hat's brim seen from
+/// the top at the image-space test's 16 pixels a wavelength, measured by [`spot_figures`]
+/// over three seeds, against image-space blue noise (256^2, the same seeds, ring and `L`)
+/// normalized in quality mode and in one simple pass, measured the same way in the same run.
+///
+/// Measured (area CV, missed peaks): hat raw 0.725, 30.3 %; hat normalized 0.374, 1.0 %;
+/// image raw 0.601, 26.2 %; image quality 0.356, 1.2 %; image single pass 0.414, 7.0 %.
+/// At `L` = 0.3 (the image-space test's): hat 0.421, 0.0 %; image quality 0.346, 0.5 %
+/// (the mesh's contrast passes flatten more at a window below the spot size). The envelope
+/// estimator gives 0.536 at 0.35: total normalization needs the squared one.
+#[test]
+fn normalized_ring_noise_gives_even_spots_on_the_hat() {
+    use gabornorm::authoring::{SpotsConfig, blue_noise_spots};
+    use gabornorm::contrast::Estimator;
+    use gabornorm::fourier::RenormMode;
+    use gabornorm::pipeline::SpectrumChoice;
+    const SEEDS: u32 = 3;
+    const SIDE: u32 = 512;
+    const WAVELENGTH_PX: f32 = 16.0;
+    const STATIONARITY: f32 = 0.35;
+    let mean = |figures: &[[(f64, f64); 2]]| {
+        let n = figures.len() as f64;
+        [0, 1].map(|k| {
+            let (cv, missed) = figures.iter().fold((0.0, 0.0), |acc, f| {
+                (acc.0 + f[k].0 / n, acc.1 + f[k].1 / n)
+            });
+            (cv, missed)
+        })
     };
-    assert!(norm_cv < 0.85 * raw_cv, "area CV {norm_cv} vs raw {raw_cv}");
+    let loaded = Mesh::load(&root().join("meshes/hat.obj")).unwrap();
+    let (lo, hi) = loaded.bounds();
+    let mut hat = Vec::new();
+    for seed in 1..=SEEDS {
+        let mut job = gabornorm::presets::demo_scenes(SIDE, 1).remove(1).job;
+        job.camera = gabornorm::render::CameraSpec::Top;
+        job.noise.spectrum = SpectrumChoice::Ring;
+        job.noise.impulses.seed = seed;
+        job.stationarity_wavelengths = STATIONARITY;
+        job.estimator = Estimator::Squared;
+        // The top view's pixel (the larger of the x and z extents over the side).
+        let pixel = (hi.x - lo.x).max(hi.z - lo.z) / SIDE as f32;
+        job.noise.frequency = Some(1.0 / (WAVELENGTH_PX * pixel));
+        let prepared = prepare(loaded.clone(), &job).unwrap();
+        let raw = prepared.render_unit_field(&job, Normalization::None);
+        let normalized = prepared.render_unit_field(&job, Normalization::Vertex);
+        let w = raw.field.width;
+        let half = w as f32 / 2.0;
+        let radius = |x: f32, y: f32| (x - half).hypot(y - half) / half;
+        // The brim: the flat annulus that faces the camera (the crown is seen at grazing
+        // angles, where foreshortening, not the noise, sets the spots' areas). Spots within
+        // half a wavelength of its edges are left out (the edges cut them).
+        let brim = |x: usize, y: usize| {
+            (0.66..0.92).contains(&radius(x as f32, y as f32)) && raw.covered[y * w + x]
+        };
+        let margin = 0.5 * WAVELENGTH_PX / half;
+        let counted = |c: glam::Vec2| (0.66 + margin..0.92 - margin).contains(&radius(c.x, c.y));
+        let figures = spot_figures(&raw.field, &normalized.field, &brim, &counted);
+        println!("hat, seed {seed}: (area CV, missed) raw, normalized {figures:.3?}");
+        hat.push(figures);
+    }
+    let mut image = Vec::new();
+    for seed in 1..=SEEDS {
+        for mode in [RenormMode::Simple, SpotsConfig::default().mode] {
+            let config = SpotsConfig {
+                seed,
+                mode,
+                frequency: 1.0 / WAVELENGTH_PX,
+                stationarity_wavelengths: STATIONARITY,
+                ..SpotsConfig::default()
+            };
+            let s = blue_noise_spots(256, 256, &config).unwrap();
+            let figures = spot_figures(&s.raw, &s.normalized, &|_, _| true, &|_| true);
+            println!("image, seed {seed}, {mode:?}: {figures:.3?}");
+            image.push((mode == RenormMode::Simple, figures));
+        }
+    }
+    let [hat_raw, hat_norm] = mean(&hat);
+    let pick = |simple: bool| -> Vec<_> {
+        image
+            .iter()
+            .filter(|m| m.0 == simple)
+            .map(|m| m.1)
+            .collect()
+    };
+    let [image_raw, image_simple] = mean(&pick(true));
+    let [_, image_quality] = mean(&pick(false));
+    println!(
+        "mean over {SEEDS} seeds (area CV, missed): hat raw {hat_raw:.3?}, normalized \
+         {hat_norm:.3?}; image raw {image_raw:.3?}, single pass {image_simple:.3?}, quality \
+         {image_quality:.3?}"
+    );
+    // The image-space test's own criteria...
+    assert!(hat_norm.0 < 0.75 * hat_raw.0, "{hat_norm:?} vs {hat_raw:?}");
+    assert!(hat_norm.1 < 0.5 * hat_raw.1, "{hat_norm:?} vs {hat_raw:?}");
+    // ...and its figures: the spot-area CV within 10 % of image-space quality mode's, and
+    // below a single pass's; at most one point more missed peaks.
     assert!(
-        norm_missed < 0.5 * raw_missed,
-        "missed {norm_missed} vs raw {raw_missed}"
+        hat_norm.0 < 1.1 * image_quality.0 && hat_norm.0 < image_simple.0,
+        "{hat_norm:?} vs {image_quality:?}, {image_simple:?}"
+    );
+    assert!(
+        hat_norm.1 <= image_quality.1 + 0.01,
+        "{hat_norm:?} vs {image_quality:?}"
     );
 }
 

@@ -174,8 +174,9 @@ pub(super) fn fig04(c: &Ctx) -> Result<FigureEntry> {
              exactly as `gabornorm demo` does: the boot (hexa-lobe, boot LUT) and the hat (blue \
              noise, felt LUT), each raw (left) vs normalized (right). `gabornorm demo` writes \
              them at full size. Bottom row, the seed's Fig. 4 left on a mesh: bi-lobe strips \
-             (stripes LUT) and blue-noise spots (ring noise normalized at L = 0.3 wavelengths, \
-             the spot size, through the peak-selecting LUT) on the hat, raw then normalized: \
+             (stripes LUT) and blue-noise spots (ring noise totally normalized at L = 0.35 \
+             wavelengths, the spot size, with the squared estimator, through the \
+             peak-selecting LUT) on the hat, raw then normalized: \
              normalization evens the strips' contrast and the spots' size and density \
              (measured on the hat's brim in `tests/mesh_authoring.rs`).",
         );
@@ -189,8 +190,8 @@ pub(super) fn fig04(c: &Ctx) -> Result<FigureEntry> {
 }
 
 /// The demo's boot and hat, then the seed's Fig. 4 left on the hat: bi-lobe strips
-/// (stripes LUT) and blue-noise spots (ring noise totally normalized, `L` = 0.3
-/// wavelengths, spots LUT), each raw then normalized.
+/// (stripes LUT) and blue-noise spots (ring noise totally normalized, `L` = 0.35
+/// wavelengths, squared estimator, spots LUT), each raw then normalized.
 fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
     use crate::pipeline::SpectrumChoice;
     let side = (c.s as u32).clamp(64, 512);
@@ -204,7 +205,11 @@ fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
     strips.lut = Lut::stripes();
     let mut spots = hat.job.clone();
     spots.noise.spectrum = SpectrumChoice::Ring;
-    spots.stationarity_wavelengths = 0.3;
+    // Total normalization: a window of the spot's size, and the squared estimator, whose
+    // window sees each peak (the envelope's smooths them together: spot-area CV 0.54
+    // against 0.37 on the hat's brim, `tests/mesh_authoring.rs`).
+    spots.stationarity_wavelengths = 0.35;
+    spots.estimator = crate::contrast::Estimator::Squared;
     spots.lut = Lut::spots();
     for (label, job) in [("strips", strips), ("spots", spots)] {
         scenes.push((label.to_string(), presets::DemoScene { job, ..hat.clone() }));
