@@ -13,13 +13,26 @@ use gabornorm::spectrum::Spectrum;
 use glam::{Vec2, Vec3};
 use std::hint::black_box;
 
+/// The 2009 reference's kernel: a = 0.05, so a kernel std of a / (2 sqrt(pi)) cycles/px
+/// (sqrt(pi) written out: `sqrt` is not const).
+const REFERENCE_WIDTH: f32 = 0.05 / (2.0 * 1.772_453_9);
+
 fn noise(count: ImpulseCount, weights: WeightDistribution, impulses: f32) -> GaborNoise {
-    // The 2009 reference: a = 0.05, F0 = 0.0625 cycles/px (kernel std a / (2 sqrt(pi))).
+    // The 2009 reference's bi-lobe at F0 = 0.0625 cycles/px.
     let spectrum = Spectrum::BiLobe {
         frequency: 0.0625,
         orientation: 0.5,
-        width: 0.05 / (2.0 * std::f32::consts::PI.sqrt()),
+        width: REFERENCE_WIDTH,
     };
+    noise_of(spectrum, count, weights, impulses)
+}
+
+fn noise_of(
+    spectrum: Spectrum,
+    count: ImpulseCount,
+    weights: WeightDistribution,
+    impulses: f32,
+) -> GaborNoise {
     GaborNoise::new(
         spectrum.compile().unwrap(),
         ImpulseConfig {
@@ -201,6 +214,27 @@ fn bench_noise(c: &mut Criterion) {
             let mut acc = 0.0f32;
             for p in &surface {
                 acc += evaluator.eval_surface_filtered(p, &footprint).sample.value;
+            }
+            black_box(acc)
+        })
+    });
+    // A ring of the same kernel and impulses: an isotropic table's lifted frequencies, each
+    // projected and rescaled to its magnitude (one division and one square root a kernel).
+    let ring = noise_of(
+        Spectrum::Ring {
+            frequency: 0.0625,
+            width: REFERENCE_WIDTH,
+        },
+        ImpulseCount::Fixed,
+        WeightDistribution::Bernoulli,
+        64.0,
+    );
+    group.bench_function("isotropic_one_core", |b| {
+        b.iter(|| {
+            let mut evaluator = ring.evaluator();
+            let mut acc = 0.0f32;
+            for p in &surface {
+                acc += evaluator.eval_surface(p).value;
             }
             black_box(acc)
         })

@@ -46,6 +46,18 @@ const NOISE_FRAME_TANGENT: u32 = 0u;
 const NOISE_FRAME_WORLD: u32 = 1u;
 const NOISE_FRAME_ISOTROPIC: u32 = 2u;
 
+// `noise::normal_basis`: an orthonormal basis of the plane of unit normal `n` from `n` alone
+// (Duff et al. 2017).
+fn normal_basis(n: vec3<f32>) -> mat2x3<f32> {
+    let sign = select(-1.0, 1.0, n.z >= 0.0);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    return mat2x3<f32>(
+        vec3<f32>(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        vec3<f32>(b, sign + n.y * n.y * a, -n.y),
+    );
+}
+
 // `noise::kernel::isotropic_rescale`: |f| / |P f| for the lifted frequency `f` on the plane
 // of unit normal `n` (`f_n = f.n`), floored where `f` lies along `n`.
 fn isotropic_rescale(f: vec3<f32>, f_n: f32, n: vec3<f32>) -> f32 {
@@ -219,19 +231,27 @@ fn gabor_surface_of(params: NoiseParams, p: vec3<f32>, n: vec3<f32>, t: vec3<f32
 const KEPT_SAMPLES: u32 = 16u;
 
 // `GaborNoise::kept_variance`: the mean squared attenuation over every
-// (TABLE_SIZE / KEPT_SAMPLES)-th table frequency (isotropic ones rescaled on the plane of
-// unit normal `n`).
-fn kept_variance(p: NoiseParams, kx: vec3<f32>, ky: vec3<f32>, n: vec3<f32>) -> f32 {
+// (TABLE_SIZE / KEPT_SAMPLES)-th table frequency. An isotropic table's planar entries (its
+// lifted ones rescaled on z = 0) are read in `normal_basis(n)`.
+fn kept_variance(p: NoiseParams, kx_in: vec3<f32>, ky_in: vec3<f32>, n: vec3<f32>) -> f32 {
     let step = (1u << p.table_bits) / KEPT_SAMPLES;
+    let isotropic = p.frame == NOISE_FRAME_ISOTROPIC;
+    var kx = kx_in;
+    var ky = ky_in;
+    if isotropic {
+        let basis = normal_basis(n);
+        kx = vec3<f32>(dot(basis[0], kx_in), dot(basis[1], kx_in), 0.0);
+        ky = vec3<f32>(dot(basis[0], ky_in), dot(basis[1], ky_in), 0.0);
+    }
     var sum = 0.0;
     for (var j = 0u; j < KEPT_SAMPLES; j += 1u) {
-        let f = noise_table[p.table_offset + j * step].xyz;
-        var rescale = 1.0;
-        if p.frame == NOISE_FRAME_ISOTROPIC {
-            rescale = isotropic_rescale(f, dot(f, n), n);
+        var f = noise_table[p.table_offset + j * step].xyz;
+        if isotropic {
+            let z = vec3<f32>(0.0, 0.0, 1.0);
+            f = vec3<f32>(f.xy, 0.0) * isotropic_rescale(f, f.z, z);
         }
-        let ax = dot(f, kx) * rescale;
-        let ay = dot(f, ky) * rescale;
+        let ax = dot(f, kx);
+        let ay = dot(f, ky);
         sum += exp(-2.0 * (ax * ax + ay * ay));
     }
     return sum / f32(KEPT_SAMPLES);

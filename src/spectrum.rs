@@ -514,7 +514,7 @@ mod tests {
             let mut bins = [0usize; 8];
             for (f, planar) in lifted.iter().zip(&table.frequencies) {
                 let f_n = f.dot(n);
-                let r = crate::noise::isotropic_rescale(f.x, f.y, f.z, f_n, n);
+                let r = crate::noise::kernel::isotropic_rescale(f.x, f.y, f.z, f_n, n);
                 let g = (*f - n * f_n) * r;
                 assert!((g.length() - 0.1).abs() < 1e-5, "{n}: {g}");
                 if n == Vec3::Z {

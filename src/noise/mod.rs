@@ -12,12 +12,11 @@
 //! within one radius of its box. The sum is the same (the culled kernels were exactly zero);
 //! the GPU keeps the plain 3^d loop, where divergent lists would cost more than they save.
 
-mod kernel;
+pub(crate) mod kernel;
 #[cfg(feature = "noise")]
 mod noise_fn;
 
 pub use kernel::LN_20;
-pub(crate) use kernel::isotropic_rescale;
 
 use glam::{IVec3, Vec2, Vec3};
 use rayon::prelude::*;
@@ -231,9 +230,15 @@ impl GaborNoise {
             FrequencyFrame::Isotropic => table.frequencies.iter().map(|f| *f * radius).collect(),
             FrequencyFrame::Tangent | FrequencyFrame::World => Vec::new(),
         };
+        // An isotropic table's share is estimated in the tangent plane from its planar
+        // entries (evenly spread angles), which no projection bunches together.
+        let kept_table = match plane_frequencies.is_empty() {
+            true => &cell_frequencies,
+            false => &plane_frequencies,
+        };
         let mut kept_frequencies = [[0.0; KEPT_SAMPLES]; 3];
         for j in 0..KEPT_SAMPLES {
-            let f = cell_frequencies[j * (TABLE_SIZE / KEPT_SAMPLES)];
+            let f = kept_table[j * (TABLE_SIZE / KEPT_SAMPLES)];
             for (axis, component) in kept_frequencies.iter_mut().zip(f.to_array()) {
                 axis[j] = component;
             }
@@ -821,27 +826,42 @@ impl GaborNoise {
     /// spectrum of the squared attenuation, `E_f[exp(-2 ((f.kx)^2 + (f.ky)^2))]`, from every
     /// `TABLE_SIZE / KEPT_SAMPLES`-th table frequency (the table samples the spectrum, in no
     /// particular order). The same everywhere for the same footprint, so the LUT blur it sets
-    /// is smooth across pixels. An isotropic table's frequencies are rescaled as on the
-    /// plane of unit normal `n` (the others ignore `n`).
+    /// is smooth across pixels. An isotropic table's planar frequencies are read in the
+    /// basis [`normal_basis`] of the plane of unit normal `n` (the ring looks the same in
+    /// any basis; this one does not depend on the tangent field). The others ignore `n`.
     fn kept_variance(&self, axes: FilterAxes, n: Vec3) -> f32 {
         let [x, y, z] = &self.kept_frequencies;
-        let (kx, ky) = (axes.kx, axes.ky);
-        let isotropic = self.table.frame == FrequencyFrame::Isotropic;
+        let (kx, ky) = match self.table.frame {
+            FrequencyFrame::Isotropic => {
+                let (u, v) = normal_basis(n);
+                (
+                    Vec3::new(u.dot(axes.kx), v.dot(axes.kx), 0.0),
+                    Vec3::new(u.dot(axes.ky), v.dot(axes.ky), 0.0),
+                )
+            }
+            FrequencyFrame::Tangent | FrequencyFrame::World => (axes.kx, axes.ky),
+        };
         let mut sum = [0.0f32; KEPT_SAMPLES];
         for j in 0..KEPT_SAMPLES {
-            let rescale = match isotropic {
-                true => {
-                    let f_n = x[j] * n.x + y[j] * n.y + z[j] * n.z;
-                    isotropic_rescale(x[j], y[j], z[j], f_n, n)
-                }
-                false => 1.0,
-            };
-            let ax = (x[j] * kx.x + y[j] * kx.y + z[j] * kx.z) * rescale;
-            let ay = (x[j] * ky.x + y[j] * ky.y + z[j] * ky.z) * rescale;
+            let ax = x[j] * kx.x + y[j] * kx.y + z[j] * kx.z;
+            let ay = x[j] * ky.x + y[j] * ky.y + z[j] * ky.z;
             sum[j] = kernel::exp_neg(2.0 * (ax * ax + ay * ay));
         }
         sum.iter().sum::<f32>() / KEPT_SAMPLES as f32
     }
+}
+
+/// An orthonormal basis `(u, v)` of the plane of unit normal `n` that depends on `n` alone
+/// (Duff et al. 2017, "Building an orthonormal basis, revisited"), shared with the WGSL
+/// `normal_basis`.
+pub fn normal_basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = if n.z >= 0.0 { 1.0 } else { -1.0 };
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
 }
 
 /// `x.floor()`, exactly, without the libm call that x86-64 needs before SSE4.1: below 2^23
