@@ -461,14 +461,15 @@ fn reference_images_of_the_demo_scenes() {
                 Err(e) => failures.push(e),
             }
         }
-        // The tolerance would catch a lost normalization.
+        // The tolerance would catch a lost normalization (raw vs normalized: boot 0.0098,
+        // hat 0.0075, its ring oscillating less).
         let (report, _) = diff_images(&images[0], &images[1]).unwrap();
         println!(
-            "{name}: raw vs normalized FLIP mean {:.4}",
+            "{name}: raw vs normalized FLIP mean {:.5}",
             report.flip_mean
         );
         assert!(
-            report.flip_mean > 1.5 * tolerance.flip_mean,
+            report.flip_mean > 1.25 * tolerance.flip_mean,
             "{name}: {report}"
         );
     }

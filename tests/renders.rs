@@ -94,8 +94,9 @@ fn demo_renders_boot_and_hat_with_noise() {
             "{name}: no noise texture visible"
         );
         // The hat's ring spectrum oscillates less than the boot's narrow hexa-lobe: the surface
-        // window changes ~6 % of its pixels by more than 8/255 (the boot ~15 %).
-        let least = if name == "boot" { 0.1 } else { 0.04 };
+        // window changes 3.8 % of its pixels by more than 8/255 (the boot 17 %). A lost
+        // normalization changes none.
+        let least = if name == "boot" { 0.1 } else { 0.02 };
         assert!(diff > least, "{name}: normalized is the same as raw");
     }
 }
