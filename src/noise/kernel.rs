@@ -263,111 +263,63 @@ pub struct FilterAxes {
     pub ky: Vec3,
 }
 
-/// As [`sum_tangent_lanes`] with each kernel convolved with the pixel footprint (Lagae and
-/// Drettakis 2011, for an envelope wide against the footprint): its harmonic attenuated by
-/// the footprint's Fourier transform at its frequency, `exp(-((f.kx)^2 + (f.ky)^2))`, folded
-/// into the envelope's exponent (one `exp_neg` in place of the envelope's polynomial).
-#[inline(always)]
-fn sum_tangent_filtered_lanes(
-    batch: BatchView<'_>,
-    q: Vec3,
-    t: Vec3,
-    b: Vec3,
-    axes: FilterAxes,
-) -> (f32, f32) {
-    let mut re = [0.0f32; LANES];
-    let mut im = [0.0f32; LANES];
-    let n = batch.len() / LANES * LANES;
-    let (kx, ky) = (axes.kx, axes.ky);
-    for base in (0..n).step_by(LANES) {
-        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
-        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
-        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
-        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
-        let fu: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
-        let fv: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
-        for k in 0..LANES {
-            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
-            let s = dx * dx + dy * dy + dz * dz;
-            let du = dx * t.x + dy * t.y + dz * t.z;
-            let dv = dx * b.x + dy * b.y + dz * b.z;
-            let (ax, ay) = (fu[k] * kx.x + fv[k] * kx.y, fu[k] * ky.x + fv[k] * ky.y);
-            let exponent = LN_20 * s.min(1.0) + ax * ax + ay * ay;
-            let gain = if s < 1.0 { w[k] } else { 0.0 } * exp_neg(exponent);
-            let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
-            re[k] += gain * cos;
-            im[k] += gain * sin;
-        }
-    }
-    (re.iter().sum(), im.iter().sum())
+impl FilterAxes {
+    /// No footprint: the unfiltered sums' axes.
+    pub const NONE: FilterAxes = FilterAxes {
+        kx: Vec3::ZERO,
+        ky: Vec3::ZERO,
+    };
 }
 
-/// As [`sum_world_lanes`], filtered like [`sum_tangent_filtered_lanes`] (`axes` in world
-/// components, in the tangent plane, scaled like the phase).
+/// `LANES` consecutive entries of a padded field of the batch.
 #[inline(always)]
-fn sum_world_filtered_lanes<const ISOTROPIC: bool>(
-    batch: BatchView<'_>,
-    q: Vec3,
-    n: Vec3,
-    scale: f32,
-    axes: FilterAxes,
-) -> (f32, f32) {
-    let mut re = [0.0f32; LANES];
-    let mut im = [0.0f32; LANES];
-    let len = batch.len() / LANES * LANES;
-    let (kx, ky) = (axes.kx, axes.ky);
-    for base in (0..len).step_by(LANES) {
-        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
-        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
-        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
-        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
-        let fx: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
-        let fy: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
-        let fz: &[f32; LANES] = batch.fw[base..base + LANES].try_into().unwrap();
-        for k in 0..LANES {
-            let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
-            let s = dx * dx + dy * dy + dz * dz;
-            let dn = dx * n.x + dy * n.y + dz * n.z;
-            let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
-            let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
-            let rescale = match ISOTROPIC {
-                true => isotropic_rescale(fx[k], fy[k], fz[k], f_n, n),
-                false => 1.0,
-            };
-            let ax = (fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z) * rescale;
-            let ay = (fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z) * rescale;
-            let exponent = LN_20 * s.min(1.0) + ax * ax + ay * ay;
-            let gain = if s < 1.0 { w[k] } else { 0.0 } * exp_neg(exponent);
-            let (sin, cos) = sincos_turns(phase * rescale * scale);
-            re[k] += gain * cos;
-            im[k] += gain * sin;
-        }
-    }
-    (re.iter().sum(), im.iter().sum())
+fn lanes(field: &[f32], base: usize) -> &[f32; LANES] {
+    field[base..base + LANES].try_into().unwrap()
 }
 
-/// The sum over `batch` of `w exp(-LN_20 |d|^2) (cos, sin)(2 pi phase)` at `q`, with
+/// A kernel's gain at squared distance `s` (cell units): its weight `w` times the envelope
+/// `exp(-LN_20 s)`, cut at `s < 1`. `FILTERED` convolves the kernel with the pixel footprint
+/// (Lagae and Drettakis 2011, for an envelope wide against the footprint): its harmonic is
+/// attenuated by the footprint's Fourier transform at its frequency, `exp(-(ax^2 + ay^2))`
+/// with `(ax, ay)` the frequency's dot products with the [`FilterAxes`], folded into the
+/// envelope's exponent (one `exp_neg` in place of the envelope's polynomial).
+#[inline(always)]
+fn kernel_gain<const FILTERED: bool>(w: f32, s: f32, ax: f32, ay: f32) -> f32 {
+    let weight = if s < 1.0 { w } else { 0.0 };
+    match FILTERED {
+        false => weight * envelope(s.min(1.0)),
+        true => weight * exp_neg(LN_20 * s.min(1.0) + ax * ax + ay * ay),
+    }
+}
+
+/// The sum over `batch` of `gain (cos, sin)(2 pi phase)` at `q` ([`kernel_gain`]), with
 /// `d = q - x_i` and `phase = (d.t) fu + (d.b) fv`: tangent-frame frequencies (surface noise
 /// uses the shading point's tangent frame). `PLANAR` is the 2D case (`z = 0`, `t = x`,
-/// `b = y`, or world frequencies seen from `+z`), where the same sum drops its zero terms.
-/// Returns `(real, quadrature)`.
+/// `b = y`, or world frequencies seen from `+z`), where the same sum drops its zero terms;
+/// `FILTERED` reads `axes` in `(u, v)` components. Returns `(real, quadrature)`.
 #[inline(always)]
-fn sum_tangent_lanes<const PLANAR: bool>(
+fn sum_tangent_lanes<const PLANAR: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     t: Vec3,
     b: Vec3,
+    axes: FilterAxes,
 ) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
     let n = batch.len() / LANES * LANES;
+    let (kx, ky) = (axes.kx, axes.ky);
     for base in (0..n).step_by(LANES) {
-        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
-        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
-        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
-        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
-        let fu: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
-        let fv: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
+        let (x, y, z) = (
+            lanes(batch.x, base),
+            lanes(batch.y, base),
+            lanes(batch.z, base),
+        );
+        let (w, fu, fv) = (
+            lanes(batch.weight, base),
+            lanes(batch.fu, base),
+            lanes(batch.fv, base),
+        );
         for k in 0..LANES {
             let (dx, dy) = (q.x - x[k], q.y - y[k]);
             let (s, du, dv) = if PLANAR {
@@ -380,7 +332,11 @@ fn sum_tangent_lanes<const PLANAR: bool>(
                     dx * b.x + dy * b.y + dz * b.z,
                 )
             };
-            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
+            let (ax, ay) = match FILTERED {
+                true => (fu[k] * kx.x + fv[k] * kx.y, fu[k] * ky.x + fv[k] * ky.y),
+                false => (0.0, 0.0),
+            };
+            let gain = kernel_gain::<FILTERED>(w[k], s, ax, ay);
             let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
             re[k] += gain * cos;
             im[k] += gain * sin;
@@ -406,29 +362,35 @@ pub fn isotropic_rescale(fx: f32, fy: f32, fz: f32, f_n: f32, n: Vec3) -> f32 {
 /// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
 /// normal `n` and scaled by `scale`: `phase = scale (d.f - (d.n)(f.n))`. Solid noise passes
 /// `n = 0` (no projection). `ISOTROPIC` rescales each projected frequency to its magnitude
-/// ([`isotropic_rescale`]).
+/// ([`isotropic_rescale`]); `FILTERED` reads `axes` in world components, in the tangent
+/// plane, scaled like the phase.
 #[inline(always)]
-fn sum_world_lanes<const ISOTROPIC: bool>(
+fn sum_world_lanes<const ISOTROPIC: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     n: Vec3,
     scale: f32,
+    axes: FilterAxes,
 ) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
     let len = batch.len() / LANES * LANES;
+    let (kx, ky) = (axes.kx, axes.ky);
     for base in (0..len).step_by(LANES) {
-        let x: &[f32; LANES] = batch.x[base..base + LANES].try_into().unwrap();
-        let y: &[f32; LANES] = batch.y[base..base + LANES].try_into().unwrap();
-        let z: &[f32; LANES] = batch.z[base..base + LANES].try_into().unwrap();
-        let w: &[f32; LANES] = batch.weight[base..base + LANES].try_into().unwrap();
-        let fx: &[f32; LANES] = batch.fu[base..base + LANES].try_into().unwrap();
-        let fy: &[f32; LANES] = batch.fv[base..base + LANES].try_into().unwrap();
-        let fz: &[f32; LANES] = batch.fw[base..base + LANES].try_into().unwrap();
+        let (x, y, z) = (
+            lanes(batch.x, base),
+            lanes(batch.y, base),
+            lanes(batch.z, base),
+        );
+        let w = lanes(batch.weight, base);
+        let (fx, fy, fz) = (
+            lanes(batch.fu, base),
+            lanes(batch.fv, base),
+            lanes(batch.fw, base),
+        );
         for k in 0..LANES {
             let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
             let s = dx * dx + dy * dy + dz * dz;
-            let gain = if s < 1.0 { w[k] } else { 0.0 } * envelope(s.min(1.0));
             let dn = dx * n.x + dy * n.y + dz * n.z;
             let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
             let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
@@ -436,6 +398,14 @@ fn sum_world_lanes<const ISOTROPIC: bool>(
                 true => isotropic_rescale(fx[k], fy[k], fz[k], f_n, n),
                 false => 1.0,
             };
+            let (ax, ay) = match FILTERED {
+                true => (
+                    (fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z) * rescale,
+                    (fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z) * rescale,
+                ),
+                false => (0.0, 0.0),
+            };
+            let gain = kernel_gain::<FILTERED>(w[k], s, ax, ay);
             let (sin, cos) = sincos_turns(phase * rescale * scale);
             re[k] += gain * cos;
             im[k] += gain * sin;
@@ -446,49 +416,26 @@ fn sum_world_lanes<const ISOTROPIC: bool>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_tangent_avx2(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
-    sum_tangent_lanes::<false>(batch, q, t, b)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn sum_plane_avx2(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
-    sum_tangent_lanes::<true>(batch, q, Vec3::X, Vec3::Y)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn sum_world_avx2<const ISOTROPIC: bool>(
-    batch: BatchView<'_>,
-    q: Vec3,
-    n: Vec3,
-    scale: f32,
-) -> (f32, f32) {
-    sum_world_lanes::<ISOTROPIC>(batch, q, n, scale)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn sum_tangent_filtered_avx2(
+fn sum_tangent_avx2<const PLANAR: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     t: Vec3,
     b: Vec3,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    sum_tangent_filtered_lanes(batch, q, t, b, axes)
+    sum_tangent_lanes::<PLANAR, FILTERED>(batch, q, t, b, axes)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn sum_world_filtered_avx2<const ISOTROPIC: bool>(
+fn sum_world_avx2<const ISOTROPIC: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     n: Vec3,
     scale: f32,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    sum_world_filtered_lanes::<ISOTROPIC>(batch, q, n, scale, axes)
+    sum_world_lanes::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
 }
 
 fn has_avx2() -> bool {
@@ -502,26 +449,48 @@ fn has_avx2() -> bool {
     }
 }
 
-/// Kernel sum for tangent-frame frequencies (see `sum_tangent_lanes`); picks the AVX2
-/// build at run time where the CPU has it.
-pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+/// [`sum_tangent_lanes`], the AVX2 build where the CPU has it (checked at run time).
+fn sum_tangent_dispatch<const PLANAR: bool, const FILTERED: bool>(
+    batch: BatchView<'_>,
+    q: Vec3,
+    t: Vec3,
+    b: Vec3,
+    axes: FilterAxes,
+) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_tangent_avx2(batch, q, t, b) };
+        return unsafe { sum_tangent_avx2::<PLANAR, FILTERED>(batch, q, t, b, axes) };
     }
-    sum_tangent_lanes::<false>(batch, q, t, b)
+    sum_tangent_lanes::<PLANAR, FILTERED>(batch, q, t, b, axes)
+}
+
+/// [`sum_world_lanes`], the AVX2 build where the CPU has it (checked at run time).
+fn sum_world_dispatch<const ISOTROPIC: bool, const FILTERED: bool>(
+    batch: BatchView<'_>,
+    q: Vec3,
+    n: Vec3,
+    scale: f32,
+    axes: FilterAxes,
+) -> (f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports avx2 and fma (checked above).
+        return unsafe { sum_world_avx2::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes) };
+    }
+    sum_world_lanes::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+}
+
+/// Kernel sum for tangent-frame frequencies (see `sum_tangent_lanes`).
+pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32) {
+    sum_tangent_dispatch::<false, false>(batch, q, t, b, FilterAxes::NONE)
 }
 
 /// Kernel sum of 2D noise (a batch in `z = 0`, frequencies `(fu, fv)` along `x` and `y`):
-/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world::<false>(batch, q, Z, 1)`.
+/// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world::<false>(batch,
+/// q, Z, 1)`.
 pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_plane_avx2(batch, q) };
-    }
-    sum_tangent_lanes::<true>(batch, q, Vec3::X, Vec3::Y)
+    sum_tangent_dispatch::<true, false>(batch, q, Vec3::X, Vec3::Y, FilterAxes::NONE)
 }
 
 /// Kernel sum for world-space frequencies (see `sum_world_lanes`); `ISOTROPIC`: an
@@ -532,15 +501,10 @@ pub fn sum_world<const ISOTROPIC: bool>(
     n: Vec3,
     scale: f32,
 ) -> (f32, f32) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_world_avx2::<ISOTROPIC>(batch, q, n, scale) };
-    }
-    sum_world_lanes::<ISOTROPIC>(batch, q, n, scale)
+    sum_world_dispatch::<ISOTROPIC, false>(batch, q, n, scale, FilterAxes::NONE)
 }
 
-/// Filtered kernel sum for tangent-frame frequencies (see `sum_tangent_filtered_lanes`).
+/// Filtered kernel sum for tangent-frame frequencies (see `sum_tangent_lanes`).
 pub fn sum_tangent_filtered(
     batch: BatchView<'_>,
     q: Vec3,
@@ -548,16 +512,11 @@ pub fn sum_tangent_filtered(
     b: Vec3,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_tangent_filtered_avx2(batch, q, t, b, axes) };
-    }
-    sum_tangent_filtered_lanes(batch, q, t, b, axes)
+    sum_tangent_dispatch::<false, true>(batch, q, t, b, axes)
 }
 
-/// Filtered kernel sum for world-space frequencies (see `sum_world_filtered_lanes`);
-/// `ISOTROPIC` as in [`sum_world`].
+/// Filtered kernel sum for world-space frequencies (see `sum_world_lanes`); `ISOTROPIC` as
+/// in [`sum_world`].
 pub fn sum_world_filtered<const ISOTROPIC: bool>(
     batch: BatchView<'_>,
     q: Vec3,
@@ -565,12 +524,7 @@ pub fn sum_world_filtered<const ISOTROPIC: bool>(
     scale: f32,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_world_filtered_avx2::<ISOTROPIC>(batch, q, n, scale, axes) };
-    }
-    sum_world_filtered_lanes::<ISOTROPIC>(batch, q, n, scale, axes)
+    sum_world_dispatch::<ISOTROPIC, true>(batch, q, n, scale, axes)
 }
 
 #[cfg(test)]
@@ -631,12 +585,12 @@ mod tests {
         let view = batch.view(0..batch.len());
         let q = Vec3::new(0.3, 0.7, 0.0);
         let (a, b) = sum_tangent(view, q, Vec3::X, Vec3::Y);
-        let (c, d) = sum_tangent_lanes::<false>(view, q, Vec3::X, Vec3::Y);
+        let (c, d) = sum_tangent_lanes::<false, false>(view, q, Vec3::X, Vec3::Y, FilterAxes::NONE);
         assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
         // The 2D specialisation drops only zero terms: equal to the last bit.
         assert_eq!(
             sum_plane(view, q),
-            sum_tangent_lanes::<true>(view, q, Vec3::X, Vec3::Y)
+            sum_tangent_lanes::<true, false>(view, q, Vec3::X, Vec3::Y, FilterAxes::NONE)
         );
         let (e, f) = sum_plane(view, q);
         assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);

@@ -188,8 +188,8 @@ pub struct GaborNoise {
     /// Surface and solid noise's table frequencies in cycles per cell
     /// ([`SamplingTable::surface_frequencies`]).
     cell_frequencies: Vec<Vec3>,
-    /// An isotropic table's own (planar) frequencies in cycles per cell, for 2D noise; empty
-    /// for the other frames, whose 2D noise uses `cell_frequencies`.
+    /// The table's own frequencies in cycles per cell, for 2D noise: `cell_frequencies`
+    /// again except for an isotropic table, whose planar entries these are.
     plane_frequencies: Vec<Vec3>,
     /// The table frequencies [`GaborNoise::kept_variance`] averages over (cells units),
     /// by component, for the vectorized sum.
@@ -221,24 +221,14 @@ impl GaborNoise {
         }
         // Truncate where the Gaussian falls to 5 %: exp(-pi a^2 r^2) = 0.05.
         let radius = (kernel::LN_20 / std::f32::consts::PI).sqrt() / a;
-        let cell_frequencies: Vec<Vec3> = table
-            .surface_frequencies()
-            .iter()
-            .map(|f| *f * radius)
-            .collect();
-        let plane_frequencies = match table.frame {
-            FrequencyFrame::Isotropic => table.frequencies.iter().map(|f| *f * radius).collect(),
-            FrequencyFrame::Tangent | FrequencyFrame::World => Vec::new(),
-        };
-        // An isotropic table's share is estimated in the tangent plane from its planar
-        // entries (evenly spread angles), which no projection bunches together.
-        let kept_table = match plane_frequencies.is_empty() {
-            true => &cell_frequencies,
-            false => &plane_frequencies,
-        };
+        let in_cells = |frequencies: &[Vec3]| frequencies.iter().map(|f| *f * radius).collect();
+        let cell_frequencies: Vec<Vec3> = in_cells(&table.surface_frequencies());
+        let plane_frequencies: Vec<Vec3> = in_cells(&table.frequencies);
+        // The planar entries: an isotropic table's share is estimated in the tangent plane
+        // from them (evenly spread angles, which no projection bunches together).
         let mut kept_frequencies = [[0.0; KEPT_SAMPLES]; 3];
         for j in 0..KEPT_SAMPLES {
-            let f = kept_table[j * (TABLE_SIZE / KEPT_SAMPLES)];
+            let f = plane_frequencies[j * (TABLE_SIZE / KEPT_SAMPLES)];
             for (axis, component) in kept_frequencies.iter_mut().zip(f.to_array()) {
                 axis[j] = component;
             }
@@ -471,9 +461,9 @@ impl GaborNoise {
     fn cell_impulses(&self, cell: IVec3, dims: usize, out: &mut Vec<CachedImpulse>) {
         out.clear();
         let key = cell_key(cell.x, cell.y, cell.z, self.config.seed);
-        let frequencies = match dims == 2 && !self.plane_frequencies.is_empty() {
-            true => &self.plane_frequencies,
-            false => &self.cell_frequencies,
+        let frequencies = match dims {
+            2 => &self.plane_frequencies,
+            _ => &self.cell_frequencies,
         };
         let count = impulse_count(
             key,
