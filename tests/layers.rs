@@ -8,7 +8,7 @@ use gabornorm::fourier::Fft2;
 use gabornorm::fourier::fft::Complex32;
 use gabornorm::layers::Layering;
 use gabornorm::maps::VertexMap;
-use gabornorm::mesh::{Mesh, VertexAttribute};
+use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::{JobSettings, SpectrumChoice, prepare};
 use gabornorm::shading::Normalization;
 use glam::Vec2;
@@ -145,19 +145,7 @@ fn octaves_normalized_separately_keep_their_energy_shares() {
 
 /// The plane with `_DOM`: 0 on the left edge to 1 on the right.
 fn plane_with_dominance() -> Mesh {
-    let mut mesh = gabornorm::mesh::generate::plane(1.0, 64);
-    let (lo, hi) = mesh.bounds();
-    let values = mesh
-        .positions
-        .iter()
-        .map(|p| ((p.x - lo.x) / (hi.x - lo.x)).clamp(0.0, 1.0))
-        .collect();
-    mesh.attributes.push(VertexAttribute {
-        name: "_DOM".into(),
-        components: 1,
-        values,
-    });
-    mesh
+    common::plane_with_ramp("_DOM", 1.0)
 }
 
 /// A quadri-lobe spectrum split into its two lobe pairs (30 and 120 degrees in the tangent

@@ -443,13 +443,13 @@ fn normalized_ring_noise_gives_even_spots_on_the_hat() {
     const SIDE: u32 = 512;
     const WAVELENGTH_PX: f32 = 16.0;
     const STATIONARITY: f32 = 0.35;
+    // The mean over seeds of each (area CV, missed) pair.
     let mean = |figures: &[[(f64, f64); 2]]| {
         let n = figures.len() as f64;
         [0, 1].map(|k| {
-            let (cv, missed) = figures.iter().fold((0.0, 0.0), |acc, f| {
-                (acc.0 + f[k].0 / n, acc.1 + f[k].1 / n)
-            });
-            (cv, missed)
+            figures.iter().fold((0.0, 0.0), |(cv, missed), f| {
+                (cv + f[k].0 / n, missed + f[k].1 / n)
+            })
         })
     };
     let loaded = Mesh::load(&root().join("meshes/hat.obj")).unwrap();
@@ -533,19 +533,7 @@ fn normalized_ring_noise_gives_even_spots_on_the_hat() {
 /// wavelength, top view) with `_ANGLE`: 0 on the left edge to 0.5 half turns (90 degrees) on
 /// the right, a smooth ramp.
 fn plane_with_angle() -> Mesh {
-    let mut mesh = gabornorm::mesh::generate::plane(1.0, 64);
-    let (lo, hi) = mesh.bounds();
-    let values = mesh
-        .positions
-        .iter()
-        .map(|p| 0.5 * ((p.x - lo.x) / (hi.x - lo.x)).clamp(0.0, 1.0))
-        .collect();
-    mesh.attributes.push(VertexAttribute {
-        name: "_ANGLE".into(),
-        components: 1,
-        values,
-    });
-    mesh
+    common::plane_with_ramp("_ANGLE", 0.5)
 }
 
 fn oriented_job() -> JobSettings {
@@ -740,19 +728,7 @@ fn orientation_fields_agree_on_the_gpu_and_as_directions() {
 /// wavelength) with `_SCALE`: 0 on the left edge to 1 on the right, so that the default range
 /// scales the frequency from 1/2 to 2, by equal ratios per pixel (20 to 5 pixels a wavelength).
 fn plane_with_scale() -> Mesh {
-    let mut mesh = gabornorm::mesh::generate::plane(1.0, 64);
-    let (lo, hi) = mesh.bounds();
-    let values = mesh
-        .positions
-        .iter()
-        .map(|p| ((p.x - lo.x) / (hi.x - lo.x)).clamp(0.0, 1.0))
-        .collect();
-    mesh.attributes.push(VertexAttribute {
-        name: "_SCALE".into(),
-        components: 1,
-        values,
-    });
-    mesh
+    common::plane_with_ramp("_SCALE", 1.0)
 }
 
 fn scaled_job() -> JobSettings {

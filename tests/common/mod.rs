@@ -109,6 +109,24 @@ pub fn plane_job(seed: u32, iterations: u32) -> gabornorm::pipeline::JobSettings
 /// Image side of [`plane_job`].
 pub const PLANE_SIDE: u32 = 256;
 
+/// The test plane (`generate::plane(1.0, 64)`) with a scalar vertex attribute `name` that
+/// ramps linearly from 0 on its left edge (least `x`) to `top` on its right.
+pub fn plane_with_ramp(name: &str, top: f32) -> gabornorm::mesh::Mesh {
+    let mut mesh = gabornorm::mesh::generate::plane(1.0, 64);
+    let (lo, hi) = mesh.bounds();
+    let values = mesh
+        .positions
+        .iter()
+        .map(|p| top * ((p.x - lo.x) / (hi.x - lo.x)).clamp(0.0, 1.0))
+        .collect();
+    mesh.attributes.push(gabornorm::mesh::VertexAttribute {
+        name: name.into(),
+        components: 1,
+        values,
+    });
+    mesh
+}
+
 /// The OBJ text of the test data's 642-vertex icosphere (radius 1) scaled by `scale` and
 /// moved by `offset` along x, coordinates at full f64 precision (the scale-invariance tests).
 pub fn icosphere_obj(scale: f64, offset: f64) -> String {
