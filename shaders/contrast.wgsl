@@ -3,9 +3,9 @@
 // estimate (`vs_realtime` in render.wgsl) calls `local_contrast`; the compute passes
 // (refine.wgsl) sum the same per-sample term `window_energy`.
 //
-// Needs: noise.wgsl, and the module-scope binding (bindings.wgsl declares it)
-//   var<storage, read> window_pattern: array<vec2<f32>>;  // contrast::window_pattern(M)
-// The pattern depends on M, so the buffer must hold exactly `window_pattern(samples)`.
+// Needs: noise.wgsl, and from the bindings module (bindings.wgsl or texture_bindings.wgsl)
+//   fn window_offset(k: u32) -> vec2<f32>   // sample k of contrast::window_pattern(M)
+// The pattern depends on M, so the data must hold exactly `window_pattern(samples)`.
 
 // Mirrors `gpu::GpuContrastParams` (16 bytes).
 struct ContrastParams {
@@ -29,7 +29,7 @@ const CONTRAST_ENVELOPE: u32 = 1u;
 // stored per sample by the refinement passes (refine.wgsl).
 fn window_energy(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, k: u32, estimator: u32, stationarity: f32) -> f32 {
     let b = cross(n, t);
-    let uv = window_pattern[k];
+    let uv = window_offset(k);
     let offset = (t * uv.x + b * uv.y) * stationarity;
     let s = gabor_surface(p + offset, n, t, scale);
     if estimator == CONTRAST_SQUARED {

@@ -1,11 +1,11 @@
 // noise.wgsl: sparse-convolution Gabor noise, the GPU port of src/noise/mod.rs and
 // src/noise/kernel.rs. 2D, solid and surface noise, each returning vec2(value, quadrature).
 //
-// Needs: hash.wgsl, and two module-scope bindings declared by the including shader
-// (bindings.wgsl does it):
-//   var<uniform> gabor: GaborParams;               // gabor.noise: NoiseParams
-//   var<storage, read> noise_table: array<vec4<f32>>;  // TABLE_SIZE frequencies, xyz in
-//                                                       // cycles per cell, w unused
+// Needs: hash.wgsl, and from the including shader's bindings module (bindings.wgsl for
+// buffers, texture_bindings.wgsl for a data texture):
+//   gabor: GaborParams                     // gabor.noise: NoiseParams (params.wgsl)
+//   fn table_frequency(index: u32) -> vec3<f32>   // entry `index` of the sampling table,
+//                                                 // cycles per cell
 //
 // Coordinates are in cell units (cell size = kernel radius): the Gaussian envelope is
 // exp(-LN_20 s) with s = |d|^2, truncated to s < 1. The operation order of every quantity
@@ -148,7 +148,7 @@ fn gabor_cells(p: NoiseParams, q: vec3<f32>, dims: u32, frame: u32, a: vec3<f32>
                     if s < 1.0 {
                         let bits = stream(key, 4u * i + 3u);
                         let w = impulse_weight(p, bits);
-                        let f = noise_table[p.table_offset + (bits >> shift_bits)].xyz;
+                        let f = table_frequency(p.table_offset + (bits >> shift_bits));
                         var phase: f32;
                         var rescale = 1.0;
                         if frame == NOISE_FRAME_TANGENT {
@@ -245,7 +245,7 @@ fn kept_variance(p: NoiseParams, kx_in: vec3<f32>, ky_in: vec3<f32>, n: vec3<f32
     }
     var sum = 0.0;
     for (var j = 0u; j < KEPT_SAMPLES; j += 1u) {
-        var f = noise_table[p.table_offset + j * step].xyz;
+        var f = table_frequency(p.table_offset + j * step);
         if isotropic {
             let z = vec3<f32>(0.0, 0.0, 1.0);
             f = vec3<f32>(f.xy, 0.0) * isotropic_rescale(f, f.z, z);

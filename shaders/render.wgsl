@@ -110,38 +110,12 @@ fn vs_cached(v: VertexIn, @location(3) contrast: f32) -> VertexOut {
     return vertex_out(v, contrast);
 }
 
-// The unit-variance noise value and shading normal at a fragment. `dpx`, `dpy`: the screen
-// derivatives of the world position (taken in uniform control flow by the caller).
-struct Shaded {
-    unit_value: f32,
-    normal: vec3<f32>,
-    // The LUT blur the footprint filter asks for (0 unfiltered).
-    blur: f32,
-}
-
+// The fragment's interpolated attributes as `shading.wgsl` reads them, and the direction
+// towards the viewer.
 fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
-    // The triangle's plane from the derivatives, facing the viewer like the CPU's hit.
     let view = select(-frame.forward.xyz, frame.eye.xyz - in.world, frame.eye.w > 0.5);
-    var ng = normalize_or(cross(dpx, dpy), normalize_or(view, vec3<f32>(0.0, 1.0, 0.0)));
-    if dot(ng, view) < 0.0 {
-        ng = -ng;
-    }
-    let n = shading_normal(in.normal, ng);
-    // The normalized noise times the contrast map (`ShadedMesh::unit_value`), filtered
-    // (`ShadedMesh::filtered_unit_value`) when the frame asks for it.
-    let footprint = frame.forward.w;
-    if gabor_layers.count.x > 0u {
-        let m = in.contrast_map;
-        let layered = gabornorm_layered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, in.layer_contrast, in.dominance, dpx * footprint, dpy * footprint);
-        return Shaded(layered.x * m, n, gabor.tone.target_contrast * m * sqrt(layered.y));
-    }
-    if footprint > 0.0 {
-        let filtered = gabornorm_filtered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, dpx * footprint, dpy * footprint);
-        let m = in.contrast_map;
-        return Shaded(filtered.x * m, n, gabor.tone.target_contrast * m * sqrt(filtered.y));
-    }
-    let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast);
-    return Shaded(unit * in.contrast_map, n, 0.0);
+    let fragment = SurfaceFragment(in.world, in.normal, in.direction, in.contrast, in.contrast_map, in.frequency_scale, in.layer_contrast, in.dominance);
+    return shade_fragment(fragment, view, dpx, dpy, frame.forward.w);
 }
 
 // The LUT colour, linearized and lit (`Lighting::shade`); the Rgba8UnormSrgb target encodes
@@ -152,12 +126,7 @@ fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let dpy = dpdy(in.world);
     let s = shade_point(in, dpx, dpy);
     let srgb = sample_lut_blurred(lut_texture, lut_sampler, lut_coordinate(s.unit_value, gabor.tone.target_contrast), s.blur);
-    var color = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
-    if frame.mode.x == LIGHTING_LAMBERT {
-        let ambient = frame.light.w;
-        color *= ambient + (1.0 - ambient) * max(dot(s.normal, frame.light.xyz), 0.0);
-    }
-    return vec4<f32>(color, 1.0);
+    return vec4<f32>(lit_colour(srgb, s.normal, frame.mode.x == LIGHTING_LAMBERT, frame.light), 1.0);
 }
 
 // The interpolated vertex contrast as a heat map (`ViewShading::ContrastHeat`): C / sigma
@@ -170,12 +139,7 @@ fn fs_heat(in: VertexOut) -> @location(0) vec4<f32> {
     let dpy = dpdy(in.world);
     let s = shade_point(in, dpx, dpy);
     let srgb = sample_lut(lut_texture, lut_sampler, clamp(in.contrast / gabor.tone.sigma - 0.5, 0.0, 1.0));
-    var color = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
-    if frame.mode.x == LIGHTING_LAMBERT {
-        let ambient = frame.light.w;
-        color *= ambient + (1.0 - ambient) * max(dot(s.normal, frame.light.xyz), 0.0);
-    }
-    return vec4<f32>(color, 1.0);
+    return vec4<f32>(lit_colour(srgb, s.normal, frame.mode.x == LIGHTING_LAMBERT, frame.light), 1.0);
 }
 
 // Texture-space rasterization for baking (`GpuRenderer::bake_texels`, the GPU twin of

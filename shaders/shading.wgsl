@@ -127,6 +127,16 @@ fn projected_tangent(n: vec3<f32>, direction: vec3<f32>) -> vec3<f32> {
     return t * (1.0 / sqrt(dot(t, t)));
 }
 
+// The CPU's `linear_to_srgb` (IEC 61966-2-1), input clamped to [0, 1]: for targets that
+// do not encode (a WebGL canvas).
+fn linear_to_srgb(v: f32) -> f32 {
+    let c = clamp(v, 0.0, 1.0);
+    if c <= 0.0031308 {
+        return c * 12.92;
+    }
+    return 1.055 * pow(c, 1.0 / 2.4) - 0.055;
+}
+
 // The CPU's `srgb_to_linear` (IEC 61966-2-1), input clamped to [0, 1].
 fn srgb_to_linear(v: f32) -> f32 {
     let c = clamp(v, 0.0, 1.0);
@@ -206,4 +216,61 @@ fn gabornorm_unit_value(p: vec3<f32>, n: vec3<f32>, direction: vec3<f32>, scale:
     let sample = gabor_surface(p, n, t, scale);
     let tone = gabor.tone;
     return output_value(sample, contrast, tone.normalization == TONE_NORMALIZATION_VERTEX, tone.sigma, tone.min_contrast, tone.output);
+}
+
+// The attributes a mesh's fragment interpolates (the renderer's and the export's vertex
+// outputs): world position, normal, tangent-field direction, vertex contrast (0 raw),
+// contrast map, frequency scale, the other layers' contrasts and the dominance (< 0: none).
+struct SurfaceFragment {
+    world: vec3<f32>,
+    normal: vec3<f32>,
+    direction: vec3<f32>,
+    contrast: f32,
+    contrast_map: f32,
+    frequency_scale: f32,
+    layer_contrast: vec3<f32>,
+    dominance: f32,
+}
+
+// The unit-variance noise value and shading normal at a fragment.
+struct Shaded {
+    unit_value: f32,
+    normal: vec3<f32>,
+    // The LUT blur the footprint filter asks for (0 unfiltered).
+    blur: f32,
+}
+
+// A fragment shaded like the CPU's `SurfaceHit` (`ShadedMesh::unit_value`, filtered:
+// `ShadedMesh::filtered_unit_value`): the triangle's plane from the screen derivatives `dpx`,
+// `dpy` of the world position (taken in uniform control flow by the caller) facing `view`
+// (towards the viewer), the shading normal in its hemisphere, the normalized noise times the
+// contrast map; `footprint` > 0 filters by the derivatives scaled by it.
+fn shade_fragment(in: SurfaceFragment, view: vec3<f32>, dpx: vec3<f32>, dpy: vec3<f32>, footprint: f32) -> Shaded {
+    var ng = normalize_or(cross(dpx, dpy), normalize_or(view, vec3<f32>(0.0, 1.0, 0.0)));
+    if dot(ng, view) < 0.0 {
+        ng = -ng;
+    }
+    let n = shading_normal(in.normal, ng);
+    let m = in.contrast_map;
+    if gabor_layers.count.x > 0u {
+        let layered = gabornorm_layered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, in.layer_contrast, in.dominance, dpx * footprint, dpy * footprint);
+        return Shaded(layered.x * m, n, gabor.tone.target_contrast * m * sqrt(layered.y));
+    }
+    if footprint > 0.0 {
+        let filtered = gabornorm_filtered_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast, dpx * footprint, dpy * footprint);
+        return Shaded(filtered.x * m, n, gabor.tone.target_contrast * m * sqrt(filtered.y));
+    }
+    let unit = gabornorm_unit_value(in.world, n, in.direction, in.frequency_scale, in.contrast);
+    return Shaded(unit * m, n, 0.0);
+}
+
+// `Lighting::shade`: the LUT's sRGB colour linearized and, when `lambert`, lit by the light
+// `light` (xyz: unit direction towards it; w: the ambient fraction) on the normal `n`.
+fn lit_colour(srgb: vec3<f32>, n: vec3<f32>, lambert: bool, light: vec4<f32>) -> vec3<f32> {
+    var color = vec3<f32>(srgb_to_linear(srgb.x), srgb_to_linear(srgb.y), srgb_to_linear(srgb.z));
+    if lambert {
+        let ambient = light.w;
+        color *= ambient + (1.0 - ambient) * max(dot(n, light.xyz), 0.0);
+    }
+    return color;
 }

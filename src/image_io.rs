@@ -171,11 +171,20 @@ fn stage(path: &Path, encode: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -
 /// Writes `bytes` to `path` atomically (a temporary file next to it renamed into place; on
 /// any error `path` is untouched), for outputs that are not images (presets).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    stage_bytes(path, bytes)?.commit()
+}
+
+/// Stages `bytes` for `path` (see [`Staged`]): several files of one output (a shader export)
+/// then appear together or not at all.
+pub fn stage_bytes(path: &Path, bytes: &[u8]) -> Result<Staged> {
     let (temp, mut file) = create_temp_next_to(path)?;
     file.write_all(bytes).map_err(|e| Error::io(path, e))?;
     file.flush().map_err(|e| Error::io(path, e))?;
     drop(file);
-    temp.commit(path)
+    Ok(Staged {
+        temp,
+        target: path.to_path_buf(),
+    })
 }
 
 /// Stages an 8-bit RGB PNG (see [`Staged`]).

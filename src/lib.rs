@@ -79,6 +79,8 @@ pub mod contrast;
 #[cfg(feature = "diff")]
 pub mod diff;
 pub mod error;
+#[cfg(feature = "export")]
+pub mod export;
 pub mod field;
 #[cfg(feature = "fourier")]
 pub mod figures;

@@ -1,21 +1,28 @@
 //! The glTF document of a baked mesh: the shaded triangles written back with the structure
 //! they came in ([`SourceScene`]: one mesh per node instance, one primitive per source
 //! primitive, positions and normals in the node's space under its original transform,
-//! materials, textures, names and extras kept), the baked texture as every material's
-//! baseColorTexture, the contrast as `_CONTRAST`. Without a source scene (OBJ, generated
-//! meshes) there is one node whose translation and uniform scale are the mesh's local
-//! frame, so that coordinates far from the origin keep their f32 precision.
+//! materials, textures, names and extras kept), the contrast as `_CONTRAST`, and the baked
+//! texture as every material's baseColorTexture (the source's vertex colours, which a
+//! viewer would multiply into it, renamed `_SOURCE_COLOR_n`) or, for 16-bit gray data,
+//! named from the materials' `extras.gabornorm.noise_texture`. Without a source scene
+//! (OBJ, generated meshes) there is one node whose translation and uniform scale are the
+//! mesh's local frame, so that coordinates far from the origin keep their f32 precision.
 
 use std::collections::BTreeSet;
 
-use glam::{DMat3, DMat4, DVec3, Vec2};
+use glam::{DMat3, DMat4, DVec3, Vec2, Vec3};
 use serde_json::{Map, Value, json};
 
 use super::atlas::Layout;
 use super::glb::GlbBuilder;
+use super::texture::TextureContent;
 use crate::error::{Error, Result};
 use crate::mesh::scene::SourceScene;
 use crate::mesh::{LocalFrame, Mesh};
+
+/// The attribute holding the tangent field's direction (a direction: moved into each node's
+/// space rather than copied).
+pub const DIRECTION_ATTRIBUTE: &str = "_DIRECTION";
 
 /// What a baked GLB is made of.
 pub struct BakedDocument<'a> {
@@ -27,10 +34,21 @@ pub struct BakedDocument<'a> {
     /// The contrast map per vertex of `mesh`, when the look has one (written as
     /// `_CONTRAST_MAP`).
     pub contrast_map: Option<&'a [f32]>,
+    /// The look's other per-vertex inputs of the exported shaders ([`crate::export`]):
+    /// `(name, components, values per vertex of mesh)`, e.g. `_DIRECTION` (the tangent
+    /// field's direction, in the local frame, moved into each node's space), `_FREQUENCY_SCALE`,
+    /// `_LAYER_CONTRAST`, `_DOMINANCE`.
+    pub look_attributes: &'a [(&'static str, usize, Vec<f32>)],
     /// The texture's layout over `mesh`, when a texture was baked.
     pub layout: Option<&'a Layout>,
     /// The baked texture, PNG-encoded.
     pub texture_png: Option<&'a [u8]>,
+    /// What `texture_png` holds: LUT colours become the baseColorTexture of the materials
+    /// the mesh uses (and the source's `COLOR_n`, which a viewer would multiply into it, are
+    /// written as `_SOURCE_COLOR_n`); 16-bit gray data (not colour: glTF reads every
+    /// baseColorTexture as sRGB) leaves the base colour as it was and is named from each
+    /// such material's `extras.gabornorm.noise_texture`.
+    pub texture_content: TextureContent,
     /// The `gabornorm` object of every mesh's `extras`.
     pub parameters: Value,
     /// The name of what has no name of its own (the node and mesh without a source scene).
@@ -63,18 +81,48 @@ struct Streams<'a> {
     frame: LocalFrame,
     contrast: &'a [f32],
     contrast_map: Option<&'a [f32]>,
+    look_attributes: &'a [(&'static str, usize, Vec<f32>)],
     layout: Option<&'a Layout>,
     triangles: &'a [[u32; 3]],
     /// The texture coordinate set the baked texture reads, when there is a texture.
     baked_set: Option<u32>,
     /// Whether TEXCOORD_0 holds the source's coordinates next to a generated atlas.
     source_uvs: bool,
+    /// Whether the source's `COLOR_n` are written as `_SOURCE_COLOR_n` (the baked texture
+    /// is the base colour, which a viewer would multiply by them).
+    rename_colours: bool,
 }
 
 impl Streams<'_> {
     fn mesh_vertex(&self, v: u32) -> usize {
         self.layout
             .map_or(v as usize, |l| l.xref[v as usize] as usize)
+    }
+
+    /// The name a source attribute is written under (`None`: not written). A file baked
+    /// before carries its own contrast, which this bake's replaces; with the colours
+    /// renamed, a source `_SOURCE_COLOR_n` gives way to the renamed `COLOR_n`.
+    fn written_name(&self, name: &str) -> Option<String> {
+        if name == "_CONTRAST"
+            || name == "_CONTRAST_MAP"
+            || self.look_attributes.iter().any(|(n, ..)| *n == name)
+        {
+            return None;
+        }
+        if !self.rename_colours {
+            return Some(name.to_string());
+        }
+        if name.starts_with("COLOR_") {
+            return Some(format!("_SOURCE_{name}"));
+        }
+        let shadowed = name
+            .strip_prefix("_SOURCE_")
+            .is_some_and(|colour| colour.starts_with("COLOR_") && self.has_attribute(colour));
+        (!shadowed).then(|| name.to_string())
+    }
+
+    fn has_attribute(&self, name: &str) -> bool {
+        self.mesh.attributes.iter().any(|a| a.name == name)
     }
 
     /// The texture coordinate sets of the source kept in the file.
@@ -170,21 +218,15 @@ impl Streams<'_> {
                 .collect();
             attributes.insert(format!("TEXCOORD_{set}"), b.floats(&data, 2, false).into());
         }
-        // A file baked before carries its own contrast: this bake's replaces it.
-        for attribute in self
-            .mesh
-            .attributes
-            .iter()
-            .filter(|a| a.name != "_CONTRAST" && a.name != "_CONTRAST_MAP")
-        {
+        for attribute in &self.mesh.attributes {
+            let Some(name) = self.written_name(&attribute.name) else {
+                continue;
+            };
             let data: Vec<f32> = vertices
                 .iter()
                 .flat_map(|&v| attribute.get(self.mesh_vertex(v)).iter().copied())
                 .collect();
-            attributes.insert(
-                attribute.name.clone(),
-                b.floats(&data, attribute.components, false).into(),
-            );
+            attributes.insert(name, b.floats(&data, attribute.components, false).into());
         }
         let contrast: Vec<f32> = vertices
             .iter()
@@ -194,6 +236,24 @@ impl Streams<'_> {
         if let Some(map) = self.contrast_map {
             let values: Vec<f32> = vertices.iter().map(|&v| map[self.mesh_vertex(v)]).collect();
             attributes.insert("_CONTRAST_MAP".into(), b.floats(&values, 1, false).into());
+        }
+        // Directions in the local frame are world directions (the frame only moves and
+        // scales uniformly): into the node's space by the inverse of its linear part.
+        let to_node = world.map(|w| DMat3::from_mat4(w).inverse());
+        for (name, components, values) in self.look_attributes {
+            let mut data: Vec<f32> = Vec::with_capacity(vertices.len() * components);
+            for &v in &vertices {
+                let m = self.mesh_vertex(v) * components;
+                let value = &values[m..m + components];
+                match (to_node, *name == DIRECTION_ATTRIBUTE) {
+                    (Some(to_node), true) => {
+                        let d = Vec3::from_slice(value).as_dvec3();
+                        data.extend((to_node * d).normalize_or(DVec3::X).as_vec3().to_array());
+                    }
+                    _ => data.extend_from_slice(value),
+                }
+            }
+            attributes.insert((*name).into(), b.floats(&data, *components, false).into());
         }
         (attributes, b.indices(&local))
     }
@@ -256,6 +316,34 @@ fn with_parameters(extras: Option<&Value>, parameters: &Value) -> Value {
     Value::Object(map)
 }
 
+/// Names the baked gray16 texture in `material`'s `extras.gabornorm.noise_texture`
+/// (`note: None`: removes a stale one, from a file baked before).
+fn set_noise_texture(material: &mut Value, note: Option<Value>) {
+    let Some(map) = material.as_object_mut() else {
+        return;
+    };
+    match note {
+        Some(note) => {
+            let extras = with_parameters(map.get("extras"), &json!({ "noise_texture": note }));
+            map.insert("extras".into(), extras);
+        }
+        None => {
+            let Some(extras) = map.get_mut("extras").and_then(Value::as_object_mut) else {
+                return;
+            };
+            if let Some(ours) = extras.get_mut("gabornorm").and_then(Value::as_object_mut) {
+                ours.remove("noise_texture");
+                if ours.is_empty() {
+                    extras.remove("gabornorm");
+                }
+            }
+            if extras.is_empty() {
+                map.remove("extras");
+            }
+        }
+    }
+}
+
 /// The GLB file of `doc`.
 pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
     let mesh = doc.mesh;
@@ -276,16 +364,33 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
             0
         }
     });
+    let base_colour = doc.texture_png.is_some() && doc.texture_content == TextureContent::Lut;
     let streams = Streams {
         mesh,
         frame: doc.frame,
         contrast: doc.contrast,
         contrast_map: doc.contrast_map,
+        look_attributes: doc.look_attributes,
         layout: doc.layout,
         triangles,
         baked_set,
         source_uvs,
+        rename_colours: base_colour,
     };
+    let colours: Vec<&str> = mesh
+        .attributes
+        .iter()
+        .map(|a| a.name.as_str())
+        .filter(|name| base_colour && name.starts_with("COLOR_"))
+        .collect();
+    if !colours.is_empty() {
+        log::warn!(
+            "vertex colours {} written as _SOURCE_{}: the baked texture is the base colour, \
+             which a glTF viewer would multiply by COLOR_n",
+            colours.join(", "),
+            colours.join(", _SOURCE_")
+        );
+    }
 
     // Each part's triangles and home.
     let source = doc.source.filter(|_| {
@@ -385,6 +490,20 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
             if !material.is_object() {
                 *material = json!({});
             }
+            if !base_colour {
+                // 16-bit gray data: glTF reads a baseColorTexture as sRGB colour, and has no
+                // other slot for data, so the material names it in its extras.
+                let note = json!({
+                    "index": texture,
+                    "texCoord": set,
+                    "content": "gray16",
+                    "colour_space": "linear data: the LUT coordinate \
+                                     clamp(0.5 + target_contrast n, 0, 1), not sRGB colour",
+                });
+                set_noise_texture(material, Some(note));
+                return;
+            }
+            set_noise_texture(material, None);
             let pbr = &mut material["pbrMetallicRoughness"];
             if !pbr.is_object() {
                 *pbr = json!({});

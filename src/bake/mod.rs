@@ -2,8 +2,9 @@
 //! renderer opens. The per-vertex contrast `C = sqrt(V)` travels as the custom vertex
 //! attribute `_CONTRAST` (with the noise parameters in every mesh's `extras`, for a shader
 //! that re-evaluates the noise), and the normalized noise through the LUT as the
-//! baseColorTexture of the materials, baked in the mesh's UV layout or an automatic atlas
-//! ([`atlas`]) on the CPU ([`texture`]) or, for the texels inside triangles, on the GPU
+//! baseColorTexture of the materials (or its LUT coordinate as 16-bit gray data, named
+//! from the materials' `extras.gabornorm.noise_texture`), baked in the mesh's UV layout or
+//! an automatic atlas ([`atlas`]) on the CPU ([`texture`]) or, for the texels inside triangles, on the GPU
 //! ([`bake_with`], as `gpu::backend::bake_job` does). A glTF input is written back with its
 //! structure ([`document`]: nodes, one mesh per instance, materials, names, extras).
 //! [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and returns the file's
@@ -167,8 +168,10 @@ pub fn bake_with(
         frame: prepared.frame,
         contrast,
         contrast_map: shaded.contrast_map.as_deref(),
+        look_attributes: &look_attributes(shaded),
         layout: layout.as_ref(),
         texture_png: png.as_deref(),
+        texture_content: settings.content,
         parameters,
         name: &settings.name,
         source: settings.source.as_deref(),
@@ -181,6 +184,46 @@ pub fn bake_with(
     })
 }
 
+/// The per-vertex inputs of the exported shaders ([`crate::export::ATTRIBUTES`]) beyond
+/// `_CONTRAST` and `_CONTRAST_MAP` that the look of `shaded` uses: the tangent field's
+/// direction for tangent-frame spectra (so that a re-render or another engine sees the frame
+/// the noise used), the frequency scale, the other layers' contrasts and the dominance.
+fn look_attributes(shaded: &crate::shading::ShadedMesh) -> Vec<(&'static str, usize, Vec<f32>)> {
+    let mesh = &shaded.mesh;
+    let count = mesh.positions.len();
+    let mut out = Vec::new();
+    let tangent_frame = std::iter::once(&shaded.noise)
+        .chain(shaded.layers.iter().map(|l| &l.noise))
+        .any(|n| n.table().frame == crate::spectrum::FrequencyFrame::Tangent);
+    if tangent_frame {
+        let directions = (0..count)
+            .flat_map(|i| shaded.tangents.at_vertex(i).to_array())
+            .collect();
+        out.push((document::DIRECTION_ATTRIBUTE, 3, directions));
+    }
+    if let Some(scale) = &shaded.frequency_scale {
+        out.push(("_FREQUENCY_SCALE", 1, scale.clone()));
+    }
+    if !shaded.layers.is_empty() {
+        let contrast = (0..count)
+            .flat_map(|i| {
+                std::array::from_fn::<f32, 3, _>(|k| {
+                    shaded
+                        .layers
+                        .get(k)
+                        .and_then(|l| l.vertex_contrast.as_ref())
+                        .map_or(0.0, |c| c[i])
+                })
+            })
+            .collect();
+        out.push(("_LAYER_CONTRAST", 3, contrast));
+    }
+    if let Some(dominance) = &shaded.dominance {
+        out.push(("_DOMINANCE", 1, dominance.clone()));
+    }
+    out
+}
+
 /// What [`read_baked`] reads back from a baked GLB.
 pub struct BakedFile {
     /// The mesh, as [`crate::mesh::Mesh::load`] reads it.
@@ -188,9 +231,11 @@ pub struct BakedFile {
     /// The `_CONTRAST` attribute, one value per vertex of `mesh`.
     pub contrast: Vec<f32>,
     /// The texture coordinates the baked texture is read with (the set its material's
-    /// baseColorTexture names), in the crate's `v`-up convention.
+    /// baseColorTexture or `extras.gabornorm.noise_texture` names), in the crate's `v`-up
+    /// convention.
     pub uvs: Option<Vec<glam::Vec2>>,
-    /// The baked baseColorTexture, when there is one.
+    /// The baked texture, when there is one: the baseColorTexture of a material the mesh
+    /// uses, or the 16-bit gray one its `extras.gabornorm.noise_texture` names.
     pub texture: Option<texture::BakedTexture>,
 }
 
@@ -217,17 +262,14 @@ pub fn read_baked(path: &Path) -> Result<BakedFile> {
         .values
         .clone();
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::mesh(path, e.to_string()))?;
-    let base_colour = gltf
-        .materials()
-        .find_map(|m| m.pbr_metallic_roughness().base_color_texture());
-    let (texture, uvs) = match base_colour {
+    let (texture, uvs) = match baked_texture(&gltf) {
         None => (None, None),
-        Some(info) => {
+        Some((baked, tex_coord)) => {
             let blob = gltf
                 .blob
                 .as_deref()
                 .ok_or_else(|| Error::mesh(path, "no binary chunk"))?;
-            let gltf::image::Source::View { view, .. } = info.texture().source().source() else {
+            let gltf::image::Source::View { view, .. } = baked.source().source() else {
                 return Err(Error::mesh(path, "the baked texture is not embedded"));
             };
             let png = blob
@@ -239,7 +281,7 @@ pub fn read_baked(path: &Path) -> Result<BakedFile> {
             if let image::DynamicImage::ImageLuma16(gray) = decoded {
                 texture.gray16 = Some(gray.into_raw());
             }
-            let uvs = match info.tex_coord() {
+            let uvs = match tex_coord {
                 0 => mesh.uvs.clone(),
                 set => attribute(&format!("TEXCOORD_{set}"))
                     .filter(|a| a.components == 2)
@@ -258,6 +300,30 @@ pub fn read_baked(path: &Path) -> Result<BakedFile> {
         contrast,
         uvs,
         texture,
+    })
+}
+
+/// The baked texture of a file and the coordinate set it reads: the one the first material a
+/// primitive uses names in `extras.gabornorm.noise_texture` (16-bit gray data), else the
+/// first such material's baseColorTexture.
+fn baked_texture(gltf: &gltf::Gltf) -> Option<(gltf::Texture<'_>, u32)> {
+    let used = || {
+        gltf.meshes()
+            .flat_map(|m| m.primitives())
+            .map(|p| p.material())
+    };
+    let noted = used().find_map(|m| {
+        let extras: Value = serde_json::from_str(m.extras().as_deref()?.get()).ok()?;
+        let note = extras.get("gabornorm")?.get("noise_texture")?;
+        let index = usize::try_from(note.get("index")?.as_u64()?).ok()?;
+        let set = note.get("texCoord").map_or(Some(0), Value::as_u64)?;
+        Some((gltf.textures().nth(index)?, u32::try_from(set).ok()?))
+    });
+    noted.or_else(|| {
+        used().find_map(|m| {
+            let info = m.pbr_metallic_roughness().base_color_texture()?;
+            Some((info.texture(), info.tex_coord()))
+        })
     })
 }
 

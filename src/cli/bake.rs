@@ -53,6 +53,10 @@ pub struct BakeArgs {
     /// adapter: texture-space rasterization), cpu (the reference).
     #[arg(long, value_enum, default_value_t = super::render::BackendArg::Auto)]
     pub backend: super::render::BackendArg,
+    /// Also export the look's shaders for another engine into OUT.shader/ beside the GLB
+    /// (as `gabornorm shader` does; glsl-es for three.js).
+    #[arg(long, value_enum)]
+    pub shader: Option<super::shader::TargetArg>,
     /// Preset file (JSON, as the viewer saves it): its options apply first.
     #[arg(long)]
     pub preset: Option<PathBuf>,
@@ -139,6 +143,15 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             args.mesh.display(),
             baked.atlas_seconds
         );
+    }
+    if let Some(target) = args.shader {
+        super::shader::write(
+            &prepared,
+            &job,
+            super::shader::normalization(args.look.normalize),
+            target.target(),
+            &super::shader::folder_beside(output),
+        )?;
     }
     gabornorm::image_io::write_atomically(output, &baked.glb)?;
     println!(

@@ -9,6 +9,7 @@ mod image;
 mod preset;
 mod progress;
 mod render;
+mod shader;
 #[cfg(feature = "viewer")]
 mod view;
 
@@ -46,6 +47,10 @@ pub enum Command {
     /// as a glTF binary.
     #[command(args_override_self = true)]
     Bake(bake::BakeArgs),
+    /// Export one look's normalized noise as shaders (WGSL, GLSL, GLSL ES, HLSL, MSL,
+    /// SPIR-V) with its data, LUT and a JSON manifest, for another engine.
+    #[command(args_override_self = true)]
+    Shader(shader::ShaderArgs),
     /// Render the boot and the hat, raw vs normalized, into a folder.
     Demo(render::DemoArgs),
     /// Compare two images (FLIP and per-pixel statistics). Exit status 0: within the
@@ -75,6 +80,7 @@ pub fn parse() -> Result<Cli> {
     let (name, preset) = match &cli.command {
         Command::Render(args) => ("render", args.preset.clone()),
         Command::Bake(args) => ("bake", args.preset.clone()),
+        Command::Shader(args) => ("shader", args.preset.clone()),
         #[cfg(feature = "viewer")]
         Command::View(args) => ("view", args.preset.clone()),
         _ => return Ok(cli),
@@ -111,6 +117,7 @@ pub fn run(cli: Cli) -> Result<bool> {
         Command::Render(args) => render::render(&args).map(|()| true),
         Command::Demo(args) => render::demo(&args).map(|()| true),
         Command::Bake(args) => bake::run(&args).map(|()| true),
+        Command::Shader(args) => shader::run(&args).map(|()| true),
         #[cfg(feature = "viewer")]
         Command::View(args) => view::view(args).map(|()| true),
         Command::Diff(args) => diff::run(&args),

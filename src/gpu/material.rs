@@ -14,7 +14,8 @@ use wgpu::util::DeviceExt;
 
 use super::context::{ErrorScopes, GpuContext};
 use super::params::{
-    GpuContrastParams, GpuLayerParams, GpuParams, GpuToneParams, pattern_data, table_data,
+    GpuContrastParams, GpuLayerParams, GpuParams, GpuToneParams, MaterialData, pattern_data,
+    table_data,
 };
 use super::shaders;
 use crate::contrast::ContrastConfig;
@@ -104,20 +105,12 @@ impl NoiseMaterial {
         if context.capabilities().vertex_storage {
             visibility |= wgpu::ShaderStages::VERTEX;
         }
-        let params = GpuParams {
-            contrast: GpuContrastParams::new(contrast),
-            tone: GpuToneParams::new(
-                noise.variance_3d().sqrt(),
-                &ToneParams::default(),
-                Normalization::Vertex,
-            ),
-            ..GpuParams::new(noise)
-        };
-        let layer_params = GpuLayerParams::new(weight, layers);
-        let mut tables = table_data(noise);
-        for (layer, _) in layers {
-            tables.extend(table_data(layer));
-        }
+        let MaterialData {
+            params,
+            layers: layer_params,
+            tables,
+            pattern,
+        } = MaterialData::new(noise, weight, layers, contrast);
         let (layout, table, pattern, layer_buffer) = scope.run("uploading the noise", || {
             let storage = |binding| wgpu::BindGroupLayoutEntry {
                 binding,
@@ -171,7 +164,7 @@ impl NoiseMaterial {
             (
                 layout,
                 table,
-                pattern_buffer(device, contrast.samples),
+                pattern_buffer(device, &pattern),
                 layer_buffer,
             )
         })?;
@@ -258,7 +251,7 @@ impl NoiseMaterial {
             let device = self.context.device();
             let scope = ErrorScopes::new(device);
             self.pattern = scope.run("uploading the window pattern", || {
-                pattern_buffer(device, contrast.samples)
+                pattern_buffer(device, &pattern_data(contrast.samples))
             })?;
             self.pattern_samples = contrast.samples;
             self.main = make_binding(
@@ -296,11 +289,11 @@ impl NoiseMaterial {
     }
 }
 
-/// The window pattern of `samples` points (`contrast::window_pattern`).
-fn pattern_buffer(device: &wgpu::Device, samples: u32) -> wgpu::Buffer {
+/// A window pattern (`contrast::window_pattern`) in a storage buffer.
+fn pattern_buffer(device: &wgpu::Device, pattern: &[[f32; 2]]) -> wgpu::Buffer {
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("gabornorm window pattern"),
-        contents: bytemuck::cast_slice(&pattern_data(samples)),
+        contents: bytemuck::cast_slice(pattern),
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
     })
 }

@@ -39,7 +39,9 @@ pub use contrast::{ContrastPass, ContrastSchedule};
 pub use eval::GpuNoise;
 pub use material::{MaterialBinding, NoiseMaterial};
 pub use mesh::{GpuMesh, GpuVertex, MeshData};
-pub use params::{GpuContrastParams, GpuLayerParams, GpuNoiseParams, GpuParams, GpuToneParams};
+pub use params::{
+    GpuContrastParams, GpuLayerParams, GpuNoiseParams, GpuParams, GpuToneParams, MaterialData,
+};
 pub use render::{
     GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer, GpuView, RenderInputs, ViewShading,
     ViewTarget,

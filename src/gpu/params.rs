@@ -189,6 +189,51 @@ impl GpuParams {
     }
 }
 
+/// Everything a noise bind group holds, as plain data: what [`super::NoiseMaterial`]
+/// uploads and what [`crate::export`] writes to files for other engines.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialData {
+    /// The `gabor` uniform (binding 0).
+    pub params: GpuParams,
+    /// The `gabor_layers` uniform (binding 3).
+    pub layers: GpuLayerParams,
+    /// The sampling tables, the first layer's then the others' (binding 1).
+    pub tables: Vec<[f32; 4]>,
+    /// The tangent window's pattern (binding 2).
+    pub pattern: Vec<[f32; 2]>,
+}
+
+impl MaterialData {
+    /// The data of the first layer `noise` with `weight` and up to 3 more (noise, weight),
+    /// with the estimator of `contrast` and the default tone (vertex normalization).
+    pub fn new(
+        noise: &GaborNoise,
+        weight: f32,
+        layers: &[(&GaborNoise, f32)],
+        contrast: &ContrastConfig,
+    ) -> Self {
+        let params = GpuParams {
+            contrast: GpuContrastParams::new(contrast),
+            tone: GpuToneParams::new(
+                noise.variance_3d().sqrt(),
+                &ToneParams::default(),
+                Normalization::Vertex,
+            ),
+            ..GpuParams::new(noise)
+        };
+        let mut tables = table_data(noise);
+        for (layer, _) in layers {
+            tables.extend(table_data(layer));
+        }
+        MaterialData {
+            params,
+            layers: GpuLayerParams::new(weight, layers),
+            tables,
+            pattern: pattern_data(contrast.samples),
+        }
+    }
+}
+
 /// The sampling table as the shader reads it: cycles per cell in xyz, w = 0.
 pub(crate) fn table_data(noise: &GaborNoise) -> Vec<[f32; 4]> {
     noise

@@ -12,8 +12,10 @@
 //! | `hash.wgsl` | `pcg`, `cell_key`, `stream`, `unit_float` | - |
 //! | `noise.wgsl` | `NoiseParams`, `gabor_2d`, `gabor_solid`, `gabor_surface` | hash, bindings |
 //! | `contrast.wgsl` | `ContrastParams`, `window_energy`, `windowed_variance`, `local_contrast` | noise, bindings |
-//! | `shading.wgsl` | `ToneParams`, `gabornorm_unit_value`, `lut_coordinate`, `sample_lut`, `shading_normal` | noise, bindings |
-//! | `bindings.wgsl` | `GaborParams`, `gabor`, `noise_table`, `window_pattern` | the three structs |
+//! | `shading.wgsl` | `ToneParams`, `gabornorm_unit_value`, `shade_fragment`, `lut_coordinate`, `sample_lut`, `lit_colour` | noise, bindings |
+//! | `params.wgsl` | `GaborParams`, `LayerParams` | the three structs |
+//! | `bindings.wgsl` | `gabor`, `gabor_layers`, `table_frequency`, `window_offset` in buffers | params |
+//! | `texture_bindings.wgsl` | the same names from one data texture (`export`, WebGL2) | params |
 //! | `window.wgsl` | `surface_window_sums`, `surface_window_mean` (the surface window's group) | bindings |
 //! | `eval.wgsl` | compute entry points over point arrays (group 1) | library at group 0 |
 //! | `surface.wgsl` | the surface window's passes (group 1) | library at 0, window at 2 |
@@ -28,6 +30,8 @@ const NOISE_WGSL: &str = include_str!("../../shaders/noise.wgsl");
 const CONTRAST_WGSL: &str = include_str!("../../shaders/contrast.wgsl");
 /// `shaders/shading.wgsl`.
 const SHADING_WGSL: &str = include_str!("../../shaders/shading.wgsl");
+/// `shaders/params.wgsl`.
+const PARAMS_WGSL: &str = include_str!("../../shaders/params.wgsl");
 /// `shaders/bindings.wgsl` (with the `NOISE_GROUP` token).
 const BINDINGS_WGSL: &str = include_str!("../../shaders/bindings.wgsl");
 /// `shaders/window.wgsl` (with the `WINDOW_GROUP` token).
@@ -68,12 +72,19 @@ fn compose(modules: &[(&str, &str)]) -> String {
 /// uniform, 1 the sampling table, 2 the window pattern). Append the pipeline's own code.
 pub fn library(group: u32) -> String {
     let bindings = BINDINGS_WGSL.replace("NOISE_GROUP", &group.to_string());
+    noise_functions() + &compose(&[("bindings.wgsl", &bindings)])
+}
+
+/// The library without a bindings module: hash, noise, contrast, shading and the parameter
+/// structs. A bindings module (`bindings.wgsl`, or the export's `texture_bindings.wgsl`)
+/// completes it with `gabor`, `gabor_layers`, `table_frequency` and `window_offset`.
+pub(crate) fn noise_functions() -> String {
     compose(&[
         ("hash.wgsl", HASH_WGSL),
         ("noise.wgsl", NOISE_WGSL),
         ("contrast.wgsl", CONTRAST_WGSL),
         ("shading.wgsl", SHADING_WGSL),
-        ("bindings.wgsl", &bindings),
+        ("params.wgsl", PARAMS_WGSL),
     ])
 }
 
