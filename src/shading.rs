@@ -253,6 +253,14 @@ pub struct MeshEvaluators<'a> {
 }
 
 impl ShadedMesh {
+    /// Whether the noise depends on the tangent field: a layer's table in the tangent frame
+    /// (world and isotropic tables ignore it).
+    pub fn uses_tangent_field(&self) -> bool {
+        std::iter::once(&self.noise)
+            .chain(self.layers.iter().map(|l| &l.noise))
+            .any(|n| n.table().frame == crate::spectrum::FrequencyFrame::Tangent)
+    }
+
     /// Wraps a mesh and a noise; no contrast yet.
     pub fn new(mesh: Mesh, noise: GaborNoise, tangents: TangentField) -> Self {
         ShadedMesh {

@@ -18,11 +18,7 @@ use super::glb::GlbBuilder;
 use super::texture::TextureContent;
 use crate::error::{Error, Result};
 use crate::mesh::scene::SourceScene;
-use crate::mesh::{LocalFrame, Mesh};
-
-/// The attribute holding the tangent field's direction (a direction: moved into each node's
-/// space rather than copied).
-pub const DIRECTION_ATTRIBUTE: &str = "_DIRECTION";
+use crate::mesh::{DIRECTION_ATTRIBUTE, LocalFrame, Mesh};
 
 /// What a baked GLB is made of.
 pub struct BakedDocument<'a> {

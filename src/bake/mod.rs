@@ -192,14 +192,11 @@ fn look_attributes(shaded: &crate::shading::ShadedMesh) -> Vec<(&'static str, us
     let mesh = &shaded.mesh;
     let count = mesh.positions.len();
     let mut out = Vec::new();
-    let tangent_frame = std::iter::once(&shaded.noise)
-        .chain(shaded.layers.iter().map(|l| &l.noise))
-        .any(|n| n.table().frame == crate::spectrum::FrequencyFrame::Tangent);
-    if tangent_frame {
+    if shaded.uses_tangent_field() {
         let directions = (0..count)
             .flat_map(|i| shaded.tangents.at_vertex(i).to_array())
             .collect();
-        out.push((document::DIRECTION_ATTRIBUTE, 3, directions));
+        out.push((crate::mesh::DIRECTION_ATTRIBUTE, 3, directions));
     }
     if let Some(scale) = &shaded.frequency_scale {
         out.push(("_FREQUENCY_SCALE", 1, scale.clone()));

@@ -115,7 +115,18 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     extras.insert("lut".into(), args.look.lut.clone().into());
     extras.insert("psd".into(), args.look.psd.clone().into());
     // The look as a preset: `render BAKED.glb --preset` of it gives the render again.
-    extras.insert("preset".into(), super::preset::to_value(&args.look));
+    let mut preset = super::preset::to_value(&args.look);
+    // The tangent frame the noise used travels as _DIRECTION (the file's UVs may be a new
+    // atlas): a render of the file with this preset reads the frame, not the UVs.
+    if prepared.shaded.uses_tangent_field()
+        && let serde_json::Value::Object(options) = &mut preset
+    {
+        options.insert(
+            "orientation-map".into(),
+            format!("direction:{}", gabornorm::mesh::DIRECTION_ATTRIBUTE).into(),
+        );
+    }
+    extras.insert("preset".into(), preset);
     let baked = gabornorm::gpu::backend::bake_job(
         &prepared,
         &job,

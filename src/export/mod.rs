@@ -30,7 +30,6 @@ use crate::lut::LUT_SIZE;
 use crate::pipeline::{JobSettings, PreparedMesh};
 use crate::render::{Camera, Lighting};
 use crate::shading::Normalization;
-use crate::spectrum::FrequencyFrame;
 
 /// `shaders/export.wgsl`.
 const EXPORT_WGSL: &str = include_str!("../../shaders/export.wgsl");
@@ -135,14 +134,11 @@ impl ExportLook {
         } else {
             (job.lut.as_rgba8(), 1)
         };
-        let tangent_frame = std::iter::once(&shaded.noise)
-            .chain(shaded.layers.iter().map(|l| &l.noise))
-            .any(|n| n.table().frame == FrequencyFrame::Tangent);
         let attributes_used = [
             true,
             true,
             normalization == Normalization::Vertex,
-            tangent_frame,
+            shaded.uses_tangent_field(),
             shaded.contrast_map.is_some(),
             shaded.frequency_scale.is_some(),
             !shaded.layers.is_empty(),

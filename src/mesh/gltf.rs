@@ -40,7 +40,9 @@ use glam::{DMat3, DMat4, DQuat, DVec3, Vec2, Vec3};
 
 use super::normals::{repair_normals, smooth_normals};
 use super::scene::{SourceImage, SourceMeshInfo, SourceNode, SourcePart, SourceScene};
-use super::{ExternalFiles, LoadOptions, MAX_VERTEX_ATTRIBUTES, Mesh, VertexAttribute};
+use super::{
+    DIRECTION_ATTRIBUTE, ExternalFiles, LoadOptions, MAX_VERTEX_ATTRIBUTES, Mesh, VertexAttribute,
+};
 use crate::{Error, Result};
 
 /// Most triangles a glTF file may expand to (instancing included).
@@ -953,7 +955,8 @@ impl Loader<'_> {
                     out.uvs.resize(base + positions.len(), Vec2::ZERO);
                 }
             }
-            out.merge_attributes(&prim.attributes, positions.len(), self.path);
+            let attributes = directions_to_world(&prim.attributes, linear);
+            out.merge_attributes(&attributes, positions.len(), self.path);
             let part = out.parts.len() as u32;
             out.parts.push(SourcePart {
                 node,
@@ -1647,6 +1650,32 @@ fn local_transform(node: &json::Node) -> DMat4 {
         .filter(|q| q.is_finite() && q.length_squared() > 0.0)
         .map_or(DQuat::IDENTITY, DQuat::normalize);
     DMat4::from_scale_rotation_translation(s, r, t)
+}
+
+/// `attributes` with the tangent-field direction a bake writes (`_DIRECTION`, in the
+/// node's space) moved to world space by the node's linear part `linear` and normalized, as
+/// every other vector of the mesh is; the other attributes are data, copied as they are.
+fn directions_to_world(attributes: &[VertexAttribute], linear: DMat3) -> Vec<VertexAttribute> {
+    attributes
+        .iter()
+        .map(|a| {
+            if a.name != DIRECTION_ATTRIBUTE || a.components != 3 {
+                return a.clone();
+            }
+            let values = a
+                .values
+                .chunks_exact(3)
+                .flat_map(|d| {
+                    let d = DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+                    (linear * d).normalize_or_zero().as_vec3().to_array()
+                })
+                .collect();
+            VertexAttribute {
+                values,
+                ..a.clone()
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

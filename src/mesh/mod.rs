@@ -56,6 +56,11 @@ pub struct Mesh {
 /// that declares many attributes over one large accessor.
 pub const MAX_VERTEX_ATTRIBUTES: usize = 8;
 
+/// The vertex attribute a bake writes the tangent field's direction to (the frame the
+/// noise used, for a re-render and for other engines): a direction in the node's space, which
+/// the glTF loader moves to world space like the normals rather than copying it as data.
+pub const DIRECTION_ATTRIBUTE: &str = "_DIRECTION";
+
 /// A named per-vertex attribute of 1 to 4 float components.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VertexAttribute {
