@@ -82,6 +82,8 @@ struct Case {
     name: &'static str,
     mesh: PathBuf,
     look: &'static [&'static str],
+    /// FLIP over the mesh, browser vs render.
+    bound: f32,
 }
 
 #[test]
@@ -101,6 +103,7 @@ fn three_js_draws_the_normalized_noise_like_the_renderer() {
             look: &[
                 "--psd", "hexa", "--lut", "boot", "--yaw", "120", "--pitch", "20",
             ],
+            bound: WEB_FLIP_BOUND,
         },
         Case {
             name: "hat",
@@ -108,12 +111,34 @@ fn three_js_draws_the_normalized_noise_like_the_renderer() {
             look: &[
                 "--psd", "ring", "--lut", "hat", "--yaw", "20", "--pitch", "30",
             ],
+            bound: WEB_FLIP_BOUND,
         },
         // A node hierarchy (8 nodes, translated and scaled parents), 18 primitives.
         Case {
             name: "alien",
             mesh: common::data("gltf/kenney_alien.glb"),
             look: &["--psd", "bilobe", "--lut", "boot"],
+            bound: WEB_FLIP_BOUND,
+        },
+        // Three octaves, each normalized by its own `_LAYER_CONTRAST`, filtered by the
+        // pixel footprint at a grazing angle: the filter reads the screen derivatives,
+        // which WebGL computes per 2x2 quad and lavapipe's and the CPU's rays per pixel, so
+        // the distant stripes differ more (0.0246 measured).
+        Case {
+            name: "plane_octaves_filtered",
+            mesh: common::root().join("meshes/plane.obj"),
+            look: &[
+                "--psd",
+                "bilobe",
+                "--lut",
+                "gray",
+                "--layers",
+                "octaves:3:2:0.5",
+                "--filter",
+                "--pitch",
+                "12",
+            ],
+            bound: 0.04,
         },
     ];
     let mut report = Vec::new();
@@ -192,10 +217,11 @@ fn three_js_draws_the_normalized_noise_like_the_renderer() {
         ));
         for (flip, _, _, web) in &flips {
             assert!(
-                *flip <= WEB_FLIP_BOUND,
-                "{}: {} is FLIP {flip:.4} over the mesh from the render (bound {WEB_FLIP_BOUND})",
+                *flip <= case.bound,
+                "{}: {} is FLIP {flip:.4} over the mesh from the render (bound {})",
                 case.name,
-                web.display()
+                web.display(),
+                case.bound
             );
         }
         assert!(
@@ -206,7 +232,7 @@ fn three_js_draws_the_normalized_noise_like_the_renderer() {
             flips[0].0
         );
         assert!(
-            raw_vs_normalized > WEB_FLIP_BOUND,
+            raw_vs_normalized > case.bound,
             "{}: raw and normalized differ by only {raw_vs_normalized:.4}: a lost division \
              would pass",
             case.name
