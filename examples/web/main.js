@@ -1,5 +1,6 @@
-// The page: `index.html?glb=URL&shader=DIR[&raw=DIR][&orbit=1]` draws the baked GLB with the
-// export in DIR (and, given `raw`, a raw export of the same look to compare or time). By
+// The page: `index.html?glb=URL&shader=DIR[&raw=DIR][&compare=1][&orbit=1]` draws the baked
+// GLB with the export in DIR (and, given `raw`, a raw export of the same look to time, or
+// with `compare=1` to show raw on the left and normalized on the right). By
 // default the camera is the export's (the view `gabornorm render` used); `orbit=1` lets the
 // mouse turn around the model. `window.gabornorm` is the page's API for scripts (tests).
 import * as THREE from 'three';
@@ -16,9 +17,10 @@ async function main() {
   const width = Number(params.get('width') || cam.width);
   const height = Number(params.get('height') || cam.height);
   const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+  const compare = Boolean(params.get('compare') && looks.raw);
   renderer.setPixelRatio(1);
-  renderer.setSize(width, height, false);
-  canvas.style.width = `${width}px`;
+  renderer.setSize(compare ? 2 * width : width, height, false);
+  canvas.style.width = `${compare ? 2 * width : width}px`;
   canvas.style.height = `${height}px`;
   // The stages write sRGB themselves (flags.y): no conversion of the clear colour either.
   renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
@@ -47,7 +49,7 @@ async function main() {
       camera.getWorldDirection(forward);
       return { viewProj, eye: new THREE.Vector4(camera.position.x, camera.position.y, camera.position.z, 1), forward };
     };
-    controls.addEventListener('change', () => draw('normalized'));
+    controls.addEventListener('change', () => show());
   }
   const dummy = new THREE.Camera();
   const gl = renderer.getContext();
@@ -55,6 +57,17 @@ async function main() {
     const { viewProj, eye, forward } = view();
     for (const m of scenes[which].materials) m.gabornorm.setCamera(viewProj, eye, forward);
     renderer.render(scenes[which].scene, dummy);
+  }
+  // What the page shows: the normalized look, or raw | normalized side by side.
+  function show() {
+    if (!compare) return draw('normalized');
+    renderer.setScissorTest(true);
+    for (const [x, which] of [[0, 'raw'], [width, 'normalized']]) {
+      renderer.setViewport(x, 0, width, height);
+      renderer.setScissor(x, 0, width, height);
+      draw(which);
+    }
+    renderer.setScissorTest(false);
   }
   window.gabornorm = {
     draw,
@@ -77,8 +90,9 @@ async function main() {
       draw(which);
       return canvas.toDataURL('image/png');
     },
+    show,
   };
-  draw('normalized');
+  show();
   document.title = 'gabornorm ready';
 }
 

@@ -5,6 +5,7 @@
 //
 //   node screenshot.mjs --files DIR --glb boot.glb --shader boot.shader [--raw boot_raw.shader]
 //        --out boot_web.png [--raw-out boot_web_raw.png] [--time 20] [--size 1024]
+//        [--page-shot page.png]   (the whole page, raw | normalized side by side with --raw)
 // Prints one JSON line: the renderer (WebGL's unmasked renderer) and, with --time, the median
 // frame milliseconds of the normalized and the raw look.
 import http from 'node:http';
@@ -51,6 +52,7 @@ try {
   const query = new URLSearchParams({ glb: `/files/${args.glb}`, shader: `/files/${args.shader}` });
   if (args.raw) query.set('raw', `/files/${args.raw}`);
   if (args.size) { query.set('width', args.size); query.set('height', args.size); }
+  if (args['page-shot']) query.set('compare', '1');
   await page.goto(`http://127.0.0.1:${port}/index.html?${query}`);
   await page.waitForFunction(() => document.title.startsWith('gabornorm ready') || document.title.startsWith('gabornorm error'), null, { timeout: 120000 });
   const title = await page.title();
@@ -59,6 +61,12 @@ try {
     const url = await page.evaluate((w) => window.gabornorm.png(w), which);
     fs.writeFileSync(file, Buffer.from(url.split(',')[1], 'base64'));
   };
+  if (args['page-shot']) {
+    // The page as a person sees it (raw | normalized with --raw).
+    await page.evaluate(() => window.gabornorm.show());
+    await page.setViewportSize(await page.evaluate(() => { const c = document.getElementById('view'); return { width: c.width, height: c.height }; }));
+    await page.screenshot({ path: args['page-shot'] });
+  }
   await save('normalized', args.out);
   if (args.raw && args['raw-out']) await save('raw', args['raw-out']);
   const report = {
