@@ -6,6 +6,11 @@
 //! The validator test installs the npm package `gltf-validator` (pinned) under the target
 //! folder on first use and runs it with node; it FAILS when node or npm is missing, unless
 //! `GABORNORM_SKIP_VALIDATOR=1`, which skips it loudly.
+//!
+//! The Blender test imports bakes with Blender 5.0 as a Python module (pip's `bpy==5.0.1`,
+//! Python 3.11): the Python of `GABORNORM_BLENDER_PYTHON`, else `python3` or `python3.11`,
+//! whichever imports `bpy`; it FAILS when none does, unless `GABORNORM_SKIP_BLENDER_TESTS=1`,
+//! which skips it loudly.
 
 mod common;
 
@@ -25,6 +30,8 @@ use glam::{Vec2, Vec3};
 
 const VALIDATOR: &str = "gltf-validator@2.0.0-dev.3.10";
 const SKIP_VAR: &str = "GABORNORM_SKIP_VALIDATOR";
+const BLENDER_SKIP_VAR: &str = "GABORNORM_SKIP_BLENDER_TESTS";
+const BLENDER_PYTHON_VAR: &str = "GABORNORM_BLENDER_PYTHON";
 
 fn settings(texture: Option<u32>) -> BakeSettings {
     BakeSettings {
@@ -334,6 +341,9 @@ fn validator() -> Option<PathBuf> {
         return None;
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-validator");
+    // One install at a time: several tests validate.
+    static INSTALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _installing = INSTALL.lock().unwrap_or_else(|e| e.into_inner());
     if !dir.join("node_modules/gltf-validator").is_dir() {
         std::fs::create_dir_all(&dir).unwrap();
         let status = Command::new("npm")
@@ -354,6 +364,21 @@ fn validator() -> Option<PathBuf> {
         );
     }
     Some(dir)
+}
+
+/// Runs `tests/bake/validate.js` on `arguments` (files, `--allow=`, `--source`), asserting
+/// that it passes; returns its report, one JSON line per file.
+fn validate(validator: &Path, arguments: &[String]) -> String {
+    let output = Command::new("node")
+        .env("NODE_PATH", validator.join("node_modules"))
+        .arg(root().join("tests/bake/validate.js"))
+        .args(arguments)
+        .output()
+        .unwrap_or_else(|e| panic!("node: {e} (or set {SKIP_VAR}=1)"));
+    let report = String::from_utf8_lossy(&output.stdout).into_owned();
+    println!("{report}{}", String::from_utf8_lossy(&output.stderr));
+    assert!(output.status.success(), "validator: {report}");
+    report
 }
 
 /// Every kind of file `bake` writes (OBJ and glTF in, with and without a texture, the
@@ -430,21 +455,376 @@ fn baked_files_pass_the_khronos_validator() {
         arguments.push(out.display().to_string());
         files += 1;
     }
-    let output = Command::new("node")
-        .env("NODE_PATH", validator.join("node_modules"))
-        .arg(root().join("tests/bake/validate.js"))
-        .args(&arguments)
-        .output()
-        .unwrap_or_else(|e| panic!("node: {e} (or set {SKIP_VAR}=1)"));
-    let report = String::from_utf8_lossy(&output.stdout);
-    println!("{report}{}", String::from_utf8_lossy(&output.stderr));
-    assert!(output.status.success(), "validator: {report}");
+    let report = validate(&validator, &arguments);
     assert_eq!(report.lines().count(), files + 1);
     let source = report.lines().next().unwrap();
     assert!(
         source.contains(TANGENTS),
         "the source shoe has the tangent warning itself: {source}"
     );
+}
+
+/// Every vertex of every primitive of a GLB with the float attribute `semantic`: its
+/// POSITION (the node's own space) and its value, read with the `gltf` crate.
+fn float_attribute(path: &Path, semantic: &gltf::Semantic) -> Vec<([f32; 3], Vec<f32>)> {
+    let gltf = gltf::Gltf::open(path).unwrap();
+    let blob = gltf.blob.as_deref().unwrap();
+    let mut pairs = Vec::new();
+    for primitive in gltf.meshes().flat_map(|m| m.primitives()) {
+        let Some(accessor) = primitive.get(semantic) else {
+            continue;
+        };
+        assert_eq!(accessor.data_type(), gltf::accessor::DataType::F32);
+        let view = accessor.view().unwrap();
+        let n = accessor.dimensions().multiplicity();
+        let stride = view.stride().unwrap_or(4 * n);
+        let data = &blob[view.offset() + accessor.offset()..];
+        let positions = primitive.reader(|_| Some(blob)).read_positions().unwrap();
+        for (i, position) in positions.enumerate() {
+            let value = (0..n)
+                .map(|k| {
+                    let at = i * stride + 4 * k;
+                    f32::from_le_bytes(data[at..at + 4].try_into().unwrap())
+                })
+                .collect();
+            pairs.push((position, value));
+        }
+    }
+    pairs
+}
+
+/// A source's vertex colours do not tint the baked texture: glTF viewers (three.js,
+/// Blender) multiply COLOR_0 into the base colour, so a bake with a texture writes the
+/// box's COLOR_0 as `_SOURCE_COLOR_0` (the same values at the same vertices), says so on
+/// stderr, and passes the validator; a bake without a texture keeps COLOR_0.
+#[test]
+fn vertex_colours_do_not_tint_the_baked_texture() {
+    let dir = scratch("bake-vertex-colours");
+    let source = root().join("tests/data/gltf/box_vertex_colors.glb");
+    let colour = gltf::Semantic::Colors(0);
+    let renamed = gltf::Semantic::Extras("SOURCE_COLOR_0".into());
+    let mut expected = float_attribute(&source, &colour);
+    assert_eq!(expected.len(), 24, "the box's COLOR_0");
+    let sorted = |pairs: &mut Vec<([f32; 3], Vec<f32>)>| {
+        pairs.sort_by(|a, b| format!("{a:?}").cmp(&format!("{b:?}")));
+        pairs.dedup();
+    };
+    sorted(&mut expected);
+    let bake = |name: &str, args: &[&str]| {
+        let out = dir.join(name);
+        let mut all = vec![
+            "bake",
+            source.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--no-subdivide",
+        ];
+        all.extend(args);
+        let (status, stdout, stderr) = gabornorm(&all);
+        assert!(status.success(), "bake {all:?}: {stdout}{stderr}");
+        (out, stderr)
+    };
+    let (textured, stderr) = bake("textured.glb", &["--texture", "128"]);
+    println!("{stderr}");
+    assert!(
+        stderr.contains("COLOR_0") && stderr.contains("_SOURCE_COLOR_0"),
+        "the rename is said: {stderr}"
+    );
+    assert!(
+        float_attribute(&textured, &colour).is_empty(),
+        "no primitive has COLOR_0"
+    );
+    let mut kept = float_attribute(&textured, &renamed);
+    let vertices = kept.len();
+    sorted(&mut kept);
+    assert_eq!(kept, expected, "_SOURCE_COLOR_0 holds the source's colours");
+    let (plain, stderr) = bake("contrast_only.glb", &[]);
+    assert!(!stderr.contains("_SOURCE_COLOR"), "{stderr}");
+    let mut plain_colours = float_attribute(&plain, &colour);
+    assert!(float_attribute(&plain, &renamed).is_empty());
+    sorted(&mut plain_colours);
+    assert_eq!(plain_colours, expected, "without a texture COLOR_0 stays");
+    println!(
+        "{vertices} vertices with _SOURCE_COLOR_0 ({} distinct)",
+        kept.len()
+    );
+    let Some(validator) = validator() else { return };
+    validate(&validator, &[textured.display().to_string()]);
+}
+
+/// `--content gray16` is data, not colour: glTF reads a baseColorTexture as sRGB, so the
+/// gray texture is named from the materials' `extras.gabornorm.noise_texture` (linear
+/// data) and the base colour stays the source's (the box: its factor, its COLOR_0) or a
+/// neutral PBR material's (the sphere); `read_baked` finds it there, and both files pass
+/// the validator.
+#[test]
+fn a_gray16_texture_is_marked_as_data_not_base_colour() {
+    let dir = scratch("bake-gray16-data");
+    let mut files = Vec::new();
+    for mesh in ["meshes/sphere.obj", "tests/data/gltf/box_vertex_colors.glb"] {
+        let source = root().join(mesh);
+        let out = dir.join(format!(
+            "{}.glb",
+            Path::new(mesh).file_stem().unwrap().to_string_lossy()
+        ));
+        let (status, stdout, stderr) = gabornorm(&[
+            "bake",
+            source.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--texture",
+            "128",
+            "--content",
+            "gray16",
+        ]);
+        assert!(status.success(), "{stdout}{stderr}");
+        assert!(!stderr.contains("_SOURCE_COLOR"), "{stderr}");
+        let bytes = std::fs::read(&out).unwrap();
+        let gltf = gltf::Gltf::from_slice(&bytes).unwrap();
+        let blob = gltf.blob.as_deref().unwrap();
+        let used: std::collections::BTreeSet<usize> = gltf
+            .meshes()
+            .flat_map(|m| m.primitives())
+            .map(|p| p.material().index().expect("a material"))
+            .collect();
+        for m in gltf
+            .materials()
+            .filter(|m| used.contains(&m.index().unwrap()))
+        {
+            let extras: serde_json::Value =
+                serde_json::from_str(m.extras().as_ref().unwrap().get()).unwrap();
+            let note = &extras["gabornorm"]["noise_texture"];
+            println!("{mesh}: material {:?}: {note}", m.name());
+            assert!(
+                note["colour_space"]
+                    .as_str()
+                    .is_some_and(|c| c.starts_with("linear data")),
+                "{note}"
+            );
+            let texture = gltf
+                .textures()
+                .nth(note["index"].as_u64().unwrap() as usize)
+                .unwrap();
+            let gltf::image::Source::View { view, mime_type } = texture.source().source() else {
+                panic!("not embedded");
+            };
+            assert_eq!(mime_type, "image/png");
+            let png = &blob[view.offset()..view.offset() + view.length()];
+            let image = image::load_from_memory(png).unwrap();
+            assert!(
+                matches!(image, image::DynamicImage::ImageLuma16(_)),
+                "16-bit gray"
+            );
+            let pbr = m.pbr_metallic_roughness();
+            assert!(
+                pbr.base_color_texture().is_none(),
+                "{mesh}: the gray data is not the base colour"
+            );
+            if mesh.ends_with(".glb") {
+                // The source's material as it was.
+                assert_eq!(pbr.base_color_factor()[0], 0.8);
+                assert_eq!(pbr.metallic_factor(), 0.1);
+            } else {
+                assert_eq!(pbr.base_color_factor(), [1.0; 4]);
+                assert_eq!(pbr.metallic_factor(), 0.0);
+            }
+        }
+        if mesh.ends_with(".glb") {
+            let colours = float_attribute(&out, &gltf::Semantic::Colors(0));
+            assert!(!colours.is_empty(), "the base colour's COLOR_0 stays");
+        }
+        let read = read_baked(&out).unwrap();
+        assert!(read.texture.is_some_and(|t| t.gray16.is_some()) && read.uvs.is_some());
+        files.push(out.display().to_string());
+    }
+    let Some(validator) = validator() else { return };
+    validate(&validator, &files);
+}
+
+/// A Python that imports `bpy` (Blender as a module): `$GABORNORM_BLENDER_PYTHON`, else the
+/// first of `python3`, `python3.11` that does. `None`, said on stderr, when the Blender
+/// tests are skipped; panics, failing the test, when no Python imports `bpy`.
+fn blender_python() -> Option<String> {
+    if std::env::var(BLENDER_SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: the Blender import test ({BLENDER_SKIP_VAR} is set)"
+        );
+        return None;
+    }
+    let candidates: Vec<String> = match std::env::var(BLENDER_PYTHON_VAR) {
+        Ok(python) if !python.is_empty() => vec![python],
+        _ => vec!["python3".into(), "python3.11".into()],
+    };
+    let imports_bpy = |python: &String| {
+        Command::new(python)
+            .args(["-c", "import bpy"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    match candidates.iter().find(|p| imports_bpy(p)) {
+        Some(python) => Some(python.clone()),
+        None => panic!(
+            "no Python here imports bpy (tried {candidates:?}): install Blender as a module \
+             with `python3.11 -m pip install bpy==5.0.1` (it needs Python 3.11), name that \
+             Python in {BLENDER_PYTHON_VAR}, or set {BLENDER_SKIP_VAR}=1 to skip"
+        ),
+    }
+}
+
+/// Blender imports the bake (`bpy` 5.0.1, headless, through `tests/bake/blender_import.py`):
+/// the box with vertex colours and Kenney's alien (six meshes, five materials, the atlas in
+/// TEXCOORD_1), with textures. Every mesh object keeps `_CONTRAST` as a float point
+/// attribute under that name, one value per vertex, with the file's range and mean; every
+/// material's Principled BSDF takes its Base Color straight from an Image Texture node that
+/// holds the baked image (the box's COLOR_0, renamed `_SOURCE_COLOR_0`, is not multiplied
+/// in: with COLOR_0 Blender puts a Mix node there). A gray16 bake of the box, imported with
+/// "Import Unused Materials & Images", loads the gray image, which no Base Color reads (the
+/// box's own colours stay). Blender 5.0 and 5.1's importer fails at
+/// random on several custom attributes of different sizes (glTF-Blender-IO issue 2658,
+/// fixed for 5.2); the script applies that fix when the importer has the bug, and the test
+/// says so.
+#[test]
+fn blender_imports_the_bake() {
+    let Some(python) = blender_python() else {
+        return;
+    };
+    let dir = scratch("bake-blender");
+    let mut files = Vec::new();
+    for (mesh, side, content) in [
+        ("tests/data/gltf/box_vertex_colors.glb", 128, "lut"),
+        ("tests/data/gltf/kenney_alien.glb", 256, "lut"),
+        ("tests/data/gltf/box_vertex_colors.glb", 64, "gray16"),
+    ] {
+        let source = root().join(mesh);
+        let stem = Path::new(mesh).file_stem().unwrap().to_string_lossy();
+        let out = dir.join(format!("{stem}_{content}.glb"));
+        let side_arg = side.to_string();
+        let (status, stdout, stderr) = gabornorm(&[
+            "bake",
+            source.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--texture",
+            &side_arg,
+            "--content",
+            content,
+        ]);
+        assert!(status.success(), "{stdout}{stderr}");
+        files.push((out, side));
+    }
+    let gray16 = files.len() - 1;
+    let output = Command::new(&python)
+        .arg(root().join("tests/bake/blender_import.py"))
+        .arg("--fix-2658")
+        .args(files[..gray16].iter().map(|(f, _)| f))
+        .arg("--unused")
+        .arg(&files[gray16].0)
+        .output()
+        .unwrap_or_else(|e| panic!("{python}: {e}"));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{python} blender_import.py: {stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let reports: Vec<serde_json::Value> = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("GABORNORM_BLENDER "))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(reports.len(), files.len(), "{stdout}");
+    let blender = reports[0]["blender"].as_str().unwrap_or("?");
+    if reports[0]["fixed_2658"] == true {
+        let _ = writeln!(
+            std::io::stderr(),
+            "NOTE: Blender {blender}'s glTF importer has glTF-Blender-IO#2658 (several custom \
+             attributes fail at random); the test applied its fix"
+        );
+    }
+    for (k, (report, (path, side))) in reports.iter().zip(&files).enumerate() {
+        let name = path.file_name().unwrap().to_string_lossy();
+        assert_eq!(
+            report["result"],
+            serde_json::json!(["FINISHED"]),
+            "{name}: {report}"
+        );
+        let file = read_baked(path).unwrap();
+        let meshes = report["meshes"].as_array().unwrap();
+        let (mut vertices, mut low, mut high, mut sum) = (0, f64::INFINITY, 0.0f64, 0.0);
+        for mesh in meshes {
+            let count = mesh["vertices"].as_u64().unwrap();
+            let attributes = mesh["attributes"].as_array().unwrap();
+            let contrast = attributes
+                .iter()
+                .find(|a| a["name"] == "_CONTRAST")
+                .unwrap_or_else(|| panic!("{name}: no _CONTRAST in {mesh}"));
+            assert_eq!(contrast["domain"], "POINT", "{name}: {contrast}");
+            assert_eq!(contrast["data_type"], "FLOAT", "{name}: {contrast}");
+            assert_eq!(
+                contrast["length"].as_u64(),
+                Some(count),
+                "{name}: {contrast}"
+            );
+            let stats = &contrast["stats"];
+            low = low.min(stats["min"].as_f64().unwrap());
+            high = high.max(stats["max"].as_f64().unwrap());
+            sum += stats["mean"].as_f64().unwrap() * count as f64;
+            vertices += count as usize;
+            if name.starts_with("box") {
+                // The box's colours: renamed under a baked base colour, else kept.
+                let colours = if k == gray16 {
+                    "Color"
+                } else {
+                    "_SOURCE_COLOR_0"
+                };
+                assert!(
+                    attributes.iter().any(|a| a["name"] == colours),
+                    "{name}: {colours} in {mesh}"
+                );
+            }
+        }
+        let names: Vec<&str> = meshes[0]["attributes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|a| a["name"].as_str())
+            .filter(|n| n.starts_with('_'))
+            .collect();
+        println!(
+            "Blender {blender}: {name}: {} mesh objects, {vertices} vertices, custom attributes \
+             {names:?}, _CONTRAST in [{low:.4}, {high:.4}]",
+            meshes.len()
+        );
+        assert_eq!(vertices, file.contrast.len(), "{name}: vertices");
+        let (file_low, file_high) = file
+            .contrast
+            .iter()
+            .fold((f32::INFINITY, 0.0f32), |(l, h), &c| (l.min(c), h.max(c)));
+        let file_mean = file.contrast.iter().map(|&c| c as f64).sum::<f64>() / vertices as f64;
+        assert_eq!((low as f32, high as f32), (file_low, file_high), "{name}");
+        assert!((sum / vertices as f64 - file_mean).abs() < 1e-6, "{name}");
+        let materials = report["materials"].as_array().unwrap();
+        assert!(!materials.is_empty(), "{name}");
+        for material in materials {
+            let image = &material["image"];
+            if k == gray16 {
+                assert_ne!(image["name"], "gabornorm noise", "{name}: {material}");
+                continue;
+            }
+            assert_eq!(material["from_node"], "TEX_IMAGE", "{name}: {material}");
+            assert_eq!(image["name"], "gabornorm noise", "{name}: {material}");
+            assert_eq!(image["size"], serde_json::json!([side, side]), "{name}");
+        }
+        let images = &report["images"];
+        let baked = images
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|i| i["name"] == "gabornorm noise")
+            .unwrap_or_else(|| panic!("{name}: the baked image is loaded: {images}"));
+        assert_eq!(baked["size"], serde_json::json!([side, side]), "{name}");
+    }
 }
 
 /// The GPU's texture-space rasterization (`GpuRenderer::bake_texels`, through
@@ -760,11 +1140,16 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
                     "{name}: triangle {t} contrast"
                 );
                 for attribute in &shaded.attributes {
+                    // Vertex colours would tint the baked base colour: renamed.
+                    let written = match attribute.name.starts_with("COLOR_") {
+                        true => format!("_SOURCE_{}", attribute.name),
+                        false => attribute.name.clone(),
+                    };
                     let read = loaded
                         .attributes
                         .iter()
-                        .find(|x| x.name == attribute.name)
-                        .unwrap_or_else(|| panic!("{name}: {} kept", attribute.name));
+                        .find(|x| x.name == written)
+                        .unwrap_or_else(|| panic!("{name}: {} kept as {written}", attribute.name));
                     assert_eq!(
                         read.get(a[k]),
                         attribute.get(b[k]),
