@@ -1183,9 +1183,12 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
 /// preset, and `render BAKED.glb --preset` of it gives the render of the source mesh with
 /// that look (the baked mesh is the one shaded: subdivided already, the same bounding box,
 /// so the same noise frame). Kenney's alien, through its hierarchy and a hexagonal
-/// spectrum, and the hat with a texture (its atlas duplicates the seam vertices, whose
-/// tangents then average fewer triangles: the difference stays on a few seam pixels).
-/// Gray LUT: a LUT's hard step would turn rounding differences into full steps.
+/// spectrum, and, with a texture, the hat (an automatic atlas: its UV seams duplicate
+/// vertices, and the atlas UVs are not the source's) and the shoe (its own UVs, with
+/// seams), all with the default `--tangent uv`: the preset reads the tangent frame the noise
+/// used from `_DIRECTION` (before it did, the hat's atlas tangents put it at FLIP 0.0036
+/// over the mesh, and 0.0128 on the meshes of issue 21). Gray LUT: a LUT's hard step would
+/// turn rounding differences into full steps.
 #[test]
 fn the_preset_in_the_file_renders_the_same_image() {
     let dir = scratch("bake-preset");
@@ -1194,7 +1197,16 @@ fn the_preset_in_the_file_renders_the_same_image() {
         // and normals pass through the node's inverse transform and back (3e-8 of the
         // diagonal), which moves a ray's hit and the tangent frame by as much.
         ("tests/data/gltf/kenney_alien.glb", vec![], 0.005),
-        ("meshes/hat.obj", vec!["--texture", "256"], 0.01),
+        // One node of the local frame: the same image (0.0000 measured; 0.0036 from the
+        // atlas's tangents before _DIRECTION).
+        ("meshes/hat.obj", vec!["--texture", "256"], 0.001),
+        // Coincident inner and outer layers make its hits sensitive to rounding (its GPU
+        // render is 0.028 from the CPU's over the mesh): 0.0064 measured, 0.0107 before.
+        (
+            "tests/data/real/shoes01.obj",
+            vec!["--texture", "256"],
+            0.01,
+        ),
     ] {
         let stem = Path::new(mesh)
             .file_stem()
@@ -1218,15 +1230,17 @@ fn the_preset_in_the_file_renders_the_same_image() {
         let gltf = gltf::Gltf::from_slice(&bytes).unwrap();
         let extras = gltf.meshes().next().unwrap().extras().clone().unwrap();
         let extras: serde_json::Value = serde_json::from_str(extras.get()).unwrap();
+        assert_eq!(
+            extras["gabornorm"]["preset"]["orientation-map"], "direction:_DIRECTION",
+            "{stem}: the preset reads the baked tangent frame"
+        );
         let preset = dir.join(format!("{stem}.json"));
         std::fs::write(&preset, extras["gabornorm"]["preset"].to_string()).unwrap();
-        let render = |input: &Path, out: &str| {
+        let render = |input: &Path, look: &[&str], out: &str| {
             let out = dir.join(out);
-            let (status, stdout, stderr) = gabornorm(&[
-                "render",
-                input.to_str().unwrap(),
-                "--preset",
-                preset.to_str().unwrap(),
+            let mut args = vec!["render", input.to_str().unwrap()];
+            args.extend(look);
+            args.extend([
                 "--size",
                 "160",
                 "--backend",
@@ -1234,11 +1248,16 @@ fn the_preset_in_the_file_renders_the_same_image() {
                 "-o",
                 out.to_str().unwrap(),
             ]);
+            let (status, stdout, stderr) = gabornorm(&args);
             assert!(status.success(), "{stdout}{stderr}");
             image::open(out).unwrap().to_rgb8()
         };
-        let from_file = render(&baked, &format!("{stem}_from_file.png"));
-        let from_source = render(&source, &format!("{stem}_from_source.png"));
+        let from_file = render(
+            &baked,
+            &["--preset", preset.to_str().unwrap()],
+            &format!("{stem}_from_file.png"),
+        );
+        let from_source = render(&source, &look, &format!("{stem}_from_source.png"));
         let (report, _) = gabornorm::diff::diff_images(&from_source, &from_file).unwrap();
         let fg = report.foreground.map_or(report.flip_mean, |f| f.flip_mean);
         println!("{stem}: render of the baked file vs of the source: {report}");

@@ -38,7 +38,8 @@ pub struct BakeArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Bake the normalized noise through the LUT into an N x N texture in the mesh's UV
-    /// layout (the material's baseColorTexture).
+    /// layout (the materials' baseColorTexture; `--content gray16`: a data texture each
+    /// material names in its `extras.gabornorm.noise_texture`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=gabornorm::bake::MAX_TEXTURE_SIDE as i64))]
     pub texture: Option<u32>,
     /// The texture's layout: the mesh's UVs when they are a valid layout, else an automatic

@@ -33,28 +33,17 @@ use crate::shading::Normalization;
 
 /// `shaders/export.wgsl`.
 const EXPORT_WGSL: &str = include_str!("../../shaders/export.wgsl");
-/// `shaders/texture_bindings.wgsl` (with the `NOISE_GROUP` token).
-const TEXTURE_BINDINGS_WGSL: &str = include_str!("../../shaders/texture_bindings.wgsl");
 
 /// The composed WGSL of the export: the library, a bindings module at group 0 (the data
-/// texture when `data_texture`, else the buffers of `bindings.wgsl`) and `export.wgsl`.
+/// texture of `texture_bindings.wgsl` when `data_texture`, else the buffers of
+/// `bindings.wgsl`) and `export.wgsl`.
 pub fn export_source(data_texture: bool) -> String {
     let bindings = if data_texture {
-        format!(
-            "// ---- texture_bindings.wgsl ----\n{}",
-            TEXTURE_BINDINGS_WGSL.replace("NOISE_GROUP", "0")
-        )
+        texture_bindings::module(0)
     } else {
-        shaders::library(0)
-            .split("// ---- bindings.wgsl ----")
-            .nth(1)
-            .map(|b| format!("// ---- bindings.wgsl ----{b}"))
-            .unwrap_or_default()
+        shaders::bindings_module(0)
     };
-    format!(
-        "{}{bindings}// ---- export.wgsl ----\n{EXPORT_WGSL}",
-        shaders::noise_functions()
-    )
+    shaders::noise_functions() + &bindings + &shaders::compose(&[("export.wgsl", EXPORT_WGSL)])
 }
 
 /// The vertex attributes of `export.wgsl`, by location: the glTF attribute a baked file

@@ -8,6 +8,19 @@
 //! pattern (two `vec2` a texel); from the table row the sampling tables (one `vec4` a texel).
 
 use crate::gpu::MaterialData;
+use crate::gpu::shaders::compose;
+
+/// `shaders/texture_bindings.wgsl` (with the `NOISE_GROUP` token).
+const TEXTURE_BINDINGS_WGSL: &str = include_str!("../../shaders/texture_bindings.wgsl");
+
+/// `texture_bindings.wgsl` with the data texture at `group`: the bindings module of the
+/// export's WebGL2 variant.
+pub fn module(group: u32) -> String {
+    compose(&[(
+        "texture_bindings.wgsl",
+        &TEXTURE_BINDINGS_WGSL.replace("NOISE_GROUP", &group.to_string()),
+    )])
+}
 
 /// Texels a row (`DATA_WIDTH` in the WGSL).
 pub const DATA_WIDTH: u32 = 64;

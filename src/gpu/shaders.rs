@@ -53,7 +53,7 @@ pub const WINDOW_GROUP: u32 = 2;
 
 /// Concatenates named modules, each preceded by a `// ---- name ----` line (compile errors
 /// then point at a recognizable place).
-fn compose(modules: &[(&str, &str)]) -> String {
+pub(crate) fn compose(modules: &[(&str, &str)]) -> String {
     let mut out = String::new();
     for (name, source) in modules {
         out.push_str("// ---- ");
@@ -71,8 +71,15 @@ fn compose(modules: &[(&str, &str)]) -> String {
 /// shading and the material bind group at `group` (binding 0 the [`super::GpuParams`]
 /// uniform, 1 the sampling table, 2 the window pattern). Append the pipeline's own code.
 pub fn library(group: u32) -> String {
-    let bindings = BINDINGS_WGSL.replace("NOISE_GROUP", &group.to_string());
-    noise_functions() + &compose(&[("bindings.wgsl", &bindings)])
+    noise_functions() + &bindings_module(group)
+}
+
+/// `bindings.wgsl` with the material bind group at `group`.
+pub(crate) fn bindings_module(group: u32) -> String {
+    compose(&[(
+        "bindings.wgsl",
+        &BINDINGS_WGSL.replace("NOISE_GROUP", &group.to_string()),
+    )])
 }
 
 /// The library without a bindings module: hash, noise, contrast, shading and the parameter
