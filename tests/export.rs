@@ -17,12 +17,11 @@ use std::path::Path;
 use std::process::Command;
 
 use gabornorm::export::{self, ExportLook, ShaderTarget, texture_bindings};
-use gabornorm::gpu::{GpuNoise, MaterialData};
+use gabornorm::gpu::GpuNoise;
 use gabornorm::mesh::Mesh;
-use gabornorm::noise::{GaborNoise, ImpulseConfig, SurfacePoint};
+use gabornorm::noise::{GaborNoise, SurfacePoint};
 use gabornorm::pipeline::JobSettings;
 use gabornorm::shading::Normalization;
-use gabornorm::spectrum::Spectrum;
 use glam::Vec3;
 use wgpu::util::DeviceExt;
 
@@ -54,7 +53,8 @@ fn run_tool(tool: &str, args: &[&str], dir: &Path) -> Option<(bool, String)> {
     Some((out.status.success(), text))
 }
 
-fn sphere_look(psd: &str) -> ExportLook {
+/// The sphere prepared with the default look and spectrum `psd`, and its export look.
+fn sphere_look(psd: &str) -> (gabornorm::pipeline::PreparedMesh, ExportLook) {
     let mesh = Mesh::load(&common::root().join("meshes/sphere.obj")).unwrap();
     let mut job = JobSettings::default();
     job.noise.spectrum = match psd {
@@ -62,12 +62,13 @@ fn sphere_look(psd: &str) -> ExportLook {
         _ => gabornorm::pipeline::SpectrumChoice::BiLobe,
     };
     let prepared = gabornorm::pipeline::prepare(mesh, &job).unwrap();
-    ExportLook::new(&prepared, &job, Normalization::Vertex).unwrap()
+    let look = ExportLook::new(&prepared, &job, Normalization::Vertex).unwrap();
+    (prepared, look)
 }
 
 #[test]
 fn every_target_passes_its_own_compiler() {
-    let look = sphere_look("bilobe");
+    let (_, look) = sphere_look("bilobe");
     let root = common::output_dir().join("export");
     for target in ShaderTarget::ALL {
         let files = export::export(&look, target).unwrap();
@@ -190,22 +191,22 @@ fn eval_exported(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 "#;
 
-/// Surface noise at `points` through the exported data texture of `data`.
+/// Surface noise at `points` through an exported data texture (`width x height` RGBA32UI
+/// texels as the file's little-endian bytes).
 fn eval_through_texture(
     context: &gabornorm::gpu::GpuContext,
-    data: &MaterialData,
+    (width, height, bytes): (u32, u32, &[u8]),
     points: &[SurfacePoint],
 ) -> Vec<[f32; 2]> {
     let device = context.device();
     let queue = context.queue();
-    let packed = texture_bindings::pack(data);
     let texture = device.create_texture_with_data(
         queue,
         &wgpu::TextureDescriptor {
             label: Some("exported data"),
             size: wgpu::Extent3d {
-                width: packed.width,
-                height: packed.height,
+                width,
+                height,
                 depth_or_array_layers: 1,
             },
             mip_level_count: 1,
@@ -216,7 +217,7 @@ fn eval_through_texture(
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::LayerMajor,
-        &packed.to_le_bytes(),
+        bytes,
     );
     let input: Vec<[f32; 4]> = points
         .iter()
@@ -300,40 +301,55 @@ fn eval_through_texture(
     values
 }
 
+/// The files a host loads, read back: the data texture on the GPU gives the material's
+/// noise (its buffers, through `GpuNoise`) point by point, and the CPU's within the
+/// GPU-vs-CPU bound; the table file and the manifest's uniforms are the noise's.
 #[test]
-fn the_exported_data_texture_gives_the_materials_noise() {
+fn the_exported_files_give_the_materials_noise() {
     let Some(context) = common::gpu() else {
         return;
     };
-    for (label, spectrum) in [
-        (
-            "bi-lobe (tangent frame)",
-            Spectrum::BiLobe {
-                frequency: 4.0,
-                orientation: 0.4,
-                width: 0.5,
-            },
-        ),
-        (
-            "ring (isotropic frame)",
-            Spectrum::Ring {
-                frequency: 4.0,
-                width: 0.5,
-            },
-        ),
-    ] {
-        let noise = GaborNoise::new(spectrum.compile().unwrap(), ImpulseConfig::default()).unwrap();
-        let contrast = gabornorm::contrast::ContrastConfig {
-            estimator: Default::default(),
-            window: gabornorm::contrast::Window::Tangent,
-            samples: 8,
-            stationarity: 1.0,
-            iterations: 1,
-        };
-        let data = MaterialData::new(&noise, 1.0, &[], &contrast);
-        let pts = points(&noise, 4096);
-        let exported = eval_through_texture(context, &data, &pts);
-        let buffers = GpuNoise::new(context, &noise)
+    for psd in ["bilobe", "ring"] {
+        let (prepared, look) = sphere_look(psd);
+        let noise = &prepared.shaded.noise;
+        let files = export::export(&look, ShaderTarget::GlslEs).unwrap();
+        let file = |name: &str| &files.iter().find(|f| f.name == name).unwrap().bytes;
+        let manifest: serde_json::Value = serde_json::from_slice(file("gabornorm.json")).unwrap();
+        let data = manifest["resources"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["wgsl"] == "gabor_data")
+            .unwrap();
+        let (width, height) = (
+            data["width"].as_u64().unwrap() as u32,
+            data["height"].as_u64().unwrap() as u32,
+        );
+        let uniforms = &manifest["uniforms"]["noise"];
+        assert_eq!(uniforms["seed"], noise.config().seed, "{psd}");
+        assert_eq!(
+            uniforms["inv_radius"].as_f64().unwrap() as f32,
+            noise.inv_radius()
+        );
+        assert_eq!(
+            manifest["uniforms"]["tone"]["sigma"].as_f64().unwrap() as f32,
+            noise.variance_3d().sqrt()
+        );
+        let table: Vec<f32> = file("gabornorm_table.bin")
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        for (entry, f) in table.chunks_exact(4).zip(noise.cell_frequencies()) {
+            assert_eq!(&entry[..3], &f.to_array(), "{psd}: the table file");
+        }
+        // The packing of the library is the one the file holds.
+        let packed = texture_bindings::pack(&look.data);
+        assert_eq!(&packed.to_le_bytes(), file("gabornorm_data.bin"));
+
+        let pts = points(noise, 4096);
+        let exported =
+            eval_through_texture(context, (width, height, file("gabornorm_data.bin")), &pts);
+        let buffers = GpuNoise::new(context, noise)
             .unwrap()
             .eval_surface(&pts)
             .unwrap();
@@ -350,14 +366,14 @@ fn the_exported_data_texture_gives_the_materials_noise() {
         }
         let std = (rms / pts.len() as f64).sqrt();
         println!(
-            "{label}: data texture vs buffers max {max_buffers:.2e}, vs CPU max {max_cpu:.2e} \
-             (noise std {std:.3})"
+            "{psd}: exported data texture vs the material's buffers max {max_buffers:.2e}, vs \
+             CPU max {max_cpu:.2e} (noise std {std:.3}, {} points)",
+            pts.len()
         );
         // The same arithmetic on the same bits: equal but for a driver's freedom to contract.
-        assert!(max_buffers <= 1e-6 * std as f32, "{label}: {max_buffers}");
-        // The GPU-vs-CPU point bound of tests/gpu_noise.rs is 2^-11 per kernel term: well
-        // under 1e-3 std at these impulse counts.
-        assert!(max_cpu <= 1e-3 * std as f32, "{label}: {max_cpu}");
-        assert!(std > 0.05, "{label}: the noise is not flat ({std})");
+        assert!(max_buffers <= 1e-6 * std as f32, "{psd}: {max_buffers}");
+        // tests/gpu_noise.rs's per-point bound is 2^-11 per kernel term (about 1e-5 here).
+        assert!(max_cpu <= 1e-3 * std as f32, "{psd}: {max_cpu}");
+        assert!(std > 0.05, "{psd}: the noise is not flat ({std})");
     }
 }
