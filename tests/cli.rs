@@ -362,3 +362,68 @@ fn bake_failures_are_one_line_and_write_nothing() {
         "{stdout}"
     );
 }
+
+/// `gabornorm shader`: one line and nothing written on a bad mesh, preset or output; a good
+/// run writes the stages, the data and the manifest, and `bake --shader` writes the same
+/// folder beside the GLB.
+#[test]
+fn shader_failures_are_one_line_and_write_nothing() {
+    let dir = scratch("cli-shader");
+    let sphere = common::root().join("meshes/sphere.obj");
+    let sphere = sphere.to_str().unwrap();
+    let broken = path(&dir, "broken.obj");
+    std::fs::write(&broken, "v 0 0 0\nv 1 0 0\nf 1 2 9\n").unwrap();
+    let bad_preset = path(&dir, "bad.json");
+    std::fs::write(&bad_preset, "{\"colour\": 1}").unwrap();
+    let file = path(&dir, "a_file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let out = path(&dir, "out");
+    for (args, expected) in [
+        (
+            vec!["shader", &broken, "--target", "glsl-es", "-o", &out],
+            "broken.obj",
+        ),
+        (
+            vec![
+                "shader",
+                sphere,
+                "--target",
+                "wgsl",
+                "-o",
+                &out,
+                "--preset",
+                &bad_preset,
+            ],
+            "unknown option 'colour'",
+        ),
+        (
+            vec!["shader", sphere, "--target", "hlsl", "-o", &file],
+            "not a folder",
+        ),
+    ] {
+        let stderr = fails(&args);
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+    assert!(!Path::new(&out).exists(), "nothing is written on failure");
+    // clap refuses an unknown target with its usage error.
+    fails(&["shader", sphere, "--target", "cg", "-o", &out]);
+
+    ok(&["shader", sphere, "--target", "msl", "-o", &out]);
+    for name in [
+        "gabornorm.metal",
+        "gabornorm.json",
+        "gabornorm_table.bin",
+        "gabornorm_lut.png",
+    ] {
+        assert!(Path::new(&out).join(name).is_file(), "{name}");
+    }
+    let glb = path(&dir, "sphere.glb");
+    ok(&["bake", sphere, "-o", &glb, "--shader", "glsl-es"]);
+    for name in [
+        "gabornorm.vert.glsl",
+        "gabornorm.frag.glsl",
+        "gabornorm_data.bin",
+    ] {
+        assert!(dir.join("sphere.shader").join(name).is_file(), "{name}");
+    }
+}
