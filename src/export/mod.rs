@@ -210,22 +210,19 @@ pub fn export(look: &ExportLook, target: ShaderTarget) -> Result<Vec<ExportFile>
             bytes: f.content.clone(),
         })
         .collect();
-    files.push(ExportFile {
-        name: manifest::PARAMS_FILE.into(),
-        bytes: little_endian(bytemuck::bytes_of(&look.data.params)),
-    });
-    files.push(ExportFile {
-        name: manifest::LAYERS_FILE.into(),
-        bytes: little_endian(bytemuck::bytes_of(&look.data.layers)),
-    });
-    files.push(ExportFile {
-        name: manifest::TABLE_FILE.into(),
-        bytes: little_endian(bytemuck::cast_slice(&look.data.tables)),
-    });
-    files.push(ExportFile {
-        name: manifest::PATTERN_FILE.into(),
-        bytes: little_endian(bytemuck::cast_slice(&look.data.pattern)),
-    });
+    // The noise bind group's contents, binding by binding (every word a u32 or f32).
+    let data = &look.data;
+    for (name, words) in [
+        (manifest::PARAMS_FILE, bytemuck::bytes_of(&data.params)),
+        (manifest::LAYERS_FILE, bytemuck::bytes_of(&data.layers)),
+        (manifest::TABLE_FILE, bytemuck::cast_slice(&data.tables)),
+        (manifest::PATTERN_FILE, bytemuck::cast_slice(&data.pattern)),
+    ] {
+        files.push(ExportFile {
+            name: name.into(),
+            bytes: little_endian(words),
+        });
+    }
     let texture = target
         .uses_data_texture()
         .then(|| texture_bindings::pack(&look.data));

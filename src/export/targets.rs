@@ -47,11 +47,6 @@ impl ShaderTarget {
         }
     }
 
-    /// The target called `name` ([`ShaderTarget::name`]).
-    pub fn from_name(name: &str) -> Option<ShaderTarget> {
-        Self::ALL.into_iter().find(|t| t.name() == name)
-    }
-
     /// Whether the target reads the noise from the data texture (`texture_bindings.wgsl`)
     /// rather than from uniform and storage buffers (`bindings.wgsl`).
     pub fn uses_data_texture(self) -> bool {
