@@ -71,20 +71,22 @@ async function main() {
   }
   window.gabornorm = {
     draw,
-    // Median milliseconds of `frames` draws of `which`, each finished (a 1-pixel readback).
+    // Median milliseconds of `frames` draws of each look in `which`, each finished (a
+    // 1-pixel readback); the looks alternate frame by frame, so that a machine's load
+    // drifting during the run weighs on them alike.
     time(which, frames) {
       const pixel = new Uint8Array(4);
-      const times = [];
-      draw(which);
-      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
-      for (let i = 0; i < frames; i++) {
+      const times = Object.fromEntries(which.map((w) => [w, []]));
+      const frame = (w) => {
         const t0 = performance.now();
-        draw(which);
+        draw(w);
         gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
-        times.push(performance.now() - t0);
-      }
-      times.sort((a, b) => a - b);
-      return times[Math.floor(times.length / 2)];
+        return performance.now() - t0;
+      };
+      for (const w of which) frame(w);
+      for (let i = 0; i < frames; i++) for (const w of which) times[w].push(frame(w));
+      const median = (t) => t.sort((a, b) => a - b)[Math.floor(t.length / 2)];
+      return Object.fromEntries(which.map((w) => [w, median(times[w])]));
     },
     png(which) {
       draw(which);

@@ -7,7 +7,7 @@
 //        --out boot_web.png [--raw-out boot_web_raw.png] [--time 20] [--size 1024]
 //        [--page-shot page.png]   (the whole page, raw | normalized side by side with --raw)
 // Prints one JSON line: the renderer (WebGL's unmasked renderer) and, with --time, the median
-// frame milliseconds of the normalized and the raw look.
+// frame milliseconds of the normalized and the raw look (their frames alternating).
 import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -78,9 +78,8 @@ try {
     warnings: logs.filter((l) => !l.startsWith('log:')).slice(0, 20),
   };
   if (args.time) {
-    const frames = Number(args.time);
-    report.normalized_ms = await page.evaluate((n) => window.gabornorm.time('normalized', n), frames);
-    if (args.raw) report.raw_ms = await page.evaluate((n) => window.gabornorm.time('raw', n), frames);
+    const looks = args.raw ? ['normalized', 'raw'] : ['normalized'];
+    report.median_ms = await page.evaluate(([w, n]) => window.gabornorm.time(w, n), [looks, Number(args.time)]);
   }
   console.log(JSON.stringify(report));
 } catch (e) {
