@@ -12,7 +12,8 @@
 //! the boot's) put its FLIP over the mesh at 0.0185 (hat 0.013, alien 0.018, lit, 256^2):
 //! the bound is that times 1.6. A lost division by `_CONTRAST` must fail: raw vs normalized
 //! (0.041-0.077 over these meshes, lit) must exceed the bound, and the browser's normalized
-//! image must be at least twice as far from the raw render as from the normalized one.
+//! image must be at least 1.5x as far from the raw render as from the normalized one (2.0-4.3x
+//! measured; the browser's raw image, a lost division, scores 0.23-0.48x).
 //!
 //! Needs node, npm (`npm ci` into examples/web on first use) and Chromium at
 //! /usr/bin/chromium (or `CHROMIUM`); FAILS without them unless
@@ -225,7 +226,7 @@ fn three_js_draws_the_normalized_noise_like_the_renderer() {
             );
         }
         assert!(
-            web_vs_raw >= 2.0 * flips[0].0,
+            web_vs_raw >= 1.5 * flips[0].0,
             "{}: the browser's normalized image is {web_vs_raw:.4} from the raw render and \
              {:.4} from the normalized one: is the division lost?",
             case.name,
