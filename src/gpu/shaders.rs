@@ -21,6 +21,7 @@
 //! | `surface.wgsl` | the surface window's passes (group 1) | library at 0, window at 2 |
 //! | `refine.wgsl` | the tangent window's passes (group 1) | library at 0 |
 //! | `render.wgsl` | the offline renderer's vertex and fragment stages (group 1) | library at 0, window at 2 |
+//! | `export.wgsl` | the stages `crate::export` writes for other engines (group 1) | functions, a bindings module at 0 |
 
 /// `shaders/hash.wgsl`.
 const HASH_WGSL: &str = include_str!("../../shaders/hash.wgsl");
