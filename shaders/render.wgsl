@@ -110,8 +110,8 @@ fn vs_cached(v: VertexIn, @location(3) contrast: f32) -> VertexOut {
     return vertex_out(v, contrast);
 }
 
-// The fragment's interpolated attributes as `shading.wgsl` reads them, and the direction
-// towards the viewer.
+// The fragment shaded by `shade_fragment` (shading.wgsl): its interpolated attributes and
+// the direction towards the viewer.
 fn shade_point(in: VertexOut, dpx: vec3<f32>, dpy: vec3<f32>) -> Shaded {
     let view = select(-frame.forward.xyz, frame.eye.xyz - in.world, frame.eye.w > 0.5);
     let fragment = SurfaceFragment(in.world, in.normal, in.direction, in.contrast, in.contrast_map, in.frequency_scale, in.layer_contrast, in.dominance);

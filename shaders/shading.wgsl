@@ -1,9 +1,11 @@
 // shading.wgsl: the fragment logic of the seed's Figure 4, the GPU port of src/shading.rs, of
 // `SurfacePoint::with_projected_tangent`, `Lut::sample` (src/lut.rs) and the CPU renderer's
-// shading normal and sRGB decoding. `gabornorm_unit_value` is what a fragment shader calls;
-// the LUT texture and its sampler are passed in by the caller.
+// shading normal, lighting and sRGB coding. `shade_fragment` is what a mesh's fragment stage
+// calls (render.wgsl, export.wgsl), `gabornorm_unit_value` a shader of the caller's own; the
+// LUT texture and its sampler are passed in by the caller.
 //
-// Needs: noise.wgsl and bindings.wgsl (`gabornorm_unit_value` reads `gabor.tone`).
+// Needs: noise.wgsl and a bindings module (bindings.wgsl or texture_bindings.wgsl: `gabor`,
+// `gabor_layers`).
 
 // Mirrors `gpu::GpuToneParams` (32 bytes).
 struct ToneParams {
