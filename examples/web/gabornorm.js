@@ -57,8 +57,9 @@ function frameUniforms(manifest) {
 
 /**
  * A material for `mesh` (its geometry's attributes are bound by the export's names) drawing
- * the export `ex`. `frame` holds what changes per frame: `viewProj` (Matrix4, world to clip,
- * OpenGL depth), `eye` (Vector4: xyz, w 1 perspective).
+ * the export `ex`. Each frame, `material.gabornorm.setCamera(viewProj, eye, forward)`:
+ * `viewProj` (Matrix4, world to clip, OpenGL depth), `eye` (Vector4: xyz, w 1 perspective,
+ * 0 orthographic), `forward` (Vector3, the viewing direction).
  */
 export function gabornormMaterial(ex, mesh) {
   const m = ex.manifest;
@@ -96,11 +97,13 @@ export function gabornormMaterial(ex, mesh) {
   set('light', new THREE.Vector4(...f.light));
   // flags.y = 1: the canvas does not encode sRGB, the stage does.
   set('flags', new THREE.Vector4(f.flags[0], 1, 0, 0));
-  mesh.updateWorldMatrix(true, false);
-  set('model', mesh.matrixWorld);
-  set('normal_matrix', mesh.matrixWorld.clone().invert().transpose());
+  const normalMatrix = new THREE.Matrix4();
   material.gabornorm = {
+    // Per frame: the camera, and the mesh's current world matrix (it may have moved).
     setCamera(viewProj, eye, forward) {
+      mesh.updateWorldMatrix(true, false);
+      set('model', mesh.matrixWorld);
+      set('normal_matrix', normalMatrix.copy(mesh.matrixWorld).invert().transpose());
       set('view_proj', viewProj);
       set('eye', eye);
       set('forward', new THREE.Vector4(forward.x, forward.y, forward.z, f.forward_w));
