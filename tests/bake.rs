@@ -333,11 +333,7 @@ fn stationarity_survives_baking() {
 
 /// The validator's folder under the target directory, installed on first use.
 fn validator() -> Option<PathBuf> {
-    if std::env::var(SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: the glTF validator ({SKIP_VAR})"
-        );
+    if common::skipped(SKIP_VAR, "the glTF validator") {
         return None;
     }
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-validator");
@@ -645,11 +641,7 @@ fn a_gray16_texture_is_marked_as_data_not_base_colour() {
 /// first of `python3`, `python3.11` that does. `None`, said on stderr, when the Blender
 /// tests are skipped; panics, failing the test, when no Python imports `bpy`.
 fn blender_python() -> Option<String> {
-    if std::env::var(BLENDER_SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: the Blender import test ({BLENDER_SKIP_VAR} is set)"
-        );
+    if common::skipped(BLENDER_SKIP_VAR, "the Blender import test") {
         return None;
     }
     let candidates: Vec<String> = match std::env::var(BLENDER_PYTHON_VAR) {

@@ -12,7 +12,6 @@
 
 mod common;
 
-use std::io::Write;
 use std::path::Path;
 use std::process::Command;
 
@@ -29,11 +28,7 @@ const TOOLS_SKIP_VAR: &str = "GABORNORM_SKIP_SHADER_TOOLS";
 
 /// Runs `tool args`, or `None` (loudly) when the tools are skipped; a missing tool fails.
 fn run_tool(tool: &str, args: &[&str], dir: &Path) -> Option<(bool, String)> {
-    if std::env::var(TOOLS_SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: {tool}: {TOOLS_SKIP_VAR} is set"
-        );
+    if common::skipped(TOOLS_SKIP_VAR, tool) {
         return None;
     }
     let out = Command::new(tool)

@@ -21,7 +21,6 @@
 
 mod common;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -31,14 +30,6 @@ const SKIP_VAR: &str = "GABORNORM_SKIP_BROWSER_TESTS";
 /// FLIP mean over the mesh's pixels, browser vs `gabornorm render` (see the module doc).
 const WEB_FLIP_BOUND: f32 = 0.03;
 const SIZE: &str = "256";
-
-fn skipped() -> bool {
-    let skip = std::env::var(SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0");
-    if skip {
-        let _ = writeln!(std::io::stderr(), "SKIPPED: {SKIP_VAR} is set");
-    }
-    skip
-}
 
 fn web_dir() -> PathBuf {
     common::root().join("examples/web")
@@ -89,7 +80,7 @@ struct Case {
 
 #[test]
 fn three_js_draws_the_normalized_noise_like_the_renderer() {
-    if skipped() {
+    if common::skipped(SKIP_VAR, "the browser test") {
         return;
     }
     install_packages();

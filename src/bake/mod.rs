@@ -199,7 +199,7 @@ fn look_attributes(shaded: &crate::shading::ShadedMesh) -> Vec<(&'static str, us
         out.push((crate::mesh::DIRECTION_ATTRIBUTE, 3, directions));
     }
     if let Some(scale) = &shaded.frequency_scale {
-        out.push(("_FREQUENCY_SCALE", 1, scale.clone()));
+        out.push((crate::mesh::FREQUENCY_SCALE_ATTRIBUTE, 1, scale.clone()));
     }
     if !shaded.layers.is_empty() {
         let contrast = (0..count)
@@ -213,10 +213,10 @@ fn look_attributes(shaded: &crate::shading::ShadedMesh) -> Vec<(&'static str, us
                 })
             })
             .collect();
-        out.push(("_LAYER_CONTRAST", 3, contrast));
+        out.push((crate::mesh::LAYER_CONTRAST_ATTRIBUTE, 3, contrast));
     }
     if let Some(dominance) = &shaded.dominance {
-        out.push(("_DOMINANCE", 1, dominance.clone()));
+        out.push((crate::mesh::DOMINANCE_ATTRIBUTE, 1, dominance.clone()));
     }
     out
 }

@@ -27,6 +27,7 @@ use crate::error::{Error, Result};
 use crate::gpu::shaders;
 use crate::gpu::{GpuToneParams, MaterialData};
 use crate::lut::LUT_SIZE;
+use crate::mesh;
 use crate::pipeline::{JobSettings, PreparedMesh};
 use crate::render::{Camera, Lighting};
 use crate::shading::Normalization;
@@ -53,11 +54,11 @@ pub const ATTRIBUTES: [(&str, u32, &[f32]); 8] = [
     ("POSITION", 3, &[0.0, 0.0, 0.0]),
     ("NORMAL", 3, &[0.0, 0.0, 1.0]),
     ("_CONTRAST", 1, &[0.0]),
-    ("_DIRECTION", 3, &[1.0, 0.0, 0.0]),
+    (mesh::DIRECTION_ATTRIBUTE, 3, &[1.0, 0.0, 0.0]),
     ("_CONTRAST_MAP", 1, &[1.0]),
-    ("_FREQUENCY_SCALE", 1, &[1.0]),
-    ("_LAYER_CONTRAST", 3, &[0.0, 0.0, 0.0]),
-    ("_DOMINANCE", 1, &[-1.0]),
+    (mesh::FREQUENCY_SCALE_ATTRIBUTE, 1, &[1.0]),
+    (mesh::LAYER_CONTRAST_ATTRIBUTE, 3, &[0.0, 0.0, 0.0]),
+    (mesh::DOMINANCE_ATTRIBUTE, 1, &[-1.0]),
 ];
 
 /// A camera in the baked file's world coordinates, for a host that wants the render's view.
@@ -166,9 +167,7 @@ impl ExportLook {
 
 /// The render's camera (in the mesh's local frame) moved to the file's world coordinates.
 fn world_camera(prepared: &PreparedMesh, camera: &Camera) -> ExportCamera {
-    let mesh = &prepared.shaded.mesh;
-    let bounds = crate::mesh::renderable_bounds(&mesh.positions, &mesh.triangles);
-    let local = crate::gpu::render::view_projection(camera, bounds).as_dmat4();
+    let local = crate::gpu::render::view_projection(camera, prepared.scene.bounds()).as_dmat4();
     let (centre, scale) = (prepared.frame.centre, prepared.frame.scale);
     // local = (world - centre) / scale.
     let world_to_local =

@@ -60,6 +60,14 @@ pub const MAX_VERTEX_ATTRIBUTES: usize = 8;
 /// noise used, for a re-render and for other engines): a direction in the node's space, which
 /// the glTF loader moves to world space like the normals rather than copying it as data.
 pub const DIRECTION_ATTRIBUTE: &str = "_DIRECTION";
+/// The vertex attributes a bake writes the rest of a look's per-vertex inputs to (the
+/// exported shaders read them): the frequency field's scale, the vertex contrasts of layers
+/// 1..3, the dominance map.
+pub const FREQUENCY_SCALE_ATTRIBUTE: &str = "_FREQUENCY_SCALE";
+/// See [`FREQUENCY_SCALE_ATTRIBUTE`].
+pub const LAYER_CONTRAST_ATTRIBUTE: &str = "_LAYER_CONTRAST";
+/// See [`FREQUENCY_SCALE_ATTRIBUTE`].
+pub const DOMINANCE_ATTRIBUTE: &str = "_DOMINANCE";
 
 /// A named per-vertex attribute of 1 to 4 float components.
 #[derive(Clone, Debug, PartialEq)]

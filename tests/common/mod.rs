@@ -15,10 +15,7 @@ pub const SKIP_VAR: &str = "GABORNORM_SKIP_GPU_TESTS";
 /// The process-wide context (`gabornorm::gpu::shared_context`), or `None` (with a loud line
 /// on stderr) when GPU tests are skipped. Panics, failing the test, when no adapter is usable.
 pub fn gpu() -> Option<&'static GpuContext> {
-    if std::env::var(SKIP_VAR).is_ok_and(|v| !v.is_empty() && v != "0") {
-        // Straight to the stderr handle: the test harness captures `eprintln!`, and a skipped
-        // GPU test must be visible.
-        let _ = writeln!(std::io::stderr(), "SKIPPED: {SKIP_VAR} is set");
+    if skipped(SKIP_VAR, "the GPU tests") {
         return None;
     }
     match gabornorm::gpu::shared_context() {
@@ -28,6 +25,17 @@ pub fn gpu() -> Option<&'static GpuContext> {
         }
         Err(e) => panic!("{e} (set {SKIP_VAR}=1 to skip the GPU tests)"),
     }
+}
+
+/// Whether the skip variable `var` is set (non-empty, not `0`); if so, says that `what` is
+/// skipped on stderr. Straight to the stderr handle: the test harness captures `eprintln!`,
+/// and a skipped test must be visible.
+pub fn skipped(var: &str, what: &str) -> bool {
+    let skip = std::env::var(var).is_ok_and(|v| !v.is_empty() && v != "0");
+    if skip {
+        let _ = writeln!(std::io::stderr(), "SKIPPED: {what} ({var} is set)");
+    }
+    skip
 }
 
 /// The crate's root folder.
