@@ -21,9 +21,10 @@ use gabornorm::contrast::surface::SurfaceWindow;
 use gabornorm::gpu::{
     ContrastPass, ContrastSchedule, GpuContext, GpuMesh, MeshData, NoiseMaterial,
 };
-use gabornorm::pipeline::{JobSettings, configure};
-use gabornorm::presets;
-use gabornorm::render::{Camera, Lighting};
+use gabornorm::lut::Lut;
+use gabornorm::mesh::Mesh;
+use gabornorm::pipeline::{JobSettings, SpectrumChoice, configure};
+use gabornorm::render::{Camera, CameraSpec, Lighting};
 use gabornorm::shading::Normalization;
 use image::RgbImage;
 use wgpu::util::DeviceExt;
@@ -91,10 +92,22 @@ struct AppUniform {
     light: [f32; 4],
 }
 
-/// The scene: the demo's boot (hexa-lobe spectrum, leather LUT) at `side`^2, one sample per
-/// pixel.
+/// The scene: the boot of `gabornorm demo` (hexa-lobe spectrum with narrow lobes, the
+/// leather LUT, L = 1.5 wavelengths) at `side`^2, one sample per pixel.
 pub fn scene(side: u32) -> JobSettings {
-    let mut job = presets::demo_scenes(side, 1).remove(0).job;
+    let mut job = JobSettings::default();
+    job.noise.spectrum = SpectrumChoice::Hexa;
+    job.noise.frequency = Some(30.0);
+    job.noise.relative_width = 0.08;
+    job.stationarity_wavelengths = 1.5;
+    job.lut = Lut::boot();
+    job.camera = CameraSpec::Orbit {
+        yaw_deg: 120.0,
+        pitch_deg: 20.0,
+        fov_deg: 27.0,
+    };
+    job.render.width = side;
+    job.render.height = side;
     job.render.supersampling = 1;
     job
 }
@@ -122,10 +135,7 @@ pub fn render_boot(side: u32) -> Result<RgbImage, Box<dyn Error>> {
     println!("adapter: {}", adapter.get_info().name);
 
     // CPU side, once per mesh and L: subdivision, noise, tangent field, the surface window.
-    let mesh = presets::demo_mesh(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes"),
-        "boot",
-    )?;
+    let mesh = Mesh::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/boot.obj"))?;
     let configured = configure(mesh, &job)?;
     let shaded = &configured.shaded;
     let contrast = configured.contrast;

@@ -1118,3 +1118,21 @@ pub fn correlation(a: &Field, b: &Field) -> Result<f64> {
         0.0
     })
 }
+
+/// A smiley drawn with strokes `stroke` pixels wide (1 on the strokes, 0 elsewhere): the
+/// drawing of the seed's Fig. 13, an input of [`content_constraint`].
+pub fn smiley_drawing(size: usize, stroke: f32) -> Field {
+    let s = size as f32;
+    Field::from_fn(size, size, |x, y| {
+        let (x, y) = (x as f32 + 0.5 - s / 2.0, y as f32 + 0.5 - s / 2.0);
+        let r = (x * x + y * y).sqrt();
+        let face = (r - 0.38 * s).abs() < stroke / 2.0;
+        let eye = |ex: f32| ((x - ex).powi(2) + (y + 0.12 * s).powi(2)).sqrt() < 0.05 * s;
+        let mouth = (r - 0.22 * s).abs() < stroke / 2.0 && y > 0.08 * s;
+        if face || eye(-0.14 * s) || eye(0.14 * s) || mouth {
+            1.0
+        } else {
+            0.0
+        }
+    })
+}

@@ -3,15 +3,13 @@
 //! [`Staged`]), any decodable image as input (colour or a gray [`Field`]), the output-path
 //! check every command runs before its work, and the RGB side-by-side layout.
 //!
-//! Every temporary file is registered while it exists, so that an interrupted process can
-//! remove them ([`remove_temporary_files`], which the command line calls on SIGINT and
-//! SIGTERM).
+//! Temporary files carry the process id in their names, so that an interrupted process can
+//! remove its own ([`remove_temporary_files_in`], which the command line calls on SIGINT and
+//! SIGTERM for the folders it writes into); the library keeps no list of them.
 
-use std::collections::HashSet;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use image::codecs::png::PngEncoder;
@@ -57,24 +55,30 @@ fn check_name_and_folder(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The temporary files that exist now (created, not yet renamed or removed).
-static TEMPORARY: Mutex<Option<HashSet<PathBuf>>> = Mutex::new(None);
-
-fn registry(f: impl FnOnce(&mut HashSet<PathBuf>)) {
-    let mut guard = TEMPORARY.lock().unwrap_or_else(|e| e.into_inner());
-    f(guard.get_or_insert_with(HashSet::new));
+/// The name of this process's `n`-th temporary file for an output named `name`: hidden, next
+/// to the output, and recognizable by [`remove_temporary_files_in`].
+fn temporary_name(name: &str, n: u64) -> String {
+    format!(".{name}.{}.{n}.tmp", std::process::id())
 }
 
-/// Removes every temporary file this process has not renamed into place yet: what an
-/// interrupted write would leave behind. Returns how many were removed.
-pub fn remove_temporary_files() -> usize {
-    let mut removed = 0;
-    registry(|files| {
-        for path in files.drain() {
-            removed += fs::remove_file(&path).is_ok() as usize;
-        }
-    });
-    removed
+/// Removes this process's temporary files in `dir` (outputs being written, not yet renamed
+/// into place): what an interrupted write would leave behind. An application calls it on
+/// SIGINT/SIGTERM for each folder it writes into. Returns how many were removed.
+pub fn remove_temporary_files_in(dir: &Path) -> usize {
+    let suffix_of = |name: &str| -> Option<bool> {
+        let rest = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+        let (rest, counter) = rest.rsplit_once('.')?;
+        let (_, pid) = rest.rsplit_once('.')?;
+        Some(counter.bytes().all(|b| b.is_ascii_digit()) && pid == std::process::id().to_string())
+    };
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .filter(|entry| entry.file_name().to_str().and_then(suffix_of) == Some(true))
+        .filter(|entry| fs::remove_file(entry.path()).is_ok())
+        .count()
 }
 
 /// A temporary file next to `path`, removed on drop unless it was renamed into place.
@@ -88,9 +92,6 @@ impl TempFile {
     fn commit(mut self, target: &Path) -> Result<()> {
         fs::rename(&self.path, target).map_err(|e| Error::io(target, e))?;
         self.keep = true;
-        registry(|files| {
-            files.remove(&self.path);
-        });
         Ok(())
     }
 }
@@ -99,9 +100,6 @@ impl Drop for TempFile {
     fn drop(&mut self) {
         if !self.keep {
             let _ = fs::remove_file(&self.path);
-            registry(|files| {
-                files.remove(&self.path);
-            });
         }
     }
 }
@@ -118,12 +116,9 @@ fn create_temp_next_to(path: &Path) -> Result<(TempFile, File)> {
         .unwrap_or_default();
     loop {
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+        let tmp = dir.join(temporary_name(&name, n));
         match OpenOptions::new().write(true).create_new(true).open(&tmp) {
             Ok(f) => {
-                registry(|files| {
-                    files.insert(tmp.clone());
-                });
                 return Ok((
                     TempFile {
                         path: tmp,

@@ -76,14 +76,13 @@ pub mod authoring;
 pub mod bake;
 pub mod budget;
 pub mod contrast;
+pub mod defaults;
 #[cfg(feature = "diff")]
 pub mod diff;
 pub mod error;
 #[cfg(feature = "export")]
 pub mod export;
 pub mod field;
-#[cfg(feature = "fourier")]
-pub mod figures;
 #[cfg(feature = "fourier")]
 pub mod fourier;
 #[cfg(feature = "gpu")]
@@ -98,10 +97,12 @@ pub mod noise;
 pub mod pipeline;
 #[cfg(feature = "fourier")]
 pub mod plots;
-pub mod presets;
 pub mod progress;
 pub mod render;
 pub mod shading;
 pub mod spectrum;
 
 pub use error::{Change, Error, Remedy, Result, Setting};
+
+// Until render/cpu.rs and noise/mod.rs follow the rename (merged from their split).
+use defaults as presets;

@@ -7,12 +7,12 @@ use glam::Vec3;
 use log::info;
 
 use crate::contrast::{ContrastConfig, Estimator, Window};
+use crate::defaults;
 use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::layers::NoiseLayer;
 use crate::lut::Lut;
 use crate::mesh::{LocalFrame, Mesh};
 use crate::noise::{GaborNoise, ImpulseConfig};
-use crate::presets;
 use crate::progress::{NoProgress, Progress};
 use crate::render::{Camera, CameraSpec, MaskedField, RenderSettings, Scene};
 use crate::shading::{Normalization, ShadedMesh, TangentField, ToneParams, lut_coordinate};
@@ -70,7 +70,7 @@ impl SpectrumChoice {
 #[derive(Clone, Debug, PartialEq)]
 pub struct NoiseSettings {
     pub spectrum: SpectrumChoice,
-    /// Dominant frequency, cycles per world unit; `None`: [`presets::CYCLES_ACROSS`] cycles
+    /// Dominant frequency, cycles per world unit; `None`: [`defaults::CYCLES_ACROSS`] cycles
     /// across the mesh's bounding-box diagonal.
     pub frequency: Option<f32>,
     /// Orientation of the first lobe, degrees, in the tangent frame.
@@ -89,7 +89,7 @@ impl Default for NoiseSettings {
             spectrum: SpectrumChoice::BiLobe,
             frequency: None,
             orientation_deg: 0.0,
-            relative_width: presets::LOBE_WIDTH,
+            relative_width: defaults::LOBE_WIDTH,
             impulses: ImpulseConfig::default(),
             tangent_direction: Vec3::X,
             force_direction: false,
@@ -192,11 +192,11 @@ impl Default for JobSettings {
     fn default() -> Self {
         JobSettings {
             noise: NoiseSettings::default(),
-            stationarity_wavelengths: presets::STATIONARITY_WAVELENGTHS,
+            stationarity_wavelengths: defaults::STATIONARITY_WAVELENGTHS,
             estimator: Estimator::Envelope,
             window: Window::default(),
-            samples: presets::TANGENT_SAMPLES,
-            iterations: presets::ITERATIONS,
+            samples: defaults::TANGENT_SAMPLES,
+            iterations: defaults::ITERATIONS,
             tone: ToneParams::default(),
             lut: Lut::gray(),
             camera: CameraSpec::default(),
@@ -299,7 +299,7 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     // Cycles per world unit (what the user gives), then per local unit.
     let frequency = match settings.noise.frequency {
         Some(f) => f,
-        None => (f64::from(presets::CYCLES_ACROSS) / frame.scale) as f32,
+        None => (f64::from(defaults::CYCLES_ACROSS) / frame.scale) as f32,
     };
     let local_frequency = (f64::from(frequency) * frame.scale) as f32;
     if !(frequency.is_finite() && frequency > 0.0 && local_frequency.is_finite()) {
@@ -311,7 +311,7 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     let layer_specs = settings.layering.layers(&spectrum, local_frequency)?;
     if settings.dominance_map.is_some() && layer_specs.len() < 2 {
         return Err(Error::param(
-            "a dominance map needs layers (--layers lobes, scales or octaves:N)",
+            "a dominance map needs layers (`JobSettings::layering`: lobes, scales or octaves)",
         ));
     }
     // Each layer its own noise: its spectrum, and a seed of its own.

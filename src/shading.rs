@@ -142,8 +142,8 @@ impl ToneParams {
 impl Default for ToneParams {
     fn default() -> Self {
         ToneParams {
-            target_contrast: crate::presets::TARGET_CONTRAST,
-            min_contrast: crate::presets::MIN_CONTRAST,
+            target_contrast: crate::defaults::TARGET_CONTRAST,
+            min_contrast: crate::defaults::MIN_CONTRAST,
             output: NoiseOutput::Value,
         }
     }

@@ -1,16 +1,13 @@
 //! Authoring with renormalized noise (issue 4, items 5-7; seed Fig. 1, 11-13, 16, 17): each
-//! test checks the property a feature promises, and the figure set is regenerated at a tiny
-//! size.
+//! test checks the property a feature promises. (The figure set is `app/tests/figures.rs`.)
 //!
 //! Run: `cargo test --release --test authoring -- --nocapture` (prints the measured numbers).
 
 use gabornorm::analysis::local_std;
 use gabornorm::authoring::*;
 use gabornorm::field::{Edges, Field};
-use gabornorm::figures::{FigureOptions, write_figures};
 use gabornorm::fourier::variance::gaussian_filter;
 use gabornorm::fourier::*;
-use gabornorm::progress::NoProgress;
 use gabornorm::spectrum::{QuadriArrangement, Spectrum};
 use glam::Vec2;
 
@@ -150,7 +147,7 @@ fn content_constraint_keeps_the_drawing_and_stays_stationary() {
     let n = 256;
     let spectrum = ring(F0);
     let k = amplitude(&spectrum, n, n).unwrap();
-    let drawing = gabornorm::figures::smiley_drawing(n, 8.0);
+    let drawing = smiley_drawing(n, 8.0);
     let band = band_pass(&drawing, &k).unwrap();
     let l = 24.0;
     for seed in 1..=2 {
@@ -640,75 +637,4 @@ fn quadri_lobe_spectra_split_into_bilobe_layers() {
     assert!((layers[0].stationarity - 32.0).abs() < 1e-3);
     assert!((layers[1].stationarity - 16.0).abs() < 1e-3);
     assert!(bilobe_layers(&ring(F0), 64, 64, 1, 2.0).is_err());
-}
-
-// ---------------------------------------------------------------- figures
-
-#[test]
-fn figures_write_every_file_of_the_index() {
-    let dir = std::env::temp_dir().join(format!("gabornorm-figures-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let start = std::time::Instant::now();
-    let options = |size| FigureOptions {
-        size,
-        ..FigureOptions::default()
-    };
-    let entries = write_figures(&dir, &options(64), &NoProgress).unwrap();
-    println!("figures at 64 px in {:.1} s", start.elapsed().as_secs_f32());
-    let numbers: Vec<u32> = entries.iter().map(|e| e.number).collect();
-    assert_eq!(numbers, (1..=17).collect::<Vec<_>>());
-    let index = std::fs::read_to_string(dir.join("index.md")).unwrap();
-    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    // Every image the index links exists and decodes; every entry's file is linked.
-    let mut linked = 0;
-    for part in index.split("](").skip(1) {
-        let name = &part[..part.find(')').unwrap()];
-        let path = dir.join(name);
-        assert!(path.is_file(), "{name} listed in index.md is missing");
-        if name.ends_with(".png") {
-            let img = image::open(&path).unwrap();
-            assert!(img.width() >= 64 && img.height() >= 64, "{name}");
-        }
-        linked += 1;
-    }
-    for e in &entries {
-        assert!(!e.files.is_empty(), "figure {} wrote nothing", e.number);
-        assert!(!e.caption.is_empty());
-        for f in &e.files {
-            assert!(index.contains(&format!("({f})")), "{f} not in index.md");
-            assert!(html.contains(f.as_str()), "{f} not in index.html");
-        }
-        assert!(index.contains(&format!("## Figure {}:", e.number)));
-    }
-    assert_eq!(linked, entries.iter().map(|e| e.files.len()).sum::<usize>());
-    assert!(
-        index.contains("imEf .*= LF_filter"),
-        "Fig. 10's pseudo-code"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
-    // Bad size.
-    assert!(write_figures(&dir, &options(8), &NoProgress).is_err());
-}
-
-/// The full figure set at the default size into `$GABORNORM_FIGURES_DIR` (default
-/// `out/figures`): `cargo test --release --test authoring -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn figures_full_size() {
-    let dir = std::env::var("GABORNORM_FIGURES_DIR").unwrap_or_else(|_| "out/figures".into());
-    let start = std::time::Instant::now();
-    let entries = write_figures(
-        std::path::Path::new(&dir),
-        &FigureOptions::default(),
-        &NoProgress,
-    )
-    .unwrap();
-    for e in &entries {
-        println!("Fig. {:2}: {:6.2} s {:?}", e.number, e.seconds, e.files);
-    }
-    println!(
-        "{} figures in {:.1} s",
-        entries.len(),
-        start.elapsed().as_secs_f32()
-    );
 }

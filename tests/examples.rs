@@ -22,7 +22,6 @@ mod embed_wgpu;
 use gabornorm::diff::{Tolerance, diff_images};
 use gabornorm::gpu::{GpuMode, GpuRenderer};
 use gabornorm::pipeline::prepare;
-use gabornorm::presets;
 use gabornorm::shading::Normalization;
 
 #[test]
@@ -31,7 +30,7 @@ fn the_embedding_example_draws_what_the_offline_renderers_draw() {
     let side = 192;
     let embedded = embed_wgpu::render_boot(side).unwrap();
     let job = embed_wgpu::scene(side);
-    let mesh = presets::demo_mesh(&common::root().join("meshes"), "boot").unwrap();
+    let mesh = gabornorm::mesh::Mesh::load(&common::root().join("meshes/boot.obj")).unwrap();
     let prepared = prepare(mesh, &job).unwrap();
     let offline = GpuRenderer::new(context, &prepared)
         .unwrap()

@@ -1,11 +1,9 @@
 //! Image comparison for regression diffs: NVIDIA's FLIP (LDR) metric through the `nv-flip`
 //! crate, plus simple per-pixel statistics (mean and maximum absolute difference, RMSE, PSNR,
-//! fraction of differing pixels), and a snapshot harness for tests ([`snapshot`]).
+//! fraction of differing pixels). (The snapshot harness of the tests is `tests/common/snapshot.rs`.)
 //!
 //! FLIP always works on 8-bit sRGB; the simple statistics are computed at the precision of the
 //! inputs (16-bit gray PNGs keep their 16 bits, see [`diff_files`]).
-
-pub mod snapshot;
 
 use std::fmt;
 use std::path::Path;

@@ -104,10 +104,10 @@ impl RenormConfig {
         RenormConfig {
             stationarity,
             mode: RenormMode::Quality {
-                iterations: crate::presets::RENORM_ITERATIONS,
+                iterations: crate::defaults::RENORM_ITERATIONS,
                 footprint: Footprint::Binary,
             },
-            min_contrast: crate::presets::RENORM_MIN_CONTRAST,
+            min_contrast: crate::defaults::RENORM_MIN_CONTRAST,
             target_mean: 0.0,
             target_contrast: 1.0,
             filter: RenormFilter::LowPass,

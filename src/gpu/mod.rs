@@ -21,9 +21,8 @@
 //! The rest: [`GpuNoise`] evaluates the noise at given points; [`GpuRenderer`] ([`render`])
 //! renders a [`crate::pipeline::PreparedMesh`] offscreen (raw, real-time, cached; MSAA,
 //! tiling, readback), and [`GpuView`] draws it in an application's own render pass (the
-//! viewer's window); [`backend`] picks the GPU or the CPU for the command line.
+//! viewer's window).
 
-pub mod backend;
 pub mod context;
 pub mod contrast;
 pub mod eval;
@@ -33,7 +32,6 @@ pub mod params;
 pub mod render;
 pub mod shaders;
 
-pub use backend::{Backend, render_job, render_jobs, render_unit_field_job, shared_context};
 pub use context::{GpuCapabilities, GpuContext, GpuOptions};
 pub use contrast::{ContrastPass, ContrastSchedule};
 pub use eval::GpuNoise;

@@ -34,9 +34,9 @@ pub enum CameraSpec {
 impl Default for CameraSpec {
     fn default() -> Self {
         CameraSpec::Orbit {
-            yaw_deg: crate::presets::ORBIT_YAW_DEG,
-            pitch_deg: crate::presets::ORBIT_PITCH_DEG,
-            fov_deg: crate::presets::ORBIT_FOV_DEG,
+            yaw_deg: crate::defaults::ORBIT_YAW_DEG,
+            pitch_deg: crate::defaults::ORBIT_PITCH_DEG,
+            fov_deg: crate::defaults::ORBIT_FOV_DEG,
         }
     }
 }

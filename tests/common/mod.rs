@@ -5,20 +5,26 @@
 
 #![allow(dead_code)]
 
+pub mod snapshot;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
-use gabornorm::gpu::GpuContext;
+use gabornorm::gpu::{GpuContext, GpuOptions};
 
 pub const SKIP_VAR: &str = "GABORNORM_SKIP_GPU_TESTS";
 
-/// The process-wide context (`gabornorm::gpu::shared_context`), or `None` (with a loud line
-/// on stderr) when GPU tests are skipped. Panics, failing the test, when no adapter is usable.
+/// The test binary's one GPU context (the default adapter: `WGPU_BACKEND` and
+/// `WGPU_ADAPTER_NAME` are honoured), or `None` (with a loud line on stderr) when GPU tests
+/// are skipped. Panics, failing the test, when no adapter is usable.
 pub fn gpu() -> Option<&'static GpuContext> {
+    static CONTEXT: OnceLock<Result<GpuContext, String>> = OnceLock::new();
     if skipped(SKIP_VAR, "the GPU tests") {
         return None;
     }
-    match gabornorm::gpu::shared_context() {
+    match CONTEXT.get_or_init(|| GpuContext::new(GpuOptions::default()).map_err(|e| e.to_string()))
+    {
         Ok(context) => {
             println!("adapter: {}", context.describe());
             Some(context)
@@ -38,9 +44,19 @@ pub fn skipped(var: &str, what: &str) -> bool {
     skip
 }
 
-/// The crate's root folder.
+/// The workspace's root folder (the library's package, where `meshes/` and `tests/` are),
+/// also from the tests of the application package in `app/`.
 pub fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    match manifest.file_name() {
+        Some(name) if name == "app" => manifest.parent().expect("app/ has a parent"),
+        _ => manifest,
+    }
+}
+
+/// The application package's folder (`app/`).
+pub fn app_root() -> PathBuf {
+    root().join("app")
 }
 
 /// A file of `tests/data/` (the real-world meshes, see tests/data/README.md), checked to exist.
@@ -48,21 +64,6 @@ pub fn data(rel: &str) -> PathBuf {
     let path = root().join("tests/data").join(rel);
     assert!(path.exists(), "test data {} is missing", path.display());
     path
-}
-
-/// Runs the `gabornorm` binary with `args`; returns its exit status, stdout and stderr.
-pub fn gabornorm<S: AsRef<std::ffi::OsStr>>(
-    args: &[S],
-) -> (std::process::ExitStatus, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gabornorm"))
-        .args(args)
-        .output()
-        .expect("the gabornorm binary runs");
-    (
-        out.status,
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 /// A fresh, empty scratch folder for one test (under the system's temp folder).

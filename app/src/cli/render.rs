@@ -1,20 +1,21 @@
 //! `gabornorm render` and `gabornorm demo`: mesh renders through
-//! [`gabornorm::pipeline`] and [`gabornorm::gpu::render_jobs`].
+//! [`gabornorm::pipeline`] and [`crate::backend::render_jobs`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::backend::{self, Backend};
+use crate::demo;
 use clap::{Args, ValueEnum};
 use gabornorm::contrast::{Estimator, Window};
+use gabornorm::defaults;
 use gabornorm::error::{Error, Result};
 use gabornorm::field::Field;
-use gabornorm::gpu::{self, Backend};
 use gabornorm::image_io;
 use gabornorm::lut::Lut;
 use gabornorm::mesh::{ExternalFiles, LoadOptions, Mesh};
 use gabornorm::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
 use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice};
-use gabornorm::presets;
 use gabornorm::render::{
     CameraSpec, Lighting, MaskedField, RenderSettings, encode_srgb8, srgb_to_linear_vec3,
 };
@@ -145,11 +146,11 @@ pub struct NoiseArgs {
     #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Lobe width (frequency standard deviation) relative to the frequency.
-    #[arg(long, default_value_t = presets::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub lobe_width: f32,
     /// Stationarity scale L (std of the Gaussian window), in wavelengths of the dominant
     /// frequency.
-    #[arg(short = 'L', long = "stationarity", default_value_t = presets::STATIONARITY_WAVELENGTHS, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = defaults::STATIONARITY_WAVELENGTHS, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub stationarity: f32,
     /// Contrast estimator.
     #[arg(long, value_enum, default_value_t = EstimatorArg::Envelope)]
@@ -162,14 +163,14 @@ pub struct NoiseArgs {
     #[arg(long, default_value_t = Window::DEFAULT_SPACING, value_parser = ranges::spacing, allow_negative_numbers = true)]
     pub window_spacing: f32,
     /// Tangent window: samples M per vertex.
-    #[arg(long, default_value_t = presets::TANGENT_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    #[arg(long, default_value_t = defaults::TANGENT_SAMPLES, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub samples: u32,
     /// Contrast passes: 1 is the paper's real-time single pass; each further pass
     /// re-estimates the variance of the normalized noise (closer to stationary).
-    #[arg(long, default_value_t = presets::ITERATIONS, value_parser = clap::value_parser!(u32).range(1..=16))]
+    #[arg(long, default_value_t = defaults::ITERATIONS, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub iterations: u32,
     /// Expected impulses per kernel.
-    #[arg(long, default_value_t = presets::IMPULSES_PER_KERNEL, value_parser = ranges::impulses, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::IMPULSES_PER_KERNEL, value_parser = ranges::impulses, allow_negative_numbers = true)]
     pub impulses: f32,
     /// Poisson impulse counts per cell (default: a fixed count per cell).
     #[arg(long)]
@@ -178,10 +179,10 @@ pub struct NoiseArgs {
     #[arg(long, value_enum, default_value_t = WeightsArg::Bernoulli)]
     pub weights: WeightsArg,
     /// Random seed.
-    #[arg(long, default_value_t = presets::SEED)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u32,
     /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
-    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST, value_parser = ranges::contrast, allow_negative_numbers = true)]
+    #[arg(long = "contrast", default_value_t = defaults::TARGET_CONTRAST, value_parser = ranges::contrast, allow_negative_numbers = true)]
     #[serde(rename = "contrast")]
     pub target_contrast: f32,
     /// What of the complex noise is shown: the normalized value, the phase (constant
@@ -193,7 +194,7 @@ pub struct NoiseArgs {
     #[arg(long, value_enum, default_value_t = ProfileArg::Sine)]
     pub phase_profile: ProfileArg,
     /// Contrast floor as a fraction of the global sigma (the paper's minC).
-    #[arg(long, default_value_t = presets::MIN_CONTRAST, value_parser = ranges::unit, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::MIN_CONTRAST, value_parser = ranges::unit, allow_negative_numbers = true)]
     pub min_contrast: f32,
     /// Tangent field: "uv" (mesh UVs when present, else x), or an axis x, y, z, or "X,Y,Z".
     #[arg(long, default_value = "uv")]
@@ -251,23 +252,23 @@ pub struct LookArgs {
     #[arg(long, default_value = "gray")]
     pub lut: String,
     /// Image size, WIDTHxHEIGHT or one number for a square (`view`: the window's size).
-    #[arg(long, default_value_t = Size::square(presets::IMAGE_SIDE))]
+    #[arg(long, default_value_t = Size::square(defaults::IMAGE_SIDE))]
     #[serde(serialize_with = "super::preset::as_text")]
     pub size: Size,
     /// Camera.
     #[arg(long, value_enum, default_value_t = CameraArg::Orbit)]
     pub camera: CameraArg,
     /// Orbit yaw, degrees.
-    #[arg(long, default_value_t = presets::ORBIT_YAW_DEG, value_parser = ranges::finite, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::ORBIT_YAW_DEG, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Orbit pitch, degrees.
-    #[arg(long, default_value_t = presets::ORBIT_PITCH_DEG, value_parser = ranges::finite, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::ORBIT_PITCH_DEG, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub pitch: f32,
     /// Orbit field of view, degrees.
-    #[arg(long, default_value_t = presets::ORBIT_FOV_DEG, value_parser = ranges::fov, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::ORBIT_FOV_DEG, value_parser = ranges::fov, allow_negative_numbers = true)]
     pub fov: f32,
     /// Supersampling: N x N samples per pixel.
-    #[arg(long, default_value_t = presets::SUPERSAMPLING, value_parser = clap::value_parser!(u32).range(1..=16))]
+    #[arg(long, default_value_t = defaults::SUPERSAMPLING, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub supersampling: u32,
     /// No lighting: the LUT colour as is.
     #[arg(long)]
@@ -318,13 +319,13 @@ pub struct DemoArgs {
     #[arg(default_value = "out/demo")]
     pub dir: PathBuf,
     /// Image side (each half of the side-by-side images).
-    #[arg(long, default_value_t = presets::IMAGE_SIDE, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    #[arg(long, default_value_t = defaults::IMAGE_SIDE, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub size: u32,
     /// Folder with boot.obj and hat.obj (generated in memory where missing).
     #[arg(long, default_value = "meshes")]
     pub meshes: PathBuf,
     /// Supersampling: N x N samples per pixel.
-    #[arg(long, default_value_t = presets::SUPERSAMPLING, value_parser = clap::value_parser!(u32).range(1..=16))]
+    #[arg(long, default_value_t = defaults::SUPERSAMPLING, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub supersampling: u32,
     /// Renderer (see `render --help`).
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
@@ -509,7 +510,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let job = args.job()?;
     let backend = args.backend.backend();
     // Fail fast on `--backend gpu` without an adapter, before the heavy preparation.
-    gpu::backend::select(backend)?;
+    crate::backend::select(backend)?;
     let start = Instant::now();
     let mesh = Mesh::load_with(&args.mesh, &args.external_files.load_options())?;
     info!(
@@ -535,7 +536,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         let fields = normalizations
             .iter()
             .map(|&n| {
-                let unit = gpu::render_unit_field_job(&prepared, &job, n, backend)?;
+                let unit = backend::render_unit_field_job(&prepared, &job, n, backend)?;
                 if unit.covered_count() == 0 {
                     return Err(covers_no_pixel(&args.mesh));
                 }
@@ -549,7 +550,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         };
         image_io::write_gray16(&args.output, &field, 0.0, 1.0)?;
     } else {
-        let images = gpu::render_jobs(&prepared, &job, &normalizations, backend, &bars)?;
+        let images = backend::render_jobs(&prepared, &job, &normalizations, backend, &bars)?;
         // What a pixel where every ray misses holds (the renderers encode like this).
         let background = encode_srgb8(srgb_to_linear_vec3(job.render.background));
         if images
@@ -606,13 +607,13 @@ fn report_prepared(path: &Path, prepared: &PreparedMesh) {
 pub fn demo(args: &DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&args.dir).map_err(|e| Error::io(&args.dir, e))?;
     let backend = args.backend.backend();
-    gpu::backend::select(backend)?;
+    crate::backend::select(backend)?;
     let bars = Bars::new();
-    for presets::DemoScene { name, job } in presets::demo_scenes(args.size, args.supersampling) {
+    for demo::DemoScene { name, job } in demo::demo_scenes(args.size, args.supersampling) {
         let start = Instant::now();
-        let mesh = presets::demo_mesh(&args.meshes, name)?;
+        let mesh = demo::demo_mesh(&args.meshes, name)?;
         let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)?;
-        let images = gpu::render_jobs(
+        let images = backend::render_jobs(
             &prepared,
             &job,
             &[Normalization::None, Normalization::Vertex],

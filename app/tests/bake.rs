@@ -55,7 +55,7 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
 #[test]
 fn baked_files_read_back_to_the_same_mesh_contrast_and_texture() {
     let dir = scratch("bake-round-trip");
-    let boot_job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let boot_job = gabornorm_cli::demo::demo_scenes(64, 1).remove(0).job;
     let boot = prepare(
         Mesh::load(&root().join("meshes/boot.obj")).unwrap(),
         &boot_job,
@@ -236,7 +236,7 @@ fn the_baked_texture_is_the_procedural_noise() {
 #[test]
 fn a_render_of_the_baked_model_agrees_with_the_procedural_render() {
     let dir = scratch("bake-render");
-    let mut job = gabornorm::presets::demo_scenes(192, 2).remove(0).job;
+    let mut job = gabornorm_cli::demo::demo_scenes(192, 2).remove(0).job;
     job.lut = Lut::gray();
     let mut top = job.clone();
     top.camera = gabornorm::render::CameraSpec::Top;
@@ -367,7 +367,7 @@ fn validator() -> Option<PathBuf> {
 fn validate(validator: &Path, arguments: &[String]) -> String {
     let output = Command::new("node")
         .env("NODE_PATH", validator.join("node_modules"))
-        .arg(root().join("tests/bake/validate.js"))
+        .arg(common::app_root().join("tests/bake/validate.js"))
         .args(arguments)
         .output()
         .unwrap_or_else(|e| panic!("node: {e} (or set {SKIP_VAR}=1)"));
@@ -707,7 +707,7 @@ fn blender_imports_the_bake() {
     }
     let gray16 = files.len() - 1;
     let output = Command::new(&python)
-        .arg(root().join("tests/bake/blender_import.py"))
+        .arg(common::app_root().join("tests/bake/blender_import.py"))
         .arg("--fix-2658")
         .args(files[..gray16].iter().map(|(f, _)| f))
         .arg("--unused")
@@ -828,14 +828,14 @@ fn blender_imports_the_bake() {
 #[test]
 fn the_gpu_bakes_the_cpu_texture() {
     let Some(_) = common::gpu() else { return };
-    let job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let job = gabornorm_cli::demo::demo_scenes(64, 1).remove(0).job;
     let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
     let cpu = bake(&prepared, &job, &settings(Some(1024))).unwrap();
-    let gpu = gabornorm::gpu::backend::bake_job(
+    let gpu = gabornorm_cli::backend::bake_job(
         &prepared,
         &job,
         &settings(Some(1024)),
-        gabornorm::gpu::Backend::Gpu,
+        gabornorm_cli::backend::Backend::Gpu,
     )
     .unwrap();
     let (a, b) = (cpu.texture.unwrap(), gpu.texture.unwrap());
@@ -865,7 +865,7 @@ fn the_gpu_bakes_the_cpu_texture() {
 #[test]
 fn a_filtered_bake_averages_what_a_texel_covers() {
     use gabornorm::render::{linear_to_srgb, srgb_to_linear};
-    let mut job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let mut job = gabornorm_cli::demo::demo_scenes(64, 1).remove(0).job;
     let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
     job.lut = Lut::gray();
     // One layout for both sizes (an atlas made for 256^2), so that a texel and its block
@@ -919,11 +919,11 @@ fn a_filtered_bake_averages_what_a_texel_covers() {
     assert!(d_filtered < 0.75 * d_plain, "{d_filtered} vs {d_plain}");
 
     let Some(_) = common::gpu() else { return };
-    let gpu = gabornorm::gpu::backend::bake_job(
+    let gpu = gabornorm_cli::backend::bake_job(
         &prepared,
         &job,
         &settings(Some(256)),
-        gabornorm::gpu::Backend::Gpu,
+        gabornorm_cli::backend::Backend::Gpu,
     )
     .unwrap()
     .texture
@@ -956,7 +956,7 @@ fn a_filtered_bake_averages_what_a_texel_covers() {
 /// are a few texels wide), not towards a background.
 #[test]
 fn gutters_keep_mip_level_2_on_the_surface() {
-    let job = gabornorm::presets::demo_scenes(64, 1).remove(0).job;
+    let job = gabornorm_cli::demo::demo_scenes(64, 1).remove(0).job;
     let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
     let texture = bake(&prepared, &job, &settings(Some(1024)))
         .unwrap()

@@ -85,7 +85,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         ));
     }
     let job = args.look.job()?;
-    gabornorm::gpu::backend::select(args.backend.backend())?;
+    crate::backend::select(args.backend.backend())?;
     let start = Instant::now();
     let (mesh, source) = Mesh::load_with_scene(&args.mesh, &LoadOptions::default())?;
     let bars = Bars::new();
@@ -128,7 +128,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         );
     }
     extras.insert("preset".into(), preset);
-    let baked = gabornorm::gpu::backend::bake_job(
+    let baked = crate::backend::bake_job(
         &prepared,
         &job,
         &BakeSettings {

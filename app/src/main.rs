@@ -1,7 +1,7 @@
-//! The `gabornorm` command: see `gabornorm --help`. A client of the library like any other
-//! application; the commands live in `src/cli/`.
+//! The `gabornorm` command: see `gabornorm --help`. The process entry (signals, logging,
+//! exit codes); the commands live in the package's library (`src/cli/`).
 
-mod cli;
+use gabornorm_cli::{cli, temp_files};
 
 /// Mesa's Vulkan and EGL drivers probe for a Wayland compositor when an adapter is
 /// enumerated; without `XDG_RUNTIME_DIR` libwayland prints an `error:` line for each probe,
@@ -21,7 +21,7 @@ fn main() {
     // SIGINT and SIGTERM: remove the temporary files of the writes in progress (their
     // outputs never appear half-written), then exit as an interrupted process does.
     let _ = ctrlc::set_handler(|| {
-        gabornorm::image_io::remove_temporary_files();
+        temp_files::remove_all();
         std::process::exit(130);
     });
     let cli = match cli::parse() {
@@ -45,6 +45,9 @@ fn main() {
     } else {
         1
     };
+    for output in cli.command.outputs() {
+        temp_files::watch(&output);
+    }
     match cli::run(cli) {
         Ok(true) => {}
         Ok(false) => std::process::exit(1),

@@ -2,8 +2,8 @@
 //! PNG sheets laid out like the originals (`sheets.rs`), plus an index page (`index.md` and
 //! `index.html`, `index.rs`) with captions paraphrasing the seed's.
 //!
-//! Everything is image space (FFT synthesis, [`crate::fourier`], [`crate::authoring`])
-//! except Fig. 4's mesh renders, which go through [`crate::pipeline`] like `gabornorm demo`.
+//! Everything is image space (FFT synthesis, [`gabornorm::fourier`], [`gabornorm::authoring`])
+//! except Fig. 4's mesh renders, which go through [`gabornorm::pipeline`] like `gabornorm demo`.
 //! The look does not depend on the panel size: the wavelength is `size / 16` pixels
 //! (at least 8), every length scales with it.
 
@@ -15,22 +15,22 @@ use std::time::Instant;
 
 use image::RgbImage;
 
-use crate::authoring::{self, Map, Pattern, VaryingConfig};
-use crate::error::{Error, Result};
-use crate::field::Field;
-use crate::fourier::variance::{low_pass_value, squared_deviation};
-use crate::fourier::{
+use gabornorm::authoring::{self, Map, Pattern, VaryingConfig, smiley_drawing};
+use gabornorm::defaults;
+use gabornorm::error::{Error, Result};
+use gabornorm::field::Field;
+use gabornorm::fourier::variance::{low_pass_value, squared_deviation};
+use gabornorm::fourier::{
     BumpWidth, LobeFilter, LobeSelection, PowerSpectrum, RenormConfig, RenormFilter, RenormMode,
     Renormalizer, amplitude, contrast_field, local_variance, renormalize, synthesize,
     variance_spectrum,
 };
-use crate::hash::{pcg, stream, unit_float};
-use crate::image_io::write_rgb8;
-use crate::lut::Lut;
-use crate::plots::{self, Range, SpectrumPlot, WHITE};
-use crate::presets;
-use crate::progress::Progress;
-use crate::spectrum::{Lobe, QuadriArrangement, Spectrum};
+use gabornorm::hash::{pcg, stream, unit_float};
+use gabornorm::image_io::write_rgb8;
+use gabornorm::lut::Lut;
+use gabornorm::plots::{self, Range, SpectrumPlot, WHITE};
+use gabornorm::progress::Progress;
+use gabornorm::spectrum::{Lobe, QuadriArrangement, Spectrum};
 
 /// One figure written by [`write_figures`].
 #[derive(Clone, Debug, PartialEq)]
@@ -63,10 +63,10 @@ pub struct FigureOptions {
 impl Default for FigureOptions {
     fn default() -> Self {
         FigureOptions {
-            size: presets::FIGURE_PANEL,
+            size: defaults::FIGURE_PANEL,
             meshes: true,
             mesh_dir: PathBuf::from("meshes"),
-            seed: presets::SEED,
+            seed: defaults::SEED,
         }
     }
 }
@@ -272,24 +272,6 @@ fn cells_lut() -> Lut {
         (1.0, [225, 245, 190]),
     ])
     .unwrap_or_else(|_| Lut::gray())
-}
-
-/// A smiley drawn with strokes `stroke` pixels wide (1 on the strokes, 0 elsewhere): the
-/// drawing of Fig. 13.
-pub fn smiley_drawing(size: usize, stroke: f32) -> Field {
-    let s = size as f32;
-    Field::from_fn(size, size, |x, y| {
-        let (x, y) = (x as f32 + 0.5 - s / 2.0, y as f32 + 0.5 - s / 2.0);
-        let r = (x * x + y * y).sqrt();
-        let face = (r - 0.38 * s).abs() < stroke / 2.0;
-        let eye = |ex: f32| ((x - ex).powi(2) + (y + 0.12 * s).powi(2)).sqrt() < 0.05 * s;
-        let mouth = (r - 0.22 * s).abs() < stroke / 2.0 && y > 0.08 * s;
-        if face || eye(-0.14 * s) || eye(0.14 * s) || mouth {
-            1.0
-        } else {
-            0.0
-        }
-    })
 }
 
 /// Mean of the variance spectra of `seeds` realizations, DC zeroed.

@@ -7,6 +7,7 @@ use glam::Vec2;
 use image::RgbImage;
 
 use super::*;
+use crate::demo;
 
 // ---------------------------------------------------------------- Fig. 1
 
@@ -193,13 +194,13 @@ pub(super) fn fig04(c: &Ctx) -> Result<FigureEntry> {
 /// (stripes LUT) and blue-noise spots (ring noise totally normalized, `L` = 0.35
 /// wavelengths, squared estimator, spots LUT), each raw then normalized.
 fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
-    use crate::pipeline::SpectrumChoice;
+    use gabornorm::pipeline::SpectrumChoice;
     let side = (c.s as u32).clamp(64, 512);
-    let mut scenes: Vec<(String, presets::DemoScene)> = presets::demo_scenes(side, 1)
+    let mut scenes: Vec<(String, demo::DemoScene)> = demo::demo_scenes(side, 1)
         .into_iter()
         .map(|scene| (scene.name.to_string(), scene))
         .collect();
-    let hat = presets::demo_scenes(side, 1).remove(1);
+    let hat = demo::demo_scenes(side, 1).remove(1);
     let mut strips = hat.job.clone();
     strips.noise.spectrum = SpectrumChoice::BiLobe;
     strips.lut = Lut::stripes();
@@ -209,23 +210,23 @@ fn mesh_renders(c: &Ctx) -> Result<RgbImage> {
     // window sees each peak (the envelope's smooths them together: spot-area CV 0.54
     // against 0.37 on the hat's brim, `tests/mesh_authoring.rs`).
     spots.stationarity_wavelengths = 0.35;
-    spots.estimator = crate::contrast::Estimator::Squared;
+    spots.estimator = gabornorm::contrast::Estimator::Squared;
     spots.lut = Lut::spots();
     for (label, job) in [("strips", strips), ("spots", spots)] {
-        scenes.push((label.to_string(), presets::DemoScene { job, ..hat.clone() }));
+        scenes.push((label.to_string(), demo::DemoScene { job, ..hat.clone() }));
     }
     let mut panels = Vec::new();
-    for (label, presets::DemoScene { name, mut job }) in scenes {
-        let mesh = presets::demo_mesh(&c.options.mesh_dir, name)?;
+    for (label, demo::DemoScene { name, mut job }) in scenes {
+        let mesh = demo::demo_mesh(&c.options.mesh_dir, name)?;
         if job.stationarity_wavelengths < 1.0 {
             // Spots of about 12 pixels a wavelength at 320^2, whatever the mesh's size.
             let (lo, hi) = mesh.bounds();
             job.noise.frequency = Some(24.0 / (hi - lo).length());
         }
-        let prepared = crate::pipeline::prepare(mesh, &job)?;
+        let prepared = gabornorm::pipeline::prepare(mesh, &job)?;
         for (n, what) in [
-            (crate::shading::Normalization::None, "raw"),
-            (crate::shading::Normalization::Vertex, "normalized"),
+            (gabornorm::shading::Normalization::None, "raw"),
+            (gabornorm::shading::Normalization::Vertex, "normalized"),
         ] {
             panels.push(lab(
                 prepared.render_rgb(&job, n),
@@ -273,11 +274,11 @@ pub(super) fn fig05(c: &Ctx) -> Result<FigureEntry> {
     let cut = |p: &PowerSpectrum| -> Vec<f32> {
         (1..=s / 2).map(|kx| p.get(kx, 0) / points as f32).collect()
     };
-    let first = crate::fourier::variance::power_spectrum(&realization(0))?;
+    let first = gabornorm::fourier::variance::power_spectrum(&realization(0))?;
     let mut mean = vec![0.0f32; s / 2];
     let runs = 100;
     for r in 0..runs {
-        let p = crate::fourier::variance::power_spectrum(&realization(r))?;
+        let p = gabornorm::fourier::variance::power_spectrum(&realization(r))?;
         mean.iter_mut()
             .zip(cut(&p))
             .for_each(|(m, v)| *m += v / runs as f32);
@@ -296,11 +297,17 @@ pub(super) fn fig05(c: &Ctx) -> Result<FigureEntry> {
             "windowed sinus",
         ),
         lab(
-            plots::spectrum_image(&crate::fourier::variance::power_spectrum(&windowed)?, &zoom)?,
+            plots::spectrum_image(
+                &gabornorm::fourier::variance::power_spectrum(&windowed)?,
+                &zoom,
+            )?,
             "modulus",
         ),
         lab(
-            plots::spectrum_image(&crate::fourier::variance::power_spectrum(&sinus)?, &zoom)?,
+            plots::spectrum_image(
+                &gabornorm::fourier::variance::power_spectrum(&sinus)?,
+                &zoom,
+            )?,
             "no window",
         ),
         lab(plots::spectrum_image(&first, &white)?, "white psd"),
@@ -1081,7 +1088,7 @@ pub(super) fn fig17(c: &Ctx) -> Result<FigureEntry> {
         .iter()
         .filter(|l| l.frequency <= 1.5 * c.f0)
         .collect();
-    let band = |layers: &[&authoring::Layer]| -> Result<crate::fourier::SpectralMask> {
+    let band = |layers: &[&authoring::Layer]| -> Result<gabornorm::fourier::SpectralMask> {
         let amps: Vec<_> = layers.iter().map(|l| &l.amplitude).collect();
         Ok(authoring::union_amplitude(&amps)?.threshold(0.01))
     };

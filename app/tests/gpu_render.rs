@@ -50,18 +50,20 @@ mod common;
 use std::sync::OnceLock;
 use std::time::Instant;
 
+use common::snapshot::check_snapshot;
 use common::{gpu, output_dir, plane_job, reference_dir, root};
+use gabornorm::Error;
 use gabornorm::analysis::contrast_cv;
 use gabornorm::contrast::Window;
-use gabornorm::diff::snapshot::check_snapshot;
 use gabornorm::diff::{Tolerance, diff_images};
-use gabornorm::gpu::{Backend, GpuMode, GpuRenderOptions, GpuRenderer, render_job, render_jobs};
+use gabornorm::gpu::{GpuMode, GpuRenderOptions, GpuRenderer};
 use gabornorm::mesh::{Mesh, generate};
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
 use gabornorm::progress::NoProgress;
 use gabornorm::render::RenderSettings;
 use gabornorm::shading::Normalization;
-use gabornorm::{Error, presets};
+use gabornorm_cli::backend::{Backend, render_job, render_jobs};
+use gabornorm_cli::demo;
 
 fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     let start = Instant::now();
@@ -72,7 +74,7 @@ fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
 /// The demo's boot scene (hexa-lobe spectrum, boot LUT) at `side`^2, supersampling 2, with
 /// `iterations` contrast passes.
 fn boot_job(side: u32, iterations: u32) -> JobSettings {
-    let mut job = presets::demo_scenes(side, 2).remove(0).job;
+    let mut job = demo::demo_scenes(side, 2).remove(0).job;
     job.iterations = iterations;
     job
 }
@@ -442,8 +444,8 @@ fn reference_images_of_the_demo_scenes() {
     }
     let tolerance = Tolerance::flip_mean(0.005);
     let mut failures = Vec::new();
-    for presets::DemoScene { name, job } in presets::demo_scenes(192, 2) {
-        let mesh = presets::demo_mesh(&root().join("meshes"), name).unwrap();
+    for demo::DemoScene { name, job } in demo::demo_scenes(192, 2) {
+        let mesh = demo::demo_mesh(&root().join("meshes"), name).unwrap();
         let prepared = prepare(mesh, &job).unwrap();
         // The command line's path: one renderer for both, the prepared contrast.
         let images = render_jobs(

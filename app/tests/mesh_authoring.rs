@@ -38,7 +38,7 @@ fn boot_with_map() -> Mesh {
 }
 
 fn job(side: u32) -> JobSettings {
-    let mut job = gabornorm::presets::demo_scenes(side, 1).remove(0).job;
+    let mut job = gabornorm_cli::demo::demo_scenes(side, 1).remove(0).job;
     job.contrast_map = Some(VertexMap::Attribute("_MAP".into()));
     job
 }
@@ -271,7 +271,7 @@ fn phase_is_uniform_and_intensity_has_the_rayleigh_mean() {
 #[test]
 fn the_phase_output_has_constant_contrast_without_normalization() {
     use gabornorm::shading::{NoiseOutput, PhaseProfile};
-    let mut job = gabornorm::presets::demo_scenes(256, 1).remove(0).job;
+    let mut job = gabornorm_cli::demo::demo_scenes(256, 1).remove(0).job;
     let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
     let value = prepared.render_unit_field(&job, Normalization::None);
     job.tone.output = NoiseOutput::Phase(PhaseProfile::Sine);
@@ -456,7 +456,7 @@ fn normalized_ring_noise_gives_even_spots_on_the_hat() {
     let (lo, hi) = loaded.bounds();
     let mut hat = Vec::new();
     for seed in 1..=SEEDS {
-        let mut job = gabornorm::presets::demo_scenes(SIDE, 1).remove(1).job;
+        let mut job = gabornorm_cli::demo::demo_scenes(SIDE, 1).remove(1).job;
         job.camera = gabornorm::render::CameraSpec::Top;
         job.noise.spectrum = SpectrumChoice::Ring;
         job.noise.impulses.seed = seed;

@@ -38,7 +38,7 @@ fn start_xvfb() -> String {
 
 /// The median frame time in ms of one scripted run.
 fn median_ms(display: &str, size: u32, frames: u32, extra: &[&str]) -> f64 {
-    let root = env!("CARGO_MANIFEST_DIR");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let out = Command::new(env!("CARGO_BIN_EXE_gabornorm"))
         .args(["view", &format!("{root}/meshes/boot.obj")])
         .args(["--psd", "hexa", "--lut", "boot", "--supersampling", "1"])

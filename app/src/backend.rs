@@ -1,19 +1,21 @@
-//! Backend selection for the command line: render a prepared job on the GPU when one is
-//! usable, otherwise (or when asked) on the CPU reference renderer.
+//! Backend selection for the command line: render or bake a prepared job on the GPU when one
+//! is usable, otherwise (or when asked) on the CPU reference renderer.
 //!
 //! The GPU context is created once per process ([`shared_context`]) and reused by every
 //! render.
 
 use std::sync::OnceLock;
 
-use super::context::{GpuContext, GpuOptions};
-use super::mesh::MeshData;
-use super::render::{GpuMode, GpuRenderOptions, GpuRenderer, RenderInputs};
-use crate::error::{Error, Result};
-use crate::pipeline::{JobSettings, PreparedMesh};
-use crate::progress::{NoProgress, Progress};
-use crate::render::MaskedField;
-use crate::shading::Normalization;
+use gabornorm::bake::{self, BakeSettings, Baked};
+use gabornorm::error::{Error, Result};
+use gabornorm::gpu::render::TexelLayout;
+use gabornorm::gpu::{
+    GpuContext, GpuMode, GpuOptions, GpuRenderOptions, GpuRenderer, MeshData, RenderInputs,
+};
+use gabornorm::pipeline::{JobSettings, PreparedMesh};
+use gabornorm::progress::{NoProgress, Progress};
+use gabornorm::render::MaskedField;
+use gabornorm::shading::Normalization;
 
 /// Where images are rendered.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -194,32 +196,31 @@ pub fn render_unit_field_job(
     }
 }
 
-/// Bakes `prepared` (see [`crate::bake::bake`]) with the texture's inside texels shaded on
+/// Bakes `prepared` (see [`bake::bake`]) with the texture's inside texels shaded on
 /// `backend`: the GPU's texture-space rasterization (`GpuRenderer::bake_texels`, the same
 /// WGSL as the renders) or the CPU reference; `Auto` falls back to the CPU with a warning
 /// when the GPU fails.
-#[cfg(feature = "bake")]
 pub fn bake_job(
     prepared: &PreparedMesh,
     job: &JobSettings,
-    settings: &crate::bake::BakeSettings,
+    settings: &BakeSettings,
     backend: Backend,
-) -> Result<crate::bake::Baked> {
+) -> Result<Baked> {
     let Some(context) = select(backend)? else {
-        return crate::bake::bake(prepared, job, settings);
+        return bake::bake(prepared, job, settings);
     };
-    let gpu = || -> Result<crate::bake::Baked> {
+    let gpu = || -> Result<Baked> {
         let renderer = renderer(context, prepared)?;
         let shaded = &prepared.shaded;
         let contrast = shaded
             .vertex_contrast
             .as_deref()
             .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
-        let shade = |layout: &crate::bake::atlas::Layout, side: u32| {
+        let shade = |layout: &bake::atlas::Layout, side: u32| {
             renderer.bake_texels(
                 MeshData::shaded(shaded),
                 contrast,
-                super::render::TexelLayout {
+                TexelLayout {
                     uvs: &layout.uvs,
                     triangles: &layout.triangles,
                     xref: &layout.xref,
@@ -230,12 +231,12 @@ pub fn bake_job(
                 job.render.filter,
             )
         };
-        crate::bake::bake_with(prepared, job, settings, Some(&shade))
+        bake::bake_with(prepared, job, settings, Some(&shade))
     };
     match gpu() {
         Err(e @ Error::Gpu(_)) if backend == Backend::Auto => {
             log::warn!("{e}; baking on the CPU");
-            crate::bake::bake(prepared, job, settings)
+            bake::bake(prepared, job, settings)
         }
         other => other,
     }

@@ -23,12 +23,13 @@ use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion
 use gabornorm::contrast::{ContrastConfig, Window, landing_points};
 use gabornorm::gpu::{
     ContrastPass, ContrastSchedule, GpuContext, GpuMode, GpuRenderOptions, GpuRenderer,
-    NoiseMaterial, shared_context,
+    NoiseMaterial,
 };
 use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
 use gabornorm::progress::NoProgress;
 use gabornorm::shading::Normalization;
+use gabornorm_cli::backend::shared_context;
 
 fn context() -> Option<&'static GpuContext> {
     match shared_context() {
@@ -45,14 +46,17 @@ fn context() -> Option<&'static GpuContext> {
 
 /// The demo's boot scene at `side`^2, one sample per pixel.
 fn boot_job(side: u32, samples: u32, iterations: u32) -> JobSettings {
-    let mut job = gabornorm::presets::demo_scenes(side, 1).remove(0).job;
+    let mut job = gabornorm_cli::demo::demo_scenes(side, 1).remove(0).job;
     job.samples = samples;
     job.iterations = iterations;
     job
 }
 
 fn boot_mesh() -> Mesh {
-    Mesh::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/boot.obj")).unwrap()
+    Mesh::load(
+        &std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("meshes/boot.obj"),
+    )
+    .unwrap()
 }
 
 fn renderer(

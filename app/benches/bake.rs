@@ -10,13 +10,13 @@ use std::path::Path;
 use std::time::Instant;
 
 use gabornorm::bake::{BakeSettings, atlas};
-use gabornorm::gpu::{Backend, backend::bake_job};
 use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::prepare;
+use gabornorm_cli::backend::{Backend, bake_job};
 
 fn main() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let job = gabornorm::presets::demo_scenes(256, 1).remove(0).job;
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    let job = gabornorm_cli::demo::demo_scenes(256, 1).remove(0).job;
     let start = Instant::now();
     let prepared = prepare(Mesh::load(&root.join("meshes/boot.obj")).unwrap(), &job).unwrap();
     println!(

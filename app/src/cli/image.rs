@@ -6,12 +6,13 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::figures::{FigureOptions, write_figures};
 use clap::{Args, ValueEnum};
 use gabornorm::analysis::contrast_cv;
 use gabornorm::authoring;
+use gabornorm::defaults;
 use gabornorm::error::{Error, Result};
 use gabornorm::field::Field;
-use gabornorm::figures::{FigureOptions, write_figures};
 use gabornorm::fourier::variance::low_pass_value;
 use gabornorm::fourier::{
     BumpWidth, Footprint, LobeFilter, LobeSelection, RenormConfig, RenormFilter, RenormMode,
@@ -21,7 +22,6 @@ use gabornorm::image_io;
 use gabornorm::lut::Lut;
 use gabornorm::pipeline::{NoiseSettings, SpectrumChoice};
 use gabornorm::plots::{self, Range, SpectrumPlot};
-use gabornorm::presets;
 use gabornorm::progress::NoProgress;
 use gabornorm::shading::lut_coordinate;
 use gabornorm::spectrum::Spectrum;
@@ -101,43 +101,43 @@ pub struct SynthArgs {
     #[arg(long, default_value = "ring")]
     pub psd: String,
     /// Image size, WIDTHxHEIGHT or one number for a square.
-    #[arg(long, default_value_t = Size::square(presets::SYNTH_SIDE as u32))]
+    #[arg(long, default_value_t = Size::square(defaults::SYNTH_SIDE as u32))]
     pub size: Size,
     /// Dominant frequency, cycles per pixel.
-    #[arg(long, default_value_t = presets::IMAGE_FREQUENCY, value_parser = ranges::pixel_frequency, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::IMAGE_FREQUENCY, value_parser = ranges::pixel_frequency, allow_negative_numbers = true)]
     pub frequency: f32,
     /// Lobe width (frequency std) relative to the frequency.
-    #[arg(long, default_value_t = presets::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub lobe_width: f32,
     /// Orientation of the first lobe, degrees.
     #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Stationarity scale L (std of the Gaussian window), pixels.
-    #[arg(short = 'L', long = "stationarity", default_value_t = presets::IMAGE_STATIONARITY, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = defaults::IMAGE_STATIONARITY, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub stationarity: f32,
     /// Normalization.
     #[arg(long, value_enum, default_value_t = ModeArg::Quality)]
     pub mode: ModeArg,
     /// Quality-mode iterations.
-    #[arg(long, default_value_t = presets::RENORM_ITERATIONS, value_parser = iterations)]
+    #[arg(long, default_value_t = defaults::RENORM_ITERATIONS, value_parser = iterations)]
     pub iterations: usize,
     /// Quality-mode footprint.
     #[arg(long, value_enum, default_value_t = FootprintArg::Binary)]
     pub footprint: FootprintArg,
     /// Softness of the smooth footprint.
-    #[arg(long, default_value_t = presets::FOOTPRINT_SOFTNESS, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::FOOTPRINT_SOFTNESS, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub softness: f32,
     /// Lobe selection filter instead of the low-pass (lobe spectra only).
     #[arg(long, value_enum)]
     pub select: Option<SelectArg>,
     /// The seed's minC: contrast floor relative to the maximum contrast.
-    #[arg(long, default_value_t = presets::RENORM_MIN_CONTRAST, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::RENORM_MIN_CONTRAST, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub min_contrast: f32,
     /// Colour LUT (gray, boot, spots, stripes, hat, heat, or a PNG strip) [default: gray].
     #[arg(long)]
     pub lut: Option<String>,
     /// Output contrast: LUT coordinate = 0.5 + contrast x (unit-variance noise).
-    #[arg(long = "contrast", default_value_t = presets::TARGET_CONTRAST, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(long = "contrast", default_value_t = defaults::TARGET_CONTRAST, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub target_contrast: f32,
     /// Also write the contrast field (local std at L) of the output (with --compare: raw |
     /// output) to this PNG (heat LUT; 16-bit gray with --16bit).
@@ -165,7 +165,7 @@ pub struct SynthArgs {
     #[arg(long)]
     pub stats: bool,
     /// Random seed.
-    #[arg(long, default_value_t = presets::SEED)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u32,
 }
 
@@ -183,19 +183,19 @@ pub struct SpectrumArgs {
     #[arg(long, value_name = "IMG")]
     pub input: Option<PathBuf>,
     /// Size of the synthesized noise, WIDTHxHEIGHT or one number.
-    #[arg(long, default_value_t = Size::square(presets::SPECTRUM_SIDE as u32))]
+    #[arg(long, default_value_t = Size::square(defaults::SPECTRUM_SIDE as u32))]
     pub size: Size,
     /// Dominant frequency, cycles per pixel.
-    #[arg(long, default_value_t = presets::IMAGE_FREQUENCY, value_parser = ranges::pixel_frequency, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::IMAGE_FREQUENCY, value_parser = ranges::pixel_frequency, allow_negative_numbers = true)]
     pub frequency: f32,
     /// Lobe width relative to the frequency.
-    #[arg(long, default_value_t = presets::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::LOBE_WIDTH, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub lobe_width: f32,
     /// Orientation of the first lobe, degrees.
     #[arg(long, default_value_t = 0.0, value_parser = ranges::finite, allow_negative_numbers = true)]
     pub orientation: f32,
     /// Random seed.
-    #[arg(long, default_value_t = presets::SEED)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u32,
     /// What to plot.
     #[arg(long, value_enum, default_value_t = PlotArg::Both)]
@@ -207,7 +207,7 @@ pub struct SpectrumArgs {
     #[arg(long)]
     pub window: bool,
     /// Stationarity scale L, pixels (window overlay, normalization).
-    #[arg(short = 'L', long = "stationarity", default_value_t = presets::IMAGE_STATIONARITY, value_parser = ranges::positive, allow_negative_numbers = true)]
+    #[arg(short = 'L', long = "stationarity", default_value_t = defaults::IMAGE_STATIONARITY, value_parser = ranges::positive, allow_negative_numbers = true)]
     pub stationarity: f32,
     /// Normalize the noise first (then the plots show the result's spectra).
     #[arg(long, value_enum, default_value_t = ModeArg::Raw)]
@@ -233,7 +233,7 @@ pub struct FiguresArgs {
     #[arg(default_value = "out/figures")]
     pub dir: PathBuf,
     /// Side of one panel, pixels.
-    #[arg(long, default_value_t = presets::FIGURE_PANEL)]
+    #[arg(long, default_value_t = defaults::FIGURE_PANEL)]
     pub size: usize,
     /// Skip Fig. 4's mesh renders.
     #[arg(long)]
@@ -245,7 +245,7 @@ pub struct FiguresArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Random seed.
-    #[arg(long, default_value_t = presets::SEED)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u32,
 }
 
@@ -499,10 +499,10 @@ pub fn spectrum(args: &SpectrumArgs) -> Result<()> {
         let config = RenormChoice {
             mode: args.mode,
             stationarity: args.stationarity,
-            iterations: presets::RENORM_ITERATIONS,
+            iterations: defaults::RENORM_ITERATIONS,
             footprint: FootprintArg::Binary,
-            softness: presets::FOOTPRINT_SOFTNESS,
-            min_contrast: presets::RENORM_MIN_CONTRAST,
+            softness: defaults::FOOTPRINT_SOFTNESS,
+            min_contrast: defaults::RENORM_MIN_CONTRAST,
             select: args.select,
         }
         .config(spectrum.as_ref())?;

@@ -42,7 +42,7 @@ impl Overlays {
     ) -> Overlays {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("gabornorm overlay.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../../shaders/overlay.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(include_str!("overlay.wgsl").into()),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("gabornorm overlay"),

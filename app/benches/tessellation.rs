@@ -98,7 +98,7 @@ fn measure(binary: &Path, mesh: &Path, stationarity: f32, out: &Path) -> Measure
 
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is not supported here.
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
     let dir = root.join("target/bench-meshes");
     std::fs::create_dir_all(&dir).unwrap();
     let boot = Mesh::load(&root.join("meshes/boot.obj")).unwrap();
@@ -112,7 +112,7 @@ fn main() {
         binaries.push(("baseline", PathBuf::from(baseline)));
     }
     let out = dir.join("render.png");
-    let default_l = gabornorm::presets::STATIONARITY_WAVELENGTHS;
+    let default_l = gabornorm::defaults::STATIONARITY_WAVELENGTHS;
     println!("binary      | mesh            | L (wavelengths) | time (s) | peak RSS (MiB)");
     let row = |who: &str, name: &str, l: f32, m: &Measured| {
         println!(

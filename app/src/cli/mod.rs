@@ -1,5 +1,5 @@
 //! The `gabornorm` command line: argument parsing (clap, defaults from
-//! [`gabornorm::presets`]) and the subcommands, each a thin client of the library. Every
+//! [`gabornorm::defaults`]) and the subcommands, each a thin client of the library. Every
 //! failure becomes one line on stderr and a non-zero exit; progress bars (indicatif) and
 //! "wrote ..." lines are drawn here, never by the library.
 
@@ -69,6 +69,33 @@ pub enum Command {
         #[arg(default_value = "meshes")]
         dir: PathBuf,
     },
+}
+
+impl Command {
+    /// The files and folders the command writes (what an interrupted run must clean up).
+    pub fn outputs(&self) -> Vec<PathBuf> {
+        match self {
+            Command::Render(args) => vec![args.output.clone()],
+            Command::Demo(args) => vec![args.dir.clone()],
+            Command::Bake(args) => {
+                let mut outputs = vec![args.output.clone()];
+                if args.shader.is_some() {
+                    outputs.push(shader::folder_beside(&args.output));
+                }
+                outputs
+            }
+            Command::Shader(args) => vec![args.output.clone()],
+            #[cfg(feature = "viewer")]
+            Command::View(args) => args.screenshot.iter().cloned().collect(),
+            Command::Diff(args) => args.heatmap.iter().cloned().collect(),
+            Command::Synth(args) => std::iter::once(args.output.clone())
+                .chain(args.contrast_out.clone())
+                .collect(),
+            Command::Spectrum(args) => vec![args.output.clone()],
+            Command::Figures(args) => vec![args.dir.clone()],
+            Command::GenerateMeshes { dir } => vec![dir.clone()],
+        }
+    }
 }
 
 /// Parses the command line. A `--preset` file's options are applied before the typed ones,
@@ -381,7 +408,7 @@ mod tests {
     }
 
     #[test]
-    fn defaults_come_from_the_presets() {
+    fn defaults_come_from_the_library_defaults() {
         use gabornorm::pipeline::JobSettings;
         let cli = Cli::try_parse_from(["gabornorm", "render", "m.obj", "-o", "o.png"]).unwrap();
         let Command::Render(args) = cli.command else {
