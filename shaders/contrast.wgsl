@@ -1,7 +1,7 @@
 // contrast.wgsl: the tangent window's windowed variance of surface noise, the GPU port of
 // the first pass of `contrast::vertex_contrast` (DESIGN.md section 3). The vertex-stage
 // estimate (`vs_realtime` in render.wgsl) calls `local_contrast`; the compute passes
-// (refine.wgsl) sum the same per-sample term `window_energy`.
+// (tangent.wgsl) sum the same per-sample term `window_energy`.
 //
 // Needs: noise.wgsl, and from the bindings module (bindings.wgsl or texture_bindings.wgsl)
 //   fn window_offset(k: u32) -> vec2<f32>   // sample k of contrast::window_pattern(M)
@@ -26,7 +26,7 @@ const CONTRAST_ENVELOPE: u32 = 1u;
 // The estimator's quantity at window sample `k` of surface point `p` (unit normal `n`, unit
 // tangent `t`, frequency scale `scale`): `n^2` or `0.5 |n_c|^2` of the noise at
 // q_k = p + L (u_k t + v_k b), b = n x t, evaluated with the same normal, tangent and scale. The per-sample term of `windowed_variance`, also
-// stored per sample by the refinement passes (refine.wgsl).
+// stored per sample by the refinement passes (tangent.wgsl).
 fn window_energy(p: vec3<f32>, n: vec3<f32>, t: vec3<f32>, scale: f32, k: u32, estimator: u32, stationarity: f32) -> f32 {
     let b = cross(n, t);
     let uv = window_offset(k);

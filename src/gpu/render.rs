@@ -50,9 +50,9 @@ use crate::progress::NoProgress;
 use crate::render::{Camera, Lighting, MaskedField, srgb_to_linear_vec3};
 use crate::shading::{Normalization, ToneParams};
 
-mod bake;
+mod texture;
 mod view;
-pub use bake::TexelLayout;
+pub use texture::TexelLayout;
 pub use view::{GpuView, ViewShading, ViewTarget};
 
 /// Where the vertex contrast comes from.

@@ -19,7 +19,7 @@
 //! | `window.wgsl` | `surface_window_sums`, `surface_window_mean` (the surface window's group) | bindings |
 //! | `eval.wgsl` | compute entry points over point arrays (group 1) | library at group 0 |
 //! | `surface.wgsl` | the surface window's passes (group 1) | library at 0, window at 2 |
-//! | `refine.wgsl` | the tangent window's passes (group 1) | library at 0 |
+//! | `tangent.wgsl` | the tangent window's passes (group 1) | library at 0 |
 //! | `render.wgsl` | the offline renderer's vertex and fragment stages (group 1) | library at 0, window at 2 |
 //! | `export.wgsl` | the stages `crate::export` writes for other engines (group 1) | functions, a bindings module at 0 |
 
@@ -41,10 +41,12 @@ const WINDOW_WGSL: &str = include_str!("../../shaders/window.wgsl");
 const EVAL_WGSL: &str = include_str!("../../shaders/eval.wgsl");
 /// `shaders/surface.wgsl`.
 const SURFACE_WGSL: &str = include_str!("../../shaders/surface.wgsl");
-/// `shaders/refine.wgsl`.
-const REFINE_WGSL: &str = include_str!("../../shaders/refine.wgsl");
+/// `shaders/tangent.wgsl`.
+const TANGENT_WGSL: &str = include_str!("../../shaders/tangent.wgsl");
 /// `shaders/render.wgsl` (with the `INTERPOLATION` token).
 const RENDER_WGSL: &str = include_str!("../../shaders/render.wgsl");
+/// `shaders/texture.wgsl`.
+const TEXTURE_WGSL: &str = include_str!("../../shaders/texture.wgsl");
 
 /// Workgroup size of every compute entry point (`WORKGROUP_SIZE`, `SURFACE_WORKGROUP_SIZE`,
 /// `REFINE_WORKGROUP_SIZE`; checked by reflection).
@@ -115,9 +117,9 @@ pub(crate) fn surface_shader() -> String {
     library(0) + &window_module(WINDOW_GROUP) + &compose(&[("surface.wgsl", SURFACE_WGSL)])
 }
 
-/// The tangent window's passes: the library at group 0 and `refine.wgsl`.
-pub(crate) fn refine_shader() -> String {
-    library(0) + &compose(&[("refine.wgsl", REFINE_WGSL)])
+/// The tangent window's passes: the library at group 0 and `tangent.wgsl`.
+pub(crate) fn tangent_shader() -> String {
+    library(0) + &compose(&[("tangent.wgsl", TANGENT_WGSL)])
 }
 
 /// The offline renderer's shader: the library at group 0, the window at [`WINDOW_GROUP`]
@@ -130,6 +132,12 @@ pub(crate) fn render_shader(interpolation: &str) -> String {
             "render.wgsl",
             &RENDER_WGSL.replace("INTERPOLATION", interpolation),
         )])
+}
+
+/// The bake's texture-space stages: the offline renderer's shader (pixel centres) and
+/// `texture.wgsl`.
+pub(crate) fn texture_shader() -> String {
+    render_shader("") + &compose(&[("texture.wgsl", TEXTURE_WGSL)])
 }
 
 /// Test helpers: naga validation and reflection of the composed shaders (the one copy the
@@ -237,10 +245,11 @@ mod tests {
         for source in [
             eval_shader(),
             surface_shader(),
-            refine_shader(),
+            tangent_shader(),
             render_shader(""),
             render_shader("@interpolate(perspective, centroid)"),
             render_shader("@interpolate(perspective, sample)"),
+            texture_shader(),
         ] {
             validate(&source);
         }
@@ -309,13 +318,13 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
         ] {
             assert_eq!(constant(&render, name), [value as f64], "{name}");
         }
-        let refine = validate(&refine_shader());
+        let refine = validate(&tangent_shader());
         assert_eq!(
             constant(&refine, "REFINE_NO_LANDING"),
             [crate::gpu::contrast::tangent::NO_LANDING as f64]
         );
         // Workgroup sizes.
-        for source in [eval_shader(), surface_shader(), refine_shader()] {
+        for source in [eval_shader(), surface_shader(), tangent_shader()] {
             for (entry, size) in workgroup_sizes(&validate(&source)) {
                 assert_eq!(size, [WORKGROUP_SIZE, 1, 1], "{entry}");
             }
@@ -413,7 +422,7 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
             span as usize,
             crate::gpu::contrast::surface::SURFACE_PARAMS_SIZE
         );
-        let (members, span) = layout(&validate(&refine_shader()), "RefineParams");
+        let (members, span) = layout(&validate(&tangent_shader()), "RefineParams");
         assert_eq!(
             span as usize,
             crate::gpu::contrast::tangent::REFINE_PARAMS_SIZE

@@ -1,4 +1,4 @@
-//! The tangent window's passes (`shaders/refine.wgsl`), the GPU twin of
+//! The tangent window's passes (`shaders/tangent.wgsl`), the GPU twin of `contrast/tangent.rs`:
 //! [`crate::contrast::vertex_contrast`]: `M` window samples per vertex in its tangent plane.
 //!
 //! 1. `refine_energies_main`: the single-pass contrast `sqrt(mean_k e_k)`, the same
@@ -28,7 +28,7 @@ use crate::noise::SurfacePoint;
 /// Window-sample evaluations per energies dispatch: keeps one dispatch well under a second
 /// on a mid-range GPU (driver watchdogs) while amortizing the dispatch.
 const WORK_PER_DISPATCH: usize = 1 << 21;
-/// `REFINE_NO_LANDING` of `refine.wgsl`: the first word of a sample that did not land.
+/// `REFINE_NO_LANDING` of `tangent.wgsl`: the first word of a sample that did not land.
 pub(crate) const NO_LANDING: u32 = u32::MAX;
 
 /// WGSL `RefineParams` (16 bytes): the vertex range of one dispatch.
@@ -170,8 +170,8 @@ impl TangentPasses {
                 buffer_entry(9, WRITE, c),
             ]);
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("gabornorm refine.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(shaders::refine_shader().into()),
+                label: Some("gabornorm tangent.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(shaders::tangent_shader().into()),
             });
             let pipeline = |entry, group1| {
                 compute_pipeline(device, &module, entry, &[material.layout(), group1])

@@ -1,17 +1,18 @@
-//! Texture-space rasterization for baking: the GPU twin of `bake::texture` (the CPU
-//! reference). Each triangle is drawn at its texture coordinates into an `N x N` target and
-//! `render.wgsl`'s `fs_bake` shades the texel centres inside it with the same WGSL as the
+//! Texture-space rasterization for baking (`shaders/texture.wgsl`): the GPU twin of
+//! `bake/texture.rs` (the CPU reference). Each triangle is drawn at its texture coordinates
+//! into an `N x N` target and `texture.wgsl`'s `fs_bake` shades the texel centres inside it with the same WGSL as the
 //! renders (noise, vertex-contrast normalization, LUT). The texels it covers come back; the
 //! CPU shades the border texels around the triangles and fills the gutters.
 
 use glam::Vec2;
 use wgpu::util::DeviceExt;
 
-use super::{GpuRenderer, Interpolation, view::lut_texture};
+use super::{GpuRenderer, view::lut_texture};
 use crate::error::{Error, Result};
 use crate::gpu::contrast::ContrastPass;
 use crate::gpu::mesh::{GpuMesh, GpuVertex, MeshData};
 use crate::gpu::render::GpuMode;
+use crate::gpu::shaders;
 use crate::lut::Lut;
 use crate::shading::ToneParams;
 
@@ -78,7 +79,12 @@ impl GpuRenderer {
             .collect();
         let contrast: Vec<f32> = layout.xref.iter().map(|&i| contrast[i as usize]).collect();
         let indices: Vec<u32> = layout.triangles.iter().flatten().copied().collect();
-        let module = self.module(Interpolation::Center)?;
+        let module = self.scope.run("compiling shaders/texture.wgsl", || {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("gabornorm texture.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(shaders::texture_shader().into()),
+            })
+        })?;
         let noise = self.tone_binding(tone, GpuMode::Cached)?;
         let format = wgpu::TextureFormat::Rgba8Unorm;
         let row = (4 * size).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)

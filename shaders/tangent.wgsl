@@ -1,4 +1,5 @@
-// refine.wgsl: the refinement passes of the cached per-vertex contrast, the GPU port of the
+// tangent.wgsl (host: gpu/contrast/tangent.rs; CPU twin: contrast/tangent.rs): the tangent
+// window's passes, the single pass and the refinement passes of the cached per-vertex contrast, the GPU port of the
 // loop in `contrast::vertex_contrast` (iterations > 1). One thread per vertex, 1D dispatch
 // over the vertices `first .. first + count`.
 //
