@@ -19,7 +19,7 @@ use std::path::Path;
 use gabornorm::contrast::Window;
 use gabornorm::contrast::surface::SurfaceWindow;
 use gabornorm::gpu::{
-    ContrastPass, ContrastSchedule, GpuContext, GpuMesh, MeshData, NoiseMaterial,
+    ContrastPass, ContrastSchedule, GpuContext, GpuMesh, MeshData, NoiseMaterial, TextureReadback,
 };
 use gabornorm::lut::Lut;
 use gabornorm::mesh::Mesh;
@@ -322,14 +322,7 @@ pub fn render_boot(side: u32) -> Result<RgbImage, Box<dyn Error>> {
         wgpu::TextureFormat::Depth32Float,
         wgpu::TextureUsages::RENDER_ATTACHMENT,
     );
-    let row = (side * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("app readback"),
-        size: row as u64 * side as u64,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
+    let readback = TextureReadback::new(&device, side, side, 4);
 
     // One frame: the contrast pass, then the application's render pass, in one encoder.
     let mut encoder = device.create_command_encoder(&Default::default());
@@ -373,38 +366,15 @@ pub fn render_boot(side: u32) -> Result<RgbImage, Box<dyn Error>> {
         pass.set_index_buffer(gpu_mesh.index_buffer().slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..gpu_mesh.index_count(), 0, 0..1);
     }
-    encoder.copy_texture_to_buffer(
-        colour.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &readback,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(row),
-                rows_per_image: Some(side),
-            },
-        },
-        wgpu::Extent3d {
-            width: side,
-            height: side,
-            depth_or_array_layers: 1,
-        },
-    );
+    readback.copy_from(&mut encoder, &colour);
     queue.submit([encoder.finish()]);
 
-    let (tx, rx) = std::sync::mpsc::channel();
-    readback.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    device.poll(wgpu::PollType::wait_indefinitely())?;
-    rx.recv()??;
-    let bytes = readback.get_mapped_range(..)?;
-    let mut image = RgbImage::new(side, side);
-    for (y, line) in bytes.chunks_exact(row as usize).enumerate() {
-        for (x, p) in line[..side as usize * 4].chunks_exact(4).enumerate() {
-            image.put_pixel(x as u32, y as u32, image::Rgb([p[0], p[1], p[2]]));
-        }
-    }
-    Ok(image)
+    let bytes = readback.read(&gpu, "reading the frame back")?;
+    let rgb = bytes
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    Ok(RgbImage::from_raw(side, side, rgb).ok_or("frame size")?)
 }
 
 fn main() -> Result<(), Box<dyn Error>> {

@@ -3,7 +3,7 @@
 // estimate (`vs_realtime` in render.wgsl) calls `local_contrast`; the compute passes
 // (tangent.wgsl) sum the same per-sample term `window_energy`.
 //
-// Needs: noise.wgsl, and from the bindings module (bindings.wgsl or texture_bindings.wgsl)
+// Needs: noise.wgsl, and from the bindings module (material.wgsl or texture_bindings.wgsl)
 //   fn window_offset(k: u32) -> vec2<f32>   // sample k of contrast::window_pattern(M)
 // The pattern depends on M, so the data must hold exactly `window_pattern(samples)`.
 
@@ -18,10 +18,9 @@ struct ContrastParams {
     _pad0: u32,
 }
 
-// Mean of value^2 (the paper's estimator).
-const CONTRAST_SQUARED: u32 = 0u;
-// Mean of 0.5 (value^2 + quadrature^2) (no 2 f0 ripple).
-const CONTRAST_ENVELOPE: u32 = 1u;
+// `estimator`: CONTRAST_SQUARED, the mean of value^2 (the paper's estimator), or
+// CONTRAST_ENVELOPE, the mean of 0.5 (value^2 + quadrature^2) (no 2 f0 ripple); the codes
+// come from the Rust encoders (`gpu::codes::constants_module`).
 
 // The estimator's quantity at window sample `k` of surface point `p` (unit normal `n`, unit
 // tangent `t`, frequency scale `scale`): `n^2` or `0.5 |n_c|^2` of the noise at

@@ -7,7 +7,7 @@
 // uniform API can fill them.
 //
 // Needs: the library (hash, noise, contrast, shading, params) and a bindings module at
-// group 0 (bindings.wgsl: buffers; texture_bindings.wgsl: one data texture).
+// group 0 (material.wgsl: buffers; texture_bindings.wgsl: one data texture).
 
 struct ExportFrame {
     // The node's local to world matrix (POSITION is in the node's space).

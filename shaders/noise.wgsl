@@ -1,7 +1,7 @@
 // noise.wgsl: sparse-convolution Gabor noise, the GPU port of src/noise/mod.rs and
 // src/noise/kernel.rs. 2D, solid and surface noise, each returning vec2(value, quadrature).
 //
-// Needs: hash.wgsl, and from the including shader's bindings module (bindings.wgsl for
+// Needs: hash.wgsl, and from the including shader's bindings module (material.wgsl for
 // buffers, texture_bindings.wgsl for a data texture):
 //   gabor: GaborParams                     // gabor.noise: NoiseParams (params.wgsl)
 //   fn table_frequency(index: u32) -> vec3<f32>   // entry `index` of the sampling table,
@@ -38,13 +38,8 @@ struct NoiseParams {
     table_offset: u32,
 }
 
-const NOISE_COUNT_FIXED: u32 = 0u;
-const NOISE_COUNT_POISSON: u32 = 1u;
-const NOISE_WEIGHTS_UNIFORM: u32 = 0u;
-const NOISE_WEIGHTS_BERNOULLI: u32 = 1u;
-const NOISE_FRAME_TANGENT: u32 = 0u;
-const NOISE_FRAME_WORLD: u32 = 1u;
-const NOISE_FRAME_ISOTROPIC: u32 = 2u;
+// The codes of `count_mode`, `weight_mode` and `frame` (NOISE_COUNT_*, NOISE_WEIGHTS_*,
+// NOISE_FRAME_*) come from the Rust encoders (`gpu::codes::constants_module`).
 
 // `noise::normal_basis`: an orthonormal basis of the plane of unit normal `n` from `n` alone
 // (Duff et al. 2017).
@@ -67,8 +62,8 @@ fn isotropic_rescale(f: vec3<f32>, f_n: f32, n: vec3<f32>) -> f32 {
     return sqrt(f2 / max(max(p2, 1e-8 * f2), 1.17549435e-38));
 }
 
-// -ln(0.05): the envelope in cell units is exp(-LN_20 |d|^2).
-const LN_20: f32 = 2.9957323;
+// The envelope in cell units is exp(-LN_20 |d|^2), LN_20 = -ln(0.05) (`noise::LN_20`,
+// generated).
 const TAU: f32 = 6.2831855;
 
 // Number of impulses of the cell with key `key`, 2D (dims = 2) or 3D cells.
@@ -227,8 +222,7 @@ fn gabor_surface_of(params: NoiseParams, p: vec3<f32>, n: vec3<f32>, t: vec3<f32
     return vec3<f32>(sum, kept_variance(params, kx, ky, n));
 }
 
-// `noise::KEPT_SAMPLES`.
-const KEPT_SAMPLES: u32 = 16u;
+// KEPT_SAMPLES: `noise::KEPT_SAMPLES` (generated).
 
 // `GaborNoise::kept_variance`: the mean squared attenuation over every
 // (TABLE_SIZE / KEPT_SAMPLES)-th table frequency. An isotropic table's planar entries (its

@@ -1,5 +1,5 @@
 // params.wgsl: the parameter structs every bindings module fills (`gpu::params`):
-// bindings.wgsl binds them as uniforms, texture_bindings.wgsl reads them from a data texture.
+// material.wgsl binds them as uniforms, texture_bindings.wgsl reads them from a data texture.
 //
 // Needs: noise.wgsl, contrast.wgsl, shading.wgsl (for the three member structs).
 

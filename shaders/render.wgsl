@@ -28,8 +28,7 @@ struct Frame {
     mode: vec4<u32>,
 }
 
-const LIGHTING_UNLIT: u32 = 0u;
-const LIGHTING_LAMBERT: u32 = 1u;
+// `mode.x`: LIGHTING_UNLIT or LIGHTING_LAMBERT (`gpu::codes::lighting`).
 
 @group(1) @binding(0) var<uniform> frame: Frame;
 // 256 x 1, Rgba8Unorm, `Lut::as_rgba8()`, or 256 x rows, `LutStack::as_rgba8()` for filtered

@@ -4,7 +4,7 @@
 // calls (render.wgsl, export.wgsl), `gabornorm_unit_value` a shader of the caller's own; the
 // LUT texture and its sampler are passed in by the caller.
 //
-// Needs: noise.wgsl and a bindings module (bindings.wgsl or texture_bindings.wgsl: `gabor`,
+// Needs: noise.wgsl and a bindings module (material.wgsl or texture_bindings.wgsl: `gabor`,
 // `gabor_layers`).
 
 // Mirrors `gpu::GpuToneParams` (32 bytes).
@@ -24,18 +24,9 @@ struct ToneParams {
     _pad2: u32,
 }
 
-const TONE_NORMALIZATION_NONE: u32 = 0u;
-const TONE_NORMALIZATION_VERTEX: u32 = 1u;
-
-const OUTPUT_VALUE: u32 = 0u;
-const OUTPUT_PHASE_SINE: u32 = 1u;
-const OUTPUT_PHASE_SAWTOOTH: u32 = 2u;
-const OUTPUT_PHASE_SQUARE: u32 = 3u;
-const OUTPUT_INTENSITY: u32 = 4u;
-
-// `shading::RAYLEIGH_MEAN`, `RAYLEIGH_STD`: the mean and std of a Rayleigh variable of scale 1.
-const RAYLEIGH_MEAN: f32 = 1.2533141;
-const RAYLEIGH_STD: f32 = 0.6551364;
+// TONE_NORMALIZATION_*, OUTPUT_* (the codes of `normalization` and `output`) and
+// RAYLEIGH_MEAN, RAYLEIGH_STD (`shading::RAYLEIGH_MEAN`, `RAYLEIGH_STD`: the mean and std of
+// a Rayleigh variable of scale 1) are generated from Rust (`gpu::codes::constants_module`).
 
 // n / max(C, minC sigma) when `has_contrast`, else n / sigma: a unit-variance field.
 fn normalize_value(value: f32, contrast: f32, has_contrast: bool, sigma: f32, min_contrast: f32) -> f32 {
@@ -105,8 +96,7 @@ fn sample_lut_blurred(lut: texture_2d<f32>, lut_sampler: sampler, t: f32, blur: 
     return textureSampleLevel(lut, lut_sampler, vec2<f32>(u, (row + 0.5) / rows), 0.0).rgb;
 }
 
-// `lut::LUT_BLUR_MAX`.
-const LUT_BLUR_MAX: f32 = 1.0;
+// LUT_BLUR_MAX: `lut::LUT_BLUR_MAX` (generated).
 
 // glam's `normalize_or`: v / |v|, or `fallback` when |v| is zero or not finite.
 fn normalize_or(v: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {

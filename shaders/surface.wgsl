@@ -15,14 +15,8 @@
 //
 // Needs: the whole library at group 0, window.wgsl (group 2). Group 1 is per entry point.
 
-const SURFACE_WORKGROUP_SIZE: u32 = 64u;
-// `contrast::surface::STENCIL`: offsets in units of the sample spacing, tangent frame.
-const SURFACE_STENCIL = array<vec2<f32>, 4>(
-    vec2<f32>(0.125, 0.375),
-    vec2<f32>(0.375, -0.125),
-    vec2<f32>(-0.125, -0.375),
-    vec2<f32>(-0.375, 0.125),
-);
+// SURFACE_STENCIL: `contrast::surface::STENCIL`, offsets in units of the sample spacing,
+// tangent frame; WORKGROUP_SIZE: `gpu::shaders::WORKGROUP_SIZE` (both generated).
 
 struct SurfaceParams {
     // Number of samples (energy and ratio passes), gather points (gather pass) or vertices
@@ -66,10 +60,10 @@ fn surface_refinement_exponent(weights: f32) -> f32 {
 }
 
 fn thread_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return id.x + id.y * groups.x * SURFACE_WORKGROUP_SIZE;
+    return id.x + id.y * groups.x * WORKGROUP_SIZE;
 }
 
-@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn surface_energy_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let k = thread_index(id, groups);
     if k >= surface.count {
@@ -93,7 +87,7 @@ fn surface_energy_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
     surface_energies_out[k] = sum / 4.0;
 }
 
-@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let v = thread_index(id, groups);
     if v >= surface.count {
@@ -117,7 +111,7 @@ fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
 }
 
 // `contrast::surface::Nodes::interpolate`: node contrasts (binding 4) to vertex contrasts.
-@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn surface_interpolate_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let v = thread_index(id, groups);
     if v >= surface.count {
@@ -131,7 +125,7 @@ fn surface_interpolate_main(@builtin(global_invocation_id) id: vec3<u32>, @built
     surface_contrast_out[v] = sum;
 }
 
-@compute @workgroup_size(SURFACE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn surface_ratio_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let k = thread_index(id, groups);
     if k >= surface.count {

@@ -14,9 +14,9 @@
 // Needs: the whole library at group 0 (hash, noise, contrast, shading, bindings). Each entry
 // point uses its own subset of group 1 (distinct binding numbers).
 
-const REFINE_WORKGROUP_SIZE: u32 = 64u;
-// `landing[6 s]` holds this where window sample s did not land on the surface.
-const REFINE_NO_LANDING: u32 = 0xFFFFFFFFu;
+// `landing[6 s]` holds REFINE_NO_LANDING where window sample s did not land on the surface
+// (`gpu::contrast::tangent::NO_LANDING`); WORKGROUP_SIZE: `gpu::shaders::WORKGROUP_SIZE`
+// (both generated).
 
 // Mirrors `gpu::contrast::tangent::RefineParams` (16 bytes).
 struct RefineParams {
@@ -45,7 +45,7 @@ struct RefineParams {
 @group(1) @binding(8) var<storage, read> refine_max_value: array<u32>;
 @group(1) @binding(9) var<storage, read_write> refine_next: array<f32>;
 
-@compute @workgroup_size(REFINE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn refine_energies_main(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= refine.count {
         return;
@@ -67,7 +67,7 @@ fn refine_energies_main(@builtin(global_invocation_id) id: vec3<u32>) {
     refine_first_out[i] = sqrt(max(sum / f32(max(c.samples, 1u)), 0.0));
 }
 
-@compute @workgroup_size(REFINE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn refine_max_main(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= refine.count {
         return;
@@ -77,7 +77,7 @@ fn refine_max_main(@builtin(global_invocation_id) id: vec3<u32>) {
     atomicMax(&refine_max_bits, bitcast<u32>(select(0.0, c, c >= 0.0)));
 }
 
-@compute @workgroup_size(REFINE_WORKGROUP_SIZE)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn refine_pass_main(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= refine.count {
         return;

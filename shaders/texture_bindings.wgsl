@@ -1,4 +1,4 @@
-// texture_bindings.wgsl: the names bindings.wgsl provides (`gabor`, `gabor_layers`,
+// texture_bindings.wgsl: the names material.wgsl provides (`gabor`, `gabor_layers`,
 // `table_frequency`, `window_offset`), read from one RGBA32UI data texture instead of
 // uniform and storage buffers, for targets without storage buffers (GLSL ES 3.00, WebGL2).
 // The GPU twin of `export::texture_bindings` (src/export/texture_bindings.rs), which packs
@@ -17,8 +17,7 @@ var<private> gabor_layers: LayerParams;
 // x: the first row of the window pattern, y: the first row of the sampling tables.
 var<private> gabor_data_rows: vec2<u32>;
 
-// `export::texture_bindings::DATA_WIDTH`.
-const DATA_WIDTH: u32 = 64u;
+// DATA_WIDTH: `export::texture_bindings::DATA_WIDTH` (prepended by its host).
 
 // The texel at `index` in row-major order.
 fn data_texel(index: u32) -> vec4<u32> {

@@ -3,7 +3,7 @@
 // a mesh and L). `surface_window_mean` is the GPU twin of `SurfaceWindow::mean`: the same
 // neighbours in the same order, the same weights a_k exp(-|p - s_k|^2 / (2 L^2)).
 //
-// Needs: bindings.wgsl (for `gabor.contrast.stationarity`). The token WINDOW_GROUP is
+// Needs: material.wgsl (for `gabor.contrast.stationarity`). The token WINDOW_GROUP is
 // replaced by the window's group index when the shader is composed
 // (`gpu::shaders::window_module`); the per-sample values it averages (energies, or energies
 // / C^2 in refinement passes) are binding 3, written by a compute pass before (surface.wgsl).

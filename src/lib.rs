@@ -31,7 +31,7 @@
 //!
 //! // On a mesh: the per-vertex contrast in one call.
 //! let sphere = gabornorm::mesh::generate::sphere(64.0, 3);
-//! let tangents = gabornorm::shading::TangentField::Direction(glam::Vec3::X);
+//! let tangents = gabornorm::mesh::TangentField::Direction(glam::Vec3::X);
 //! let config = gabornorm::contrast::ContrastConfig {
 //!     estimator: Estimator::Envelope,
 //!     window: gabornorm::contrast::Window::default(),

@@ -27,9 +27,9 @@ use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
 use crate::field::Field;
+use crate::mesh::TangentField;
 use crate::mesh::{Mesh, VertexAttribute};
 use crate::noise::SurfacePoint;
-use crate::shading::TangentField;
 
 /// Where a per-vertex map comes from.
 #[derive(Clone, Debug, PartialEq)]

@@ -11,11 +11,12 @@ use crate::defaults;
 use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::layers::NoiseLayer;
 use crate::lut::Lut;
+use crate::mesh::TangentField;
 use crate::mesh::{LocalFrame, Mesh};
 use crate::noise::{GaborNoise, ImpulseConfig};
 use crate::progress::{NoProgress, Progress};
 use crate::render::{Camera, CameraSpec, MaskedField, RenderSettings, Scene};
-use crate::shading::{Normalization, ShadedMesh, TangentField, ToneParams, lut_coordinate};
+use crate::shading::{Normalization, ShadedMesh, ToneParams, lut_coordinate};
 use crate::spectrum::{PsdImage, QuadriArrangement, Spectrum};
 
 /// The spectra offered by name (the CLI's `--psd`), or a PSD image.

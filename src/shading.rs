@@ -9,7 +9,7 @@ use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::layers::{MAX_LAYERS, NoiseLayer};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, TangentField};
 use crate::noise::{Evaluator, FilteredSample, GaborNoise, NoiseSample, SurfacePoint};
 use crate::progress::Progress;
 use crate::render::{Scene, SurfaceHit};
@@ -23,37 +23,16 @@ struct LayerSamples {
     count: usize,
 }
 
-/// How tangent-frame spectra are oriented on a surface.
-#[derive(Clone, Debug, PartialEq)]
-pub enum TangentField {
-    /// A global direction projected onto each tangent plane.
-    Direction(Vec3),
-    /// Per-vertex tangents from the mesh's UVs (`Mesh::uv_tangents`), interpolated.
-    Vertex(Vec<Vec3>),
-}
-
-impl TangentField {
-    /// UV tangents when the mesh has UVs, else the global direction `fallback`.
-    pub fn for_mesh(mesh: &Mesh, fallback: Vec3) -> TangentField {
-        mesh.uv_tangents()
-            .map(TangentField::Vertex)
-            .unwrap_or(TangentField::Direction(fallback))
-    }
-
-    /// The field's direction at vertex `i` (not yet projected onto the tangent plane).
-    pub fn at_vertex(&self, i: usize) -> Vec3 {
-        self.direction_at(Some(i), None)
-    }
-
-    fn direction_at(&self, vertex: Option<usize>, hit: Option<&SurfaceHit>) -> Vec3 {
-        match self {
-            TangentField::Direction(d) => *d,
-            TangentField::Vertex(tangents) => match (vertex, hit) {
-                (Some(i), _) => tangents[i],
-                (None, Some(hit)) => hit.interpolate_vec3(tangents),
-                (None, None) => Vec3::X,
-            },
-        }
+/// The field's direction at `vertex`, or interpolated at `hit` (not yet projected onto the
+/// tangent plane).
+fn field_direction(field: &TangentField, vertex: Option<usize>, hit: Option<&SurfaceHit>) -> Vec3 {
+    match field {
+        TangentField::Direction(d) => *d,
+        TangentField::Vertex(tangents) => match (vertex, hit) {
+            (Some(i), _) => tangents[i],
+            (None, Some(hit)) => hit.interpolate_vec3(tangents),
+            (None, None) => Vec3::X,
+        },
     }
 }
 
@@ -100,19 +79,6 @@ pub enum PhaseProfile {
 pub const RAYLEIGH_MEAN: f32 = 1.253_314_1;
 /// `sqrt(2 - pi / 2)`: its standard deviation.
 pub const RAYLEIGH_STD: f32 = 0.655_136_4;
-
-impl NoiseOutput {
-    /// The output's code in the WGSL `ToneParams` (`OUTPUT_*` in shading.wgsl).
-    pub fn code(self) -> u32 {
-        match self {
-            NoiseOutput::Value => 0,
-            NoiseOutput::Phase(PhaseProfile::Sine) => 1,
-            NoiseOutput::Phase(PhaseProfile::Sawtooth) => 2,
-            NoiseOutput::Phase(PhaseProfile::Square) => 3,
-            NoiseOutput::Intensity => 4,
-        }
-    }
-}
 
 /// How a normalized value becomes a LUT coordinate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -291,7 +257,7 @@ impl ShadedMesh {
         SurfacePoint::with_projected_tangent(
             self.mesh.positions[i],
             self.mesh.normals[i],
-            self.tangents.direction_at(Some(i), None),
+            field_direction(&self.tangents, Some(i), None),
         )
         .with_frequency_scale(self.frequency_scale.as_ref().map_or(1.0, |s| s[i]))
     }
@@ -301,7 +267,7 @@ impl ShadedMesh {
         SurfacePoint::with_projected_tangent(
             hit.position,
             hit.normal,
-            self.tangents.direction_at(None, Some(hit)),
+            field_direction(&self.tangents, None, Some(hit)),
         )
         .with_frequency_scale(
             self.frequency_scale

@@ -128,6 +128,20 @@ pub enum Spectrum {
     Solid { frequency: Vec3, width: f32 },
 }
 
+/// The factor `|f| / |P f|` that brings an isotropic table's lifted frequency `f`, projected
+/// on the plane of unit normal `n` (`P f = f - (f.n) n`, with `f_n = f.n`), back to its
+/// magnitude ([`FrequencyFrame::Isotropic`]). `P f` is formed, not
+/// `|f|^2 - f_n^2`, which cancels where `f` nearly lies along `n`; the floor bounds the
+/// factor where it lies exactly along it (the phase `d.P f` then vanishes with it), and
+/// the padding's zero frequencies get 0, not NaN.
+#[inline(always)]
+pub fn isotropic_rescale(fx: f32, fy: f32, fz: f32, f_n: f32, n: Vec3) -> f32 {
+    let (px, py, pz) = (fx - f_n * n.x, fy - f_n * n.y, fz - f_n * n.z);
+    let f2 = fx * fx + fy * fy + fz * fz;
+    let p2 = px * px + py * py + pz * pz;
+    (f2 / p2.max(1e-8 * f2).max(f32::MIN_POSITIVE)).sqrt()
+}
+
 /// Which frame a table's frequencies are expressed in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FrequencyFrame {
@@ -514,7 +528,7 @@ mod tests {
             let mut bins = [0usize; 8];
             for (f, planar) in lifted.iter().zip(&table.frequencies) {
                 let f_n = f.dot(n);
-                let r = crate::noise::kernel::isotropic_rescale(f.x, f.y, f.z, f_n, n);
+                let r = isotropic_rescale(f.x, f.y, f.z, f_n, n);
                 let g = (*f - n * f_n) * r;
                 assert!((g.length() - 0.1).abs() < 1e-5, "{n}: {g}");
                 if n == Vec3::Z {

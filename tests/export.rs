@@ -7,7 +7,7 @@
 //!   unless `GABORNORM_SKIP_SHADER_TOOLS=1`, which skips loudly.
 //! - The exported data read back on the GPU gives the material's noise: the WebGL2 data
 //!   texture through `texture_bindings.wgsl` against the same noise through the buffers of
-//!   `bindings.wgsl` (`GpuNoise`), point by point, and both against the CPU reference
+//!   `material.wgsl` (`GpuNoise`), point by point, and both against the CPU reference
 //!   within the GPU-vs-CPU bound of tests/gpu_noise.rs.
 
 mod common;

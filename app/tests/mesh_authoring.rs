@@ -9,10 +9,11 @@ use common::{gpu, root};
 use gabornorm::diff::diff_images;
 use gabornorm::gpu::{GpuMode, GpuRenderer};
 use gabornorm::maps::{FrequencyMap, OrientationMap, VertexMap};
+use gabornorm::mesh::TangentField;
 use gabornorm::mesh::{Mesh, VertexAttribute};
 use gabornorm::pipeline::{JobSettings, PreparedMesh, prepare};
 use gabornorm::render::MaskedField;
-use gabornorm::shading::{Normalization, TangentField};
+use gabornorm::shading::Normalization;
 
 /// The demo boot with `_MAP`: 0.2 at the toe, 1 at the top of the shaft, a smooth ramp
 /// along the boot's longest axis (several stationarity scales long).

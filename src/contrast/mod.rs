@@ -207,6 +207,14 @@ impl StationaryNoise2d {
     }
 }
 
+/// The normalized 2D noise at `(x, y)`, unit variance: a noise-rs source (feature `noise`).
+#[cfg(feature = "noise")]
+impl ::noise::NoiseFn<f64, 2> for StationaryNoise2d {
+    fn get(&self, [x, y]: [f64; 2]) -> f64 {
+        self.eval(Vec2::new(x as f32, y as f32)) as f64
+    }
+}
+
 /// Ground truth for tests: the Gaussian-weighted mean of `n^2` over a regular grid in the
 /// tangent plane, spacing at most an eighth of the shortest wavelength (and `L / 4`),
 /// out to `+-3 L`.

@@ -32,19 +32,18 @@ use crate::pipeline::{JobSettings, PreparedMesh};
 use crate::render::{Camera, Lighting};
 use crate::shading::Normalization;
 
-/// `shaders/export.wgsl`.
-const EXPORT_WGSL: &str = include_str!("../../shaders/export.wgsl");
-
 /// The composed WGSL of the export: the library, a bindings module at group 0 (the data
 /// texture of `texture_bindings.wgsl` when `data_texture`, else the buffers of
-/// `bindings.wgsl`) and `export.wgsl`.
+/// `material.wgsl`) and `export.wgsl`.
 pub fn export_source(data_texture: bool) -> String {
     let bindings = if data_texture {
         texture_bindings::module(0)
     } else {
-        shaders::bindings_module(0)
+        shaders::material_module(0)
     };
-    shaders::noise_functions() + &bindings + &shaders::compose(&[("export.wgsl", EXPORT_WGSL)])
+    shaders::noise_functions()
+        + &bindings
+        + &shaders::compose(&[(shaders::EXPORT.name, shaders::EXPORT.source)])
 }
 
 /// The vertex attributes of `export.wgsl`, by location: the glTF attribute a baked file

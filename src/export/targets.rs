@@ -48,7 +48,7 @@ impl ShaderTarget {
     }
 
     /// Whether the target reads the noise from the data texture (`texture_bindings.wgsl`)
-    /// rather than from uniform and storage buffers (`bindings.wgsl`).
+    /// rather than from uniform and storage buffers (`material.wgsl`).
     pub fn uses_data_texture(self) -> bool {
         self == ShaderTarget::GlslEs
     }

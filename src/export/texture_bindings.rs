@@ -8,21 +8,22 @@
 //! pattern (two `vec2` a texel); from the table row the sampling tables (one `vec4` a texel).
 
 use crate::gpu::MaterialData;
-use crate::gpu::shaders::compose;
-
-/// `shaders/texture_bindings.wgsl` (with the `NOISE_GROUP` token).
-const TEXTURE_BINDINGS_WGSL: &str = include_str!("../../shaders/texture_bindings.wgsl");
+use crate::gpu::shaders::{TEXTURE_BINDINGS, compose};
 
 /// `texture_bindings.wgsl` with the data texture at `group`: the bindings module of the
 /// export's WebGL2 variant.
 pub fn module(group: u32) -> String {
+    let source = format!(
+        "const DATA_WIDTH: u32 = {DATA_WIDTH}u;\n{}",
+        TEXTURE_BINDINGS.source
+    );
     compose(&[(
-        "texture_bindings.wgsl",
-        &TEXTURE_BINDINGS_WGSL.replace("NOISE_GROUP", &group.to_string()),
+        TEXTURE_BINDINGS.name,
+        &source.replace("NOISE_GROUP", &group.to_string()),
     )])
 }
 
-/// Texels a row (`DATA_WIDTH` in the WGSL).
+/// Texels a row (`DATA_WIDTH` in the WGSL, generated from this).
 pub const DATA_WIDTH: u32 = 64;
 /// The row the window pattern starts at.
 const PATTERN_ROW: u32 = 1;

@@ -13,6 +13,7 @@ use super::context::{ErrorScopes, GpuContext};
 use super::contrast::{ContrastPass, ContrastSchedule};
 use super::material::NoiseMaterial;
 use super::params::{pack_2d, pack_3d, pack_surface};
+use super::reflect::{ReflectedLayout, Visibility};
 use super::shaders::{self, WORKGROUP_SIZE};
 use crate::contrast::{ContrastConfig, Landing, Window};
 use crate::error::{Error, Result};
@@ -67,7 +68,7 @@ pub struct GpuNoise {
     context: GpuContext,
     noise: GaborNoise,
     material: NoiseMaterial,
-    eval_layout: wgpu::BindGroupLayout,
+    eval_layout: ReflectedLayout,
     pipeline_layout: wgpu::PipelineLayout,
     module: Mutex<Option<wgpu::ShaderModule>>,
     pipelines: Mutex<HashMap<Kind, wgpu::ComputePipeline>>,
@@ -86,27 +87,20 @@ impl GpuNoise {
         };
         let material = NoiseMaterial::new(context, noise, &contrast)?;
         let device = context.device();
+        let interface = shaders::eval_interface()?;
         let (eval_layout, pipeline_layout) =
             ErrorScopes::new(device).run("setting up the noise evaluation", || {
-                let entry = |binding, read_only| wgpu::BindGroupLayoutEntry {
-                    binding,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                };
-                let eval_layout =
-                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                        label: Some("gabornorm eval points"),
-                        entries: &[entry(0, true), entry(1, false)],
-                    });
+                let eval_layout = interface.layout(
+                    device,
+                    "gabornorm eval points",
+                    1,
+                    &[],
+                    Visibility::All(wgpu::ShaderStages::COMPUTE),
+                );
                 let pipeline_layout =
                     device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                         label: Some("gabornorm eval pipeline layout"),
-                        bind_group_layouts: &[Some(material.layout()), Some(&eval_layout)],
+                        bind_group_layouts: &[Some(material.layout()), Some(&eval_layout.layout)],
                         immediate_size: 0,
                     });
                 (eval_layout, pipeline_layout)
@@ -321,20 +315,10 @@ impl GpuNoise {
                     usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("gabornorm eval points"),
-                    layout: &self.eval_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: input_buffer.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: output.as_entire_binding(),
-                        },
-                    ],
-                });
+                let group = self.eval_layout.bind_buffers(
+                    device,
+                    &[("eval_input", &input_buffer), ("eval_output", &output)],
+                );
                 let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("gabornorm eval"),
                 });

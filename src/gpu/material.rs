@@ -1,6 +1,6 @@
 //! [`NoiseMaterial`]: a [`GaborNoise`] on the GPU for the caller's own pipelines: the WGSL
 //! library their shaders include ([`NoiseMaterial::wgsl`]), the bind group layout and bind
-//! group that feed it (the `bindings.wgsl` layout: the [`GpuParams`] uniform, the sampling
+//! group that feed it (the `material.wgsl` layout: the [`GpuParams`] uniform, the sampling
 //! table, the tangent window's pattern), and cheap updates of the parameters between frames.
 //!
 //! ```text
@@ -14,33 +14,21 @@ use wgpu::util::DeviceExt;
 
 use super::context::{ErrorScopes, GpuContext};
 use super::params::{
-    GpuContrastParams, GpuLayerParams, GpuParams, GpuToneParams, MaterialData, pattern_data,
-    table_data,
+    GpuContrastParams, GpuParams, GpuToneParams, MaterialData, pattern_data, table_data,
 };
+use super::reflect::{ReflectedLayout, Visibility};
 use super::shaders;
 use crate::contrast::ContrastConfig;
 use crate::error::{Error, Result};
 use crate::noise::GaborNoise;
 use crate::shading::{Normalization, ToneParams};
 
-/// The bindings of a material bind group (`bindings.wgsl`).
-pub mod binding {
-    /// The [`super::GpuParams`] uniform (`gabor`).
-    pub const PARAMS: u32 = 0;
-    /// The sampling table, `vec4<f32>` frequencies in cycles per cell (`noise_table`).
-    pub const TABLE: u32 = 1;
-    /// The tangent window's sample pattern, `vec2<f32>` in units of `L` (`window_pattern`).
-    pub const PATTERN: u32 = 2;
-    /// The [`super::GpuLayerParams`] uniform of a layered noise (`gabor_layers`).
-    pub const LAYERS: u32 = 3;
-}
-
 /// A noise and its contrast estimator on the GPU, bound for the caller's pipelines. All its
 /// buffers belong to it; [`NoiseMaterial::binding`] makes further bind groups that share
 /// the table and pattern with their own parameters (e.g. one per view or per tone).
 pub struct NoiseMaterial {
     context: GpuContext,
-    layout: wgpu::BindGroupLayout,
+    layout: ReflectedLayout,
     table: wgpu::Buffer,
     pattern: wgpu::Buffer,
     layers: wgpu::Buffer,
@@ -57,7 +45,7 @@ pub struct MaterialBinding {
 }
 
 impl MaterialBinding {
-    /// The bind group (the `bindings.wgsl` layout).
+    /// The bind group (the `material.wgsl` layout).
     pub fn bind_group(&self) -> &wgpu::BindGroup {
         &self.bind_group
     }
@@ -111,63 +99,32 @@ impl NoiseMaterial {
             tables,
             pattern,
         } = MaterialData::new(noise, weight, layers, contrast);
-        let (layout, table, pattern, layer_buffer) = scope.run("uploading the noise", || {
-            let storage = |binding| wgpu::BindGroupLayoutEntry {
-                binding,
-                visibility,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Storage { read_only: true },
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            };
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("gabornorm noise material"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: binding::PARAMS,
-                        visibility,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(size_of::<GpuParams>() as u64),
-                        },
-                        count: None,
-                    },
-                    storage(binding::TABLE),
-                    storage(binding::PATTERN),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: binding::LAYERS,
-                        visibility,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(
-                                size_of::<GpuLayerParams>() as u64
-                            ),
-                        },
-                        count: None,
-                    },
-                ],
-            });
-            let table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("gabornorm noise table"),
-                contents: bytemuck::cast_slice(&tables),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            });
-            let layer_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("gabornorm layers"),
-                contents: bytemuck::bytes_of(&layer_params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            (
-                layout,
-                table,
-                pattern_buffer(device, &pattern),
-                layer_buffer,
-            )
-        })?;
+        let (layout, table, pattern, layer_buffer) =
+            scope.run("uploading the noise", || -> Result<_> {
+                let layout = shaders::material_interface()?.layout(
+                    device,
+                    "gabornorm noise material",
+                    0,
+                    &[],
+                    Visibility::All(visibility),
+                );
+                let table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("gabornorm noise table"),
+                    contents: bytemuck::cast_slice(&tables),
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                });
+                let layer_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("gabornorm layers"),
+                    contents: bytemuck::bytes_of(&layer_params),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+                Ok((
+                    layout,
+                    table,
+                    pattern_buffer(device, &pattern),
+                    layer_buffer,
+                ))
+            })??;
         let main = make_binding(
             &scope,
             device,
@@ -198,7 +155,7 @@ impl NoiseMaterial {
 
     /// The layout of the material's bind groups.
     pub fn layout(&self) -> &wgpu::BindGroupLayout {
-        &self.layout
+        &self.layout.layout
     }
 
     /// The material's own bind group.
@@ -301,7 +258,7 @@ fn pattern_buffer(device: &wgpu::Device, pattern: &[[f32; 2]]) -> wgpu::Buffer {
 fn make_binding(
     scope: &ErrorScopes,
     device: &wgpu::Device,
-    layout: &wgpu::BindGroupLayout,
+    layout: &ReflectedLayout,
     [table, pattern, layers]: [&wgpu::Buffer; 3],
     params: &GpuParams,
 ) -> Result<MaterialBinding> {
@@ -311,28 +268,15 @@ fn make_binding(
             contents: bytemuck::bytes_of(params),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("gabornorm noise material"),
-            layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: binding::PARAMS,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: binding::TABLE,
-                    resource: table.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: binding::PATTERN,
-                    resource: pattern.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: binding::LAYERS,
-                    resource: layers.as_entire_binding(),
-                },
+        let bind_group = layout.bind_buffers(
+            device,
+            &[
+                ("gabor", &params),
+                ("noise_table", table),
+                ("window_pattern", pattern),
+                ("gabor_layers", layers),
             ],
-        });
+        );
         MaterialBinding { bind_group, params }
     })
 }

@@ -9,9 +9,10 @@ use wgpu::util::DeviceExt;
 use super::context::{ErrorScopes, GpuContext};
 use crate::error::{Error, Result};
 use crate::layers::NoiseLayer;
+use crate::mesh::TangentField;
 use crate::mesh::{Mesh, renderable_bounds};
 use crate::noise::SurfacePoint;
-use crate::shading::{ShadedMesh, TangentField};
+use crate::shading::ShadedMesh;
 
 /// One vertex as the shaders read it (60 bytes): `@location(0)` position, `(1)` unit normal,
 /// `(2)` the tangent field's direction, not yet projected onto the tangent plane, `(5)` the

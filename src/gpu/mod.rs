@@ -23,12 +23,15 @@
 //! tiling, readback), and [`GpuView`] draws it in an application's own render pass (the
 //! viewer's window).
 
+mod codes;
 pub mod context;
 pub mod contrast;
 pub mod eval;
 pub mod material;
 pub mod mesh;
 pub mod params;
+mod readback;
+mod reflect;
 pub mod render;
 pub mod shaders;
 
@@ -40,6 +43,7 @@ pub use mesh::{GpuMesh, GpuVertex, MeshData};
 pub use params::{
     GpuContrastParams, GpuLayerParams, GpuNoiseParams, GpuParams, GpuToneParams, MaterialData,
 };
+pub use readback::TextureReadback;
 pub use render::{
     GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer, GpuView, RenderInputs, ViewShading,
     ViewTarget,

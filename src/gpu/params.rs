@@ -1,16 +1,15 @@
 //! The uniform and storage data the shaders read, laid out exactly as WGSL declares them
-//! (`shaders/noise.wgsl`, `contrast.wgsl`, `shading.wgsl`, `bindings.wgsl`): `#[repr(C)]`,
+//! (`shaders/noise.wgsl`, `contrast.wgsl`, `shading.wgsl`, `material.wgsl`): `#[repr(C)]`,
 //! 4-byte fields only, explicit padding, sizes multiples of 16 so they nest in a uniform.
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec2, Vec3};
 
-use crate::contrast::{ContrastConfig, Estimator, window_pattern};
-use crate::noise::{
-    GaborNoise, ImpulseCount, MAX_IMPULSES_PER_CELL, SurfacePoint, WeightDistribution,
-};
+use super::codes;
+use crate::contrast::{ContrastConfig, window_pattern};
+use crate::noise::{GaborNoise, MAX_IMPULSES_PER_CELL, SurfacePoint};
 use crate::shading::{Normalization, ToneParams};
-use crate::spectrum::{FrequencyFrame, TABLE_BITS};
+use crate::spectrum::TABLE_BITS;
 
 /// WGSL `NoiseParams` (48 bytes): the impulse process of a [`GaborNoise`].
 #[repr(C)]
@@ -19,16 +18,16 @@ pub struct GpuNoiseParams {
     /// `1 / radius`: world units to cell units.
     pub inv_radius: f32,
     pub seed: u32,
-    /// 0: fixed count, 1: Poisson.
+    /// [`crate::noise::ImpulseCount`] (`NOISE_COUNT_*`).
     pub count_mode: u32,
-    /// 0: uniform weights, 1: Bernoulli.
+    /// [`crate::noise::WeightDistribution`] (`NOISE_WEIGHTS_*`).
     pub weight_mode: u32,
     pub fixed_count_2d: u32,
     pub fixed_count_3d: u32,
     /// `exp(-mean)`, computed on the CPU so both sides compare against the same float.
     pub poisson_threshold_2d: f32,
     pub poisson_threshold_3d: f32,
-    /// 0: tangent-frame table, 1: world-space table.
+    /// The table's [`crate::spectrum::FrequencyFrame`] (`NOISE_FRAME_*`).
     pub frame: u32,
     pub max_impulses: u32,
     /// `log2` of the table size.
@@ -44,23 +43,13 @@ impl GpuNoiseParams {
         GpuNoiseParams {
             inv_radius: noise.inv_radius(),
             seed: config.seed,
-            count_mode: match config.count {
-                ImpulseCount::Fixed => 0,
-                ImpulseCount::Poisson => 1,
-            },
-            weight_mode: match config.weights {
-                WeightDistribution::Uniform => 0,
-                WeightDistribution::Bernoulli => 1,
-            },
+            count_mode: codes::impulse_count(config.count),
+            weight_mode: codes::weight_distribution(config.weights),
             fixed_count_2d: noise.fixed_count(2),
             fixed_count_3d: noise.fixed_count(3),
             poisson_threshold_2d: noise.poisson_threshold(2),
             poisson_threshold_3d: noise.poisson_threshold(3),
-            frame: match noise.table().frame {
-                FrequencyFrame::Tangent => 0,
-                FrequencyFrame::World => 1,
-                FrequencyFrame::Isotropic => 2,
-            },
+            frame: codes::frequency_frame(noise.table().frame),
             max_impulses: MAX_IMPULSES_PER_CELL,
             table_bits: TABLE_BITS,
             table_offset: 0,
@@ -118,10 +107,7 @@ impl GpuContrastParams {
     /// The parameters of `config` (not validated here; see [`ContrastConfig::validate`]).
     pub fn new(config: &ContrastConfig) -> Self {
         GpuContrastParams {
-            estimator: match config.estimator {
-                Estimator::Squared => 0,
-                Estimator::Envelope => 1,
-            },
+            estimator: codes::estimator(config.estimator),
             samples: config.samples,
             stationarity: config.stationarity,
             _pad0: 0,
@@ -139,9 +125,9 @@ pub struct GpuToneParams {
     pub min_contrast: f32,
     /// LUT coordinate per unit of standard deviation.
     pub target_contrast: f32,
-    /// 0: none (divide by sigma), 1: vertex contrast.
+    /// [`Normalization`] (`TONE_NORMALIZATION_*`).
     pub normalization: u32,
-    /// [`crate::shading::NoiseOutput::code`].
+    /// [`crate::shading::NoiseOutput`] (`OUTPUT_*`).
     pub output: u32,
     pub _pad: [u32; 3],
 }
@@ -153,11 +139,8 @@ impl GpuToneParams {
             sigma,
             min_contrast: tone.min_contrast,
             target_contrast: tone.target_contrast,
-            normalization: match normalization {
-                Normalization::None => 0,
-                Normalization::Vertex => 1,
-            },
-            output: tone.output.code(),
+            normalization: codes::normalization(normalization),
+            output: codes::noise_output(tone.output),
             _pad: [0; 3],
         }
     }

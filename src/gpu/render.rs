@@ -39,6 +39,8 @@ use super::contrast::{ContrastPass, ContrastSchedule};
 use super::material::{MaterialBinding, NoiseMaterial};
 use super::mesh::{GpuMesh, MeshData};
 use super::params::{GpuParams, GpuToneParams};
+use super::readback::TextureReadback;
+use super::reflect::{ReflectedLayout, Visibility};
 use super::shaders;
 use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, Window, landing_points};
@@ -342,7 +344,7 @@ pub struct GpuRenderer {
     points: Vec<SurfacePoint>,
     window: Option<SurfaceWindow>,
     landing: Option<Vec<Landing>>,
-    frame_layout: wgpu::BindGroupLayout,
+    frame_layout: ReflectedLayout,
     sampler: wgpu::Sampler,
     modules: Mutex<HashMap<Interpolation, wgpu::ShaderModule>>,
     pipelines: Mutex<HashMap<PipelineKey, wgpu::RenderPipeline>>,
@@ -454,40 +456,15 @@ impl GpuRenderer {
         )?;
         let device = context.device();
         let scope = ErrorScopes::new(device);
+        let interface = shaders::render_interface()?;
         let (frame_layout, sampler) = scope.run("setting up the renderer", || {
-            let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("gabornorm frame bind group"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(
-                                size_of::<GpuFrameParams>() as u64
-                            ),
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                        count: None,
-                    },
-                ],
-            });
+            let frame_layout = interface.layout(
+                device,
+                "gabornorm frame bind group",
+                1,
+                &[],
+                Visibility::Used,
+            );
             let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
                 label: Some("gabornorm LUT sampler"),
                 address_mode_u: wgpu::AddressMode::ClampToEdge,
@@ -698,7 +675,10 @@ impl GpuRenderer {
         let pipeline = self
             .scope
             .run(&format!("building the {label} pipeline"), || {
-                let mut groups = vec![Some(self.material.layout()), Some(&self.frame_layout)];
+                let mut groups = vec![
+                    Some(self.material.layout()),
+                    Some(&self.frame_layout.layout),
+                ];
                 if let Some((layout, _)) = &window {
                     groups.push(Some(layout));
                 }
@@ -818,26 +798,14 @@ impl GpuRenderer {
 
     /// The frame bind group (group 1 of `render.wgsl`): `params` and the 256 x 1 LUT.
     fn frame_bind_group(&self, uniform: &wgpu::Buffer, lut: &wgpu::TextureView) -> wgpu::BindGroup {
-        self.context
-            .device()
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("gabornorm frame bind group"),
-                layout: &self.frame_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: uniform.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(lut),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::Sampler(&self.sampler),
-                    },
-                ],
-            })
+        self.frame_layout.bind(
+            self.context.device(),
+            &[
+                ("frame", uniform.as_entire_binding()),
+                ("lut_texture", wgpu::BindingResource::TextureView(lut)),
+                ("lut_sampler", wgpu::BindingResource::Sampler(&self.sampler)),
+            ],
+        )
     }
 
     /// The material bound with `tone` for `mode` (raw: the global sigma; otherwise the
@@ -930,12 +898,13 @@ impl GpuRenderer {
             .copied()
             .unwrap_or_else(|| Camera::frame(job.camera, bounds.0, bounds.1, width, height));
         let view_proj = view_projection(&camera, bounds);
-        let (light, mode_bits) = match job.render.lighting {
-            Lighting::Unlit => (Vec4::ZERO, 0),
+        let light = match job.render.lighting {
+            Lighting::Unlit => Vec4::ZERO,
             Lighting::Lambert { direction, ambient } => {
-                (direction.normalize_or_zero().extend(ambient), 1)
+                direction.normalize_or_zero().extend(ambient)
             }
         };
+        let mode_bits = crate::gpu::codes::lighting(&job.render.lighting);
         let perspective = camera.pixel_size_world().is_none();
         let side = self
             .options
@@ -1004,20 +973,11 @@ impl GpuRenderer {
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
                     let bind_group = self.frame_bind_group(&uniform, &lut_view);
-                    let padded_row = (tile.width * bpp)
-                        .div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-                        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-                    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some("gabornorm frame readback"),
-                        size: padded_row as u64 * tile.height as u64,
-                        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                        mapped_at_creation: false,
-                    });
+                    let readback = TextureReadback::new(device, tile.width, tile.height, bpp);
                     TileTarget {
                         tile,
                         bind_group,
-                        staging,
-                        padded_row,
+                        readback,
                     }
                 })
                 .collect();
@@ -1067,8 +1027,7 @@ impl GpuRenderer {
 struct TileTarget {
     tile: Tile,
     bind_group: wgpu::BindGroup,
-    staging: wgpu::Buffer,
-    padded_row: u32,
+    readback: TextureReadback,
 }
 
 /// One prepared frame: pipeline, bind groups, targets and readback buffers. Owns (clones
@@ -1184,27 +1143,7 @@ impl GpuFrame {
                     pass.draw_indexed(0..self.index_count, 0, 0..1);
                 }
                 if copy {
-                    encoder.copy_texture_to_buffer(
-                        wgpu::TexelCopyTextureInfo {
-                            texture: &self.resolve,
-                            mip_level: 0,
-                            origin: wgpu::Origin3d::ZERO,
-                            aspect: wgpu::TextureAspect::All,
-                        },
-                        wgpu::TexelCopyBufferInfo {
-                            buffer: &t.staging,
-                            layout: wgpu::TexelCopyBufferLayout {
-                                offset: 0,
-                                bytes_per_row: Some(t.padded_row),
-                                rows_per_image: Some(t.tile.height),
-                            },
-                        },
-                        wgpu::Extent3d {
-                            width: t.tile.width,
-                            height: t.tile.height,
-                            depth_or_array_layers: 1,
-                        },
-                    );
+                    t.readback.copy_from(&mut encoder, &self.resolve);
                 }
                 self.context.queue().submit([encoder.finish()]);
             })?;
@@ -1223,34 +1162,16 @@ impl GpuFrame {
             ));
         }
         let bpp = self.target.bytes_per_pixel() as usize;
-        let (tx, rx) = std::sync::mpsc::channel();
-        for (i, t) in self.tiles.iter().enumerate() {
-            let tx = tx.clone();
-            t.staging.map_async(wgpu::MapMode::Read, .., move |r| {
-                let _ = tx.send((i, r));
-            });
-        }
-        drop(tx);
-        self.context.wait("reading the frame back")?;
-        for (i, r) in rx.iter() {
-            r.map_err(|e| Error::Gpu(format!("mapping tile {i} of the frame: {e}")))?;
-        }
+        let readbacks: Vec<&TextureReadback> = self.tiles.iter().map(|t| &t.readback).collect();
+        let tiles = TextureReadback::read_all(&self.context, &readbacks, "reading the frame back")?;
         let row = self.width as usize * bpp;
         let mut out = vec![0u8; row * self.height as usize];
-        for t in &self.tiles {
-            {
-                let view = t
-                    .staging
-                    .get_mapped_range(..)
-                    .map_err(|e| Error::Gpu(format!("reading the frame back: {e}")))?;
-                let tile_row = t.tile.width as usize * bpp;
-                for y in 0..t.tile.height as usize {
-                    let src = &view[y * t.padded_row as usize..][..tile_row];
-                    let dst_start = (t.tile.y as usize + y) * row + t.tile.x as usize * bpp;
-                    out[dst_start..dst_start + tile_row].copy_from_slice(src);
-                }
+        for (t, bytes) in self.tiles.iter().zip(&tiles) {
+            let tile_row = t.tile.width as usize * bpp;
+            for (y, src) in bytes.chunks_exact(tile_row).enumerate() {
+                let dst_start = (t.tile.y as usize + y) * row + t.tile.x as usize * bpp;
+                out[dst_start..dst_start + tile_row].copy_from_slice(src);
             }
-            t.staging.unmap();
         }
         Ok(out)
     }

@@ -1,55 +1,101 @@
-//! WGSL sources and their composition.
+//! The WGSL files, their hosts and twins, and their composition.
 //!
-//! Each file of `shaders/` has one job and states what it needs; a shader is the plain
-//! concatenation of the modules it uses (WGSL declarations may appear in any order, so only
-//! duplicates matter). The substitutions are the group indices of the material bind group in
-//! `bindings.wgsl` (the token `NOISE_GROUP`) and of the surface window in `window.wgsl`
-//! (`WINDOW_GROUP`), so that a caller's pipeline can place them in any group, and the
-//! varyings' interpolation in `render.wgsl` (`INTERPOLATION`).
-//!
-//! | module | provides | needs |
-//! |---|---|---|
-//! | `hash.wgsl` | `pcg`, `cell_key`, `stream`, `unit_float` | - |
-//! | `noise.wgsl` | `NoiseParams`, `gabor_2d`, `gabor_solid`, `gabor_surface` | hash, bindings |
-//! | `contrast.wgsl` | `ContrastParams`, `window_energy`, `windowed_variance`, `local_contrast` | noise, bindings |
-//! | `shading.wgsl` | `ToneParams`, `gabornorm_unit_value`, `shade_fragment`, `lut_coordinate`, `sample_lut`, `lit_colour` | noise, bindings |
-//! | `params.wgsl` | `GaborParams`, `LayerParams` | the three structs |
-//! | `bindings.wgsl` | `gabor`, `gabor_layers`, `table_frequency`, `window_offset` in buffers | params |
-//! | `texture_bindings.wgsl` | the same names from one data texture (`export`, WebGL2) | params |
-//! | `window.wgsl` | `surface_window_sums`, `surface_window_mean` (the surface window's group) | bindings |
-//! | `eval.wgsl` | compute entry points over point arrays (group 1) | library at group 0 |
-//! | `surface.wgsl` | the surface window's passes (group 1) | library at 0, window at 2 |
-//! | `tangent.wgsl` | the tangent window's passes (group 1) | library at 0 |
-//! | `render.wgsl` | the offline renderer's vertex and fragment stages (group 1) | library at 0, window at 2 |
-//! | `export.wgsl` | the stages `crate::export` writes for other engines (group 1) | functions, a bindings module at 0 |
+//! [`SHADER_FILES`] is the one table of the GPU stages: each file of `shaders/` with its
+//! host (the Rust file of the same name that binds and dispatches it, or, for a library of
+//! functions, the CPU module of the same name whose algorithm it implements) and its CPU
+//! twin (the same functions in Rust, compared point by point by the tests), and what it
+//! provides; a test checks the table against the folder and the names. A shader is the plain
+//! concatenation of the modules it uses (WGSL declarations may appear in any order), after
+//! the constants generated from Rust ([`super::codes::constants_module`]); the bind-group
+//! layouts are read back from the composed source ([`super::reflect`]). The substitutions
+//! are the group indices of the material bind group in `material.wgsl` (the token
+//! `NOISE_GROUP`) and of the surface window in `window.wgsl` (`WINDOW_GROUP`), so that a
+//! caller's pipeline can place them in any group, and the varyings' interpolation in
+//! `render.wgsl` (`INTERPOLATION`). The viewer's `overlay.wgsl` lives beside its host in
+//! the application (`app/src/cli/view/`).
 
-/// `shaders/hash.wgsl`.
-const HASH_WGSL: &str = include_str!("../../shaders/hash.wgsl");
-/// `shaders/noise.wgsl`.
-const NOISE_WGSL: &str = include_str!("../../shaders/noise.wgsl");
-/// `shaders/contrast.wgsl`.
-const CONTRAST_WGSL: &str = include_str!("../../shaders/contrast.wgsl");
-/// `shaders/shading.wgsl`.
-const SHADING_WGSL: &str = include_str!("../../shaders/shading.wgsl");
-/// `shaders/params.wgsl`.
-const PARAMS_WGSL: &str = include_str!("../../shaders/params.wgsl");
-/// `shaders/bindings.wgsl` (with the `NOISE_GROUP` token).
-const BINDINGS_WGSL: &str = include_str!("../../shaders/bindings.wgsl");
-/// `shaders/window.wgsl` (with the `WINDOW_GROUP` token).
-const WINDOW_WGSL: &str = include_str!("../../shaders/window.wgsl");
-/// `shaders/eval.wgsl`.
-const EVAL_WGSL: &str = include_str!("../../shaders/eval.wgsl");
-/// `shaders/surface.wgsl`.
-const SURFACE_WGSL: &str = include_str!("../../shaders/surface.wgsl");
-/// `shaders/tangent.wgsl`.
-const TANGENT_WGSL: &str = include_str!("../../shaders/tangent.wgsl");
-/// `shaders/render.wgsl` (with the `INTERPOLATION` token).
-const RENDER_WGSL: &str = include_str!("../../shaders/render.wgsl");
-/// `shaders/texture.wgsl`.
-const TEXTURE_WGSL: &str = include_str!("../../shaders/texture.wgsl");
+use std::sync::OnceLock;
 
-/// Workgroup size of every compute entry point (`WORKGROUP_SIZE`, `SURFACE_WORKGROUP_SIZE`,
-/// `REFINE_WORKGROUP_SIZE`; checked by reflection).
+use super::reflect::ShaderInterface;
+use crate::error::{Error, Result};
+
+/// One WGSL file of `shaders/`: its source, its host and CPU twin (paths from the
+/// repository root) and what it provides.
+pub(crate) struct ShaderFile {
+    pub(crate) name: &'static str,
+    pub(crate) source: &'static str,
+    // Read by the table's test, which checks them against the tree.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) host: &'static str,
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) twin: Option<&'static str>,
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) provides: &'static str,
+}
+
+macro_rules! shader_file {
+    ($name:literal, host: $host:literal, twin: $twin:expr, provides: $provides:literal) => {
+        ShaderFile {
+            name: $name,
+            source: include_str!(concat!("../../shaders/", $name)),
+            host: $host,
+            twin: $twin,
+            provides: $provides,
+        }
+    };
+}
+
+pub(crate) const HASH: ShaderFile = shader_file!("hash.wgsl", host: "src/hash.rs", twin: Some("src/hash.rs"),
+    provides: "`pcg`, `cell_key`, `stream`, `unit_float`");
+pub(crate) const NOISE: ShaderFile = shader_file!("noise.wgsl", host: "src/noise/mod.rs", twin: Some("src/noise/mod.rs"),
+    provides: "`NoiseParams`, `gabor_2d`, `gabor_solid`, `gabor_surface` (needs a bindings module)");
+pub(crate) const CONTRAST: ShaderFile = shader_file!("contrast.wgsl", host: "src/contrast/mod.rs", twin: Some("src/contrast/mod.rs"),
+    provides: "`ContrastParams`, `window_energy`, `windowed_variance`, `local_contrast`");
+pub(crate) const SHADING: ShaderFile = shader_file!("shading.wgsl", host: "src/shading.rs", twin: Some("src/shading.rs"),
+    provides: "`ToneParams`, `gabornorm_unit_value`, `shade_fragment`, `lut_coordinate`, `sample_lut`, `lit_colour`");
+pub(crate) const PARAMS: ShaderFile = shader_file!("params.wgsl", host: "src/gpu/params.rs", twin: None,
+    provides: "`GaborParams`, `LayerParams` (the uniforms' structs)");
+pub(crate) const MATERIAL: ShaderFile = shader_file!("material.wgsl", host: "src/gpu/material.rs", twin: None,
+    provides: "the material bind group: `gabor`, `gabor_layers`, `table_frequency`, `window_offset` in buffers");
+#[cfg_attr(not(feature = "export"), allow(dead_code))]
+pub(crate) const TEXTURE_BINDINGS: ShaderFile = shader_file!("texture_bindings.wgsl", host: "src/export/texture_bindings.rs", twin: None,
+    provides: "the same names from one data texture (the export's WebGL2 variant)");
+pub(crate) const WINDOW: ShaderFile = shader_file!("window.wgsl", host: "src/gpu/contrast/window.rs", twin: Some("src/contrast/window.rs"),
+    provides: "`surface_window_sums`, `surface_window_mean` (the surface window's group)");
+pub(crate) const EVAL: ShaderFile = shader_file!("eval.wgsl", host: "src/gpu/eval.rs", twin: None,
+    provides: "compute entry points over point arrays (group 1)");
+pub(crate) const SURFACE: ShaderFile = shader_file!("surface.wgsl", host: "src/gpu/contrast/surface.rs", twin: Some("src/contrast/surface.rs"),
+    provides: "the surface window's passes (group 1; window at 2)");
+pub(crate) const TANGENT: ShaderFile = shader_file!("tangent.wgsl", host: "src/gpu/contrast/tangent.rs", twin: Some("src/contrast/tangent.rs"),
+    provides: "the tangent window's passes (group 1)");
+pub(crate) const RENDER: ShaderFile = shader_file!("render.wgsl", host: "src/gpu/render.rs", twin: Some("src/render/mod.rs"),
+    provides: "the offline renderer's and the view's vertex and fragment stages (group 1; window at 2)");
+pub(crate) const TEXTURE: ShaderFile = shader_file!("texture.wgsl", host: "src/gpu/render/texture.rs", twin: Some("src/bake/texture.rs"),
+    provides: "the bake's texture-space stages (on top of render.wgsl)");
+#[cfg_attr(not(feature = "export"), allow(dead_code))]
+pub(crate) const EXPORT: ShaderFile = shader_file!("export.wgsl", host: "src/export/mod.rs", twin: None,
+    provides: "the stages `export` writes for other engines (group 1)");
+
+/// Every file of `shaders/`.
+#[cfg(test)]
+pub(crate) const SHADER_FILES: [&ShaderFile; 14] = [
+    &HASH,
+    &NOISE,
+    &CONTRAST,
+    &SHADING,
+    &PARAMS,
+    &MATERIAL,
+    &TEXTURE_BINDINGS,
+    &WINDOW,
+    &EVAL,
+    &SURFACE,
+    &TANGENT,
+    &RENDER,
+    &TEXTURE,
+    &EXPORT,
+];
+
+/// Workgroup size of every compute entry point (`WORKGROUP_SIZE` in the WGSL).
 pub(crate) const WORKGROUP_SIZE: u32 = 64;
 /// The group of the surface window in the contrast passes and the offline renderer.
 pub const WINDOW_GROUP: u32 = 2;
@@ -70,31 +116,34 @@ pub(crate) fn compose(modules: &[(&str, &str)]) -> String {
     out
 }
 
-/// Everything a pipeline that evaluates or shades the noise includes: hash, noise, contrast,
-/// shading and the material bind group at `group` (binding 0 the [`super::GpuParams`]
-/// uniform, 1 the sampling table, 2 the window pattern). Append the pipeline's own code.
+/// Everything a pipeline that evaluates or shades the noise includes: the constants, hash,
+/// noise, contrast, shading and the material bind group at `group` (the [`super::GpuParams`]
+/// uniform, the sampling table, the window pattern, the layers). Append the pipeline's own
+/// code.
 pub fn library(group: u32) -> String {
-    noise_functions() + &bindings_module(group)
+    noise_functions() + &material_module(group)
 }
 
-/// `bindings.wgsl` with the material bind group at `group`.
-pub(crate) fn bindings_module(group: u32) -> String {
+/// `material.wgsl` with the material bind group at `group`.
+pub(crate) fn material_module(group: u32) -> String {
     compose(&[(
-        "bindings.wgsl",
-        &BINDINGS_WGSL.replace("NOISE_GROUP", &group.to_string()),
+        MATERIAL.name,
+        &MATERIAL.source.replace("NOISE_GROUP", &group.to_string()),
     )])
 }
 
-/// The library without a bindings module: hash, noise, contrast, shading and the parameter
-/// structs. A bindings module (`bindings.wgsl`, or the export's `texture_bindings.wgsl`)
-/// completes it with `gabor`, `gabor_layers`, `table_frequency` and `window_offset`.
+/// The library without a bindings module: the generated constants, hash, noise, contrast,
+/// shading and the parameter structs. A bindings module (`material.wgsl`, or the export's
+/// `texture_bindings.wgsl`) completes it with `gabor`, `gabor_layers`, `table_frequency` and
+/// `window_offset`.
 pub(crate) fn noise_functions() -> String {
     compose(&[
-        ("hash.wgsl", HASH_WGSL),
-        ("noise.wgsl", NOISE_WGSL),
-        ("contrast.wgsl", CONTRAST_WGSL),
-        ("shading.wgsl", SHADING_WGSL),
-        ("params.wgsl", PARAMS_WGSL),
+        ("constants (gpu::codes)", &super::codes::constants_module()),
+        (HASH.name, HASH.source),
+        (NOISE.name, NOISE.source),
+        (CONTRAST.name, CONTRAST.source),
+        (SHADING.name, SHADING.source),
+        (PARAMS.name, PARAMS.source),
     ])
 }
 
@@ -102,24 +151,24 @@ pub(crate) fn noise_functions() -> String {
 /// gathers the window (`surface_window_mean`) appends to the [`library`].
 pub fn window_module(group: u32) -> String {
     compose(&[(
-        "window.wgsl",
-        &WINDOW_WGSL.replace("WINDOW_GROUP", &group.to_string()),
+        WINDOW.name,
+        &WINDOW.source.replace("WINDOW_GROUP", &group.to_string()),
     )])
 }
 
 /// The compute shader of [`super::GpuNoise`]: the library at group 0 and `eval.wgsl`.
 pub(crate) fn eval_shader() -> String {
-    library(0) + &compose(&[("eval.wgsl", EVAL_WGSL)])
+    library(0) + &compose(&[(EVAL.name, EVAL.source)])
 }
 
 /// The surface window's passes: the library at group 0, the window at [`WINDOW_GROUP`].
 pub(crate) fn surface_shader() -> String {
-    library(0) + &window_module(WINDOW_GROUP) + &compose(&[("surface.wgsl", SURFACE_WGSL)])
+    library(0) + &window_module(WINDOW_GROUP) + &compose(&[(SURFACE.name, SURFACE.source)])
 }
 
 /// The tangent window's passes: the library at group 0 and `tangent.wgsl`.
 pub(crate) fn tangent_shader() -> String {
-    library(0) + &compose(&[("tangent.wgsl", TANGENT_WGSL)])
+    library(0) + &compose(&[(TANGENT.name, TANGENT.source)])
 }
 
 /// The offline renderer's shader: the library at group 0, the window at [`WINDOW_GROUP`]
@@ -129,15 +178,56 @@ pub(crate) fn render_shader(interpolation: &str) -> String {
     library(0)
         + &window_module(WINDOW_GROUP)
         + &compose(&[(
-            "render.wgsl",
-            &RENDER_WGSL.replace("INTERPOLATION", interpolation),
+            RENDER.name,
+            &RENDER.source.replace("INTERPOLATION", interpolation),
         )])
 }
 
 /// The bake's texture-space stages: the offline renderer's shader (pixel centres) and
 /// `texture.wgsl`.
 pub(crate) fn texture_shader() -> String {
-    render_shader("") + &compose(&[("texture.wgsl", TEXTURE_WGSL)])
+    render_shader("") + &compose(&[(TEXTURE.name, TEXTURE.source)])
+}
+
+/// The interface of a composed shader, parsed and validated once per process.
+fn interface(
+    cell: &'static OnceLock<std::result::Result<ShaderInterface, String>>,
+    label: &str,
+    source: fn() -> String,
+) -> Result<&'static ShaderInterface> {
+    cell.get_or_init(|| ShaderInterface::new(label, &source()).map_err(|e| e.to_string()))
+        .as_ref()
+        .map_err(|e| Error::Gpu(e.clone()))
+}
+
+/// The library's interface: the material group (group 0) with no entry point.
+pub(crate) fn material_interface() -> Result<&'static ShaderInterface> {
+    static CELL: OnceLock<std::result::Result<ShaderInterface, String>> = OnceLock::new();
+    interface(&CELL, MATERIAL.name, || library(0))
+}
+
+/// [`eval_shader`]'s interface.
+pub(crate) fn eval_interface() -> Result<&'static ShaderInterface> {
+    static CELL: OnceLock<std::result::Result<ShaderInterface, String>> = OnceLock::new();
+    interface(&CELL, EVAL.name, eval_shader)
+}
+
+/// [`surface_shader`]'s interface (also the window group's and the material's).
+pub(crate) fn surface_interface() -> Result<&'static ShaderInterface> {
+    static CELL: OnceLock<std::result::Result<ShaderInterface, String>> = OnceLock::new();
+    interface(&CELL, SURFACE.name, surface_shader)
+}
+
+/// [`tangent_shader`]'s interface.
+pub(crate) fn tangent_interface() -> Result<&'static ShaderInterface> {
+    static CELL: OnceLock<std::result::Result<ShaderInterface, String>> = OnceLock::new();
+    interface(&CELL, TANGENT.name, tangent_shader)
+}
+
+/// [`render_shader`]'s interface (its bindings do not depend on the interpolation).
+pub(crate) fn render_interface() -> Result<&'static ShaderInterface> {
+    static CELL: OnceLock<std::result::Result<ShaderInterface, String>> = OnceLock::new();
+    interface(&CELL, RENDER.name, || render_shader(""))
 }
 
 /// Test helpers: naga validation and reflection of the composed shaders (the one copy the
@@ -285,56 +375,73 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
     }
 
     #[test]
-    fn constants_shared_with_rust_agree() {
-        use crate::contrast::surface::STENCIL;
-        use crate::gpu::material::binding as material;
-        use crate::noise::LN_20;
-        let render = validate(&render_shader(""));
-        assert_eq!(constant(&render, "LN_20"), [LN_20 as f64]);
-        assert_eq!(
-            constant(&render, "KEPT_SAMPLES"),
-            [crate::noise::KEPT_SAMPLES as f64]
-        );
-        assert_eq!(
-            constant(&render, "LUT_BLUR_MAX"),
-            [crate::lut::LUT_BLUR_MAX as f64]
-        );
-        let surface = validate(&surface_shader());
-        let stencil: Vec<f64> = STENCIL.iter().flatten().map(|&v| v as f64).collect();
-        assert_eq!(constant(&surface, "SURFACE_STENCIL"), stencil);
-        // The encodings of the uniforms' enums (`gpu::params`).
-        for (name, value) in [
-            ("NOISE_COUNT_FIXED", 0),
-            ("NOISE_COUNT_POISSON", 1),
-            ("NOISE_WEIGHTS_UNIFORM", 0),
-            ("NOISE_WEIGHTS_BERNOULLI", 1),
-            ("NOISE_FRAME_TANGENT", 0),
-            ("NOISE_FRAME_WORLD", 1),
-            ("NOISE_FRAME_ISOTROPIC", 2),
-            ("CONTRAST_SQUARED", 0),
-            ("CONTRAST_ENVELOPE", 1),
-            ("TONE_NORMALIZATION_NONE", 0),
-            ("TONE_NORMALIZATION_VERTEX", 1),
-        ] {
-            assert_eq!(constant(&render, name), [value as f64], "{name}");
+    fn the_table_lists_every_shader_file_with_hosts_and_twins_of_its_name() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut on_disk: Vec<String> = std::fs::read_dir(root.join("shaders"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        on_disk.sort();
+        let mut listed: Vec<String> = SHADER_FILES.iter().map(|f| f.name.to_string()).collect();
+        listed.sort();
+        assert_eq!(listed, on_disk, "SHADER_FILES against shaders/");
+        // `src/a/b.rs` and `src/a/b/mod.rs` are both named `b`.
+        let stem = |path: &str| {
+            let path = std::path::Path::new(path);
+            let file = path.file_stem().unwrap().to_string_lossy().into_owned();
+            if file == "mod" {
+                let parent = path.parent().unwrap().file_name().unwrap();
+                parent.to_string_lossy().into_owned()
+            } else {
+                file
+            }
+        };
+        for file in SHADER_FILES {
+            let name = file.name.strip_suffix(".wgsl").unwrap();
+            for path in std::iter::once(file.host).chain(file.twin) {
+                assert_eq!(stem(path), name, "{}: {path}", file.name);
+                let text = std::fs::read_to_string(root.join(path))
+                    .unwrap_or_else(|e| panic!("{}: {path}: {e}", file.name));
+                assert!(
+                    text.contains(file.name) || file.twin == Some(path),
+                    "{path} hosts {} but does not name it",
+                    file.name
+                );
+            }
+            let source = std::fs::read_to_string(root.join("shaders").join(file.name)).unwrap();
+            assert_eq!(source, file.source, "{} is stale", file.name);
+            assert!(!file.provides.is_empty());
         }
-        let refine = validate(&tangent_shader());
-        assert_eq!(
-            constant(&refine, "REFINE_NO_LANDING"),
-            [crate::gpu::contrast::tangent::NO_LANDING as f64]
-        );
-        // Workgroup sizes.
+    }
+
+    #[test]
+    fn the_shared_constants_are_declared_by_rust_alone() {
+        // The shaders declare no constant the generated module holds, and each of its
+        // constants is one a shader uses.
+        let generated = crate::gpu::codes::constants_module();
+        let names: Vec<&str> = generated
+            .lines()
+            .filter_map(|l| l.strip_prefix("const "))
+            .map(|l| l.split([':', ' ']).next().unwrap())
+            .collect();
+        assert!(names.len() > 20, "{names:?}");
+        let all: String = SHADER_FILES.iter().map(|f| f.source).collect();
+        for name in &names {
+            assert!(
+                !all.contains(&format!("const {name}")),
+                "{name} declared in a shader"
+            );
+            assert!(all.contains(name), "{name} is not used by any shader");
+        }
+        // Workgroup sizes, read back by reflection.
         for source in [eval_shader(), surface_shader(), tangent_shader()] {
             for (entry, size) in workgroup_sizes(&validate(&source)) {
                 assert_eq!(size, [WORKGROUP_SIZE, 1, 1], "{entry}");
             }
         }
-        // Group and binding indices.
-        assert_eq!(binding(&render, "gabor"), (0, material::PARAMS));
-        assert_eq!(binding(&render, "noise_table"), (0, material::TABLE));
-        assert_eq!(binding(&render, "window_pattern"), (0, material::PATTERN));
-        assert_eq!(binding(&surface, "window_samples"), (WINDOW_GROUP, 0));
-        assert_eq!(binding(&render, "window_values"), (WINDOW_GROUP, 3));
+        let render = validate(&render_shader(""));
+        assert_eq!(binding(&render, "window_values").0, WINDOW_GROUP);
+        assert_eq!(constant(&render, "LN_20"), [crate::noise::LN_20 as f64]);
     }
 
     #[test]

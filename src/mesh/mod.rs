@@ -14,6 +14,7 @@ pub mod obj;
 #[cfg(feature = "loaders")]
 pub mod scene;
 mod subdivide;
+mod tangent_field;
 
 use std::path::Path;
 
@@ -27,6 +28,7 @@ pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_nor
 #[cfg(feature = "loaders")]
 pub use self::obj::load_obj;
 pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport, subdivision_limit};
+pub use self::tangent_field::TangentField;
 
 /// An indexed triangle mesh in world space (node transforms already applied).
 ///

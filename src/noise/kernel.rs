@@ -11,6 +11,8 @@ use std::ops::Range;
 
 use glam::Vec3;
 
+use crate::spectrum::isotropic_rescale;
+
 /// Width of the SIMD batches (AVX2: 8 f32 lanes).
 pub const LANES: usize = 8;
 
@@ -345,24 +347,10 @@ fn sum_tangent_lanes<const PLANAR: bool, const FILTERED: bool>(
     (re.iter().sum(), im.iter().sum())
 }
 
-/// The factor `|f| / |P f|` that brings an isotropic table's lifted frequency `f`, projected
-/// on the plane of unit normal `n` (`P f = f - (f.n) n`, with `f_n = f.n`), back to its
-/// magnitude ([`crate::spectrum::FrequencyFrame::Isotropic`]). `P f` is formed, not
-/// `|f|^2 - f_n^2`, which cancels where `f` nearly lies along `n`; the floor bounds the
-/// factor where it lies exactly along it (the phase `d.P f` then vanishes with it), and
-/// the padding's zero frequencies get 0, not NaN.
-#[inline(always)]
-pub fn isotropic_rescale(fx: f32, fy: f32, fz: f32, f_n: f32, n: Vec3) -> f32 {
-    let (px, py, pz) = (fx - f_n * n.x, fy - f_n * n.y, fz - f_n * n.z);
-    let f2 = fx * fx + fy * fy + fz * fz;
-    let p2 = px * px + py * py + pz * pz;
-    (f2 / p2.max(1e-8 * f2).max(f32::MIN_POSITIVE)).sqrt()
-}
-
 /// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
 /// normal `n` and scaled by `scale`: `phase = scale (d.f - (d.n)(f.n))`. Solid noise passes
 /// `n = 0` (no projection). `ISOTROPIC` rescales each projected frequency to its magnitude
-/// ([`isotropic_rescale`]); `FILTERED` reads `axes` in world components, in the tangent
+/// ([`crate::spectrum::isotropic_rescale`]); `FILTERED` reads `axes` in world components, in the tangent
 /// plane, scaled like the phase.
 #[inline(always)]
 fn sum_world_lanes<const ISOTROPIC: bool, const FILTERED: bool>(

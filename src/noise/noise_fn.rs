@@ -1,15 +1,15 @@
-//! noise-rs sources: [`GaborNoise`] and [`StationaryNoise2d`] as `noise::NoiseFn`s, so they
-//! compose with the noise-rs combinators (`Add`, `ScaleBias`, `Turbulence`, `Select`, ...).
+//! noise-rs sources: [`GaborNoise`] as a `noise::NoiseFn`, so it composes with the noise-rs
+//! combinators (`Add`, `ScaleBias`, `Turbulence`, `Select`, ...); the stationary noise's
+//! impl is beside it in `contrast`.
 //!
 //! The values are unit variance: the raw noise divided by its analytic standard deviation
 //! (about 99.7 % of the values in `[-3, 3]`; `ScaleBias` with scale 1/3 brings them near
-//! noise-rs's usual `[-1, 1]`), the stationary noise divided by its local contrast.
+//! noise-rs's usual `[-1, 1]`).
 
 use glam::{Vec2, Vec3};
 use noise::NoiseFn;
 
 use super::GaborNoise;
-use crate::contrast::StationaryNoise2d;
 
 /// 2D noise at `(x, y)` (world units), unit variance.
 impl NoiseFn<f64, 2> for GaborNoise {
@@ -26,12 +26,5 @@ impl NoiseFn<f64, 3> for GaborNoise {
             .eval_solid(Vec3::new(x as f32, y as f32, z as f32))
             .value;
         (value / self.variance_3d().sqrt()) as f64
-    }
-}
-
-/// The normalized 2D noise at `(x, y)`.
-impl NoiseFn<f64, 2> for StationaryNoise2d {
-    fn get(&self, [x, y]: [f64; 2]) -> f64 {
-        self.eval(Vec2::new(x as f32, y as f32)) as f64
     }
 }

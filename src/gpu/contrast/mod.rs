@@ -17,6 +17,7 @@
 
 pub mod surface;
 pub mod tangent;
+mod window;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -353,48 +354,6 @@ fn storage_init(device: &wgpu::Device, label: &str, contents: &[u8]) -> wgpu::Bu
         label: Some(label),
         contents,
         usage: wgpu::BufferUsages::STORAGE,
-    })
-}
-
-/// A layout entry for a storage (`read_only`) or uniform buffer at `binding`.
-fn buffer_entry(
-    binding: u32,
-    ty: wgpu::BufferBindingType,
-    visibility: wgpu::ShaderStages,
-) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty: wgpu::BindingType::Buffer {
-            ty,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-const UNIFORM: wgpu::BufferBindingType = wgpu::BufferBindingType::Uniform;
-const READ: wgpu::BufferBindingType = wgpu::BufferBindingType::Storage { read_only: true };
-const WRITE: wgpu::BufferBindingType = wgpu::BufferBindingType::Storage { read_only: false };
-
-/// A bind group over whole buffers: `(binding, buffer)` pairs.
-fn bind(
-    device: &wgpu::Device,
-    layout: &wgpu::BindGroupLayout,
-    entries: &[(u32, &wgpu::Buffer)],
-) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = entries
-        .iter()
-        .map(|(binding, buffer)| wgpu::BindGroupEntry {
-            binding: *binding,
-            resource: buffer.as_entire_binding(),
-        })
-        .collect();
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("gabornorm contrast pass"),
-        layout,
-        entries: &entries,
     })
 }
 

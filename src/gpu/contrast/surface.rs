@@ -16,15 +16,14 @@
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
-use super::{
-    Dispatch, READ, UNIFORM, WRITE, bind, buffer_entry, compute_pipeline, storage_init, uniform,
-    workgroups,
-};
+use super::window::WindowGroup;
+use super::{Dispatch, compute_pipeline, storage_init, uniform, workgroups};
 use crate::contrast::surface::SurfaceWindow;
 use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::gpu::context::{ErrorScopes, GpuContext};
 use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
+use crate::gpu::reflect::Visibility;
 use crate::gpu::shaders;
 
 /// WGSL `SurfaceParams` (16 bytes).
@@ -49,7 +48,7 @@ pub(crate) struct SurfacePasses {
     steps: Vec<Dispatch>,
     /// Copies the scratch buffer into the result after an odd number of refinements.
     copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
-    window_layout: wgpu::BindGroupLayout,
+    window_group: WindowGroup,
     energies_window: wgpu::BindGroup,
 }
 
@@ -120,67 +119,27 @@ impl SurfacePasses {
         let gather_positions: Vec<[f32; 4]> = (0..g as usize)
             .map(|k| positions[window.gather_vertex(k)].extend(0.0).into())
             .collect();
-        let samples: Vec<[f32; 4]> = window.samples.iter().map(|s| (*s).into()).collect();
+        let interface = shaders::surface_interface()?;
         ErrorScopes::new(device).run("uploading the surface window", || {
-            let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
-                device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some(label),
-                    entries,
-                })
-            };
             let c = wgpu::ShaderStages::COMPUTE;
             let mut window_stages = c;
             if context.capabilities().vertex_storage {
                 window_stages |= wgpu::ShaderStages::VERTEX;
             }
-            let window_layout = layout(
-                "gabornorm surface window",
-                &[
-                    buffer_entry(0, READ, window_stages),
-                    buffer_entry(1, READ, window_stages),
-                    buffer_entry(2, READ, window_stages),
-                    buffer_entry(3, READ, window_stages),
-                ],
-            );
-            let energy_layout = layout(
-                "gabornorm surface energy",
-                &[
-                    buffer_entry(0, UNIFORM, c),
-                    buffer_entry(1, READ, c),
-                    buffer_entry(2, WRITE, c),
-                ],
-            );
-            let gather_layout = layout(
-                "gabornorm surface gather",
-                &[
-                    buffer_entry(0, UNIFORM, c),
-                    buffer_entry(4, READ, c),
-                    buffer_entry(7, READ, c),
-                    buffer_entry(8, WRITE, c),
-                ],
-            );
-            let interpolate_layout = layout(
-                "gabornorm surface interpolate",
-                &[
-                    buffer_entry(0, UNIFORM, c),
-                    buffer_entry(4, READ, c),
-                    buffer_entry(10, READ, c),
-                    buffer_entry(11, READ, c),
-                    buffer_entry(12, READ, c),
-                    buffer_entry(8, WRITE, c),
-                ],
-            );
-            let ratio_layout = layout(
-                "gabornorm surface ratio",
-                &[
-                    buffer_entry(0, UNIFORM, c),
-                    buffer_entry(3, READ, c),
-                    buffer_entry(4, READ, c),
-                    buffer_entry(5, READ, c),
-                    buffer_entry(9, READ, c),
-                    buffer_entry(6, WRITE, c),
-                ],
-            );
+            let window_group = WindowGroup::new(device, interface, window, window_stages);
+            let layout = |entry_point| {
+                interface.layout(
+                    device,
+                    &format!("gabornorm {entry_point}"),
+                    1,
+                    &[entry_point],
+                    Visibility::Used,
+                )
+            };
+            let energy_layout = layout("surface_energy_main");
+            let gather_layout = layout("surface_gather_main");
+            let interpolate_layout = layout("surface_interpolate_main");
+            let ratio_layout = layout("surface_ratio_main");
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("gabornorm surface.wgsl"),
                 source: wgpu::ShaderSource::Wgsl(shaders::surface_shader().into()),
@@ -190,42 +149,27 @@ impl SurfacePasses {
                 device,
                 &module,
                 "surface_energy_main",
-                &[noise_layout, &energy_layout],
+                &[noise_layout, &energy_layout.layout],
             );
             let gather_pipeline = compute_pipeline(
                 device,
                 &module,
                 "surface_gather_main",
-                &[noise_layout, &gather_layout, &window_layout],
+                &[noise_layout, &gather_layout.layout, window_group.layout()],
             );
             let ratio_pipeline = compute_pipeline(
                 device,
                 &module,
                 "surface_ratio_main",
-                &[noise_layout, &ratio_layout],
+                &[noise_layout, &ratio_layout.layout],
             );
             let interpolate_pipeline = compute_pipeline(
                 device,
                 &module,
                 "surface_interpolate_main",
-                &[noise_layout, &interpolate_layout],
+                &[noise_layout, &interpolate_layout.layout],
             );
 
-            let samples = storage_init(
-                device,
-                "gabornorm window samples",
-                bytemuck::cast_slice(&samples),
-            );
-            let offsets = storage_init(
-                device,
-                "gabornorm window offsets",
-                bytemuck::cast_slice(&window.offsets),
-            );
-            let neighbours = storage_init(
-                device,
-                "gabornorm window neighbours",
-                bytemuck::cast_slice(&window.neighbours),
-            );
             let sample_points = storage_init(
                 device,
                 "gabornorm window sample points",
@@ -282,41 +226,37 @@ impl SurfacePasses {
                 params(g, false),
                 params(n, true),
             );
-            let window_over = |values: &wgpu::Buffer| {
-                bind(
-                    device,
-                    &window_layout,
-                    &[(0, &samples), (1, &offsets), (2, &neighbours), (3, values)],
-                )
-            };
-            let energies_window = window_over(&energies);
-            let ratios_window = window_over(&ratios);
+            let energies_window = window_group.over(device, &energies);
+            let ratios_window = window_group.over(device, &ratios);
             let over_samples = workgroups(s, max_groups);
             let gather = |params: &wgpu::Buffer,
                           previous: &wgpu::Buffer,
                           out: &wgpu::Buffer,
                           window: &wgpu::BindGroup| Dispatch {
                 pipeline: gather_pipeline.clone(),
-                group1: bind(
+                group1: gather_layout.bind_buffers(
                     device,
-                    &gather_layout,
-                    &[(0, params), (4, previous), (7, &positions), (8, out)],
+                    &[
+                        ("surface", params),
+                        ("surface_contrast", previous),
+                        ("surface_positions", &positions),
+                        ("surface_contrast_out", out),
+                    ],
                 ),
                 group2: Some(window.clone()),
                 workgroups: workgroups(g, max_groups),
             };
             let ratio = |current: &wgpu::Buffer| Dispatch {
                 pipeline: ratio_pipeline.clone(),
-                group1: bind(
+                group1: ratio_layout.bind_buffers(
                     device,
-                    &ratio_layout,
                     &[
-                        (0, &sample_params),
-                        (3, &energies),
-                        (4, current),
-                        (5, &corners),
-                        (9, &weights),
-                        (6, &ratios),
+                        ("surface", &sample_params),
+                        ("surface_energies", &energies),
+                        ("surface_contrast", current),
+                        ("surface_sample_corners", &corners),
+                        ("surface_sample_weights", &weights),
+                        ("surface_ratios_out", &ratios),
                     ],
                 ),
                 group2: None,
@@ -324,10 +264,13 @@ impl SurfacePasses {
             };
             let energy = Dispatch {
                 pipeline: energy_pipeline,
-                group1: bind(
+                group1: energy_layout.bind_buffers(
                     device,
-                    &energy_layout,
-                    &[(0, &sample_params), (1, &sample_points), (2, &energies)],
+                    &[
+                        ("surface", &sample_params),
+                        ("surface_points", &sample_points),
+                        ("surface_energies_out", &energies),
+                    ],
                 ),
                 group2: None,
                 workgroups: over_samples,
@@ -378,16 +321,15 @@ impl SurfacePasses {
                     );
                     let interpolate = |from: &wgpu::Buffer| Dispatch {
                         pipeline: interpolate_pipeline.clone(),
-                        group1: bind(
+                        group1: interpolate_layout.bind_buffers(
                             device,
-                            &interpolate_layout,
                             &[
-                                (0, &vertex_params),
-                                (4, from),
-                                (10, &interpolation[0]),
-                                (11, &interpolation[1]),
-                                (12, &interpolation[2]),
-                                (8, result),
+                                ("surface", &vertex_params),
+                                ("surface_contrast", from),
+                                ("surface_interpolation_offsets", &interpolation[0]),
+                                ("surface_interpolation_nodes", &interpolation[1]),
+                                ("surface_interpolation_weights", &interpolation[2]),
+                                ("surface_contrast_out", result),
                             ],
                         ),
                         group2: None,
@@ -408,7 +350,7 @@ impl SurfacePasses {
                 energy,
                 steps,
                 copy_back,
-                window_layout,
+                window_group,
                 energies_window,
             }
         })
@@ -446,6 +388,6 @@ impl SurfacePasses {
 
     /// The window bind group over the sample energies and its layout.
     pub(crate) fn energies_window(&self) -> (&wgpu::BindGroupLayout, &wgpu::BindGroup) {
-        (&self.window_layout, &self.energies_window)
+        (self.window_group.layout(), &self.energies_window)
     }
 }

@@ -14,14 +14,13 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{
-    Dispatch, READ, UNIFORM, WRITE, bind, buffer_entry, compute_pipeline, storage_init, uniform,
-};
+use super::{Dispatch, compute_pipeline, storage_init, uniform};
 use crate::contrast::Landing;
 use crate::error::{Error, Result};
 use crate::gpu::context::{ErrorScopes, GpuContext};
 use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
+use crate::gpu::reflect::{ReflectedLayout, Visibility};
 use crate::gpu::shaders::{self, WORKGROUP_SIZE};
 use crate::noise::SurfacePoint;
 
@@ -142,39 +141,26 @@ impl TangentPasses {
         let max_groups = device.limits().max_compute_workgroups_per_dimension as usize;
         let packed_points: Vec<[f32; 4]> = points.iter().flat_map(pack_surface).collect();
         let packed_landing = pack_landing(landing);
+        let interface = shaders::tangent_interface()?;
         ErrorScopes::new(device).run("setting up the tangent-window passes", || {
-            let c = wgpu::ShaderStages::COMPUTE;
-            let layout = |entries: &[wgpu::BindGroupLayoutEntry]| {
-                device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("gabornorm tangent window"),
-                    entries,
-                })
+            let layout = |entry_point| {
+                interface.layout(
+                    device,
+                    &format!("gabornorm {entry_point}"),
+                    1,
+                    &[entry_point],
+                    Visibility::Used,
+                )
             };
-            let first_layout = layout(&[
-                buffer_entry(0, UNIFORM, c),
-                buffer_entry(1, READ, c),
-                buffer_entry(2, WRITE, c),
-                buffer_entry(3, WRITE, c),
-            ]);
-            let max_layout = layout(&[
-                buffer_entry(0, UNIFORM, c),
-                buffer_entry(4, READ, c),
-                buffer_entry(5, WRITE, c),
-            ]);
-            let pass_layout = layout(&[
-                buffer_entry(0, UNIFORM, c),
-                buffer_entry(4, READ, c),
-                buffer_entry(6, READ, c),
-                buffer_entry(7, READ, c),
-                buffer_entry(8, READ, c),
-                buffer_entry(9, WRITE, c),
-            ]);
+            let first_layout = layout("refine_energies_main");
+            let max_layout = layout("refine_max_main");
+            let pass_layout = layout("refine_pass_main");
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("gabornorm tangent.wgsl"),
                 source: wgpu::ShaderSource::Wgsl(shaders::tangent_shader().into()),
             });
-            let pipeline = |entry, group1| {
-                compute_pipeline(device, &module, entry, &[material.layout(), group1])
+            let pipeline = |entry, group1: &ReflectedLayout| {
+                compute_pipeline(device, &module, entry, &[material.layout(), &group1.layout])
             };
             let first_pipeline = pipeline("refine_energies_main", &first_layout);
             let max_pipeline = pipeline("refine_max_main", &max_layout);
@@ -247,14 +233,13 @@ impl TangentPasses {
                     .collect()
             };
             let energies_dispatches = dispatches(heavy, &first_pipeline, &|params| {
-                bind(
+                first_layout.bind_buffers(
                     device,
-                    &first_layout,
                     &[
-                        (0, params),
-                        (1, &points_buffer),
-                        (2, &energies),
-                        (3, result),
+                        ("refine", params),
+                        ("refine_points", &points_buffer),
+                        ("refine_energies_out", &energies),
+                        ("refine_first_out", result),
                     ],
                 )
             });
@@ -262,19 +247,25 @@ impl TangentPasses {
             let (mut current, mut next) = (result, &scratch);
             for _ in 1..iterations {
                 let maximum = dispatches(light, &max_pipeline, &|params| {
-                    bind(device, &max_layout, &[(0, params), (4, current), (5, &max)])
+                    max_layout.bind_buffers(
+                        device,
+                        &[
+                            ("refine", params),
+                            ("refine_current", current),
+                            ("refine_max_bits", &max),
+                        ],
+                    )
                 });
                 let update = dispatches(heavy, &pass_pipeline, &|params| {
-                    bind(
+                    pass_layout.bind_buffers(
                         device,
-                        &pass_layout,
                         &[
-                            (0, params),
-                            (4, current),
-                            (6, &energies),
-                            (7, &landing_buffer),
-                            (8, &max),
-                            (9, next),
+                            ("refine", params),
+                            ("refine_current", current),
+                            ("refine_energies", &energies),
+                            ("refine_landing", &landing_buffer),
+                            ("refine_max_value", &max),
+                            ("refine_next", next),
                         ],
                     )
                 });

@@ -9,6 +9,7 @@ use wgpu::util::DeviceExt;
 
 use super::{GpuRenderer, view::lut_texture};
 use crate::error::{Error, Result};
+use crate::gpu::TextureReadback;
 use crate::gpu::contrast::ContrastPass;
 use crate::gpu::mesh::{GpuMesh, GpuVertex, MeshData};
 use crate::gpu::render::GpuMode;
@@ -87,8 +88,6 @@ impl GpuRenderer {
         })?;
         let noise = self.tone_binding(tone, GpuMode::Cached)?;
         let format = wgpu::TextureFormat::Rgba8Unorm;
-        let row = (4 * size).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let readback = self.scope.run("baking the texture", || {
             let buffer = |label, contents: &[u8], usage| {
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -132,7 +131,10 @@ impl GpuRenderer {
                 self.frame_bind_group(&frame_uniform, &lut.create_view(&Default::default()));
             let layout_desc = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("gabornorm bake"),
-                bind_group_layouts: &[Some(self.material.layout()), Some(&self.frame_layout)],
+                bind_group_layouts: &[
+                    Some(self.material.layout()),
+                    Some(&self.frame_layout.layout),
+                ],
                 immediate_size: 0,
             });
             let contrast_attribute = [ContrastPass::vertex_attribute(3)];
@@ -191,12 +193,6 @@ impl GpuRenderer {
                 usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
                 view_formats: &[],
             });
-            let readback = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("gabornorm bake readback"),
-                size: row as u64 * size as u64,
-                usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
             let mut encoder = device.create_command_encoder(&Default::default());
             {
                 let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -224,32 +220,15 @@ impl GpuRenderer {
                 pass.set_index_buffer(index_buffer.slice(..), wgpu::IndexFormat::Uint32);
                 pass.draw_indexed(0..indices.len() as u32, 0, 0..1);
             }
-            encoder.copy_texture_to_buffer(
-                target.as_image_copy(),
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &readback,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(row),
-                        rows_per_image: Some(size),
-                    },
-                },
-                target.size(),
-            );
+            let readback = TextureReadback::new(device, size, size, 4);
+            readback.copy_from(&mut encoder, &target);
             self.context.queue().submit([encoder.finish()]);
             readback
         })?;
-        let bytes = self
-            .context
-            .read_buffer(&readback, "reading the baked texture back")?;
+        let bytes = readback.read(&self.context, "reading the baked texture back")?;
         Ok(bytes
-            .chunks_exact(row as usize)
-            .take(size as usize)
-            .flat_map(|line| {
-                line[..4 * size as usize]
-                    .chunks_exact(4)
-                    .map(|p| (p[3] > 127).then_some([p[0], p[1], p[2]]))
-            })
+            .chunks_exact(4)
+            .map(|p| (p[3] > 127).then_some([p[0], p[1], p[2]]))
             .collect())
     }
 }

@@ -171,12 +171,13 @@ impl GpuView {
     /// Points the view through `camera` (its size is the viewport's), lit by `lighting`.
     pub fn set_camera(&self, camera: &Camera, lighting: Lighting) {
         let bounds = self.renderer.mesh.bounds();
-        let (light, mode) = match lighting {
-            Lighting::Unlit => (Vec4::ZERO, 0),
+        let light = match lighting {
+            Lighting::Unlit => Vec4::ZERO,
             Lighting::Lambert { direction, ambient } => {
-                (direction.normalize_or_zero().extend(ambient), 1)
+                direction.normalize_or_zero().extend(ambient)
             }
         };
+        let mode = crate::gpu::codes::lighting(&lighting);
         let perspective = camera.pixel_size_world().is_none();
         let params = GpuFrameParams {
             view_proj: view_projection(camera, bounds).to_cols_array_2d(),

@@ -19,7 +19,7 @@ use std::time::Instant;
 use clap::Args;
 use gabornorm::error::{Error, Result};
 use gabornorm::gpu::render::{DEPTH_FORMAT, view_projection};
-use gabornorm::gpu::{GpuContext, GpuMode, GpuView, ViewShading, ViewTarget};
+use gabornorm::gpu::{GpuContext, GpuMode, GpuView, TextureReadback, ViewShading, ViewTarget};
 use gabornorm::lut::Lut;
 use gabornorm::render::{CameraSpec, srgb_to_linear_vec3};
 use gabornorm::shading::ToneParams;
@@ -1101,42 +1101,21 @@ fn read_texture(
     format: wgpu::TextureFormat,
 ) -> Result<image::RgbImage> {
     let (width, height) = (texture.width(), texture.height());
-    let row = (4 * width).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let device = context.device();
-    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("gabornorm screenshot readback"),
-        size: row as u64 * height as u64,
-        usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&Default::default());
-    encoder.copy_texture_to_buffer(
-        texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(row),
-                rows_per_image: Some(height),
-            },
-        },
-        texture.size(),
-    );
+    let readback = TextureReadback::new(context.device(), width, height, 4);
+    let mut encoder = context.device().create_command_encoder(&Default::default());
+    readback.copy_from(&mut encoder, texture);
     context.queue().submit([encoder.finish()]);
-    let bytes = context.read_buffer(&buffer, "reading the screenshot back")?;
+    let bytes = readback.read(context, "reading the screenshot back")?;
     let bgra = matches!(
         format,
         wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
     );
     let mut rgb = Vec::with_capacity((width * height * 3) as usize);
-    for line in bytes.chunks_exact(row as usize).take(height as usize) {
-        for p in line[..4 * width as usize].chunks_exact(4) {
-            if bgra {
-                rgb.extend_from_slice(&[p[2], p[1], p[0]]);
-            } else {
-                rgb.extend_from_slice(&[p[0], p[1], p[2]]);
-            }
+    for p in bytes.chunks_exact(4) {
+        if bgra {
+            rgb.extend_from_slice(&[p[2], p[1], p[0]]);
+        } else {
+            rgb.extend_from_slice(&[p[0], p[1], p[2]]);
         }
     }
     image::RgbImage::from_raw(width, height, rgb)

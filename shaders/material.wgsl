@@ -1,4 +1,4 @@
-// bindings.wgsl: the noise bind group shared by every pipeline that evaluates the noise (the
+// material.wgsl (host: gpu/material.rs): the noise material's bind group shared by every pipeline that evaluates the noise (the
 // eval/contrast compute passes and the render pipelines), in buffers. `NOISE_GROUP` is
 // replaced by the group index when the shader is composed (`gpu::shaders::library`).
 // texture_bindings.wgsl provides the same names from one data texture (WebGL2).
