@@ -53,7 +53,7 @@ fn normal_basis(n: vec3<f32>) -> mat2x3<f32> {
     );
 }
 
-// `noise::kernel::isotropic_rescale`: |f| / |P f| for the lifted frequency `f` on the plane
+// `spectrum::isotropic_rescale`: |f| / |P f| for the lifted frequency `f` on the plane
 // of unit normal `n` (`f_n = f.n`), floored where `f` lies along `n`.
 fn isotropic_rescale(f: vec3<f32>, f_n: f32, n: vec3<f32>) -> f32 {
     let pf = f - f_n * n;
