@@ -3,7 +3,7 @@
 //! Every random decision of the noise (impulse count, position, weight, frequency index) is
 //! drawn from these functions, which use only 32-bit wrapping integer arithmetic, so the GPU
 //! and the CPU make identical decisions. Floats come from the top 24 bits, which are exact in
-//! `f32`.
+//! `f32`. `shaders/hash.wgsl` is the GPU twin, line for line.
 
 /// The PCG hash of Jarzynski & Olano (2020), "Hash Functions for GPU Rendering": one LCG step
 /// followed by PCG's RXS-M-XS output permutation. Good avalanche at a handful of operations.

@@ -1,7 +1,7 @@
 //! Noise on a mesh: the tangent field, per-vertex contrast and the per-pixel normalization
 //! `n(x) / max(C(x), minC sigma)` followed by target contrast and LUT coordinate. This is the
 //! fragment logic of the seed's Figure 4, shared by the CPU renderer and (mirrored in WGSL)
-//! the GPU path.
+//! the GPU path (`shaders/shading.wgsl`).
 
 use glam::Vec3;
 

@@ -5,6 +5,8 @@
 //! edge (so bilinear filtering across a seam reads the surface, not a guess), and the rest
 //! of the image is filled with the nearest shaded texel, so no mip level ever averages in
 //! a background colour.
+//!
+//! `shaders/texture.wgsl` (hosted by `gpu/render/texture.rs`) is the GPU twin.
 
 use std::collections::VecDeque;
 

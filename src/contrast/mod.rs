@@ -1,6 +1,7 @@
 //! Local contrast estimation: the windowed variance `V = (G_L * n^2)` at a surface point,
 //! over a Gaussian window of standard deviation `L` (the stationarity scale) in the tangent
-//! plane, and its square root, the contrast `C` that normalization divides by.
+//! plane, and its square root, the contrast `C` that normalization divides by. The estimators
+//! and the window pattern are the CPU twins of `shaders/contrast.wgsl`.
 //!
 //! Two estimators share one sample pattern (seed Fig. 4; DESIGN.md section 3): the paper's
 //! squared sum of `n^2`, and the envelope estimator averaging `0.5 |n_c|^2`, which has the

@@ -1,6 +1,7 @@
 //! The uniform and storage data the shaders read, laid out exactly as WGSL declares them
 //! (`shaders/noise.wgsl`, `contrast.wgsl`, `shading.wgsl`, `material.wgsl`): `#[repr(C)]`,
 //! 4-byte fields only, explicit padding, sizes multiples of 16 so they nest in a uniform.
+//! `shaders/params.wgsl` declares the structs that hold them.
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec2, Vec3};

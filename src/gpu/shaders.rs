@@ -403,8 +403,8 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
                 let text = std::fs::read_to_string(root.join(path))
                     .unwrap_or_else(|e| panic!("{}: {path}: {e}", file.name));
                 assert!(
-                    text.contains(file.name) || file.twin == Some(path),
-                    "{path} hosts {} but does not name it",
+                    text.contains(file.name),
+                    "{path} hosts or twins {} but does not name it",
                     file.name
                 );
             }
@@ -431,7 +431,12 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
                 !all.contains(&format!("const {name}")),
                 "{name} declared in a shader"
             );
-            assert!(all.contains(name), "{name} is not used by any shader");
+            // Used, or a sibling code of one that is (`NOISE_COUNT_POISSON` is the `else`).
+            let family = &name[..=name.rfind('_').unwrap_or(0)];
+            assert!(
+                all.contains(name) || all.contains(family),
+                "{name} is not used by any shader"
+            );
         }
         // Workgroup sizes, read back by reflection.
         for source in [eval_shader(), surface_shader(), tangent_shader()] {

@@ -1,4 +1,5 @@
 //! The CPU reference renderer: camera framing, ray casting through an obvhs BVH, shading.
+//! The GPU twin is the offline renderer (`gpu::render`, `shaders/render.wgsl`).
 
 mod camera;
 mod cpu;
