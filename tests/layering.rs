@@ -132,7 +132,11 @@ struct Import {
 
 /// Every `crate::` import between two different top-level modules of `src`.
 fn imports(src: &Path) -> Vec<Import> {
-    let modules: BTreeSet<String> = LAYERS.iter().flat_map(|l| l.iter()).map(|m| m.to_string()).collect();
+    let modules: BTreeSet<String> = LAYERS
+        .iter()
+        .flat_map(|l| l.iter())
+        .map(|m| m.to_string())
+        .collect();
     let mut out = Vec::new();
     for file in rust_files(src) {
         let from = top_module(src, &file);
@@ -143,7 +147,11 @@ fn imports(src: &Path) -> Vec<Import> {
         for (n, line) in code_of(&text).iter().enumerate() {
             for to in crate_targets(line) {
                 // Items re-exported at the root (`crate::Error`) belong to `error`.
-                let to = if modules.contains(&to) { to } else { "error".to_string() };
+                let to = if modules.contains(&to) {
+                    to
+                } else {
+                    "error".to_string()
+                };
                 if to != from {
                     out.push(Import {
                         from: from.clone(),
@@ -175,8 +183,16 @@ fn violations(imports: &[Import]) -> Vec<String> {
                 i.from,
                 i.to
             )),
-            (None, _) => Some(format!("{}: module `{}` is in no layer", i.file.display(), i.from)),
-            (_, None) => Some(format!("{}: module `{}` is in no layer", i.file.display(), i.to)),
+            (None, _) => Some(format!(
+                "{}: module `{}` is in no layer",
+                i.file.display(),
+                i.from
+            )),
+            (_, None) => Some(format!(
+                "{}: module `{}` is in no layer",
+                i.file.display(),
+                i.to
+            )),
         })
         .collect()
 }
@@ -200,9 +216,12 @@ fn file_circles(src: &Path) -> Vec<String> {
             .collect();
         let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
         for sibling in &siblings {
-            let file = [folder.join(format!("{sibling}.rs")), folder.join(sibling).join("mod.rs")]
-                .into_iter()
-                .find(|p| p.is_file());
+            let file = [
+                folder.join(format!("{sibling}.rs")),
+                folder.join(sibling).join("mod.rs"),
+            ]
+            .into_iter()
+            .find(|p| p.is_file());
             let Some(file) = file else { continue };
             let text = std::fs::read_to_string(&file).unwrap();
             for line in code_of(&text) {
@@ -292,7 +311,8 @@ fn no_module_folder_has_an_import_circle() {
 #[test]
 fn the_check_catches_a_back_import() {
     // The check itself: a lower module naming a higher one, on one line, and a circle.
-    let lines = code_of("use crate::pipeline::JobSettings; // crate::gpu\nlet s = \"crate::bake\";");
+    let lines =
+        code_of("use crate::pipeline::JobSettings; // crate::gpu\nlet s = \"crate::bake\";");
     let targets: Vec<String> = lines.iter().flat_map(|l| crate_targets(l)).collect();
     assert_eq!(targets, ["pipeline"]);
     let back = Import {
@@ -309,5 +329,8 @@ fn the_check_catches_a_back_import() {
         line: 1,
     };
     assert_eq!(violations(&[sideways]).len(), 1, "same layer is refused");
-    assert_eq!(crate_targets("use crate::{mesh::Mesh, noise::{A, B}};"), ["mesh", "noise"]);
+    assert_eq!(
+        crate_targets("use crate::{mesh::Mesh, noise::{A, B}};"),
+        ["mesh", "noise"]
+    );
 }
