@@ -205,7 +205,7 @@ impl Loader<'_> {
         let refuse = |why: &str| {
             Err(self.err(format!(
                 "{b}: external file '{uri}' refused: {why} (the loader's external-file \
-                 policy: LoadOptions::external_files, --external-files)"
+                 policy: `LoadOptions::external_files`)"
             )))
         };
         let file = match (self.options.external_files, self.base_dir) {
