@@ -6,6 +6,7 @@
 mod bake;
 mod diff;
 mod image;
+mod meshes;
 mod preset;
 mod progress;
 mod render;
@@ -18,7 +19,6 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 use gabornorm::error::{Error, Remedy, Result, Setting};
-use gabornorm::mesh::generate;
 use gabornorm::render::MAX_IMAGE_SIDE;
 
 pub use progress::Bars;
@@ -153,7 +153,7 @@ pub fn run(cli: Cli) -> Result<bool> {
         Command::Figures(args) => image::figures(&args).map(|()| true),
         Command::GenerateMeshes { dir } => {
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-            for path in generate::write_all(&dir)? {
+            for path in meshes::write_all(&dir)? {
                 println!("wrote {}", path.display());
             }
             Ok(true)

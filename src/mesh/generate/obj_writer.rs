@@ -20,7 +20,9 @@ pub fn write_obj(mesh: &Mesh, path: &Path) -> Result<()> {
     write_obj_with_header(mesh, path, &header)
 }
 
-pub(super) fn write_obj_with_header(mesh: &Mesh, path: &Path, header: &str) -> Result<()> {
+/// [`write_obj`] with `header` (comment lines, each starting with `#`) in place of the
+/// default one.
+pub fn write_obj_with_header(mesh: &Mesh, path: &Path, header: &str) -> Result<()> {
     mesh.validate(path)?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
