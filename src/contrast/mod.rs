@@ -13,6 +13,7 @@
 
 pub mod surface;
 mod tangent;
+mod window;
 
 pub use tangent::{
     Landing, SurfaceProjector, VertexContrast, contrast_at_points, landing_points, vertex_contrast,
