@@ -60,6 +60,8 @@ pub const MAX_RESOLUTION: u32 = 256;
 mod tests {
     use glam::Vec3;
 
+    use crate::mesh::Mesh;
+
     use super::boot::BOOT_UV_CENTER;
     use super::hat::HAT_UV_CENTER;
     use super::test_support::{boot_mesh, check_closed, hat_mesh, sphere_mesh};
