@@ -9,7 +9,7 @@
 //! `contrast::surface`.
 //!
 //! The CPU twin of `shaders/window.wgsl` ([`SurfaceWindow::sums`] and [`SurfaceWindow::mean`]:
-//! same neighbour order, same weights), hosted on the GPU by `gpu/contrast/surface.rs`.
+//! same neighbour order, same weights), hosted on the GPU by `gpu/contrast/window.rs`.
 
 use rustc_hash::FxHashMap;
 
