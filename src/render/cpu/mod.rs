@@ -1,0 +1,21 @@
+//! The CPU reference renderer: a scene (mesh + obvhs CWBVH), watertight ray casting, surface
+//! hits with barycentric interpolation, and the RGB and scalar renderers built on them.
+//!
+//! Colour conventions: albedo closures return sRGB-encoded values in [0, 1]; shading and the
+//! averaging of subpixel samples happen in linear light; the output is 8-bit sRGB.
+
+mod renderers;
+mod scene;
+mod settings;
+mod srgb;
+#[cfg(test)]
+mod test_meshes;
+mod watertight;
+
+pub use renderers::{MaskedField, render_rgb, render_rgb_with, render_scalar, render_scalar_with};
+pub use scene::{Scene, SurfaceHit};
+pub use settings::{Lighting, MAX_IMAGE_SIDE, MAX_SUPERSAMPLING, RenderSettings};
+pub use srgb::{
+    encode_srgb8, linear_to_srgb, linear_to_srgb_vec3, srgb_to_linear, srgb_to_linear_vec3,
+    unorm_to_u8,
+};
