@@ -103,6 +103,3 @@ pub mod shading;
 pub mod spectrum;
 
 pub use error::{Change, Error, Remedy, Result, Setting};
-
-// Until render/cpu.rs and noise/mod.rs follow the rename (merged from their split).
-use defaults as presets;
