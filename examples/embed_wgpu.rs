@@ -329,7 +329,7 @@ pub fn render_boot(side: u32) -> Result<RgbImage, Box<dyn Error>> {
     contrast_pass.record(&mut encoder, &material);
     {
         let background = job.render.background;
-        let linear = |c: f32| gabornorm::render::srgb_to_linear(c) as f64;
+        let linear = |c: f32| gabornorm::colour::srgb_to_linear(c) as f64;
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("app frame"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {

@@ -75,6 +75,7 @@ pub mod authoring;
 #[cfg(feature = "bake")]
 pub mod bake;
 pub mod budget;
+pub mod colour;
 pub mod contrast;
 pub mod defaults;
 #[cfg(feature = "diff")]

@@ -259,7 +259,7 @@ pub struct LutStack {
 impl Lut {
     /// This table blurred at every width of a [`LutStack`].
     pub fn blur_stack(&self) -> LutStack {
-        use crate::render::{linear_to_srgb_vec3, srgb_to_linear_vec3};
+        use crate::colour::{linear_to_srgb_vec3, srgb_to_linear_vec3};
         let linear: Vec<Vec3> = self
             .entries
             .iter()

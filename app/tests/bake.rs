@@ -864,7 +864,7 @@ fn the_gpu_bakes_the_cpu_texture() {
 /// 0.75/255).
 #[test]
 fn a_filtered_bake_averages_what_a_texel_covers() {
-    use gabornorm::render::{linear_to_srgb, srgb_to_linear};
+    use gabornorm::colour::{linear_to_srgb, srgb_to_linear};
     let mut job = gabornorm_cli::demo::demo_scenes(64, 1).remove(0).job;
     let prepared = prepare(Mesh::load(&root().join("meshes/boot.obj")).unwrap(), &job).unwrap();
     job.lut = Lut::gray();

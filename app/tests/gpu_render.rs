@@ -113,7 +113,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// Averages 2 x 2 blocks in linear light and encodes to 8-bit sRGB (the CPU's averaging).
 fn downsample_2x2(image: &image::RgbImage) -> image::RgbImage {
-    use gabornorm::render::{encode_srgb8, srgb_to_linear};
+    use gabornorm::colour::{encode_srgb8, srgb_to_linear};
     let (w, h) = (image.width() / 2, image.height() / 2);
     image::RgbImage::from_fn(w, h, |x, y| {
         let mut sum = glam::Vec3::ZERO;
@@ -318,7 +318,7 @@ fn a_view_in_the_applications_pass_equals_the_offline_frame() {
         view.prepare(mode, ViewShading::Noise).unwrap();
         view.record(&mut encoder, &[mode]).unwrap();
         {
-            let background = gabornorm::render::srgb_to_linear_vec3(job.render.background);
+            let background = gabornorm::colour::srgb_to_linear_vec3(job.render.background);
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("application pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {

@@ -107,4 +107,3 @@ pub fn smiley_drawing(size: usize, stroke: f32) -> Field {
         }
     })
 }
-

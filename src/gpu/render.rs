@@ -41,6 +41,7 @@ use super::mesh::{GpuMesh, MeshData};
 use super::params::{GpuParams, GpuToneParams};
 use super::reflect::{ReflectedLayout, Visibility};
 use super::shaders;
+use crate::colour::srgb_to_linear_vec3;
 use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, Window, landing_points};
 use crate::error::{Error, Result};
@@ -48,7 +49,7 @@ use crate::field::Field;
 use crate::noise::{GaborNoise, SurfacePoint};
 use crate::pipeline::{JobSettings, PreparedMesh};
 use crate::progress::NoProgress;
-use crate::render::{Camera, Lighting, MaskedField, srgb_to_linear_vec3};
+use crate::render::{Camera, Lighting, MaskedField};
 use crate::shading::{Normalization, ToneParams};
 
 mod frame;

@@ -1,6 +1,7 @@
 //! Sparse-convolution Gabor noise (Lagae et al. 2009) with per-impulse frequencies drawn from
 //! a sampling table (Galerne et al. 2012): 2D, solid 3D and surface noise, each returning the
 //! real part and its quadrature (the same impulses with sin instead of cos) in one pass.
+//! `shaders/noise.wgsl` is the GPU twin, bit for bit in its integer decisions.
 //!
 //! Impulses live on a grid of cells whose size is the kernel radius `r`, so a point sees the
 //! 3x3 (2D) or 3x3x3 (3D) cells around its own. Every random decision comes from

@@ -7,6 +7,5 @@ mod cpu;
 pub use camera::{Camera, CameraSpec};
 pub use cpu::{
     Lighting, MAX_IMAGE_SIDE, MAX_SUPERSAMPLING, MaskedField, RenderSettings, Scene, SurfaceHit,
-    encode_srgb8, linear_to_srgb, linear_to_srgb_vec3, render_rgb, render_rgb_with, render_scalar,
-    render_scalar_with, srgb_to_linear, srgb_to_linear_vec3, unorm_to_u8,
+    render_rgb, render_rgb_with, render_scalar, render_scalar_with,
 };

@@ -7,6 +7,7 @@ use std::time::Instant;
 use crate::backend::{self, Backend};
 use crate::demo;
 use clap::{Args, ValueEnum};
+use gabornorm::colour::{encode_srgb8, srgb_to_linear_vec3};
 use gabornorm::contrast::{Estimator, Window};
 use gabornorm::defaults;
 use gabornorm::error::{Error, Result};
@@ -16,9 +17,7 @@ use gabornorm::lut::Lut;
 use gabornorm::mesh::{ExternalFiles, LoadOptions, Mesh};
 use gabornorm::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
 use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice};
-use gabornorm::render::{
-    CameraSpec, Lighting, MaskedField, RenderSettings, encode_srgb8, srgb_to_linear_vec3,
-};
+use gabornorm::render::{CameraSpec, Lighting, MaskedField, RenderSettings};
 use gabornorm::shading::{Normalization, ToneParams, lut_coordinate};
 use glam::Vec3;
 use log::info;

@@ -7,7 +7,6 @@
 mod renderers;
 mod scene;
 mod settings;
-mod srgb;
 #[cfg(test)]
 mod test_meshes;
 mod watertight;
@@ -15,7 +14,3 @@ mod watertight;
 pub use renderers::{MaskedField, render_rgb, render_rgb_with, render_scalar, render_scalar_with};
 pub use scene::{Scene, SurfaceHit};
 pub use settings::{Lighting, MAX_IMAGE_SIDE, MAX_SUPERSAMPLING, RenderSettings};
-pub use srgb::{
-    encode_srgb8, linear_to_srgb, linear_to_srgb_vec3, srgb_to_linear, srgb_to_linear_vec3,
-    unorm_to_u8,
-};

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::scene::{Scene, SurfaceHit};
 use super::settings::RenderSettings;
-use super::srgb::{encode_srgb8, srgb_to_linear_vec3};
+use crate::colour::{encode_srgb8, srgb_to_linear_vec3};
 use crate::field::Field;
 use crate::noise::Footprint;
 use crate::progress::{NoProgress, Progress};

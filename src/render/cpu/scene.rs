@@ -294,8 +294,9 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::colour::{encode_srgb8, srgb_to_linear_vec3};
     use crate::render::camera::{Camera, CameraSpec};
-    use crate::render::{RenderSettings, encode_srgb8, render_rgb, srgb_to_linear_vec3};
+    use crate::render::{RenderSettings, render_rgb};
     use glam::DVec3;
 
     use super::super::test_meshes::{Rng, cuboid, grid, icosphere, merge, soup};

@@ -1,5 +1,5 @@
-//! sRGB transfer functions (IEC 61966-2-1) and the 8-bit encoding of linear-light colours: the
-//! colour conventions of the CPU renderer.
+//! Colour in one place: the sRGB transfer functions (IEC 61966-2-1) and the 8-bit encoding of
+//! linear-light colours, which the LUTs, the CPU renderer and the GPU's uniforms share.
 
 use glam::Vec3;
 
