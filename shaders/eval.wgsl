@@ -4,7 +4,7 @@
 //
 // Needs: the whole library (hash, noise, contrast, shading, bindings at group 0).
 
-// WORKGROUP_SIZE: `gpu::shaders::WORKGROUP_SIZE` (generated).
+// WORKGROUP_SIZE: `gpu::codes::WORKGROUP_SIZE` (generated).
 
 // Input points, vec4 each (w unused): 2D points use xy, solid points xyz; surface points are
 // three vec4s, position, normal, tangent (w: the frequency scale).

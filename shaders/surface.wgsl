@@ -16,7 +16,7 @@
 // Needs: the whole library at group 0, window.wgsl (group 2). Group 1 is per entry point.
 
 // SURFACE_STENCIL: `contrast::surface::STENCIL`, offsets in units of the sample spacing,
-// tangent frame; WORKGROUP_SIZE: `gpu::shaders::WORKGROUP_SIZE` (both generated).
+// tangent frame; WORKGROUP_SIZE: `gpu::codes::WORKGROUP_SIZE` (both generated).
 
 struct SurfaceParams {
     // Number of samples (energy and ratio passes), gather points (gather pass) or vertices

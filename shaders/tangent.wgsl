@@ -15,7 +15,7 @@
 // point uses its own subset of group 1 (distinct binding numbers).
 
 // `landing[6 s]` holds REFINE_NO_LANDING where window sample s did not land on the surface
-// (`gpu::contrast::tangent::NO_LANDING`); WORKGROUP_SIZE: `gpu::shaders::WORKGROUP_SIZE`
+// (`gpu::codes::NO_LANDING`); WORKGROUP_SIZE: `gpu::codes::WORKGROUP_SIZE`
 // (both generated).
 
 // Mirrors `gpu::contrast::tangent::RefineParams` (16 bytes).

@@ -178,7 +178,10 @@ fn violations(imports: &[Import]) -> Vec<String> {
             (Some(a), Some(b)) if b < a => None,
             (Some(_), Some(_)) => Some(format!(
                 "{}:{}: `{}` imports `{}`, which is not below it",
-                i.file.display(),
+                i.file
+                    .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+                    .unwrap_or(&i.file)
+                    .display(),
                 i.line,
                 i.from,
                 i.to
@@ -291,7 +294,13 @@ fn the_library_imports_only_downwards() {
     assert!(imports.len() > 100, "only {} imports found", imports.len());
     let problems = violations(&imports);
     assert!(problems.is_empty(), "\n{}", problems.join("\n"));
-    // Every module of src/ is placed in a layer.
+    // Every module of src/ is placed in a layer, and every layer's module exists.
+    for module in LAYERS.iter().flat_map(|l| l.iter()) {
+        assert!(
+            src.join(format!("{module}.rs")).is_file() || src.join(module).is_dir(),
+            "{module} of tests/layering.rs is not a module of src/"
+        );
+    }
     for entry in std::fs::read_dir(&src).unwrap() {
         let name = top_module(&src, &entry.unwrap().path());
         assert!(

@@ -18,8 +18,8 @@ use std::ops::Range;
 use glam::Vec2;
 use rayon::prelude::*;
 
-use super::fft::Complex32;
 use crate::field::{Edges, Field};
+use rustfft::num_complex::Complex32;
 
 /// The signed frequency, in cycles per sample, of DFT bin `k` of a length-`n` transform
 /// (`k <= n / 2` maps to `k / n`, the others to `(k - n) / n`).

@@ -12,6 +12,13 @@ use crate::render::Lighting;
 use crate::shading::{NoiseOutput, Normalization, PhaseProfile};
 use crate::spectrum::FrequencyFrame;
 
+/// Workgroup size of every compute entry point (`WORKGROUP_SIZE` in the WGSL).
+pub(crate) const WORKGROUP_SIZE: u32 = 64;
+
+/// `REFINE_NO_LANDING` of `tangent.wgsl`: the first word of a tangent-window sample that did
+/// not land on the surface.
+pub(crate) const NO_LANDING: u32 = u32::MAX;
+
 /// `NoiseParams::count_mode`.
 pub(crate) fn impulse_count(count: ImpulseCount) -> u32 {
     match count {
@@ -129,8 +136,8 @@ pub(crate) fn constants_module() -> String {
             }),
         ),
         ("KEPT_SAMPLES", crate::noise::KEPT_SAMPLES as u32),
-        ("WORKGROUP_SIZE", super::shaders::WORKGROUP_SIZE),
-        ("REFINE_NO_LANDING", super::contrast::tangent::NO_LANDING),
+        ("WORKGROUP_SIZE", WORKGROUP_SIZE),
+        ("REFINE_NO_LANDING", NO_LANDING),
     ];
     let floats = [
         ("LN_20", crate::noise::LN_20),

@@ -9,12 +9,13 @@ use std::sync::Mutex;
 use glam::{Vec2, Vec3};
 use wgpu::util::DeviceExt;
 
+use super::codes::WORKGROUP_SIZE;
 use super::context::{ErrorScopes, GpuContext};
 use super::contrast::{ContrastPass, ContrastSchedule};
 use super::material::NoiseMaterial;
 use super::params::{pack_2d, pack_3d, pack_surface};
 use super::reflect::{ReflectedLayout, Visibility};
-use super::shaders::{self, WORKGROUP_SIZE};
+use super::shaders;
 use crate::contrast::{ContrastConfig, Landing, Window};
 use crate::error::{Error, Result};
 use crate::noise::{FilteredSample, Footprint, GaborNoise, NoiseSample, SurfacePoint};

@@ -659,8 +659,11 @@ mod tests {
     use glam::Vec2;
 
     #[test]
-    fn frame_params_are_128_bytes() {
+    fn frame_params_are_laid_out_as_the_wgsl_declares_them() {
+        use crate::gpu::shaders::reflect::{layout, validate};
         assert_eq!(size_of::<GpuFrameParams>(), 128);
+        let (_, span) = layout(&validate(&shaders::render_shader("")), "Frame");
+        assert_eq!(span as usize, size_of::<GpuFrameParams>());
     }
 
     /// NDC of `p` through `m`, as continuous pixel coordinates of a `w x h` image (y down).

@@ -95,8 +95,6 @@ pub(crate) const SHADER_FILES: [&ShaderFile; 14] = [
     &EXPORT,
 ];
 
-/// Workgroup size of every compute entry point (`WORKGROUP_SIZE` in the WGSL).
-pub(crate) const WORKGROUP_SIZE: u32 = 64;
 /// The group of the surface window in the contrast passes and the offline renderer.
 pub const WINDOW_GROUP: u32 = 2;
 
@@ -441,7 +439,7 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
         // Workgroup sizes, read back by reflection.
         for source in [eval_shader(), surface_shader(), tangent_shader()] {
             for (entry, size) in workgroup_sizes(&validate(&source)) {
-                assert_eq!(size, [WORKGROUP_SIZE, 1, 1], "{entry}");
+                assert_eq!(size, [crate::gpu::codes::WORKGROUP_SIZE, 1, 1], "{entry}");
             }
         }
         let render = validate(&render_shader(""));
@@ -527,24 +525,6 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
         assert_eq!(
             members[3].1 as usize,
             offset_of!(GpuToneParams, normalization)
-        );
-        // The passes' own uniforms.
-        let (_, span) = layout(&validate(&surface_shader()), "SurfaceParams");
-        assert_eq!(
-            span as usize,
-            crate::gpu::contrast::surface::SURFACE_PARAMS_SIZE
-        );
-        let (members, span) = layout(&validate(&tangent_shader()), "RefineParams");
-        assert_eq!(
-            span as usize,
-            crate::gpu::contrast::tangent::REFINE_PARAMS_SIZE
-        );
-        let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(names, ["first", "count", "store_energies", "_pad0"]);
-        let (_, span) = layout(&validate(&render_shader("")), "Frame");
-        assert_eq!(
-            span as usize,
-            size_of::<crate::gpu::render::GpuFrameParams>()
         );
     }
 }

@@ -404,7 +404,7 @@ impl Dispatch {
 /// Workgroups for `count` threads: `(x, y)` with `x <= max` (2D when over the limit; the
 /// shaders rebuild the index from `num_workgroups`).
 fn workgroups(count: u32, max: u32) -> (u32, u32) {
-    let groups = count.div_ceil(super::shaders::WORKGROUP_SIZE).max(1);
+    let groups = count.div_ceil(super::codes::WORKGROUP_SIZE).max(1);
     let x = groups.min(max.max(1));
     (x, groups.div_ceil(x))
 }

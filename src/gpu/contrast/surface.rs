@@ -36,10 +36,6 @@ struct SurfaceParams {
     spacing: f32,
 }
 
-/// Size of the WGSL `SurfaceParams` (checked by reflection).
-#[cfg(test)]
-pub(crate) const SURFACE_PARAMS_SIZE: usize = size_of::<SurfaceParams>();
-
 /// The uploaded window and the dispatches of every schedule.
 pub(crate) struct SurfacePasses {
     energy: Dispatch,
@@ -389,5 +385,17 @@ impl SurfacePasses {
     /// The window bind group over the sample energies and its layout.
     pub(crate) fn energies_window(&self) -> (&wgpu::BindGroupLayout, &wgpu::BindGroup) {
         (self.window_group.layout(), &self.energies_window)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::shaders::reflect::{layout, validate};
+
+    #[test]
+    fn the_uniform_is_laid_out_as_the_wgsl_declares_it() {
+        let (_, span) = layout(&validate(&shaders::surface_shader()), "SurfaceParams");
+        assert_eq!(span as usize, size_of::<SurfaceParams>());
     }
 }

@@ -17,18 +17,17 @@ use bytemuck::{Pod, Zeroable};
 use super::{Dispatch, compute_pipeline, storage_init, uniform};
 use crate::contrast::Landing;
 use crate::error::{Error, Result};
+use crate::gpu::codes::{NO_LANDING, WORKGROUP_SIZE};
 use crate::gpu::context::{ErrorScopes, GpuContext};
 use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
 use crate::gpu::reflect::{ReflectedLayout, Visibility};
-use crate::gpu::shaders::{self, WORKGROUP_SIZE};
+use crate::gpu::shaders;
 use crate::noise::SurfacePoint;
 
 /// Window-sample evaluations per energies dispatch: keeps one dispatch well under a second
 /// on a mid-range GPU (driver watchdogs) while amortizing the dispatch.
 const WORK_PER_DISPATCH: usize = 1 << 21;
-/// `REFINE_NO_LANDING` of `tangent.wgsl`: the first word of a sample that did not land.
-pub(crate) const NO_LANDING: u32 = u32::MAX;
 
 /// WGSL `RefineParams` (16 bytes): the vertex range of one dispatch.
 #[repr(C)]
@@ -39,10 +38,6 @@ struct RefineParams {
     store_energies: u32,
     _pad: u32,
 }
-
-/// Size of the WGSL `RefineParams` (checked by reflection).
-#[cfg(test)]
-pub(crate) const REFINE_PARAMS_SIZE: usize = size_of::<RefineParams>();
 
 /// Six words per landing: three indices then the three weights' bits; [`NO_LANDING`] in the
 /// first word where the sample did not land.
@@ -311,7 +306,16 @@ impl TangentPasses {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gpu::shaders::reflect::{layout, validate};
     use glam::Vec3;
+
+    #[test]
+    fn the_uniform_is_laid_out_as_the_wgsl_declares_it() {
+        let (members, span) = layout(&validate(&shaders::tangent_shader()), "RefineParams");
+        assert_eq!(span as usize, size_of::<RefineParams>());
+        let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["first", "count", "store_energies", "_pad0"]);
+    }
 
     #[test]
     fn landing_packs_six_words() {
