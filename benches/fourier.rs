@@ -13,8 +13,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use gabornorm::fourier::fft::{Complex32, Fft2};
-use gabornorm::fourier::spectra::HalfSpectrum;
+use gabornorm::fourier::HalfSpectrum;
+use gabornorm::fourier::{Complex32, Fft2};
 use gabornorm::fourier::{RenormConfig, Renormalizer, SpectralMask, amplitude, synthesize};
 use gabornorm::spectrum::Spectrum;
 

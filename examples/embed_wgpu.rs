@@ -171,7 +171,7 @@ pub fn render_boot(side: u32) -> Result<RgbImage, Box<dyn Error>> {
         return Err("the demo is lit".into());
     };
     let uniform = AppUniform {
-        view_proj: gabornorm::gpu::render::view_projection(&camera, bounds).to_cols_array_2d(),
+        view_proj: gabornorm::gpu::view_projection(&camera, bounds).to_cols_array_2d(),
         eye: camera.position().extend(1.0).into(),
         light: direction.normalize().extend(ambient).into(),
     };

@@ -52,22 +52,30 @@
 //!
 //! # The crate
 //!
-//! The surface side: [`hash`] (integer hashes, bit for bit in WGSL), [`spectrum`] (spectra
-//! and sampling tables), [`noise`] (the sparse-convolution noise), [`contrast`] (windows,
-//! estimators, per-vertex passes), [`shading`] (normalization and LUT coordinate: the
-//! fragment logic), [`mesh`] (meshes, loaders with `loaders`, subdivision, the procedural
-//! models), [`render`] (camera and the CPU reference ray tracer), [`gpu`] (the same on
-//! wgpu) and [`pipeline`] (a mesh and user settings in, images out). The image side (feature
-//! `fourier`): [`fourier`] (FFT synthesis, spectrum of variance, the Fig. 10 loop),
-//! [`authoring`], [`plots`] and [`figures`]. Shared: [`field`] (the scalar-image type),
-//! [`image_io`], [`lut`], [`analysis`] (stationarity measures), [`diff`] (FLIP, feature
-//! `diff`), [`presets`] (every default), [`budget`] (the memory budget every growing stage
-//! checks), [`progress`] and [`error`].
+//! Modules in layers, each using only those below it (`tests/layering.rs` checks it):
 //!
-//! Features: `default` is everything the `gabornorm` command uses (`cli`) plus `noise`;
+//! - leaves: [`Error`] and [`Result`], [`progress`] (the callback long work reports to),
+//!   [`hash`] (integer hashes, bit for bit in WGSL), [`defaults`] (every default, as
+//!   constants), [`colour`] (sRGB), then [`budget`] (the memory budget every growing stage
+//!   checks), [`field`] (the scalar-image type), [`image_io`] and [`analysis`]
+//!   (stationarity measures), [`lut`] (colour maps);
+//! - the noise: [`spectrum`] (spectra and sampling tables), [`noise`] (the
+//!   sparse-convolution noise);
+//! - surfaces: [`mesh`] (meshes, the glTF and OBJ loaders with `loaders`, subdivision, the
+//!   procedural models, the tangent field), [`maps`] (attribute and texture maps),
+//!   [`contrast`] (windows, estimators, per-vertex passes), [`layers`];
+//! - images: [`render`] (camera and the CPU reference ray tracer), [`shading`] (the fragment
+//!   logic: normalization and LUT coordinate), [`pipeline`] (a mesh and settings in, images
+//!   out);
+//! - clients of the pipeline: [`gpu`] (the same on wgpu), [`bake`] (glTF export),
+//!   [`fourier`] (the image-space toolkit: FFT synthesis, spectrum of variance, the Fig. 10
+//!   loop), [`diff`] (FLIP), then [`export`] (shaders for other engines), [`authoring`] and
+//!   [`plots`].
+//!
+//! Features describe the library only (the `gabornorm` command is the package in `app/`):
 //! `default-features = false` leaves the CPU noise, contrast, meshes and CPU renderer, with
-//! no command-line, progress-bar, logger, FLIP or FFT crates; add `gpu`, `loaders`,
-//! `fourier`, `diff`, `noise` as needed.
+//! no FLIP or FFT crates; add `gpu`, `loaders`, `bake`, `export`, `fourier`, `diff`, `noise`
+//! as needed.
 
 pub mod analysis;
 #[cfg(feature = "fourier")]
@@ -80,7 +88,7 @@ pub mod contrast;
 pub mod defaults;
 #[cfg(feature = "diff")]
 pub mod diff;
-pub mod error;
+mod error;
 #[cfg(feature = "export")]
 pub mod export;
 pub mod field;

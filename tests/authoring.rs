@@ -6,7 +6,7 @@
 use gabornorm::analysis::local_std;
 use gabornorm::authoring::*;
 use gabornorm::field::{Edges, Field};
-use gabornorm::fourier::variance::gaussian_filter;
+use gabornorm::fourier::gaussian_filter;
 use gabornorm::fourier::*;
 use gabornorm::spectrum::{QuadriArrangement, Spectrum};
 use glam::Vec2;

@@ -6,13 +6,11 @@
 
 use gabornorm::analysis::contrast_cv;
 use gabornorm::field::{Edges, Field};
-use gabornorm::fourier::fft::{Complex32, Fft2, dft2_direct};
-use gabornorm::fourier::spectra::PowerSpectrum;
-use gabornorm::fourier::synth::{synthesize_reference, synthesize_with};
-use gabornorm::fourier::variance::{
-    gaussian_filter, local_variance, power_spectrum, squared_deviation,
-};
+use gabornorm::fourier::PowerSpectrum;
 use gabornorm::fourier::*;
+use gabornorm::fourier::{Complex32, Fft2, dft2_direct};
+use gabornorm::fourier::{gaussian_filter, local_variance, power_spectrum, squared_deviation};
+use gabornorm::fourier::{synthesize_reference, synthesize_with};
 use gabornorm::hash::{pcg, unit_float};
 use gabornorm::spectrum::{Lobe, PsdImage, QuadriArrangement, Spectrum};
 use glam::Vec2;
@@ -220,7 +218,7 @@ fn fused_filter_pass_equals_forward_mask_inverse() {
             |_, row, dst| dst.iter_mut().zip(row).for_each(|(d, &v)| *d = v * v),
             0..w / 2 + 1,
             |kx, col| {
-                let m = gabornorm::fourier::spectra::column_multiplicity(kx, w);
+                let m = gabornorm::fourier::column_multiplicity(kx, w);
                 let e: f64 = col.iter().map(|c| m * c.norm_sqr() as f64).sum();
                 col.iter_mut()
                     .enumerate()
@@ -301,7 +299,7 @@ fn synthesis_is_real_standardized_deterministic_and_peaks_at_the_lobes() {
         assert!(im.mean().abs() < 1e-5, "{w}x{h}: mean {}", im.mean());
         assert!((im.std() - 1.0).abs() < 1e-4, "{w}x{h}: std {}", im.std());
         // Real output and the seed's formula: Re(IFFT(K exp(2 pi i U))) with the same U.
-        let psd = gabornorm::fourier::synth::psd_function(&spectrum).unwrap();
+        let psd = gabornorm::fourier::psd_function(&spectrum).unwrap();
         let reference = synthesize_reference(|f| psd(f).sqrt(), w, h, 7).unwrap();
         let err = max_abs_diff(&im.data, &reference.data);
         assert!(

@@ -4,8 +4,8 @@
 
 mod common;
 
+use gabornorm::fourier::Complex32;
 use gabornorm::fourier::Fft2;
-use gabornorm::fourier::fft::Complex32;
 use gabornorm::layers::Layering;
 use gabornorm::maps::VertexMap;
 use gabornorm::mesh::Mesh;

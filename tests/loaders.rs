@@ -6,7 +6,7 @@ mod common;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use gabornorm::mesh::{Mesh, gltf::load_gltf_bytes, obj::load_obj_bytes, smooth_normals};
+use gabornorm::mesh::{Mesh, load_gltf_bytes, load_obj_bytes, smooth_normals};
 use glam::{Mat4, Quat, Vec2, Vec3};
 
 // ---------------------------------------------------------------------------------------------

@@ -7,8 +7,7 @@
 use std::sync::OnceLock;
 
 use gabornorm::bake::{self, BakeSettings, Baked};
-use gabornorm::error::{Error, Result};
-use gabornorm::gpu::render::TexelLayout;
+use gabornorm::gpu::TexelLayout;
 use gabornorm::gpu::{
     GpuContext, GpuMode, GpuOptions, GpuRenderOptions, GpuRenderer, MeshData, RenderInputs,
 };
@@ -16,6 +15,7 @@ use gabornorm::pipeline::{JobSettings, PreparedMesh};
 use gabornorm::progress::{NoProgress, Progress};
 use gabornorm::render::MaskedField;
 use gabornorm::shading::Normalization;
+use gabornorm::{Error, Result};
 
 /// Where images are rendered.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

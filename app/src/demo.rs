@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use gabornorm::error::Result;
+use gabornorm::Result;
 use gabornorm::lut::Lut;
 use gabornorm::mesh::{Mesh, generate};
 use gabornorm::pipeline::{JobSettings, SpectrumChoice};

@@ -298,7 +298,7 @@ fn a_view_in_the_applications_pass_equals_the_offline_frame() {
         wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
     );
     let depth = texture(
-        gabornorm::gpu::render::DEPTH_FORMAT,
+        gabornorm::gpu::DEPTH_FORMAT,
         wgpu::TextureUsages::RENDER_ATTACHMENT,
     );
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
@@ -583,7 +583,7 @@ fn bad_inputs_fail_before_any_gpu_work() {
 /// bound), real time and cached; the local frame puts all of them in the same f32 range.
 #[test]
 fn any_scale_renders_the_same_on_the_gpu() {
-    use gabornorm::mesh::obj::load_obj_bytes;
+    use gabornorm::mesh::load_obj_bytes;
     let Some(context) = gpu() else { return };
     let copy = |scale: f64, offset: f64| -> Mesh {
         let text = common::icosphere_obj(scale, offset);

@@ -6,9 +6,9 @@ use rayon::prelude::*;
 use super::{map_values, smoothstep};
 use crate::error::{Error, Result};
 use crate::field::Field;
+use crate::fourier::Complex32;
 use crate::fourier::Fft2;
-use crate::fourier::fft::Complex32;
-use crate::fourier::variance::gaussian_filter;
+use crate::fourier::gaussian_filter;
 
 /// The local amplitude (envelope) of a band-pass field: the modulus of its monogenic signal,
 /// `A = sqrt(n^2 + R_x(n)^2 + R_y(n)^2)` with `R` the Riesz transform (multiplier

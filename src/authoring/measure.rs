@@ -5,7 +5,7 @@ use super::{map_values, same_size};
 use crate::error::Result;
 use crate::field::Field;
 use crate::fourier::SpectralMask;
-use crate::fourier::variance::{filter, gaussian_filter};
+use crate::fourier::{filter, gaussian_filter};
 
 /// The band-pass projection of `field` onto an amplitude spectrum (its spectrum multiplied
 /// by `amplitude`): what of a drawing lies inside a noise's band (for measurements).

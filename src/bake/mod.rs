@@ -246,12 +246,8 @@ pub fn read_baked(path: &Path) -> Result<BakedFile> {
         "the loader's file size limit",
         Error::mesh,
     )?;
-    let mesh = crate::mesh::gltf::load_gltf_bytes(
-        &bytes,
-        crate::mesh::gltf::asset_folder(path),
-        path,
-        &options,
-    )?;
+    let mesh =
+        crate::mesh::load_gltf_bytes(&bytes, crate::mesh::asset_folder(path), path, &options)?;
     let attribute = |name: &str| mesh.attributes.iter().find(|a| a.name == name);
     let contrast = attribute("_CONTRAST")
         .filter(|a| a.components == 1)

@@ -1,7 +1,7 @@
 //! Shader export: gabornorm's normalized surface noise for other engines. For one look
 //! ([`ExportLook`]: a [`PreparedMesh`] and its [`JobSettings`]), [`export`] writes a vertex
 //! and a fragment stage (`shaders/export.wgsl` over the crate's own WGSL library, translated
-//! by naga: [`targets`]) that evaluate the surface noise, divide by the interpolated
+//! by naga: [`translate`]) that evaluate the surface noise, divide by the interpolated
 //! `_CONTRAST` of a baked file and apply the LUT, and the data they read: the noise bind
 //! group's contents as raw little-endian files (or, for WebGL2, one data texture:
 //! [`texture_bindings`]), the LUT as a PNG, and a JSON manifest of every uniform, binding,
@@ -14,14 +14,12 @@
 //! ```
 
 pub mod manifest;
-pub mod targets;
+mod targets;
 pub mod texture_bindings;
 
 use std::path::Path;
 
 use glam::{DMat4, DVec3, Mat4, Vec4};
-
-pub use targets::ShaderTarget;
 
 use crate::error::{Error, Result};
 use crate::gpu::shaders;
@@ -31,6 +29,9 @@ use crate::mesh;
 use crate::pipeline::{JobSettings, PreparedMesh};
 use crate::render::{Camera, Lighting};
 use crate::shading::Normalization;
+pub use targets::{
+    FRAGMENT_ENTRY, GlslNames, ShaderTarget, StageFile, Translated, VERTEX_ENTRY, translate,
+};
 
 /// The composed WGSL of the export: the library, a bindings module at group 0 (the data
 /// texture of `texture_bindings.wgsl` when `data_texture`, else the buffers of
@@ -166,7 +167,7 @@ impl ExportLook {
 
 /// The render's camera (in the mesh's local frame) moved to the file's world coordinates.
 fn world_camera(prepared: &PreparedMesh, camera: &Camera) -> ExportCamera {
-    let local = crate::gpu::render::view_projection(camera, prepared.scene.bounds()).as_dmat4();
+    let local = crate::gpu::view_projection(camera, prepared.scene.bounds()).as_dmat4();
     let (centre, scale) = (prepared.frame.centre, prepared.frame.scale);
     // local = (world - centre) / scale.
     let world_to_local =

@@ -18,21 +18,21 @@
 //!
 //! Every GPU stage has its CPU reference (`noise`, `contrast`, `shading`): the WGSL makes the
 //! same integer decisions and the tests compare them point by point (`tests/gpu_noise.rs`).
-//! The rest: [`GpuNoise`] evaluates the noise at given points; [`GpuRenderer`] ([`render`])
+//! The rest: [`GpuNoise`] evaluates the noise at given points; [`GpuRenderer`] (`render.rs`)
 //! renders a [`crate::pipeline::PreparedMesh`] offscreen (raw, real-time, cached; MSAA,
 //! tiling, readback), and [`GpuView`] draws it in an application's own render pass (the
 //! viewer's window).
 
 mod codes;
-pub mod context;
-pub mod contrast;
-pub mod eval;
-pub mod material;
-pub mod mesh;
-pub mod params;
+mod context;
+mod contrast;
+mod eval;
+mod material;
+mod mesh;
+mod params;
 mod readback;
 mod reflect;
-pub mod render;
+mod render;
 pub mod shaders;
 
 pub use context::{GpuCapabilities, GpuContext, GpuOptions};
@@ -45,6 +45,6 @@ pub use params::{
 };
 pub use readback::TextureReadback;
 pub use render::{
-    GpuFrame, GpuMode, GpuRenderOptions, GpuRenderer, GpuView, RenderInputs, ViewShading,
-    ViewTarget,
+    DEPTH_FORMAT, GpuFrame, GpuFrameParams, GpuMode, GpuRenderOptions, GpuRenderer, GpuView,
+    MSAA_SAMPLES, RenderInputs, TexelLayout, ViewShading, ViewTarget, view_projection,
 };

@@ -1,13 +1,13 @@
 //! The WGSL files, their hosts and twins, and their composition.
 //!
-//! [`SHADER_FILES`] is the one table of the GPU stages: each file of `shaders/` with its
+//! `SHADER_FILES` is the one table of the GPU stages: each file of `shaders/` with its
 //! host (the Rust file of the same name that binds and dispatches it, or, for a library of
 //! functions, the CPU module of the same name whose algorithm it implements) and its CPU
 //! twin (the same functions in Rust, compared point by point by the tests), and what it
 //! provides; a test checks the table against the folder and the names. A shader is the plain
 //! concatenation of the modules it uses (WGSL declarations may appear in any order), after
-//! the constants generated from Rust ([`super::codes::constants_module`]); the bind-group
-//! layouts are read back from the composed source ([`super::reflect`]). The substitutions
+//! the constants generated from Rust (`gpu/codes.rs`); the bind-group layouts are read back
+//! from the composed source (`gpu/reflect.rs`). The substitutions
 //! are the group indices of the material bind group in `material.wgsl` (the token
 //! `NOISE_GROUP`) and of the surface window in `window.wgsl` (`WINDOW_GROUP`), so that a
 //! caller's pipeline can place them in any group, and the varyings' interpolation in

@@ -7,10 +7,10 @@
 
 pub mod generate;
 #[cfg(feature = "loaders")]
-pub mod gltf;
+mod gltf;
 mod normals;
 #[cfg(feature = "loaders")]
-pub mod obj;
+mod obj;
 #[cfg(feature = "loaders")]
 pub mod scene;
 mod subdivide;
@@ -23,10 +23,13 @@ use glam::{DVec3, Vec2, Vec3};
 use crate::{Error, Result};
 
 #[cfg(feature = "loaders")]
-pub use self::gltf::{load_gltf, load_gltf_scene};
+pub use self::gltf::{
+    MAX_TRIANGLES, MAX_VERTICES, asset_folder, load_gltf, load_gltf_bytes, load_gltf_scene,
+    load_gltf_scene_bytes, load_gltf_with,
+};
 pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_normals};
+pub use self::obj::{load_obj, load_obj_bytes};
 #[cfg(feature = "loaders")]
-pub use self::obj::load_obj;
 pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport, subdivision_limit};
 pub use self::tangent_field::TangentField;
 

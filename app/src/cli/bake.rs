@@ -8,8 +8,8 @@ use clap::Args;
 use gabornorm::bake::BakeSettings;
 use gabornorm::bake::atlas::AtlasPolicy;
 use gabornorm::bake::texture::TextureContent;
-use gabornorm::error::{Error, Result};
 use gabornorm::mesh::{LoadOptions, Mesh};
+use gabornorm::{Error, Result};
 
 use super::Bars;
 use super::render::LookArgs;

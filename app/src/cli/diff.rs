@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use gabornorm::Result;
 use gabornorm::diff::{Pixels, Tolerance, diff_files};
-use gabornorm::error::Result;
 use gabornorm::image_io;
 
 /// Arguments of `gabornorm diff`.

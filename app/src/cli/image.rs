@@ -11,9 +11,8 @@ use clap::{Args, ValueEnum};
 use gabornorm::analysis::contrast_cv;
 use gabornorm::authoring;
 use gabornorm::defaults;
-use gabornorm::error::{Error, Result};
 use gabornorm::field::Field;
-use gabornorm::fourier::variance::low_pass_value;
+use gabornorm::fourier::low_pass_value;
 use gabornorm::fourier::{
     BumpWidth, Footprint, LobeFilter, LobeSelection, RenormConfig, RenormFilter, RenormMode,
     amplitude, contrast_field, renormalize_with_amplitude, synthesize,
@@ -25,6 +24,7 @@ use gabornorm::plots::{self, Range, SpectrumPlot};
 use gabornorm::progress::NoProgress;
 use gabornorm::shading::lut_coordinate;
 use gabornorm::spectrum::Spectrum;
+use gabornorm::{Error, Result};
 use image::RgbImage;
 
 use super::{Bars, Size, ranges};

@@ -4,13 +4,13 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use gabornorm::error::{Error, Result};
 use gabornorm::mesh::Mesh;
 use gabornorm::mesh::generate::{
     DEFAULT_BOOT_RESOLUTION, DEFAULT_HAT_RESOLUTION, DEFAULT_PLANE_SEGMENTS, DEFAULT_PLANE_SIZE,
     DEFAULT_SPHERE_RADIUS, DEFAULT_SPHERE_SUBDIVISIONS, boot, hat, plane, sphere,
     write_obj_with_header,
 };
+use gabornorm::{Error, Result};
 
 /// A file name, the call that makes the mesh (for the header), and that call.
 type MeshJob = (&'static str, String, fn() -> Mesh);

@@ -18,8 +18,8 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use gabornorm::error::{Error, Remedy, Result, Setting};
 use gabornorm::render::MAX_IMAGE_SIDE;
+use gabornorm::{Error, Remedy, Result, Setting};
 
 pub use progress::Bars;
 

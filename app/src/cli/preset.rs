@@ -10,7 +10,7 @@ use std::ffi::OsString;
 use std::path::Path;
 
 use clap::{CommandFactory, Parser};
-use gabornorm::error::{Error, Result};
+use gabornorm::{Error, Result};
 
 use super::render::LookArgs;
 

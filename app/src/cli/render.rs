@@ -10,7 +10,6 @@ use clap::{Args, ValueEnum};
 use gabornorm::colour::{encode_srgb8, srgb_to_linear_vec3};
 use gabornorm::contrast::{Estimator, Window};
 use gabornorm::defaults;
-use gabornorm::error::{Error, Result};
 use gabornorm::field::Field;
 use gabornorm::image_io;
 use gabornorm::lut::Lut;
@@ -19,6 +18,7 @@ use gabornorm::noise::{ImpulseConfig, ImpulseCount, WeightDistribution};
 use gabornorm::pipeline::{JobSettings, NoiseSettings, PreparedMesh, SpectrumChoice};
 use gabornorm::render::{CameraSpec, Lighting, MaskedField, RenderSettings};
 use gabornorm::shading::{Normalization, ToneParams, lut_coordinate};
+use gabornorm::{Error, Result};
 use glam::Vec3;
 use log::info;
 

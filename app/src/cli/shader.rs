@@ -5,11 +5,11 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use gabornorm::error::{Error, Result};
 use gabornorm::export::{self, ExportLook, ShaderTarget};
 use gabornorm::mesh::{LoadOptions, Mesh};
 use gabornorm::pipeline::{JobSettings, PreparedMesh};
 use gabornorm::shading::Normalization;
+use gabornorm::{Error, Result};
 
 use super::Bars;
 use super::render::{LookArgs, NormalizeArg};

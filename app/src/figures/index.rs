@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{FigureEntry, FigureOptions};
-use gabornorm::error::{Error, Result};
+use gabornorm::{Error, Result};
 
 /// Writes `index.md` and `index.html` for `entries` into `out_dir`.
 pub(super) fn write_index(

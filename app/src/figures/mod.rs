@@ -17,20 +17,20 @@ use image::RgbImage;
 
 use gabornorm::authoring::{self, Map, Pattern, VaryingConfig, smiley_drawing};
 use gabornorm::defaults;
-use gabornorm::error::{Error, Result};
 use gabornorm::field::Field;
-use gabornorm::fourier::variance::{low_pass_value, squared_deviation};
 use gabornorm::fourier::{
     BumpWidth, LobeFilter, LobeSelection, PowerSpectrum, RenormConfig, RenormFilter, RenormMode,
     Renormalizer, amplitude, contrast_field, local_variance, renormalize, synthesize,
     variance_spectrum,
 };
+use gabornorm::fourier::{low_pass_value, squared_deviation};
 use gabornorm::hash::{pcg, stream, unit_float};
 use gabornorm::image_io::write_rgb8;
 use gabornorm::lut::Lut;
 use gabornorm::plots::{self, Range, SpectrumPlot, WHITE};
 use gabornorm::progress::Progress;
 use gabornorm::spectrum::{Lobe, QuadriArrangement, Spectrum};
+use gabornorm::{Error, Result};
 
 /// One figure written by [`write_figures`].
 #[derive(Clone, Debug, PartialEq)]

@@ -274,11 +274,11 @@ pub(super) fn fig05(c: &Ctx) -> Result<FigureEntry> {
     let cut = |p: &PowerSpectrum| -> Vec<f32> {
         (1..=s / 2).map(|kx| p.get(kx, 0) / points as f32).collect()
     };
-    let first = gabornorm::fourier::variance::power_spectrum(&realization(0))?;
+    let first = gabornorm::fourier::power_spectrum(&realization(0))?;
     let mut mean = vec![0.0f32; s / 2];
     let runs = 100;
     for r in 0..runs {
-        let p = gabornorm::fourier::variance::power_spectrum(&realization(r))?;
+        let p = gabornorm::fourier::power_spectrum(&realization(r))?;
         mean.iter_mut()
             .zip(cut(&p))
             .for_each(|(m, v)| *m += v / runs as f32);
@@ -297,17 +297,11 @@ pub(super) fn fig05(c: &Ctx) -> Result<FigureEntry> {
             "windowed sinus",
         ),
         lab(
-            plots::spectrum_image(
-                &gabornorm::fourier::variance::power_spectrum(&windowed)?,
-                &zoom,
-            )?,
+            plots::spectrum_image(&gabornorm::fourier::power_spectrum(&windowed)?, &zoom)?,
             "modulus",
         ),
         lab(
-            plots::spectrum_image(
-                &gabornorm::fourier::variance::power_spectrum(&sinus)?,
-                &zoom,
-            )?,
+            plots::spectrum_image(&gabornorm::fourier::power_spectrum(&sinus)?, &zoom)?,
             "no window",
         ),
         lab(plots::spectrum_image(&first, &white)?, "white psd"),

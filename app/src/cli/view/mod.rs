@@ -18,12 +18,12 @@ use std::time::Instant;
 
 use clap::Args;
 use gabornorm::colour::srgb_to_linear_vec3;
-use gabornorm::error::{Error, Result};
-use gabornorm::gpu::render::{DEPTH_FORMAT, view_projection};
+use gabornorm::gpu::{DEPTH_FORMAT, view_projection};
 use gabornorm::gpu::{GpuContext, GpuMode, GpuView, TextureReadback, ViewShading, ViewTarget};
 use gabornorm::lut::Lut;
 use gabornorm::render::CameraSpec;
 use gabornorm::shading::ToneParams;
+use gabornorm::{Error, Result};
 use glam::Vec2;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};

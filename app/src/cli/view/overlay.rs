@@ -4,7 +4,7 @@
 //! [`gabornorm::gpu::ViewShading::ContrastHeat`], not an overlay.
 
 use bytemuck::{Pod, Zeroable};
-use gabornorm::gpu::render::DEPTH_FORMAT;
+use gabornorm::gpu::DEPTH_FORMAT;
 use gabornorm::gpu::{GpuMesh, GpuRenderer, ViewTarget};
 use glam::Mat4;
 use wgpu::util::DeviceExt;

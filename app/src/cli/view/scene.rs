@@ -8,9 +8,9 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use gabornorm::Result;
 use gabornorm::contrast::surface::{Gather, SurfaceWindow};
 use gabornorm::contrast::{Window, landing_points};
-use gabornorm::error::Result;
 use gabornorm::gpu::{GpuContext, GpuRenderOptions, GpuRenderer, MeshData, RenderInputs};
 use gabornorm::mesh::{LoadOptions, Mesh};
 use gabornorm::noise::SurfacePoint;
