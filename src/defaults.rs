@@ -38,9 +38,11 @@ pub const MIN_CONTRAST: f32 = 0.1;
 pub const IMAGE_SIDE: u32 = 512;
 /// Supersampling of a mesh render (`N x N` rays per pixel on the CPU, 4x MSAA on the GPU).
 pub const SUPERSAMPLING: u32 = 2;
-/// Orbit camera: yaw, pitch and vertical field of view, degrees.
+/// Orbit camera: yaw around the vertical axis, degrees.
 pub const ORBIT_YAW_DEG: f32 = 30.0;
+/// Orbit camera: pitch above the horizon, degrees.
 pub const ORBIT_PITCH_DEG: f32 = 25.0;
+/// Orbit camera: vertical field of view, degrees.
 pub const ORBIT_FOV_DEG: f32 = 35.0;
 
 // ---- image space (`synth`, `spectrum`; lengths in pixels)
