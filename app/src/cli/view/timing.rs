@@ -2,10 +2,13 @@
 //! adapter has timestamp queries (`TIMESTAMP_QUERY` for the render passes, and
 //! `TIMESTAMP_QUERY_INSIDE_ENCODERS` for the contrast work, which the library records into
 //! the encoder), read back a frame or two later without waiting; otherwise the CPU-side
-//! time from submission to the GPU's completion of the whole frame.
+//! time from submission to the GPU's completion of the whole frame. And the frame rate:
+//! the mean of the last frame intervals ([`FrameTiming`]).
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 /// The timed parts of a frame, in query order.
 pub const PARTS: [&str; 3] = ["contrast", "mesh", "UI"];
@@ -114,5 +117,43 @@ impl GpuTimer {
                     Err(_) => busy.store(false, Ordering::Release),
                 });
         }
+    }
+}
+
+/// The frame rate and the GPU timer, for the controls' numbers.
+pub(super) struct FrameTiming {
+    pub(super) timer: Option<GpuTimer>,
+    last_frame: Instant,
+    recent_ms: VecDeque<f32>,
+    pub(super) fps: f32,
+}
+
+impl FrameTiming {
+    /// The timer where the device has timestamp queries; the first interval starts now.
+    pub(super) fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> FrameTiming {
+        FrameTiming {
+            timer: GpuTimer::new(device, queue),
+            last_frame: Instant::now(),
+            recent_ms: Default::default(),
+            fps: 0.0,
+        }
+    }
+
+    /// A frame ended now.
+    pub(super) fn frame_done(&mut self) {
+        let now = Instant::now();
+        let ms = (now - self.last_frame).as_secs_f32() * 1e3;
+        self.last_frame = now;
+        // The mean of the last ten frame intervals (forgotten when a new mesh is shown).
+        if self.recent_ms.len() == 10 {
+            self.recent_ms.pop_front();
+        }
+        self.recent_ms.push_back(ms);
+        self.fps = 1e3 * self.recent_ms.len() as f32 / self.recent_ms.iter().sum::<f32>().max(1e-3);
+    }
+
+    /// Forgets the recent frame intervals (a new mesh is shown).
+    pub(super) fn forget_recent(&mut self) {
+        self.recent_ms.clear();
     }
 }
