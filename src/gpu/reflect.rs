@@ -161,6 +161,18 @@ impl ShaderInterface {
         }
     }
 
+    /// The layout of `group` for the one pipeline of `entry_point`: the bindings it uses,
+    /// visible to its stage.
+    pub(crate) fn entry_layout(
+        &self,
+        device: &wgpu::Device,
+        group: u32,
+        entry_point: &str,
+    ) -> ReflectedLayout {
+        let label = format!("gabornorm {entry_point}");
+        self.layout(device, &label, group, &[entry_point], Visibility::Used)
+    }
+
     /// The layout of `group` for the pipelines of `entry_points` (see [`Self::bindings`]).
     pub(crate) fn layout(
         &self,

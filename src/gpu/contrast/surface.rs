@@ -23,7 +23,6 @@ use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::gpu::context::{ErrorScopes, GpuContext};
 use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
-use crate::gpu::reflect::Visibility;
 use crate::gpu::shaders;
 
 /// WGSL `SurfaceParams` (16 bytes).
@@ -123,19 +122,10 @@ impl SurfacePasses {
                 window_stages |= wgpu::ShaderStages::VERTEX;
             }
             let window_group = WindowGroup::new(device, interface, window, window_stages);
-            let layout = |entry_point| {
-                interface.layout(
-                    device,
-                    &format!("gabornorm {entry_point}"),
-                    1,
-                    &[entry_point],
-                    Visibility::Used,
-                )
-            };
-            let energy_layout = layout("surface_energy_main");
-            let gather_layout = layout("surface_gather_main");
-            let interpolate_layout = layout("surface_interpolate_main");
-            let ratio_layout = layout("surface_ratio_main");
+            let energy_layout = interface.entry_layout(device, 1, "surface_energy_main");
+            let gather_layout = interface.entry_layout(device, 1, "surface_gather_main");
+            let interpolate_layout = interface.entry_layout(device, 1, "surface_interpolate_main");
+            let ratio_layout = interface.entry_layout(device, 1, "surface_ratio_main");
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("gabornorm surface.wgsl"),
                 source: wgpu::ShaderSource::Wgsl(shaders::surface_shader().into()),

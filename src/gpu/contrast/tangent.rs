@@ -21,7 +21,7 @@ use crate::gpu::codes::{NO_LANDING, WORKGROUP_SIZE};
 use crate::gpu::context::{ErrorScopes, GpuContext};
 use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
-use crate::gpu::reflect::{ReflectedLayout, Visibility};
+use crate::gpu::reflect::ReflectedLayout;
 use crate::gpu::shaders;
 use crate::noise::SurfacePoint;
 
@@ -138,18 +138,9 @@ impl TangentPasses {
         let packed_landing = pack_landing(landing);
         let interface = shaders::tangent_interface()?;
         ErrorScopes::new(device).run("setting up the tangent-window passes", || {
-            let layout = |entry_point| {
-                interface.layout(
-                    device,
-                    &format!("gabornorm {entry_point}"),
-                    1,
-                    &[entry_point],
-                    Visibility::Used,
-                )
-            };
-            let first_layout = layout("refine_energies_main");
-            let max_layout = layout("refine_max_main");
-            let pass_layout = layout("refine_pass_main");
+            let first_layout = interface.entry_layout(device, 1, "refine_energies_main");
+            let max_layout = interface.entry_layout(device, 1, "refine_max_main");
+            let pass_layout = interface.entry_layout(device, 1, "refine_pass_main");
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("gabornorm tangent.wgsl"),
                 source: wgpu::ShaderSource::Wgsl(shaders::tangent_shader().into()),
