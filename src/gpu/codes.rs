@@ -154,15 +154,20 @@ pub(crate) fn constants_module() -> String {
     for (name, value) in floats {
         let _ = writeln!(out, "const {name}: f32 = {value:?};");
     }
+    out
+}
+
+/// The constant only the surface window's passes use, generated like
+/// [`constants_module`]'s and composed into `surface_shader` alone (an array constant in
+/// every shader would reach the export's targets, where some compilers trip on it).
+pub(crate) fn surface_constants() -> String {
     let stencil: Vec<String> = crate::contrast::surface::STENCIL
         .iter()
         .map(|[x, y]| format!("vec2<f32>({x:?}, {y:?})"))
         .collect();
-    let _ = writeln!(
-        out,
-        "const SURFACE_STENCIL = array<vec2<f32>, {}>({});",
+    format!(
+        "const SURFACE_STENCIL = array<vec2<f32>, {}>({});\n",
         stencil.len(),
         stencil.join(", ")
-    );
-    out
+    )
 }

@@ -161,7 +161,12 @@ pub(crate) fn eval_shader() -> String {
 
 /// The surface window's passes: the library at group 0, the window at [`WINDOW_GROUP`].
 pub(crate) fn surface_shader() -> String {
-    library(0) + &window_module(WINDOW_GROUP) + &compose(&[(SURFACE.name, SURFACE.source)])
+    library(0)
+        + &window_module(WINDOW_GROUP)
+        + &compose(&[
+            ("constants (gpu::codes)", &super::codes::surface_constants()),
+            (SURFACE.name, SURFACE.source),
+        ])
 }
 
 /// The tangent window's passes: the library at group 0 and `tangent.wgsl`.
@@ -416,7 +421,8 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
     fn the_shared_constants_are_declared_by_rust_alone() {
         // The shaders declare no constant the generated module holds, and each of its
         // constants is one a shader uses.
-        let generated = crate::gpu::codes::constants_module();
+        let generated =
+            crate::gpu::codes::constants_module() + &crate::gpu::codes::surface_constants();
         let names: Vec<&str> = generated
             .lines()
             .filter_map(|l| l.strip_prefix("const "))
