@@ -28,8 +28,8 @@ pub use self::gltf::{
     load_gltf_scene_bytes, load_gltf_with,
 };
 pub use self::normals::{FALLBACK_NORMAL, face_normal, repair_normals, smooth_normals};
-pub use self::obj::{load_obj, load_obj_bytes};
 #[cfg(feature = "loaders")]
+pub use self::obj::{load_obj, load_obj_bytes};
 pub use self::subdivide::{MAX_SUBDIVIDED_TRIANGLES, SubdivisionReport, subdivision_limit};
 pub use self::tangent_field::TangentField;
 
