@@ -820,7 +820,7 @@ fn blender_imports_the_bake() {
 }
 
 /// The GPU's texture-space rasterization (`GpuRenderer::bake_texels`, through
-/// `gpu::backend::bake_job`) against the CPU reference, the boot through its atlas, boot
+/// the application's `backend::bake_job`) against the CPU reference, the boot through its atlas, boot
 /// LUT. Both shade the same points with the same functions: the differences are WGSL's
 /// cos/sin/exp accuracy (about 1e-3 of sigma, 0.05/255 of the LUT coordinate) except where
 /// a value sits on the leather LUT's hard step, and texel centres on a shared edge, which

@@ -5,7 +5,7 @@
 //! baseColorTexture of the materials (or its LUT coordinate as 16-bit gray data, named
 //! from the materials' `extras.gabornorm.noise_texture`), baked in the mesh's UV layout or
 //! an automatic atlas ([`atlas`]) on the CPU ([`texture`]) or, for the texels inside triangles, on the GPU
-//! ([`bake_with`], as `gpu::backend::bake_job` does). A glTF input is written back with its
+//! ([`bake_with`], as the application's `backend::bake_job` does). A glTF input is written back with its
 //! structure ([`document`]: nodes, one mesh per instance, materials, names, extras).
 //! [`bake`] takes a [`PreparedMesh`] (subdivided, contrast computed) and returns the file's
 //! bytes; [`read_baked`] reads the mesh, `_CONTRAST` and the texture back.
@@ -97,7 +97,7 @@ pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
 
 /// Shades the texel centres inside a layout's triangles in a texture of the given side
 /// (`None` elsewhere), e.g. the GPU's texture-space rasterization
-/// (`gpu::GpuRenderer::bake_texels`, through `gpu::backend::bake_job`).
+/// (`gpu::GpuRenderer::bake_texels`, through the application's `backend::bake_job`).
 pub type TexelShader<'a> = &'a dyn Fn(&atlas::Layout, u32) -> Result<Vec<Option<[u8; 3]>>>;
 
 /// Bakes `prepared` (its vertex contrast computed) with the look of `job`, every texel on
