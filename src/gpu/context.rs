@@ -342,20 +342,37 @@ impl GpuContext {
 
     /// Maps `staging` (after the submitted copy into it), waits, and returns its bytes.
     pub(crate) fn map_staging(&self, staging: &wgpu::Buffer, what: &str) -> Result<Vec<u8>> {
-        let (tx, rx) = std::sync::mpsc::channel();
-        staging.map_async(wgpu::MapMode::Read, .., move |r| {
-            let _ = tx.send(r);
-        });
-        self.wait(what)?;
-        rx.recv()
-            .map_err(|_| Error::Gpu(format!("{what}: the readback was dropped")))?
-            .map_err(|e| Error::Gpu(format!("{what}: mapping the results: {e}")))?;
-        let data = staging
+        self.map_all(&[staging], what)?;
+        let bytes = staging
             .get_mapped_range(..)
             .map_err(|e| Error::Gpu(format!("{what}: reading the results: {e}")))?
             .to_vec();
         staging.unmap();
-        Ok(data)
+        Ok(bytes)
+    }
+
+    /// Maps every buffer of `staging` for reading (after the submitted copies into them) and
+    /// waits once for the device: the one place readbacks block. The caller reads the mapped
+    /// ranges and unmaps them.
+    pub(crate) fn map_all(&self, staging: &[&wgpu::Buffer], what: &str) -> Result<()> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        for (i, buffer) in staging.iter().enumerate() {
+            let tx = tx.clone();
+            buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+                let _ = tx.send((i, r));
+            });
+        }
+        drop(tx);
+        self.wait(what)?;
+        let mut mapped = 0;
+        for (i, r) in rx.iter() {
+            r.map_err(|e| Error::Gpu(format!("{what}: mapping buffer {i}: {e}")))?;
+            mapped += 1;
+        }
+        if mapped < staging.len() {
+            return Err(Error::Gpu(format!("{what}: the readback was dropped")));
+        }
+        Ok(())
     }
 
     /// Runs `f` inside validation and out-of-memory error scopes; an error in either becomes

@@ -73,20 +73,8 @@ impl TextureReadback {
         readbacks: &[&TextureReadback],
         what: &str,
     ) -> Result<Vec<Vec<u8>>> {
-        let (tx, rx) = std::sync::mpsc::channel();
-        for (i, readback) in readbacks.iter().enumerate() {
-            let tx = tx.clone();
-            readback
-                .buffer
-                .map_async(wgpu::MapMode::Read, .., move |r| {
-                    let _ = tx.send((i, r));
-                });
-        }
-        drop(tx);
-        context.wait(what)?;
-        for (i, r) in rx.iter() {
-            r.map_err(|e| Error::Gpu(format!("{what}: mapping readback {i}: {e}")))?;
-        }
+        let buffers: Vec<&wgpu::Buffer> = readbacks.iter().map(|r| &r.buffer).collect();
+        context.map_all(&buffers, what)?;
         readbacks
             .iter()
             .map(|readback| {
