@@ -6,8 +6,10 @@
 //    the estimator's quantity (n^2 or 0.5 |n_c|^2) averaged over the 4-point stencil around
 //    each sample's shading point.
 // 2. `surface_gather_main`: C(v) = sqrt(max(G_L * values, 0)) on the first pass;
-//    C(v) = max(C(v), floor) max(G_L * values, 0)^e on refinement passes, e =
-//    `surface_refinement_exponent` (a half where the samples cover a full window).
+//    C(v) = max(C(v), floor) exp(d) on refinement passes, with the log step
+//    d = momentum d_prev + gain u of the Chebyshev schedule (`contrast::schedule`), u =
+//    e ln(G_L * values) and e = `surface_refinement_exponent` (a half where the samples
+//    cover a full window).
 // 3. `surface_interpolate_main`, when the window gathers at nodes (`surface::Nodes`) rather
 //    than at every vertex: each vertex's contrast from its nodes' (fixed weights).
 // 4. `surface_ratio_main` (refinement): e_k / max(C(s_k), floor)^2 per sample, C(s_k) the
@@ -28,6 +30,11 @@ struct SurfaceParams {
     floor: f32,
     // The sample spacing h (the stencil's scale), world units.
     spacing: f32,
+    // This refinement pass's `contrast::schedule::PassWeights`.
+    momentum: f32,
+    gain: f32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 @group(1) @binding(0) var<uniform> surface: SurfaceParams;
@@ -51,6 +58,8 @@ struct SurfaceParams {
 @group(1) @binding(10) var<storage, read> surface_interpolation_offsets: array<u32>;
 @group(1) @binding(11) var<storage, read> surface_interpolation_nodes: array<u32>;
 @group(1) @binding(12) var<storage, read> surface_interpolation_weights: array<f32>;
+// Per gather point: the log step of the previous refinement pass, replaced by this pass's.
+@group(1) @binding(13) var<storage, read_write> surface_steps: array<f32>;
 
 // `contrast::surface::refinement_exponent`: 0.5 min(1, weights / (2 pi L^2)).
 fn surface_refinement_exponent(weights: f32) -> f32 {
@@ -102,12 +111,10 @@ fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
         surface_contrast_out[v] = sqrt(mean);
         return;
     }
-    let e = surface_refinement_exponent(sums.y);
-    var step = 1.0;
-    if e > 0.0 {
-        step = pow(mean, e);
-    }
-    surface_contrast_out[v] = max(surface_contrast[v], surface.floor) * step;
+    let update = surface_refinement_exponent(sums.y) * log(max(mean, REFINE_MIN_MEAN));
+    let step = surface.momentum * surface_steps[v] + surface.gain * update;
+    surface_steps[v] = step;
+    surface_contrast_out[v] = max(surface_contrast[v], surface.floor) * exp(step);
 }
 
 // `contrast::surface::Nodes::interpolate`: node contrasts (binding 4) to vertex contrasts.

@@ -7,9 +7,11 @@
 //    window energies (`window_energy`, the per-sample term of `windowed_variance`); with
 //    `refine.store_energies` it also stores them for the passes below.
 // 2. per further pass: `refine_max_main` (the largest contrast, for the floor 1e-3 max C)
-//    then `refine_pass_main`: C(p) <- C(p) sqrt(mean_k e_k / C(q_k)^2), C(q_k) the previous
-//    contrast interpolated at the surface point where window sample k landed (computed on the
-//    CPU with `SurfaceProjector for Scene`), or C(p) where it did not land; both floored.
+//    then `refine_pass_main`: C(p) <- C(p) exp(d), d = momentum d_prev + gain u the log step
+//    of the Chebyshev schedule (`contrast::schedule`) over u = 0.5 ln(mean_k e_k / C(q_k)^2),
+//    C(q_k) the previous contrast interpolated at the surface point where window sample k
+//    landed (computed on the CPU with `SurfaceProjector for Scene`), or C(p) where it did not
+//    land; both floored.
 //
 // Needs: the whole library at group 0 (hash, noise, contrast, shading, bindings). Each entry
 // point uses its own subset of group 1 (distinct binding numbers).
@@ -18,13 +20,18 @@
 // (`gpu::codes::NO_LANDING`); WORKGROUP_SIZE: `gpu::codes::WORKGROUP_SIZE`
 // (both generated).
 
-// Mirrors `gpu::contrast::tangent::RefineParams` (16 bytes).
+// Mirrors `gpu::contrast::tangent::RefineParams` (32 bytes).
 struct RefineParams {
     first: u32,
     count: u32,
     // 1: the first pass stores the energies (refinement passes follow); 0: it does not.
     store_energies: u32,
+    // This refinement pass's `contrast::schedule::PassWeights`.
+    momentum: f32,
+    gain: f32,
     _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 @group(1) @binding(0) var<uniform> refine: RefineParams;
@@ -44,6 +51,8 @@ struct RefineParams {
 @group(1) @binding(7) var<storage, read> refine_landing: array<u32>;
 @group(1) @binding(8) var<storage, read> refine_max_value: array<u32>;
 @group(1) @binding(9) var<storage, read_write> refine_next: array<f32>;
+// Per vertex: the log step of the previous refinement pass, replaced by this pass's.
+@group(1) @binding(10) var<storage, read_write> refine_steps: array<f32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn refine_energies_main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -104,5 +113,8 @@ fn refine_pass_main(@builtin(global_invocation_id) id: vec3<u32>) {
         at = max(at, lowest);
         ratio += refine_energies[s] / (at * at);
     }
-    refine_next[i] = own * sqrt(max(ratio / f32(m), 0.0));
+    let update = 0.5 * log(max(ratio / f32(m), REFINE_MIN_MEAN));
+    let step = refine.momentum * refine_steps[i] + refine.gain * update;
+    refine_steps[i] = step;
+    refine_next[i] = own * exp(step);
 }

@@ -95,8 +95,25 @@ fn preset(dir: &Path, name: &str, json: &str) -> PathBuf {
     path
 }
 
-/// `view MESH --preset P --no-ui --frames 2 --screenshot OUT` (plus `extra`).
+/// Scripted frames of [`screenshot`]: more than the passes of any preset here, so that the
+/// progressive contrast has converged.
+const CONVERGED_FRAMES: u32 = 8;
+
+/// `view MESH --preset P --no-ui --frames 8 --screenshot OUT` (plus `extra`).
 fn screenshot(display: &str, mesh: &Path, preset: &Path, out: &Path, extra: &[&str]) -> String {
+    screenshot_after(display, mesh, preset, out, CONVERGED_FRAMES, extra)
+}
+
+/// `view MESH --preset P --no-ui --frames FRAMES --screenshot OUT` (plus `extra`).
+fn screenshot_after(
+    display: &str,
+    mesh: &Path,
+    preset: &Path,
+    out: &Path,
+    frames: u32,
+    extra: &[&str],
+) -> String {
+    let frames = frames.to_string();
     let mut args = vec![
         "view",
         mesh.to_str().unwrap(),
@@ -104,7 +121,7 @@ fn screenshot(display: &str, mesh: &Path, preset: &Path, out: &Path, extra: &[&s
         preset.to_str().unwrap(),
         "--no-ui",
         "--frames",
-        "2",
+        &frames,
         "--screenshot",
         out.to_str().unwrap(),
     ];
@@ -140,8 +157,8 @@ fn flip(a: &Path, b: &Path) -> f32 {
 }
 
 /// The demo's boot and hat in the viewer equal their offline GPU renders, in the
-/// real-time mode (one pass, estimated every frame) and the cached one (three passes),
-/// with and without MSAA.
+/// real-time mode (one pass, estimated every frame) and the progressive one (three passes,
+/// one per frame, converged), with and without MSAA.
 #[test]
 fn viewer_screenshots_equal_the_offline_gpu_renders() {
     let Some(display) = display() else { return };
@@ -187,6 +204,38 @@ fn viewer_screenshots_equal_the_offline_gpu_renders() {
             "{name}: the mesh covers {covered} pixels"
         );
     }
+}
+
+/// The progressive contrast: after `k` frames the viewer shows the `k`-pass contrast (the
+/// offline render with `k` passes) and says "refining k/5", after 5 it has converged to the
+/// 5-pass render and stops.
+#[test]
+fn progressive_refinement_shows_k_passes_after_k_frames() {
+    let Some(display) = display() else { return };
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch("viewer-progressive");
+    let boot = root().join("meshes/boot.obj");
+    let look = |passes: u32| {
+        format!(
+            r#"{{"psd": "hexa", "lut": "boot", "size": "192", "supersampling": 1, "iterations": {passes}}}"#
+        )
+    };
+    let viewed = preset(&dir, "five.json", &look(5));
+    for (frames, expect) in [(2, "refining 2/5"), (5, "refined (5 passes)")] {
+        let view = dir.join(format!("after_{frames}.png"));
+        let stdout = screenshot_after(display, &boot, &viewed, &view, frames, &[]);
+        assert!(stdout.contains(expect), "after {frames} frames: {stdout}");
+        let offline_look = preset(&dir, &format!("passes_{frames}.json"), &look(frames));
+        let render = dir.join(format!("render_{frames}.png"));
+        offline(display, &boot, &offline_look, &render, &[]);
+        let d = flip(&view, &render);
+        println!("after {frames} frames: FLIP mean {d:.4} against {frames} passes offline");
+        assert!(d < SAME_IMAGE, "after {frames} frames: FLIP {d}");
+    }
+    // Two frames are not five passes.
+    let early = flip(&dir.join("after_2.png"), &dir.join("render_5.png"));
+    println!("after 2 frames against 5 passes: FLIP mean {early:.4}");
+    assert!(early > 0.0, "two frames already show the 5-pass contrast");
 }
 
 /// A parameter of the preset changes the image where it should: normalization off gives

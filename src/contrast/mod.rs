@@ -12,6 +12,7 @@
 //! (the paper's per-vertex estimate), or samples on the surface shared by all vertices
 //! ([`surface`]), which costs one noise evaluation per sample instead of `M` per vertex.
 
+pub mod schedule;
 pub mod surface;
 mod tangent;
 mod window;

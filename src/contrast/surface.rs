@@ -33,6 +33,7 @@
 
 use rayon::prelude::*;
 
+use super::schedule::{log_update, pass_weights};
 pub use super::window::{
     Gather, MAX_NEIGHBOURS, MAX_NODE_SHARE, NODE_SPACING, NORMAL_AGREEMENT, Nodes, SurfaceWindow,
     WINDOW_RADIUS,
@@ -78,6 +79,12 @@ impl SurfaceWindow {
             .collect()
     }
 
+    /// The first pass's window mean of the `energies` at gather point `g`, never negative.
+    fn window_mean(&self, g: usize, points: &[SurfacePoint], energies: &[f32]) -> f32 {
+        let position = points[self.gather_vertex(g)].position;
+        self.mean(g, position, energies).max(0.0)
+    }
+
     /// The contrast at sample `k` interpolated from the vertex contrasts `contrast`, floored
     /// (mirrors WGSL `surface_ratio_main`).
     pub fn sample_contrast(&self, k: usize, contrast: &[f32], floor: f32) -> f32 {
@@ -87,10 +94,11 @@ impl SurfaceWindow {
     }
 
     /// The per-vertex contrast from the sample `energies`: a first pass `sqrt(G_L * e)`, then
-    /// `iterations - 1` refinement passes, with contrasts floored at `floor`. A refinement
-    /// pass moves a vertex by the fraction of a full window its samples cover
-    /// ([`refinement_exponent`]): where the surface offers little window (thin or fast-turning
-    /// features) the estimate is noisy, and the passes would otherwise amplify it.
+    /// `iterations - 1` refinement passes on the Chebyshev schedule (`contrast::schedule`),
+    /// with contrasts floored at `floor`. A refinement pass's update is weighted by the
+    /// fraction of a full window its samples cover ([`refinement_exponent`]): where the
+    /// surface offers little window (thin or fast-turning features) the estimate is noisy,
+    /// and the passes would otherwise amplify it.
     pub fn contrast(
         &self,
         points: &[SurfacePoint],
@@ -98,31 +106,16 @@ impl SurfaceWindow {
         iterations: u32,
         floor: f32,
     ) -> VertexContrast {
-        // `C(g) = scale(g) sqrt(G_L * values)` at every gather point, with `scale` the
-        // previous contrast, floored; vertices interpolate the nodes.
-        let gather = |values: &[f32], previous: Option<&[f32]>| -> Vec<f32> {
-            (0..self.gather_count())
-                .into_par_iter()
-                .map(|v| {
-                    let position = points[self.gather_vertex(v)].position;
-                    let (sum, weights) = self.sums(v, position, values);
-                    let mean = if weights > 0.0 { sum / weights } else { 0.0 }.max(0.0);
-                    match previous {
-                        None => mean.sqrt(),
-                        Some(c) => {
-                            let e = refinement_exponent(weights, self.stationarity);
-                            // e = 0 leaves the contrast as it is (0^0 is 1 here, undefined in WGSL).
-                            let step = if e > 0.0 { mean.powf(e) } else { 1.0 };
-                            c[v].max(floor) * step
-                        }
-                    }
-                })
-                .collect()
-        };
-        let first_nodes = gather(energies, None);
+        // The first pass: `C(g) = sqrt(G_L * e)` at every gather point; vertices interpolate
+        // the nodes.
+        let first_nodes: Vec<f32> = (0..self.gather_count())
+            .into_par_iter()
+            .map(|g| self.window_mean(g, points, energies).sqrt())
+            .collect();
         let first_pass = self.to_vertices(first_nodes.clone());
         let (mut at_nodes, mut contrast) = (first_nodes, first_pass.clone());
-        for _ in 1..iterations {
+        let mut steps = vec![0.0f32; self.gather_count()];
+        for pass in 0..iterations.saturating_sub(1) {
             // A sample's contrast is what the fragment stage sees there: its triangle's
             // vertex contrasts, interpolated.
             let ratios: Vec<f32> = energies
@@ -133,7 +126,18 @@ impl SurfaceWindow {
                     e / (c * c)
                 })
                 .collect();
-            at_nodes = gather(&ratios, Some(&at_nodes));
+            let weights = pass_weights(pass);
+            (at_nodes.par_iter_mut(), steps.par_iter_mut())
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(g, (c, step))| {
+                    let position = points[self.gather_vertex(g)].position;
+                    let (sum, total) = self.sums(g, position, &ratios);
+                    let mean = if total > 0.0 { sum / total } else { 0.0 };
+                    let update = log_update(mean, refinement_exponent(total, self.stationarity));
+                    *step = weights.step(*step, update);
+                    *c = c.max(floor) * step.exp();
+                });
             contrast = self.to_vertices(at_nodes.clone());
         }
         VertexContrast {

@@ -6,6 +6,7 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
+use super::schedule::{log_update, pass_weights};
 use super::{ContrastConfig, Estimator, window_pattern};
 use crate::error::Result;
 use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
@@ -102,7 +103,8 @@ pub struct VertexContrast {
 /// `config.window` says). Pass 1 is the mean of the window energies; when
 /// `config.iterations > 1` and a `projector` is given, each further pass divides every
 /// window sample's energy by the current contrast interpolated at the sample's surface
-/// point and rescales: `C^2(p) <- C^2(p) mean_k e_k / C^2(q_k)`.
+/// point, `u = 0.5 ln mean_k e_k / C^2(q_k)`, and takes the step of the Chebyshev schedule
+/// over it (`contrast::schedule`; with plain steps `C^2(p) <- C^2(p) mean_k e_k / C^2(q_k)`).
 pub fn vertex_contrast(
     noise: &GaborNoise,
     points: &[SurfacePoint],
@@ -153,26 +155,32 @@ pub fn vertex_contrast(
     // Where each window sample lands on the surface (computed once for all passes).
     let landing = landing_points(projector, points, config, progress);
     let mut contrast = first_pass.clone();
-    for _ in 1..config.iterations {
+    let mut steps = vec![0.0f32; points.len()];
+    for pass in 0..config.iterations - 1 {
         let previous = contrast.clone();
         let floor = previous.iter().fold(0.0f32, |a, &b| a.max(b)) * 1e-3;
-        contrast.par_iter_mut().enumerate().for_each(|(i, c)| {
-            let own = previous[i].max(floor);
-            let mut ratio = 0.0f32;
-            for k in 0..m {
-                let at_sample = match landing[i * m + k] {
-                    Some((v, b)) => {
-                        b.x * previous[v[0] as usize]
-                            + b.y * previous[v[1] as usize]
-                            + b.z * previous[v[2] as usize]
+        let weights = pass_weights(pass);
+        (contrast.par_iter_mut(), steps.par_iter_mut())
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (c, step))| {
+                let own = previous[i].max(floor);
+                let mut ratio = 0.0f32;
+                for k in 0..m {
+                    let at_sample = match landing[i * m + k] {
+                        Some((v, b)) => {
+                            b.x * previous[v[0] as usize]
+                                + b.y * previous[v[1] as usize]
+                                + b.z * previous[v[2] as usize]
+                        }
+                        None => own,
                     }
-                    None => own,
+                    .max(floor);
+                    ratio += energies[i * m + k] / (at_sample * at_sample);
                 }
-                .max(floor);
-                ratio += energies[i * m + k] / (at_sample * at_sample);
-            }
-            *c = own * (ratio / m as f32).max(0.0).sqrt();
-        });
+                *step = weights.step(*step, log_update(ratio / m as f32, 0.5));
+                *c = own * step.exp();
+            });
     }
     Ok(VertexContrast {
         contrast,

@@ -141,6 +141,7 @@ pub(crate) fn constants_module() -> String {
     ];
     let floats = [
         ("LN_20", crate::noise::LN_20),
+        ("REFINE_MIN_MEAN", crate::contrast::schedule::MIN_MEAN),
         ("RAYLEIGH_MEAN", RAYLEIGH_MEAN),
         ("RAYLEIGH_STD", RAYLEIGH_STD),
         ("LUT_BLUR_MAX", crate::lut::LUT_BLUR_MAX),

@@ -74,6 +74,11 @@ pub enum GpuMode {
     /// A compute pass writes the contrast once (with the configured refinement passes), the
     /// vertex stage reads it as a vertex attribute: [`ContrastSchedule::Cached`].
     Cached,
+    /// A compute pass refines the contrast one pass per frame after each change of the noise
+    /// until the configured passes are done (the frame after `k` frames shows the `k`-pass
+    /// contrast), the vertex stage reads it as a vertex attribute:
+    /// [`ContrastSchedule::Progressive`].
+    Progressive,
 }
 
 impl GpuMode {
@@ -87,7 +92,10 @@ impl GpuMode {
 
     /// Whether the contrast reaches the vertex stage as a vertex buffer.
     fn reads_contrast_buffer(self) -> bool {
-        matches!(self, GpuMode::RealTimeCompute | GpuMode::Cached)
+        matches!(
+            self,
+            GpuMode::RealTimeCompute | GpuMode::Cached | GpuMode::Progressive
+        )
     }
 }
 

@@ -625,11 +625,24 @@ pub fn demo(args: &DemoArgs) -> Result<()> {
         for (suffix, image) in [("raw", raw), ("normalized", normalized)] {
             image_io::write_rgb8(args.dir.join(format!("{name}_{suffix}.png")), image)?;
         }
-        let compare = image_io::side_by_side(raw, normalized, 0, ::image::Rgb([0; 3]));
+        // Below the two renders, their local contrast: what the eye judges at a glance.
+        let [raw_contrast, normalized_contrast] = [Normalization::None, Normalization::Vertex]
+            .map(|n| demo::local_contrast_image(&prepared, &job, n));
+        let compare = gabornorm::plots::grid(
+            &[
+                raw.clone(),
+                normalized.clone(),
+                gabornorm::plots::labelled(raw_contrast, "local contrast, raw"),
+                gabornorm::plots::labelled(normalized_contrast, "local contrast, normalized"),
+            ],
+            2,
+            0,
+            ::image::Rgb([0; 3]),
+        );
         let path = args.dir.join(format!("{name}_compare.png"));
         image_io::write_rgb8(&path, &compare)?;
         println!(
-            "wrote {} (raw | normalized) in {:.1} s",
+            "wrote {} (raw | normalized, their local contrast below) in {:.1} s",
             path.display(),
             start.elapsed().as_secs_f32()
         );

@@ -13,13 +13,14 @@
 //!   ([`crate::contrast::landing_points`]).
 //!
 //! When the work runs is the [`ContrastSchedule`]: every frame, or cached until the
-//! material's noise or estimator changes, or only what a vertex-stage estimate needs.
+//! material's noise or estimator changes, or one pass per frame after each change until
+//! converged, or only what a vertex-stage estimate needs.
 
 pub mod surface;
 pub mod tangent;
 mod window;
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use wgpu::util::DeviceExt;
 
@@ -39,6 +40,12 @@ pub enum ContrastSchedule {
     /// [`ContrastPass::record`] computes it when the material's noise or estimator changed
     /// since the last time ([`NoiseMaterial::generation`]), and records nothing otherwise.
     Cached,
+    /// After each change of the material's noise or estimator, [`ContrastPass::record`]
+    /// computes the first pass, and each later call one more refinement pass until the
+    /// configured passes are done, then nothing: the real-time path that converges while the
+    /// view holds still. The buffer after `k` calls holds the `k`-pass contrast, the same as
+    /// [`ContrastSchedule::Cached`] with `k` passes ([`ContrastPass::progress`] says where it is).
+    Progressive,
     /// The contrast is estimated in the caller's vertex stage (the seed's Fig. 4 shape):
     /// `local_contrast(p, n, t, scale)` for the tangent window, `surface_window_mean(vertex, p)`
     /// for the surface window, whose per-sample energies [`ContrastPass::record`] computes
@@ -64,6 +71,8 @@ pub struct ContrastPass {
     vertex_count: u32,
     /// The material generation the buffer holds the contrast of (`u64::MAX`: none).
     computed: AtomicU64,
+    /// The contrast passes the buffer holds (progressive schedule).
+    passes_done: AtomicU32,
 }
 
 const NOT_COMPUTED: u64 = u64::MAX;
@@ -184,6 +193,7 @@ impl ContrastPass {
             contrast,
             vertex_count: vertex_count as u32,
             computed: AtomicU64::new(NOT_COMPUTED),
+            passes_done: AtomicU32::new(0),
         }
     }
 
@@ -235,20 +245,65 @@ impl ContrastPass {
                 }
                 Passes::Tangent(_) => false,
             },
-            _ => {
-                match &self.passes {
-                    Passes::Surface(p) => p.encode(encoder, noise),
-                    Passes::Tangent(p) => p.encode(encoder, noise),
+            ContrastSchedule::Progressive => {
+                let done = match self.computed.load(Ordering::Acquire) == generation {
+                    true => self.passes_done.load(Ordering::Acquire),
+                    false => 0,
+                };
+                if done >= self.pass_count() {
+                    return false;
                 }
+                self.encode_passes(encoder, noise, done..done + 1);
                 self.computed.store(generation, Ordering::Release);
+                self.passes_done.store(done + 1, Ordering::Release);
+                true
+            }
+            ContrastSchedule::EveryFrame | ContrastSchedule::Cached => {
+                self.encode_passes(encoder, noise, 0..u32::MAX);
+                self.computed.store(generation, Ordering::Release);
+                self.passes_done.store(self.pass_count(), Ordering::Release);
                 true
             }
         }
     }
 
-    /// Forgets the cached contrast: the next [`ContrastPass::record`] computes it.
+    fn encode_passes(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        noise: &wgpu::BindGroup,
+        passes: std::ops::Range<u32>,
+    ) {
+        match &self.passes {
+            Passes::Surface(p) => p.encode(encoder, noise, passes),
+            Passes::Tangent(p) => p.encode(encoder, noise, passes),
+        }
+    }
+
+    /// Number of contrast passes the pass computes (the first and the refinements).
+    pub fn pass_count(&self) -> u32 {
+        match &self.passes {
+            Passes::Surface(p) => p.pass_count(),
+            Passes::Tangent(p) => p.pass_count(),
+        }
+    }
+
+    /// `(done, total)`: how many of the [`ContrastPass::pass_count`] passes the contrast
+    /// buffer holds for the material's current generation `generation` (0 when it holds
+    /// another generation's; `total` when done). The progressive schedule shows it as
+    /// "refining done/total".
+    pub fn progress(&self, material: &NoiseMaterial) -> (u32, u32) {
+        let done = match self.computed.load(Ordering::Acquire) == material.generation() {
+            true => self.passes_done.load(Ordering::Acquire),
+            false => 0,
+        };
+        (done, self.pass_count())
+    }
+
+    /// Forgets the cached contrast: the next [`ContrastPass::record`] computes it (a
+    /// progressive one starts again from its first pass).
     pub fn invalidate(&self) {
         self.computed.store(NOT_COMPUTED, Ordering::Release);
+        self.passes_done.store(0, Ordering::Release);
     }
 
     /// When the pass does its work.
@@ -304,6 +359,7 @@ impl ContrastPass {
             .write_buffer(&self.contrast, 0, bytemuck::cast_slice(values));
         self.computed
             .store(material.generation(), Ordering::Release);
+        self.passes_done.store(self.pass_count(), Ordering::Release);
         Ok(())
     }
 

@@ -5,7 +5,8 @@
 //! 2. `surface_gather_main`: `C(v) = sqrt(G_L * energies)` at every vertex (the same
 //!    `surface_window_mean` a vertex stage calls);
 //! 3. per refinement pass, `surface_ratio_main` (energy / `C(s)^2` at every sample, `C(s)`
-//!    interpolated from its triangle) and a damped gather.
+//!    interpolated from its triangle) and a gather that takes the step of the Chebyshev
+//!    schedule (`contrast::schedule`; its weights are each pass's uniform).
 //!
 //! A window with [`crate::contrast::surface::Nodes`] gathers at the nodes instead, and
 //! `surface_interpolate_main` turns each gather into vertex contrasts.
@@ -18,6 +19,7 @@ use glam::Vec3;
 
 use super::window::WindowGroup;
 use super::{Dispatch, compute_pipeline, storage_init, uniform, workgroups};
+use crate::contrast::schedule::{PassWeights, pass_weights};
 use crate::contrast::surface::SurfaceWindow;
 use crate::error::{Change, Error, Remedy, Result, Setting};
 use crate::gpu::context::{ErrorScopes, GpuContext};
@@ -25,7 +27,7 @@ use crate::gpu::material::NoiseMaterial;
 use crate::gpu::params::pack_surface;
 use crate::gpu::shaders;
 
-/// WGSL `SurfaceParams` (16 bytes).
+/// WGSL `SurfaceParams` (32 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 struct SurfaceParams {
@@ -33,15 +35,21 @@ struct SurfaceParams {
     first_pass: u32,
     floor: f32,
     spacing: f32,
+    momentum: f32,
+    gain: f32,
+    _pad: [u32; 2],
 }
 
 /// The uploaded window and the dispatches of every schedule.
 pub(crate) struct SurfacePasses {
     energy: Dispatch,
-    /// After the energies: the first gather (and interpolation), then per refinement pass
-    /// the ratio and gather (and interpolation) dispatches.
-    steps: Vec<Dispatch>,
-    /// Copies the scratch buffer into the result after an odd number of refinements.
+    /// Per contrast pass: the first gather (and interpolation) after the energies, then per
+    /// refinement pass the ratio and gather (and interpolation) dispatches.
+    passes: Vec<Vec<Dispatch>>,
+    /// The per-gather-point log steps of the schedule, cleared before the first pass.
+    log_steps: wgpu::Buffer,
+    /// Copies the scratch buffer into the result after an odd-numbered refinement (vertex
+    /// gathers ping-pong between the two).
     copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
     window_group: WindowGroup,
     energies_window: wgpu::BindGroup,
@@ -194,24 +202,36 @@ impl SurfacePasses {
                     mapped_at_creation: false,
                 })
             };
-            let params = |count, first_pass: bool| {
+            let params = |count, refinement: Option<u32>| {
+                let weights = refinement.map_or(
+                    PassWeights {
+                        momentum: 0.0,
+                        gain: 0.0,
+                    },
+                    pass_weights,
+                );
                 uniform(
                     device,
                     "gabornorm surface params",
                     &SurfaceParams {
                         count,
-                        first_pass: first_pass as u32,
+                        first_pass: refinement.is_none() as u32,
                         floor,
                         spacing: window.spacing,
+                        momentum: weights.momentum,
+                        gain: weights.gain,
+                        _pad: [0; 2],
                     },
                 )
             };
-            let (sample_params, first_gather, refine_gather, vertex_params) = (
-                params(s, true),
-                params(g, true),
-                params(g, false),
-                params(n, true),
-            );
+            let (sample_params, first_gather, vertex_params) =
+                (params(s, None), params(g, None), params(n, None));
+            let log_steps = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gabornorm contrast log steps"),
+                size: u64::from(g.max(4)) * 4,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
             let energies_window = window_group.over(device, &energies);
             let ratios_window = window_group.over(device, &ratios);
             let over_samples = workgroups(s, max_groups);
@@ -227,6 +247,7 @@ impl SurfacePasses {
                         ("surface_contrast", previous),
                         ("surface_positions", &positions),
                         ("surface_contrast_out", out),
+                        ("surface_steps", &log_steps),
                     ],
                 ),
                 group2: Some(window.clone()),
@@ -261,7 +282,7 @@ impl SurfacePasses {
                 group2: None,
                 workgroups: over_samples,
             };
-            let mut steps = Vec::new();
+            let mut passes = Vec::new();
             let mut copy_back = None;
             match &window.nodes {
                 None => {
@@ -269,16 +290,22 @@ impl SurfacePasses {
                     // buffer (`previous` is unused on the first pass; any buffer binds).
                     let scratch =
                         contrast_buffer("gabornorm vertex contrast (scratch)", result.size());
-                    steps.push(gather(&first_gather, &scratch, result, &energies_window));
+                    passes.push(vec![gather(
+                        &first_gather,
+                        &scratch,
+                        result,
+                        &energies_window,
+                    )]);
                     let (mut current, mut next) = (result, &scratch);
-                    for _ in 1..iterations {
-                        steps.push(ratio(current));
-                        steps.push(gather(&refine_gather, current, next, &ratios_window));
+                    for k in 0..iterations.saturating_sub(1) {
+                        let params = params(g, Some(k));
+                        passes.push(vec![
+                            ratio(current),
+                            gather(&params, current, next, &ratios_window),
+                        ]);
                         std::mem::swap(&mut current, &mut next);
                     }
-                    copy_back = iterations
-                        .is_multiple_of(2)
-                        .then(|| (scratch.clone(), result.clone(), result.size()));
+                    copy_back = Some((scratch.clone(), result.clone(), result.size()));
                 }
                 Some(nodes) => {
                     // Gathers at the nodes (ping-pong between two node buffers), each pass
@@ -321,20 +348,26 @@ impl SurfacePasses {
                         group2: None,
                         workgroups: workgroups(n, max_groups),
                     };
-                    steps.push(gather(&first_gather, &b, &a, &energies_window));
-                    steps.push(interpolate(&a));
+                    passes.push(vec![
+                        gather(&first_gather, &b, &a, &energies_window),
+                        interpolate(&a),
+                    ]);
                     let (mut current, mut next) = (&a, &b);
-                    for _ in 1..iterations {
-                        steps.push(ratio(result));
-                        steps.push(gather(&refine_gather, current, next, &ratios_window));
-                        steps.push(interpolate(next));
+                    for k in 0..iterations.saturating_sub(1) {
+                        let params = params(g, Some(k));
+                        passes.push(vec![
+                            ratio(result),
+                            gather(&params, current, next, &ratios_window),
+                            interpolate(next),
+                        ]);
                         std::mem::swap(&mut current, &mut next);
                     }
                 }
             }
             SurfacePasses {
                 energy,
-                steps,
+                passes,
+                log_steps,
                 copy_back,
                 window_group,
                 energies_window,
@@ -355,19 +388,45 @@ impl SurfacePasses {
         self.energy.encode(&mut pass, noise);
     }
 
-    /// Every pass, ending with the contrast in the result buffer.
-    pub(crate) fn encode(&self, encoder: &mut wgpu::CommandEncoder, noise: &wgpu::BindGroup) {
+    /// Number of contrast passes (the first and the refinements).
+    pub(crate) fn pass_count(&self) -> u32 {
+        self.passes.len() as u32
+    }
+
+    /// The contrast passes `passes` (0: the energies and the first pass), ending with the
+    /// contrast of the last of them in the result buffer. A range that does not start at 0
+    /// continues the passes recorded before it.
+    pub(crate) fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        noise: &wgpu::BindGroup,
+        passes: std::ops::Range<u32>,
+    ) {
+        let passes = passes.start..passes.end.min(self.pass_count());
+        if passes.is_empty() {
+            return;
+        }
+        if passes.start == 0 {
+            encoder.clear_buffer(&self.log_steps, 0, None);
+        }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("gabornorm surface window"),
                 timestamp_writes: None,
             });
-            self.energy.encode(&mut pass, noise);
-            for step in &self.steps {
-                step.encode(&mut pass, noise);
+            if passes.start == 0 {
+                self.energy.encode(&mut pass, noise);
+            }
+            for k in passes.clone() {
+                for dispatch in &self.passes[k as usize] {
+                    dispatch.encode(&mut pass, noise);
+                }
             }
         }
-        if let Some((scratch, result, size)) = &self.copy_back {
+        // Refinement k (pass k + 1) gathers into the scratch buffer when k is even.
+        if let Some((scratch, result, size)) = &self.copy_back
+            && (passes.end - 1) % 2 == 1
+        {
             encoder.copy_buffer_to_buffer(scratch, 0, result, 0, *size);
         }
     }

@@ -5,9 +5,10 @@
 //!    `window_energy` a vertex stage's `local_contrast` sums; with refinement passes to follow
 //!    it also stores the `M` energies of every vertex.
 //! 2. per refinement pass, `refine_max_main` (the largest contrast: the floor is `1e-3` of
-//!    it) then `refine_pass_main`: `C(p) <- C(p) sqrt(mean_k e_k / C(q_k)^2)`, `C(q_k)` the
-//!    contrast interpolated where window sample `k` landed on the surface (computed once by
-//!    the CPU, [`crate::contrast::landing_points`]).
+//!    it) then `refine_pass_main`: `C(p) <- C(p) exp(d)`, with the log step `d` of the
+//!    Chebyshev schedule (`contrast::schedule`) over `u = 0.5 ln mean_k e_k / C(q_k)^2`,
+//!    `C(q_k)` the contrast interpolated where window sample `k` landed on the surface
+//!    (computed once by the CPU, [`crate::contrast::landing_points`]).
 //!
 //! Vertices are dispatched in ranges that keep each dispatch under a work budget (`M` noise
 //! evaluations per vertex) and the dispatch size limit.
@@ -16,6 +17,7 @@ use bytemuck::{Pod, Zeroable};
 
 use super::{Dispatch, compute_pipeline, storage_init, uniform};
 use crate::contrast::Landing;
+use crate::contrast::schedule::{PassWeights, pass_weights};
 use crate::error::{Error, Result};
 use crate::gpu::codes::{NO_LANDING, WORKGROUP_SIZE};
 use crate::gpu::context::{ErrorScopes, GpuContext};
@@ -29,14 +31,16 @@ use crate::noise::SurfacePoint;
 /// on a mid-range GPU (driver watchdogs) while amortizing the dispatch.
 const WORK_PER_DISPATCH: usize = 1 << 21;
 
-/// WGSL `RefineParams` (16 bytes): the vertex range of one dispatch.
+/// WGSL `RefineParams` (32 bytes): the vertex range of one dispatch and its pass's weights.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct RefineParams {
     first: u32,
     count: u32,
     store_energies: u32,
-    _pad: u32,
+    momentum: f32,
+    gain: f32,
+    _pad: [u32; 3],
 }
 
 /// Six words per landing: three indices then the three weights' bits; [`NO_LANDING`] in the
@@ -66,6 +70,8 @@ pub(crate) struct TangentPasses {
     refinements: Vec<(Vec<Dispatch>, Vec<Dispatch>)>,
     /// The atomic maximum, cleared before each refinement pass.
     max: Option<wgpu::Buffer>,
+    /// The per-vertex log steps of the schedule, cleared before the first pass.
+    log_steps: Option<wgpu::Buffer>,
     copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
 }
 
@@ -76,6 +82,7 @@ impl TangentPasses {
             energies: Vec::new(),
             refinements: Vec::new(),
             max: None,
+            log_steps: None,
             copy_back: None,
         }
     }
@@ -174,6 +181,12 @@ impl TangentPasses {
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
+            let log_steps = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gabornorm contrast log steps"),
+                size: result.size(),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
             let scratch = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("gabornorm vertex contrast (scratch)"),
                 size: result.size(),
@@ -194,6 +207,7 @@ impl TangentPasses {
             };
             let dispatches = |batch: usize,
                               pipeline: &wgpu::ComputePipeline,
+                              weights: PassWeights,
                               group1: &dyn Fn(&wgpu::Buffer) -> wgpu::BindGroup|
              -> Vec<Dispatch> {
                 ranges(batch)
@@ -206,7 +220,9 @@ impl TangentPasses {
                                 first,
                                 count,
                                 store_energies: refine as u32,
-                                _pad: 0,
+                                momentum: weights.momentum,
+                                gain: weights.gain,
+                                _pad: [0; 3],
                             },
                         );
                         Dispatch {
@@ -218,21 +234,26 @@ impl TangentPasses {
                     })
                     .collect()
             };
-            let energies_dispatches = dispatches(heavy, &first_pipeline, &|params| {
-                first_layout.bind_buffers(
-                    device,
-                    &[
-                        ("refine", params),
-                        ("refine_points", &points_buffer),
-                        ("refine_energies_out", &energies),
-                        ("refine_first_out", result),
-                    ],
-                )
-            });
+            let first_weights = PassWeights {
+                momentum: 0.0,
+                gain: 0.0,
+            };
+            let energies_dispatches =
+                dispatches(heavy, &first_pipeline, first_weights, &|params| {
+                    first_layout.bind_buffers(
+                        device,
+                        &[
+                            ("refine", params),
+                            ("refine_points", &points_buffer),
+                            ("refine_energies_out", &energies),
+                            ("refine_first_out", result),
+                        ],
+                    )
+                });
             let mut refinements = Vec::new();
             let (mut current, mut next) = (result, &scratch);
-            for _ in 1..iterations {
-                let maximum = dispatches(light, &max_pipeline, &|params| {
+            for k in 0..iterations.saturating_sub(1) {
+                let maximum = dispatches(light, &max_pipeline, first_weights, &|params| {
                     max_layout.bind_buffers(
                         device,
                         &[
@@ -242,7 +263,7 @@ impl TangentPasses {
                         ],
                     )
                 });
-                let update = dispatches(heavy, &pass_pipeline, &|params| {
+                let update = dispatches(heavy, &pass_pipeline, pass_weights(k), &|params| {
                     pass_layout.bind_buffers(
                         device,
                         &[
@@ -252,6 +273,7 @@ impl TangentPasses {
                             ("refine_landing", &landing_buffer),
                             ("refine_max_value", &max),
                             ("refine_next", next),
+                            ("refine_steps", &log_steps),
                         ],
                     )
                 });
@@ -262,15 +284,30 @@ impl TangentPasses {
                 energies: energies_dispatches,
                 refinements,
                 max: refine.then_some(max),
-                copy_back: iterations
-                    .is_multiple_of(2)
-                    .then(|| (scratch.clone(), result.clone(), result.size())),
+                log_steps: refine.then_some(log_steps),
+                copy_back: Some((scratch.clone(), result.clone(), result.size())),
             }
         })
     }
 
-    /// Every pass, ending with the contrast in the result buffer.
-    pub(crate) fn encode(&self, encoder: &mut wgpu::CommandEncoder, noise: &wgpu::BindGroup) {
+    /// Number of contrast passes (the first and the refinements).
+    pub(crate) fn pass_count(&self) -> u32 {
+        1 + self.refinements.len() as u32
+    }
+
+    /// The contrast passes `passes` (0: the first pass), ending with the contrast of the last
+    /// of them in the result buffer. A range that does not start at 0 continues the passes
+    /// recorded before it.
+    pub(crate) fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        noise: &wgpu::BindGroup,
+        passes: std::ops::Range<u32>,
+    ) {
+        let passes = passes.start..passes.end.min(self.pass_count());
+        if passes.is_empty() || self.energies.is_empty() {
+            return;
+        }
         let run = |encoder: &mut wgpu::CommandEncoder, dispatches: &[Dispatch]| {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("gabornorm tangent window"),
@@ -280,15 +317,24 @@ impl TangentPasses {
                 d.encode(&mut pass, noise);
             }
         };
-        run(encoder, &self.energies);
-        for (maximum, update) in &self.refinements {
+        if passes.start == 0 {
+            if let Some(steps) = &self.log_steps {
+                encoder.clear_buffer(steps, 0, None);
+            }
+            run(encoder, &self.energies);
+        }
+        for k in passes.start.max(1)..passes.end {
+            let (maximum, update) = &self.refinements[k as usize - 1];
             if let Some(max) = &self.max {
                 encoder.clear_buffer(max, 0, None);
             }
             run(encoder, maximum);
             run(encoder, update);
         }
-        if let Some((scratch, result, size)) = &self.copy_back {
+        // Refinement k (pass k + 1) writes the scratch buffer when k is even.
+        if let Some((scratch, result, size)) = &self.copy_back
+            && (passes.end - 1) % 2 == 1
+        {
             encoder.copy_buffer_to_buffer(scratch, 0, result, 0, *size);
         }
     }
@@ -305,7 +351,19 @@ mod tests {
         let (members, span) = layout(&validate(&shaders::tangent_shader()), "RefineParams");
         assert_eq!(span as usize, size_of::<RefineParams>());
         let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(names, ["first", "count", "store_energies", "_pad0"]);
+        assert_eq!(
+            names,
+            [
+                "first",
+                "count",
+                "store_energies",
+                "momentum",
+                "gain",
+                "_pad0",
+                "_pad1",
+                "_pad2"
+            ]
+        );
     }
 
     #[test]

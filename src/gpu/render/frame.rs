@@ -123,6 +123,10 @@ impl GpuRenderer {
                 let pass = self.contrast_pass(ContrastSchedule::EveryFrame)?;
                 (Some(pass.contrast_buffer().clone()), Some(pass))
             }
+            GpuMode::Progressive => {
+                let pass = self.contrast_pass(ContrastSchedule::Progressive)?;
+                (Some(pass.contrast_buffer().clone()), Some(pass))
+            }
             GpuMode::RealTime => (
                 None,
                 Some(self.contrast_pass(ContrastSchedule::VertexStage)?),

@@ -33,7 +33,9 @@ impl GpuRenderer {
     )> {
         Ok(match mode {
             GpuMode::Raw => ("vs_raw", None),
-            GpuMode::RealTimeCompute | GpuMode::Cached => ("vs_cached", None),
+            GpuMode::RealTimeCompute | GpuMode::Cached | GpuMode::Progressive => {
+                ("vs_cached", None)
+            }
             GpuMode::RealTime => match &self.window {
                 None => ("vs_realtime", None),
                 Some(_) => {

@@ -259,6 +259,10 @@ impl GpuView {
                 let pass = renderer.contrast_pass(ContrastSchedule::EveryFrame)?;
                 (Some(pass.contrast_buffer().clone()), Some(pass))
             }
+            GpuMode::Progressive => {
+                let pass = renderer.contrast_pass(ContrastSchedule::Progressive)?;
+                (Some(pass.contrast_buffer().clone()), Some(pass))
+            }
             GpuMode::RealTime => (
                 None,
                 Some(renderer.contrast_pass(ContrastSchedule::VertexStage)?),
@@ -278,8 +282,9 @@ impl GpuView {
     }
 
     /// Records this frame's contrast work for the modes it will draw (the real-time modes
-    /// estimate every frame; the cached one records nothing) into `encoder`, before the
-    /// render pass. Returns whether anything was recorded.
+    /// estimate every frame, the progressive one takes its next pass until converged; the
+    /// cached one records nothing) into `encoder`, before the render pass. Returns whether
+    /// anything was recorded.
     pub fn record(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
@@ -303,6 +308,21 @@ impl GpuView {
             }
         }
         Ok(recorded)
+    }
+
+    /// `(done, total)` contrast passes of the progressive mode ([`GpuMode::Progressive`]):
+    /// "refining done/total" until they are equal; `None` for the other modes or before
+    /// the mode was prepared.
+    pub fn progress(&self, mode: GpuMode) -> Option<(u32, u32)> {
+        let mode = self.renderer.effective_mode(mode);
+        let draw = self.draws.get(&(mode, ViewShading::Noise))?;
+        match mode {
+            GpuMode::Progressive => draw
+                .pass
+                .as_ref()
+                .map(|pass| pass.progress(&self.renderer.material)),
+            _ => None,
+        }
     }
 
     /// Draws the mesh in `mode` with `shading` into `pass` (its viewport and scissor are the

@@ -122,12 +122,12 @@ impl Content {
     }
 
     /// The mode the normalized side draws in: 1 pass is the real-time estimate every
-    /// frame, more are cached.
+    /// frame, more are refined one per frame after each change until converged.
     pub(super) fn normalized_mode(&self) -> GpuMode {
         match (self.look.normalize, self.look.noise.iterations) {
             (NormalizeArg::None, _) => GpuMode::Raw,
             (_, 1) => GpuMode::RealTime,
-            _ => GpuMode::Cached,
+            _ => GpuMode::Progressive,
         }
     }
 

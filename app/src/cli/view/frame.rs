@@ -170,6 +170,12 @@ impl Gfx {
                     GpuMode::RealTime => "real time (vertex stage, every frame)",
                     GpuMode::RealTimeCompute => "real time (compute, every frame)",
                     GpuMode::Cached => "cached (refined)",
+                    GpuMode::Progressive => "progressive",
+                };
+                let name = match s.view.progress(mode) {
+                    Some((done, total)) if done < total => format!("refining {done}/{total}"),
+                    Some((_, total)) => format!("refined ({total} passes)"),
+                    None => name.to_string(),
                 };
                 format!("{name}, {} MSAA", self.display.samples)
             }
@@ -191,7 +197,8 @@ impl Gfx {
 
     /// Records and submits one frame into `texture` (the surface's, or the screenshot's;
     /// the mesh through its sRGB view, the UI through its own format); returns which parts
-    /// were timed.
+    /// were timed. `timed`: a presented frame, whose contrast work is recorded; otherwise the
+    /// screenshot's redraw of the last one.
     pub(super) fn draw(
         &mut self,
         texture: &wgpu::Texture,
@@ -212,6 +219,8 @@ impl Gfx {
         });
         let ui_target = &texture.create_view(&Default::default());
         let (width, height) = (self.display.config.width, self.display.config.height);
+        // The 3D view: the window right of the side panel.
+        let (left, view_width) = self.controls.view_columns(width);
         let normalized = self.content.normalized_mode();
         let split = self
             .content
@@ -232,13 +241,13 @@ impl Gfx {
         let mut contrast_timed = false;
         if let Some(shown) = &mut self.content.shown {
             let bounds = shown.built.renderer.mesh().bounds();
-            let camera = self.input.orbit.camera(bounds, width, height);
+            let camera = self.input.orbit.camera(bounds, view_width, height);
             shown.view.set_filter(self.content.look.filter);
             shown.view.set_camera(&camera, lighting);
             shown.overlays.set_camera(
                 &self.display.queue,
                 view_projection(&camera, bounds),
-                width,
+                view_width,
                 height,
             );
             let modes: Vec<GpuMode> = match split {
@@ -249,7 +258,15 @@ impl Gfx {
             if let Some(t) = timer {
                 t.write(&mut encoder, 0);
             }
-            contrast_timed = shown.view.record(&mut encoder, &modes)?;
+            // A screenshot draws the presented frame again: the progressive passes must not
+            // advance there (every other mode's contrast buffer still holds this frame's).
+            if timed {
+                contrast_timed = shown.view.record(&mut encoder, &modes)?;
+            } else {
+                for &mode in &modes {
+                    shown.view.prepare(mode, ViewShading::Noise)?;
+                }
+            }
             if let Some(t) = timer {
                 t.write(&mut encoder, 1);
             }
@@ -290,15 +307,17 @@ impl Gfx {
                 multiview_mask: None,
             });
             if let Some(shown) = &self.content.shown {
+                pass.set_viewport(left as f32, 0.0, view_width as f32, height as f32, 0.0, 1.0);
+                pass.set_scissor_rect(left, 0, view_width, height);
                 match split {
                     Some(s) => {
-                        let x =
-                            ((s * width as f32) as u32).clamp(1, width.saturating_sub(1).max(1));
-                        pass.set_scissor_rect(0, 0, x, height);
+                        let x = ((s * view_width as f32) as u32)
+                            .clamp(1, view_width.saturating_sub(1).max(1));
+                        pass.set_scissor_rect(left, 0, x, height);
                         shown.view.draw(&mut pass, GpuMode::Raw, ViewShading::Noise);
-                        pass.set_scissor_rect(x, 0, width - x, height);
+                        pass.set_scissor_rect(left + x, 0, view_width - x, height);
                         shown.view.draw(&mut pass, normalized, shading);
-                        pass.set_scissor_rect(0, 0, width, height);
+                        pass.set_scissor_rect(left, 0, view_width, height);
                     }
                     None => {
                         shown.view.draw(&mut pass, normalized, shading);

@@ -193,11 +193,15 @@ impl ApplicationHandler for App {
             WindowEvent::MouseInput { state, button, .. }
                 if !consumed || state == ElementState::Released =>
             {
-                let (split, width) = (gfx.content.switches.split, gfx.display.config.width);
+                let split = gfx.content.switches.split;
+                let (_, width) = gfx.controls.view_columns(gfx.display.config.width);
                 gfx.input.button(state, button, split, width);
             }
-            WindowEvent::CursorMoved { position, .. } => {
-                let (width, height) = (gfx.display.config.width, gfx.display.config.height);
+            WindowEvent::CursorMoved { mut position, .. } => {
+                // In the 3D view's coordinates: right of the side panel.
+                let (left, width) = gfx.controls.view_columns(gfx.display.config.width);
+                position.x -= f64::from(left);
+                let height = gfx.display.config.height;
                 gfx.input
                     .moved(position, &mut gfx.content.switches.split, width, height);
             }

@@ -181,14 +181,6 @@ fn build(
         GpuRenderOptions::default(),
     )
     .map_err(|e| e.in_file(&path))?;
-    if configured.contrast.iterations > 1 {
-        say(format!(
-            "{}: cached contrast, {} passes",
-            path.display(),
-            configured.contrast.iterations
-        ));
-        renderer.compute_cached_contrast()?;
-    }
     let mut edges: Vec<[u32; 2]> = shaded
         .mesh
         .triangles
