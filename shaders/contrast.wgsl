@@ -15,7 +15,9 @@ struct ContrastParams {
     samples: u32,
     // Stationarity scale L: the window's standard deviation, world units.
     stationarity: f32,
-    _pad0: u32,
+    // 1: the refinement passes take the Chebyshev schedule, 0: plain passes (a window under
+    // `contrast::schedule::MIN_ACCELERATED_WAVELENGTHS`).
+    accelerated: u32,
 }
 
 // `estimator`: CONTRAST_SQUARED, the mean of value^2 (the paper's estimator), or

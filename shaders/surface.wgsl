@@ -112,7 +112,12 @@ fn surface_gather_main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(nu
         return;
     }
     let update = surface_refinement_exponent(sums.y) * log(max(mean, REFINE_MIN_MEAN));
-    let step = surface.momentum * surface_steps[v] + surface.gain * update;
+    // The uniform holds the accelerated weights; a narrow window takes plain passes.
+    var weights = vec2<f32>(surface.momentum, surface.gain);
+    if gabor.contrast.accelerated == 0u {
+        weights = vec2<f32>(0.0, 1.0);
+    }
+    let step = weights.x * surface_steps[v] + weights.y * update;
     surface_steps[v] = step;
     surface_contrast_out[v] = max(surface_contrast[v], surface.floor) * exp(step);
 }

@@ -114,7 +114,12 @@ fn refine_pass_main(@builtin(global_invocation_id) id: vec3<u32>) {
         ratio += refine_energies[s] / (at * at);
     }
     let update = 0.5 * log(max(ratio / f32(m), REFINE_MIN_MEAN));
-    let step = refine.momentum * refine_steps[i] + refine.gain * update;
+    // The uniform holds the accelerated weights; a narrow window takes plain passes.
+    var weights = vec2<f32>(refine.momentum, refine.gain);
+    if gabor.contrast.accelerated == 0u {
+        weights = vec2<f32>(0.0, 1.0);
+    }
+    let step = weights.x * refine_steps[i] + weights.y * update;
     refine_steps[i] = step;
     refine_next[i] = own * exp(step);
 }

@@ -134,10 +134,10 @@ fn node_gathered_contrast_equals_the_per_vertex_gather() {
     let floor = 1e-3;
     for iterations in [1, 3] {
         let a = nodes
-            .contrast(&points, &energies, iterations, floor)
+            .contrast(&points, &energies, iterations, floor, true)
             .contrast;
         let b = full
-            .contrast(&points, &energies, iterations, floor)
+            .contrast(&points, &energies, iterations, floor, true)
             .contrast;
         let relative: Vec<f64> = a
             .iter()

@@ -845,7 +845,7 @@ fn surface_window_contrast_matches_cpu() {
             };
             let energies = window.energies(&noise, estimator);
             let cpu = window
-                .contrast(&points, &energies, iterations, floor)
+                .contrast(&points, &energies, iterations, floor, true)
                 .contrast;
             let material = NoiseMaterial::new(context, &noise, &config).unwrap();
             let gpu = ContrastPass::surface(

@@ -1,8 +1,8 @@
 //! Frame time of the viewer loop (`gabornorm view` in its scripted mode, each frame waited
 //! for on the GPU): the demo boot at 1024 x 1024, one sample per pixel, raw, real time
 //! (one contrast pass every frame: compute passes over the window's nodes, and in the
-//! vertex stage with every vertex gathering) and cached (three passes, computed once), each
-//! with and without the UI. Prints the median frame time of each and the ratios the README
+//! vertex stage with every vertex gathering) and progressive (one refinement pass per frame:
+//! while refining, and once converged), each with and without the UI. Prints the median frame time of each and the ratios the README
 //! quotes (UI overhead, real time over raw).
 //!
 //! Run: `cargo bench --bench viewer` (needs `Xvfb`; `GABORNORM_BENCH_SIZE` and
@@ -75,14 +75,17 @@ fn main() {
     let size = env("GABORNORM_BENCH_SIZE", 1024);
     let frames = env("GABORNORM_BENCH_FRAMES", 8);
     let display = start_xvfb();
-    let modes: [(&str, &[&str]); 4] = [
+    // Refining: 16 passes, one per frame, so that every frame of the run takes a pass (the
+    // first the energies and the first gather, the others a ratio and a gather).
+    let modes: [(&str, &[&str]); 5] = [
         ("raw", &["--normalize", "none", "--iterations", "1"]),
         ("real time (compute)", &["--iterations", "1"]),
         (
             "real time (vertex stage)",
             &["--iterations", "1", "--vertex-stage"],
         ),
-        ("cached (3 passes)", &["--iterations", "3"]),
+        ("progressive, refining (16 passes)", &["--iterations", "16"]),
+        ("progressive, converged (3 passes)", &["--iterations", "3"]),
     ];
     let mut rows = Vec::new();
     for (name, args) in modes {

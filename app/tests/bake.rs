@@ -1193,11 +1193,15 @@ fn the_preset_in_the_file_renders_the_same_image() {
         // atlas's tangents before _DIRECTION).
         ("meshes/hat.obj", vec!["--texture", "256"], 0.001),
         // Coincident inner and outer layers make its hits sensitive to rounding (its GPU
-        // render is 0.028 from the CPU's over the mesh): 0.0064 measured, 0.0107 before.
+        // render is 0.028 from the CPU's over the mesh): 0.0114 measured, 0.0064 with plain
+        // contrast passes and 0.0107 before `_DIRECTION`. The Chebyshev schedule weighs the
+        // contrast's small-scale modes more, so the surface windows of the file (its seams
+        // split vertices) and of the source differ a little more, spread over the whole shoe
+        // (no spot stands out in the FLIP map).
         (
             "tests/data/real/shoes01.obj",
             vec!["--texture", "256"],
-            0.01,
+            0.015,
         ),
     ] {
         let stem = Path::new(mesh)

@@ -11,7 +11,8 @@
 //! weights depend on the pass number alone, so every prefix of the schedule is the best
 //! polynomial of its degree: `k` passes mean the same contrast whether they ran at once,
 //! one per frame, on the CPU or on the GPU. After [`ACCELERATED_REFINEMENTS`] the passes
-//! are plain again.
+//! are plain again, and a window narrower than [`MIN_ACCELERATED_WAVELENGTHS`] takes plain
+//! passes throughout.
 
 /// The lower end of the eigenvalue interval the schedule is tuned for: after its 4
 /// refinements (the default's 5 passes) the error of every mode in `[0.1, 1]` has shrunk at
@@ -23,6 +24,20 @@ pub const LOWEST_MODE: f64 = 0.1;
 /// surface window partly covered) its CV rose from 0.021 after 5 passes to 0.058 after 16,
 /// where plain passes after the first 4 keep it at 0.020-0.025.
 pub const ACCELERATED_REFINEMENTS: u32 = 4;
+
+/// The smallest window, in dominant wavelengths (`L f0`), whose passes take the Chebyshev
+/// schedule. Below a wavelength the window resolves single spots of the noise, the contrast
+/// follows them, and the linear model above no longer holds: on the hat's brim at `L` = 0.35
+/// wavelengths (`app/tests/mesh_authoring.rs`) the spots' area CV rose from 0.374 (5 plain
+/// passes) to 0.42 with the schedule, where it has to stay within 10 % of the image-space
+/// quality mode's 0.356.
+pub const MIN_ACCELERATED_WAVELENGTHS: f32 = 1.0;
+
+/// Whether the passes of a window of standard deviation `stationarity` over noise of mean
+/// frequency `frequency` take the Chebyshev schedule ([`MIN_ACCELERATED_WAVELENGTHS`]).
+pub fn accelerates(stationarity: f32, frequency: f32) -> bool {
+    stationarity * frequency >= MIN_ACCELERATED_WAVELENGTHS
+}
 
 /// How refinement pass `k` combines the previous step with the new estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,9 +61,10 @@ impl PassWeights {
     }
 }
 
-/// The weights of refinement pass `k` (0: the first refinement, the second contrast pass).
-pub fn pass_weights(k: u32) -> PassWeights {
-    if k >= ACCELERATED_REFINEMENTS {
+/// The weights of refinement pass `k` (0: the first refinement, the second contrast pass)
+/// of an `accelerated` window ([`accelerates`]); plain passes otherwise.
+pub fn pass_weights(k: u32, accelerated: bool) -> PassWeights {
+    if !accelerated || k >= ACCELERATED_REFINEMENTS {
         return PassWeights::PLAIN;
     }
     // Saad's Algorithm 12.1 on [LOWEST_MODE, 1]: centre theta, half-width delta.
@@ -90,7 +106,7 @@ mod tests {
     fn residual(passes: u32, lambda: f64) -> f64 {
         let (mut error, mut step) = (1.0f64, 0.0f64);
         for k in 0..passes {
-            let w = pass_weights(k);
+            let w = pass_weights(k, true);
             step = f64::from(w.momentum) * step + f64::from(w.gain) * (-lambda * error);
             error += step;
         }
@@ -114,6 +130,11 @@ mod tests {
             assert!((0.0..=1.0).contains(&r), "{r}");
         }
         // Later passes are plain: they only contract.
-        assert_eq!(pass_weights(ACCELERATED_REFINEMENTS), PassWeights::PLAIN);
+        assert_eq!(
+            pass_weights(ACCELERATED_REFINEMENTS, true),
+            PassWeights::PLAIN
+        );
+        assert_eq!(pass_weights(0, false), PassWeights::PLAIN);
+        assert!(accelerates(0.2, 10.0) && !accelerates(0.035, 10.0));
     }
 }

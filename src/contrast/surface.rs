@@ -33,7 +33,7 @@
 
 use rayon::prelude::*;
 
-use super::schedule::{log_update, pass_weights};
+use super::schedule::{accelerates, log_update, pass_weights};
 pub use super::window::{
     Gather, MAX_NEIGHBOURS, MAX_NODE_SHARE, NODE_SPACING, NORMAL_AGREEMENT, Nodes, SurfaceWindow,
     WINDOW_RADIUS,
@@ -94,7 +94,8 @@ impl SurfaceWindow {
     }
 
     /// The per-vertex contrast from the sample `energies`: a first pass `sqrt(G_L * e)`, then
-    /// `iterations - 1` refinement passes on the Chebyshev schedule (`contrast::schedule`),
+    /// `iterations - 1` refinement passes on the Chebyshev schedule if `accelerated`
+    /// (`contrast::schedule::accelerates`), plain ones otherwise,
     /// with contrasts floored at `floor`. A refinement pass's update is weighted by the
     /// fraction of a full window its samples cover ([`refinement_exponent`]): where the
     /// surface offers little window (thin or fast-turning features) the estimate is noisy,
@@ -105,6 +106,7 @@ impl SurfaceWindow {
         energies: &[f32],
         iterations: u32,
         floor: f32,
+        accelerated: bool,
     ) -> VertexContrast {
         // The first pass: `C(g) = sqrt(G_L * e)` at every gather point; vertices interpolate
         // the nodes.
@@ -126,7 +128,7 @@ impl SurfaceWindow {
                     e / (c * c)
                 })
                 .collect();
-            let weights = pass_weights(pass);
+            let weights = pass_weights(pass, accelerated);
             (at_nodes.par_iter_mut(), steps.par_iter_mut())
                 .into_par_iter()
                 .enumerate()
@@ -195,6 +197,7 @@ pub fn surface_vertex_contrast(
     );
     let energies = window.energies(noise, config.estimator);
     let floor = FLOOR * noise.variance_3d().sqrt();
-    let contrast = window.contrast(points, &energies, config.iterations, floor);
+    let accelerated = accelerates(config.stationarity, noise.table().mean_frequency());
+    let contrast = window.contrast(points, &energies, config.iterations, floor, accelerated);
     Ok((contrast, window))
 }

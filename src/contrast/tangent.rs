@@ -6,7 +6,7 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use super::schedule::{log_update, pass_weights};
+use super::schedule::{accelerates, log_update, pass_weights};
 use super::{ContrastConfig, Estimator, window_pattern};
 use crate::error::Result;
 use crate::noise::{Evaluator, GaborNoise, SurfacePoint};
@@ -156,10 +156,11 @@ pub fn vertex_contrast(
     let landing = landing_points(projector, points, config, progress);
     let mut contrast = first_pass.clone();
     let mut steps = vec![0.0f32; points.len()];
+    let accelerated = accelerates(config.stationarity, noise.table().mean_frequency());
     for pass in 0..config.iterations - 1 {
         let previous = contrast.clone();
         let floor = previous.iter().fold(0.0f32, |a, &b| a.max(b)) * 1e-3;
-        let weights = pass_weights(pass);
+        let weights = pass_weights(pass, accelerated);
         (contrast.par_iter_mut(), steps.par_iter_mut())
             .into_par_iter()
             .enumerate()

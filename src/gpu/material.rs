@@ -19,6 +19,7 @@ use super::params::{
 use super::reflect::{ReflectedLayout, Visibility};
 use super::shaders;
 use crate::contrast::ContrastConfig;
+use crate::contrast::schedule::accelerates;
 use crate::error::{Error, Result};
 use crate::noise::GaborNoise;
 use crate::shading::{Normalization, ToneParams};
@@ -35,6 +36,8 @@ pub struct NoiseMaterial {
     pattern_samples: u32,
     main: MaterialBinding,
     params: GpuParams,
+    /// The first layer's mean frequency (whether its contrast passes accelerate).
+    frequency: f32,
     generation: u64,
 }
 
@@ -141,6 +144,7 @@ impl NoiseMaterial {
             pattern_samples: contrast.samples,
             main,
             params,
+            frequency: noise.table().mean_frequency(),
             generation: 0,
         })
     }
@@ -191,6 +195,9 @@ impl NoiseMaterial {
     /// material only the first layer is replaced; the others keep their noises.
     pub fn set_noise(&mut self, noise: &GaborNoise) {
         self.params.noise = GpuParams::new(noise).noise;
+        self.frequency = noise.table().mean_frequency();
+        self.params.contrast.accelerated =
+            accelerates(self.params.contrast.stationarity, self.frequency) as u32;
         self.params.tone.sigma = noise.variance_3d().sqrt();
         let queue = self.context.queue();
         queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table_data(noise)));
@@ -203,7 +210,7 @@ impl NoiseMaterial {
     /// [`NoiseMaterial::binding`] then need making again); other changes are a uniform write.
     pub fn set_contrast(&mut self, contrast: &ContrastConfig) -> Result<()> {
         contrast.validate()?;
-        self.params.contrast = GpuContrastParams::new(contrast);
+        self.params.contrast = GpuContrastParams::new(contrast, self.frequency);
         if contrast.samples != self.pattern_samples {
             let device = self.context.device();
             let scope = ErrorScopes::new(device);

@@ -7,6 +7,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Vec2, Vec3};
 
 use super::codes;
+use crate::contrast::schedule::accelerates;
 use crate::contrast::{ContrastConfig, window_pattern};
 use crate::noise::{GaborNoise, MAX_IMPULSES_PER_CELL, SurfacePoint};
 use crate::shading::{Normalization, ToneParams};
@@ -101,17 +102,20 @@ pub struct GpuContrastParams {
     pub samples: u32,
     /// Stationarity scale `L`, world units.
     pub stationarity: f32,
-    pub _pad0: u32,
+    /// 1 when the refinement passes take the Chebyshev schedule
+    /// ([`crate::contrast::schedule::accelerates`] of `L` and the noise's mean frequency).
+    pub accelerated: u32,
 }
 
 impl GpuContrastParams {
-    /// The parameters of `config` (not validated here; see [`ContrastConfig::validate`]).
-    pub fn new(config: &ContrastConfig) -> Self {
+    /// The parameters of `config` for noise of mean frequency `frequency` (not validated
+    /// here; see [`ContrastConfig::validate`]).
+    pub fn new(config: &ContrastConfig, frequency: f32) -> Self {
         GpuContrastParams {
             estimator: codes::estimator(config.estimator),
             samples: config.samples,
             stationarity: config.stationarity,
-            _pad0: 0,
+            accelerated: accelerates(config.stationarity, frequency) as u32,
         }
     }
 }
@@ -197,7 +201,7 @@ impl MaterialData {
         contrast: &ContrastConfig,
     ) -> Self {
         let params = GpuParams {
-            contrast: GpuContrastParams::new(contrast),
+            contrast: GpuContrastParams::new(contrast, noise.table().mean_frequency()),
             tone: GpuToneParams::new(
                 noise.variance_3d().sqrt(),
                 &ToneParams::default(),

@@ -506,7 +506,10 @@ fn fs(v: VertexOut) -> @location(0) vec4<f32> {
         let (members, span) = layout(&module, "ContrastParams");
         assert_eq!(span as usize, size_of::<GpuContrastParams>());
         let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(names, ["estimator", "samples", "stationarity", "_pad0"]);
+        assert_eq!(
+            names,
+            ["estimator", "samples", "stationarity", "accelerated"]
+        );
         assert_eq!(
             members[2].1 as usize,
             offset_of!(GpuContrastParams, stationarity)

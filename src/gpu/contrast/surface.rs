@@ -208,7 +208,7 @@ impl SurfacePasses {
                         momentum: 0.0,
                         gain: 0.0,
                     },
-                    pass_weights,
+                    |k| pass_weights(k, true),
                 );
                 uniform(
                     device,

@@ -263,7 +263,7 @@ impl TangentPasses {
                         ],
                     )
                 });
-                let update = dispatches(heavy, &pass_pipeline, pass_weights(k), &|params| {
+                let update = dispatches(heavy, &pass_pipeline, pass_weights(k, true), &|params| {
                     pass_layout.bind_buffers(
                         device,
                         &[

@@ -312,7 +312,7 @@ pub fn panel(
                 ],
             );
             ui.add(Slider::new(&mut look.noise.iterations, 1..=8).text("passes"));
-            ui.small("1 pass: estimated every frame (real time); more: cached, refined");
+            ui.small("1 pass: estimated every frame (real time); more: refined one pass per frame");
             ui.checkbox(
                 &mut switches.vertex_stage,
                 "every vertex gathers (real time in the vertex stage)",
