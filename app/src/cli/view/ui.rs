@@ -311,7 +311,7 @@ pub fn panel(
                     (WindowArg::Tangent, "tangent"),
                 ],
             );
-            ui.add(Slider::new(&mut look.noise.iterations, 1..=8).text("passes"));
+            ui.add(Slider::new(&mut look.noise.iterations, 1..=16).text("passes"));
             ui.small("1 pass: estimated every frame (real time); more: refined one pass per frame");
             ui.checkbox(
                 &mut switches.vertex_stage,
