@@ -414,12 +414,14 @@ fn gpu_render_of_the_plane_is_stationary() {
             refined / raw
         );
         if seed == 1 {
-            let (single, _) = cv(GpuMode::RealTime);
+            // This plane is finer than L: its window gathers at nodes, so the real time is
+            // the every-frame compute passes, the configured ones.
+            let (every_frame, _) = cv(GpuMode::RealTime);
             line += &format!(
-                ", real-time single pass {single:.3} ({:.2} x raw)",
-                single / raw
+                ", real time ({passes} passes every frame) {every_frame:.3} ({:.2} x raw)",
+                every_frame / raw
             );
-            assert!(single < 0.7 * raw, "a single pass must already help");
+            assert!(every_frame < 0.7 * raw, "the real time must already help");
         }
         println!("{line}");
         assert!(

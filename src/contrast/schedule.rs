@@ -11,8 +11,8 @@
 //! weights depend on the pass number alone, so every prefix of the schedule is the best
 //! polynomial of its degree: `k` passes mean the same contrast whether they ran at once,
 //! one per frame, on the CPU or on the GPU. After [`ACCELERATED_REFINEMENTS`] the passes
-//! are plain again, and a window narrower than [`MIN_ACCELERATED_WAVELENGTHS`] takes plain
-//! passes throughout.
+//! are plain again; a window narrower than [`MIN_ACCELERATED_WAVELENGTHS`], and the tangent
+//! window, take plain passes throughout ([`accelerates`]).
 
 /// The lower end of the eigenvalue interval the schedule is tuned for: after its 4
 /// refinements (the default's 5 passes) the error of every mode in `[0.1, 1]` has shrunk at
@@ -34,9 +34,14 @@ pub const ACCELERATED_REFINEMENTS: u32 = 4;
 pub const MIN_ACCELERATED_WAVELENGTHS: f32 = 1.0;
 
 /// Whether the passes of a window of standard deviation `stationarity` over noise of mean
-/// frequency `frequency` take the Chebyshev schedule ([`MIN_ACCELERATED_WAVELENGTHS`]).
-pub fn accelerates(stationarity: f32, frequency: f32) -> bool {
-    stationarity * frequency >= MIN_ACCELERATED_WAVELENGTHS
+/// frequency `frequency` take the Chebyshev schedule: the surface window
+/// (`surface_window`) at least [`MIN_ACCELERATED_WAVELENGTHS`] wide. The tangent window's
+/// passes stay plain: accelerated, its 5 passes went from 0.14x to 0.21x raw on a fine
+/// hexa-lobe plane and from 0.20x to 0.39x on a coarse one (`tests/stationarity.rs`; they
+/// gained only on a bi-lobe plane, 0.0303 to 0.0205 in `tests/convergence.rs`), and on
+/// curved meshes, where its refinement drifts, they drifted faster.
+pub fn accelerates(surface_window: bool, stationarity: f32, frequency: f32) -> bool {
+    surface_window && stationarity * frequency >= MIN_ACCELERATED_WAVELENGTHS
 }
 
 /// How refinement pass `k` combines the previous step with the new estimate.
@@ -135,6 +140,7 @@ mod tests {
             PassWeights::PLAIN
         );
         assert_eq!(pass_weights(0, false), PassWeights::PLAIN);
-        assert!(accelerates(0.2, 10.0) && !accelerates(0.035, 10.0));
+        assert!(accelerates(true, 0.2, 10.0));
+        assert!(!accelerates(true, 0.035, 10.0) && !accelerates(false, 0.2, 10.0));
     }
 }

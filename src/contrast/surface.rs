@@ -197,7 +197,7 @@ pub fn surface_vertex_contrast(
     );
     let energies = window.energies(noise, config.estimator);
     let floor = FLOOR * noise.variance_3d().sqrt();
-    let accelerated = accelerates(config.stationarity, noise.table().mean_frequency());
+    let accelerated = accelerates(true, config.stationarity, noise.table().mean_frequency());
     let contrast = window.contrast(points, &energies, config.iterations, floor, accelerated);
     Ok((contrast, window))
 }

@@ -156,7 +156,8 @@ pub fn vertex_contrast(
     let landing = landing_points(projector, points, config, progress);
     let mut contrast = first_pass.clone();
     let mut steps = vec![0.0f32; points.len()];
-    let accelerated = accelerates(config.stationarity, noise.table().mean_frequency());
+    // Plain passes (see `schedule::accelerates`); the twins keep the schedule's form.
+    let accelerated = accelerates(false, config.stationarity, noise.table().mean_frequency());
     for pass in 0..config.iterations - 1 {
         let previous = contrast.clone();
         let floor = previous.iter().fold(0.0f32, |a, &b| a.max(b)) * 1e-3;

@@ -19,7 +19,6 @@ use super::params::{
 use super::reflect::{ReflectedLayout, Visibility};
 use super::shaders;
 use crate::contrast::ContrastConfig;
-use crate::contrast::schedule::accelerates;
 use crate::error::{Error, Result};
 use crate::noise::GaborNoise;
 use crate::shading::{Normalization, ToneParams};
@@ -36,8 +35,10 @@ pub struct NoiseMaterial {
     pattern_samples: u32,
     main: MaterialBinding,
     params: GpuParams,
-    /// The first layer's mean frequency (whether its contrast passes accelerate).
+    /// The first layer's mean frequency and the contrast settings (whether the contrast
+    /// passes accelerate, `GpuContrastParams::new`).
     frequency: f32,
+    contrast: ContrastConfig,
     generation: u64,
 }
 
@@ -145,6 +146,7 @@ impl NoiseMaterial {
             main,
             params,
             frequency: noise.table().mean_frequency(),
+            contrast: *contrast,
             generation: 0,
         })
     }
@@ -196,8 +198,7 @@ impl NoiseMaterial {
     pub fn set_noise(&mut self, noise: &GaborNoise) {
         self.params.noise = GpuParams::new(noise).noise;
         self.frequency = noise.table().mean_frequency();
-        self.params.contrast.accelerated =
-            accelerates(self.params.contrast.stationarity, self.frequency) as u32;
+        self.params.contrast = GpuContrastParams::new(&self.contrast, self.frequency);
         self.params.tone.sigma = noise.variance_3d().sqrt();
         let queue = self.context.queue();
         queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table_data(noise)));
@@ -211,6 +212,7 @@ impl NoiseMaterial {
     pub fn set_contrast(&mut self, contrast: &ContrastConfig) -> Result<()> {
         contrast.validate()?;
         self.params.contrast = GpuContrastParams::new(contrast, self.frequency);
+        self.contrast = *contrast;
         if contrast.samples != self.pattern_samples {
             let device = self.context.device();
             let scope = ErrorScopes::new(device);

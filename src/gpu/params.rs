@@ -8,7 +8,7 @@ use glam::{Vec2, Vec3};
 
 use super::codes;
 use crate::contrast::schedule::accelerates;
-use crate::contrast::{ContrastConfig, window_pattern};
+use crate::contrast::{ContrastConfig, Window, window_pattern};
 use crate::noise::{GaborNoise, MAX_IMPULSES_PER_CELL, SurfacePoint};
 use crate::shading::{Normalization, ToneParams};
 use crate::spectrum::TABLE_BITS;
@@ -115,7 +115,11 @@ impl GpuContrastParams {
             estimator: codes::estimator(config.estimator),
             samples: config.samples,
             stationarity: config.stationarity,
-            accelerated: accelerates(config.stationarity, frequency) as u32,
+            accelerated: accelerates(
+                matches!(config.window, Window::Surface { .. }),
+                config.stationarity,
+                frequency,
+            ) as u32,
         }
     }
 }

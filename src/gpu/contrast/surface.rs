@@ -202,6 +202,8 @@ impl SurfacePasses {
                     mapped_at_creation: false,
                 })
             };
+            // The accelerated weights; the shader takes plain passes where the material's
+            // `ContrastParams::accelerated` says so (`schedule::accelerates`).
             let params = |count, refinement: Option<u32>| {
                 let weights = refinement.map_or(
                     PassWeights {

@@ -252,6 +252,8 @@ impl TangentPasses {
                 });
             let mut refinements = Vec::new();
             let (mut current, mut next) = (result, &scratch);
+            // The accelerated weights; the shader takes plain passes where the material's
+            // `ContrastParams::accelerated` says so (for the tangent window, always).
             for k in 0..iterations.saturating_sub(1) {
                 let maximum = dispatches(light, &max_pipeline, first_weights, &|params| {
                     max_layout.bind_buffers(
