@@ -327,7 +327,10 @@ fn default_normalization_keeps_the_spectrum() {
         100.0 * default,
         100.0 * SPECTRUM_SHIFT_BOUND
     );
+    // The profiles for plots (`docs/convergence_spectrum.png`); a clean clone has no
+    // `tests/output/` yet.
     let dir = common::output_dir();
+    std::fs::create_dir_all(&dir).unwrap();
     let csv: String = raw
         .iter()
         .zip(&normalized)
