@@ -118,10 +118,41 @@ pub fn check_image(what: &str, width: u32, height: u32, bytes_per_pixel: u64) ->
     )
 }
 
+/// What `path` is when it exists but is not a regular file (links followed): "a FIFO", "a
+/// directory", "a character device"...; `None` for a regular file or a missing path. Checked
+/// before a file is opened: opening a FIFO blocks until something writes to it.
+pub fn not_regular(path: &Path) -> Option<&'static str> {
+    let kind = std::fs::metadata(path).ok()?.file_type();
+    if kind.is_file() {
+        return None;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            return Some("a FIFO");
+        }
+        if kind.is_socket() {
+            return Some("a socket");
+        }
+        if kind.is_char_device() {
+            return Some("a character device");
+        }
+        if kind.is_block_device() {
+            return Some("a block device");
+        }
+    }
+    Some(if kind.is_dir() {
+        "a directory"
+    } else {
+        "a special file"
+    })
+}
+
 /// The bytes of the regular file `path`, refused when it is longer than `max` bytes (checked
 /// before reading, and the read is capped, so a file growing meanwhile cannot exceed it);
 /// `limit` names where `max` comes from, and `error` makes the error about the file (a mesh,
-/// an image).
+/// an image). Anything but a regular file is refused before it is opened ([`not_regular`]).
 pub fn read_bounded(
     path: &Path,
     max: u64,
@@ -129,6 +160,9 @@ pub fn read_bounded(
     error: impl Fn(&Path, String) -> Error,
 ) -> Result<Vec<u8>> {
     use std::io::Read;
+    if let Some(kind) = not_regular(path) {
+        return Err(error(path, format!("not a regular file ({kind})")));
+    }
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let meta = file.metadata().map_err(|e| Error::io(path, e))?;
     if !meta.is_file() {

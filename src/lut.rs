@@ -198,7 +198,12 @@ impl Lut {
             _ => {}
         }
         let path = Path::new(name_or_path);
-        if path.is_file() {
+        if let Some(kind) = crate::budget::not_regular(path) {
+            Err(Error::param(format!(
+                "colour LUT '{}': not a regular file ({kind})",
+                path.display()
+            )))
+        } else if path.is_file() {
             Lut::from_png(path)
         } else {
             Err(Error::param(format!(

@@ -57,6 +57,11 @@ impl SpectrumChoice {
             "hexa-multiscale" => SpectrumChoice::HexaMultiscale,
             "solid" => SpectrumChoice::Solid,
             path if std::path::Path::new(path).is_file() => SpectrumChoice::Image(path.into()),
+            path if let Some(kind) = crate::budget::not_regular(std::path::Path::new(path)) => {
+                return Err(Error::param(format!(
+                    "PSD image '{path}': not a regular file ({kind})"
+                )));
+            }
             other => {
                 return Err(Error::param(format!(
                     "unknown spectrum '{other}': use one of {} or the path of a PSD image",

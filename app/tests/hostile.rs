@@ -432,6 +432,99 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Every file the tool reads is checked before it is opened: a FIFO (which blocks the open
+/// until something writes to it) or a device, in any role, is refused at once, naming what
+/// it is, within the time limit of the table.
+#[cfg(unix)]
+#[test]
+fn fifos_and_devices_are_refused_before_they_block() {
+    let dir = common::scratch("hostile-fifo");
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    let fifo = |name: &str| {
+        let path = dir.join(name);
+        let status = Command::new("mkfifo").arg(&path).status().unwrap();
+        assert!(status.success(), "mkfifo {name}");
+    };
+    for name in [
+        "mesh.obj",
+        "scene.glb",
+        "noext",
+        "look.json",
+        "map.png",
+        "strip.png",
+    ] {
+        fifo(name);
+    }
+    image::RgbImage::new(8, 8)
+        .save(dir.join("image.png"))
+        .unwrap();
+    let fifo_cases: [&[&str]; 9] = [
+        &["render", "mesh.obj", "-o", "o.png"],
+        &["render", "noext", "-o", "o.png"],
+        &["bake", "scene.glb", "-o", "o.glb"],
+        &["render", "ico.obj", "--preset", "look.json", "-o", "o.png"],
+        &["render", "ico.obj", "--lut", "strip.png", "-o", "o.png"],
+        &["render", "ico.obj", "--psd", "map.png", "-o", "o.png"],
+        &[
+            "render",
+            "ico.obj",
+            "--contrast-map",
+            "map.png",
+            "-o",
+            "o.png",
+        ],
+        &[
+            "render",
+            "ico.obj",
+            "--orientation-map",
+            "map.png",
+            "-o",
+            "o.png",
+        ],
+        &[
+            "render",
+            "ico.obj",
+            "--layers",
+            "octaves:2",
+            "--dominance-map",
+            "map.png",
+            "-o",
+            "o.png",
+        ],
+    ];
+    for args in fifo_cases {
+        let mut args = args.to_vec();
+        if args[0] == "render" {
+            args.extend(SMALL);
+        }
+        let started = Instant::now();
+        assert_error(&dir, &args, &["not a regular file (a FIFO)"]);
+        println!(
+            "{args:?}: refused in {:.2} s",
+            started.elapsed().as_secs_f32()
+        );
+    }
+    // diff's contract: 2, cannot compare.
+    for args in [
+        ["diff", "map.png", "strip.png"],
+        ["diff", "image.png", "map.png"],
+    ] {
+        let out = run(&dir, &args);
+        assert!(
+            out.code == Some(2) && out.stderr.contains("not a regular file (a FIFO)"),
+            "{args:?}: exit {:?}, {}",
+            out.code,
+            out.stderr
+        );
+    }
+    let lut_device = render_args("ico.obj", "o.png", &["--lut", "/dev/zero"]);
+    assert_error(
+        &dir,
+        &lut_device,
+        &["not a regular file (a character device)"],
+    );
+}
+
 #[test]
 fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
     let dir = common::scratch("hostile-diff");

@@ -234,6 +234,10 @@ impl Mesh {
     /// [`Mesh::load`] with explicit [`LoadOptions`].
     #[cfg(feature = "loaders")]
     pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Mesh> {
+        // Before anything opens it: a FIFO would block the open.
+        if let Some(kind) = crate::budget::not_regular(path) {
+            return Err(Error::mesh(path, format!("not a regular file ({kind})")));
+        }
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
