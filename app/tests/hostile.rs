@@ -39,6 +39,11 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Runs the binary with `args` in `dir` under the limits (`memory_kib` of address space).
 fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
+    run_to(dir, args, memory_kib, Stdio::null())
+}
+
+/// [`run_in`] with the child's standard output `stdout`.
+fn run_to(dir: &Path, args: &[&str], memory_kib: u64, stdout: Stdio) -> Outcome {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let start = Instant::now();
     let mut child = Command::new("sh")
@@ -47,7 +52,7 @@ fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
         .arg(env!("CARGO_BIN_EXE_gabornorm"))
         .args(args)
         .current_dir(dir)
-        .stdout(Stdio::null())
+        .stdout(stdout)
         .stderr(Stdio::piped())
         .spawn()
         .expect("sh runs");
@@ -523,6 +528,58 @@ fn fifos_and_devices_are_refused_before_they_block() {
         &lut_device,
         &["not a regular file (a character device)"],
     );
+}
+
+/// A closed stdout (the reader of the pipe left) or a full one (`/dev/full`) never panics:
+/// the files are written, the exit code is the work's (diff's 0 and 1 included), a closed
+/// pipe ends quietly and a full device is one line on stderr.
+#[cfg(unix)]
+#[test]
+fn a_closed_or_full_stdout_changes_nothing_but_the_reports() {
+    let dir = common::scratch("hostile-stdout");
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    let closed = || {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        Stdio::from(writer)
+    };
+    let full = || Stdio::from(std::fs::File::create("/dev/full").unwrap());
+    let render = render_args("ico.obj", "a.png", &[]);
+    let bake = ["bake", "ico.obj", "-o", "a.glb"];
+    for (what, quiet) in [("closed", true), ("full", false)] {
+        for f in ["a.png", "a.glb"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        for (args, output) in [(&render[..], "a.png"), (&bake[..], "a.glb")] {
+            let stdout = match what {
+                "closed" => closed(),
+                _ => full(),
+            };
+            let out = run_to(&dir, args, MEMORY_LIMIT_KIB, stdout);
+            assert!(
+                out.code == Some(0) && !out.stderr.contains("panicked"),
+                "{what} stdout, {args:?}: exit {:?}, {}",
+                out.code,
+                out.stderr
+            );
+            assert!(dir.join(output).is_file(), "{what}: {output} not written");
+            let said = out.stderr.contains("cannot write to standard output");
+            assert_eq!(said, !quiet, "{what} stdout, {args:?}: {}", out.stderr);
+        }
+        std::fs::copy(dir.join("a.png"), dir.join("b.png")).unwrap();
+        let same = run_to(
+            &dir,
+            &["diff", "a.png", "b.png"],
+            MEMORY_LIMIT_KIB,
+            closed(),
+        );
+        assert_eq!(same.code, Some(0), "{what}: {}", same.stderr);
+        image::RgbImage::new(96, 96)
+            .save(dir.join("c.png"))
+            .unwrap();
+        let differs = run_to(&dir, &["diff", "a.png", "c.png"], MEMORY_LIMIT_KIB, full());
+        assert_eq!(differs.code, Some(1), "{what}: {}", differs.stderr);
+    }
 }
 
 #[test]

@@ -92,14 +92,14 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
         .map_err(|e| e.in_file(&args.mesh))?;
     if prepared.added_triangles > 0 {
-        println!(
+        crate::say!(
             "{}: subdivision added {} triangles (edges <= L/2); the baked mesh is the subdivided one",
             args.mesh.display(),
             prepared.added_triangles
         );
     }
     if let Some(source) = &source {
-        println!(
+        crate::say!(
             "{}: writing back its {} nodes, {} primitives and {} materials",
             args.mesh.display(),
             source.nodes.len(),
@@ -150,7 +150,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     )
     .map_err(|e| e.in_file(&args.mesh))?;
     if let Some(charts) = baked.layout.as_ref().and_then(|l| l.generated) {
-        println!(
+        crate::say!(
             "{}: automatic atlas, {charts} charts in {:.2} s",
             args.mesh.display(),
             baked.atlas_seconds
@@ -166,7 +166,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         )?;
     }
     gabornorm::image_io::write_atomically(output, &baked.glb)?;
-    println!(
+    crate::say!(
         "wrote {} ({} vertices, {} triangles{}) in {:.1} s",
         output.display(),
         baked

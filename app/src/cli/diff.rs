@@ -60,7 +60,7 @@ pub fn run(args: &DiffArgs) -> Result<bool> {
         image_io::check_png_output(path)?;
     }
     let (report, heatmap) = diff_files(&args.a, &args.b)?;
-    println!("{report}");
+    crate::say!("{report}");
     if let Some(path) = &args.heatmap {
         image_io::write_rgb8(path, &heatmap)?;
     }

@@ -429,7 +429,7 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
     staged.commit()?;
     if let (Some(staged), Some(path)) = (contrast_staged, &args.contrast_out) {
         staged.commit()?;
-        println!("wrote {}", path.display());
+        crate::say!("wrote {}", path.display());
     }
     let mut line = format!(
         "wrote {} ({w}x{h}, {:?}) in {:.2} s",
@@ -444,7 +444,7 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
             args.stationarity
         );
     }
-    println!("{line}");
+    crate::say!("{line}");
     Ok(())
 }
 
@@ -539,7 +539,7 @@ pub fn spectrum(args: &SpectrumArgs) -> Result<()> {
         panels.push(plots::labelled(v, "variance"));
     }
     image_io::write_rgb8(&args.output, &plots::row(&panels, 4))?;
-    println!(
+    crate::say!(
         "wrote {} ({}x{} field, frequencies up to {max_f} cycles/px)",
         args.output.display(),
         field.width,
@@ -563,7 +563,7 @@ pub fn figures(args: &FiguresArgs) -> Result<()> {
         write_figures(&args.dir, &options, &Bars::new())?
     };
     let files: usize = entries.iter().map(|e| e.files.len()).sum();
-    println!(
+    crate::say!(
         "wrote {} figures ({files} files) and {} in {:.1} s",
         entries.len(),
         args.dir.join("index.md").display(),

@@ -154,7 +154,7 @@ pub fn run(cli: Cli) -> Result<bool> {
         Command::GenerateMeshes { dir } => {
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
             for path in meshes::write_all(&dir)? {
-                println!("wrote {}", path.display());
+                crate::say!("wrote {}", path.display());
             }
             Ok(true)
         }

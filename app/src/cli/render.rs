@@ -565,7 +565,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         };
         image_io::write_rgb8(&args.output, &image)?;
     }
-    println!(
+    crate::say!(
         "wrote {} in {:.1} s",
         args.output.display(),
         start.elapsed().as_secs_f32()
@@ -587,7 +587,7 @@ fn report_prepared(path: &Path, prepared: &PreparedMesh) {
     let cv = (c.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / c.len().max(1) as f32).sqrt()
         / mean.max(f32::MIN_POSITIVE);
     if prepared.added_triangles > 0 {
-        println!(
+        crate::say!(
             "{}: subdivision added {} triangles (edges <= L/2)",
             path.display(),
             prepared.added_triangles
@@ -641,7 +641,7 @@ pub fn demo(args: &DemoArgs) -> Result<()> {
         );
         let path = args.dir.join(format!("{name}_compare.png"));
         image_io::write_rgb8(&path, &compare)?;
-        println!(
+        crate::say!(
             "wrote {} (raw | normalized, their local contrast below) in {:.1} s",
             path.display(),
             start.elapsed().as_secs_f32()

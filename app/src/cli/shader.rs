@@ -103,7 +103,7 @@ pub fn write(
     let files = export::export(&look, target)?;
     export::write_files(dir, &files)?;
     let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
-    println!(
+    crate::say!(
         "wrote {} for {}: {}",
         dir.display(),
         target.name(),

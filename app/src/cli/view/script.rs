@@ -137,7 +137,7 @@ impl Gfx {
         self.draw(&texture, paint_jobs, screen, false)?;
         let image = read_texture(&self.display.context, &texture, self.display.config.format)?;
         write_screenshot(&path, &image)?;
-        println!("wrote {}", path.display());
+        crate::say!("wrote {}", path.display());
         self.content.message = Some(format!("wrote {}", path.display()));
         Ok(())
     }
@@ -148,7 +148,7 @@ impl Gfx {
         sorted.sort_by(f32::total_cmp);
         let mean = sorted.iter().sum::<f32>() / sorted.len().max(1) as f32;
         let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
-        println!(
+        crate::say!(
             "frames: {} at {}x{}, mean {mean:.2} ms, median {median:.2} ms, mode {}",
             sorted.len(),
             self.display.config.width,
