@@ -22,6 +22,22 @@ use crate::{Error, Result};
 /// folder must exist and take a new file (a temporary file is created there and removed).
 pub fn check_png_output(path: &Path) -> Result<()> {
     check_name_and_folder(path)?;
+    check_output_place(path)
+}
+
+/// Checks where any output file goes, before any work: `path` is not a folder, its folder
+/// exists and takes a new file (a temporary file is created there and removed).
+pub fn check_output_place(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::image(path, "the output is an existing folder"));
+    }
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
+        return Err(Error::image(
+            path,
+            format!("the output folder {} does not exist", dir.display()),
+        ));
+    }
     let (probe, _) = create_temp_next_to(path).map_err(|e| match e {
         Error::Io { source, .. } => Error::image(
             path,
@@ -33,7 +49,7 @@ pub fn check_png_output(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The name ends in `.png` and the folder exists.
+/// The name ends in `.png`.
 fn check_name_and_folder(path: &Path) -> Result<()> {
     let is_png = path
         .extension()
@@ -43,13 +59,6 @@ fn check_name_and_folder(path: &Path) -> Result<()> {
         return Err(Error::image(
             path,
             "output images are PNG: the file name must end in .png",
-        ));
-    }
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
-        return Err(Error::image(
-            path,
-            format!("the output folder {} does not exist", dir.display()),
         ));
     }
     Ok(())

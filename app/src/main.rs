@@ -1,6 +1,7 @@
 //! The `gabornorm` command: see `gabornorm --help`. The process entry (signals, logging,
 //! exit codes); the commands live in the package's library (`src/cli/`).
 
+use gabornorm_cli::stdout::escape_controls;
 use gabornorm_cli::{cli, temp_files};
 
 /// Mesa's Vulkan and EGL drivers probe for a Wayland compositor when an adapter is
@@ -27,7 +28,7 @@ fn main() {
     let cli = match cli::parse() {
         Ok(cli) => cli,
         Err(error) => {
-            eprintln!("gabornorm: {error}");
+            eprintln!("gabornorm: {}", escape_controls(&error.to_string()));
             std::process::exit(1);
         }
     };
@@ -36,8 +37,18 @@ fn main() {
         1 => "info",
         _ => "debug",
     };
+    // Log lines quote file contents too: escaped like the errors.
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
-        .format_timestamp(None)
+        .format(|buf, record| {
+            use std::io::Write;
+            writeln!(
+                buf,
+                "[{:<5} {}] {}",
+                record.level(),
+                record.target(),
+                escape_controls(&record.args().to_string())
+            )
+        })
         .init();
     // `diff` tells "differs" (1) from "cannot compare" (2); every other failure is 1.
     let cannot_compare = if matches!(cli.command, cli::Command::Diff(_)) {
@@ -52,7 +63,10 @@ fn main() {
         Ok(true) => {}
         Ok(false) => std::process::exit(1),
         Err(error) => {
-            eprintln!("gabornorm: {}", error.describe(cli::remedy));
+            eprintln!(
+                "gabornorm: {}",
+                escape_controls(&error.describe(cli::remedy))
+            );
             std::process::exit(cannot_compare);
         }
     }

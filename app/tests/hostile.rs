@@ -434,6 +434,32 @@ fn options_are_checked_as_typed_and_outputs_before_any_work() {
             out.elapsed
         );
     }
+    // The same for bake (its output was checked after the work: 6 s and 823 MB at
+    // --texture 4096), and an existing folder named like an output is refused too.
+    std::fs::create_dir(dir.join("folder.png")).unwrap();
+    std::fs::create_dir(dir.join("folder.glb")).unwrap();
+    let bake = |output| ["bake", "ico.obj", "-o", output, "--texture", "4096"];
+    for (args, needle) in [
+        (bake("/proc/x.glb"), "does not take new files"),
+        (bake("file/x.glb"), "file/x.glb"),
+        (bake("folder.glb"), "an existing folder"),
+    ] {
+        let out = run(&dir, &args);
+        assert!(
+            out.code == Some(1)
+                && out.stderr.contains(needle)
+                && out.elapsed < Duration::from_secs(3),
+            "{args:?}: exit {:?} after {:?}: {}",
+            out.code,
+            out.elapsed,
+            out.stderr
+        );
+    }
+    assert_error(
+        &dir,
+        &render_args("ico.obj", "folder.png", &[]),
+        &["an existing folder"],
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -580,6 +606,28 @@ fn a_closed_or_full_stdout_changes_nothing_but_the_reports() {
         let differs = run_to(&dir, &["diff", "a.png", "c.png"], MEMORY_LIMIT_KIB, full());
         assert_eq!(differs.code, Some(1), "{what}: {}", differs.stderr);
     }
+}
+
+/// Names quoted from files reach the terminal escaped: a preset's LUT name carrying a title
+/// sequence and a screen clear comes back as `\u{1b}...`, never as raw escapes.
+#[test]
+fn terminal_escapes_from_files_are_escaped() {
+    let dir = common::scratch("hostile-escapes");
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    write(
+        &dir,
+        "evil.json",
+        r#"{"lut": "\u001b]0;PWNED\u0007\u001b[2J"}"#,
+    );
+    let line = assert_error(
+        &dir,
+        &render_args("ico.obj", "o.png", &["--preset", "evil.json"]),
+        &["\\u{1b}]0;PWNED\\u{7}"],
+    );
+    assert!(
+        !line.contains('\u{1b}') && !line.contains('\u{7}'),
+        "{line:?}"
+    );
 }
 
 #[test]

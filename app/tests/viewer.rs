@@ -387,6 +387,30 @@ fn failures_leave_the_viewer_running_or_say_why_in_one_line() {
         "{stderr}"
     );
 
+    // A preset loaded into the running viewer that fails is said on stderr (the viewer
+    // keeps the look it has), missing or bad alike.
+    for (then, needle) in [
+        (dir.join("missing.json"), "missing.json"),
+        (bad.clone(), "'wavelength'"),
+    ] {
+        let (status, stdout, stderr) = run(
+            display,
+            &[
+                "view",
+                boot.to_str().unwrap(),
+                "--preset",
+                look.to_str().unwrap(),
+                "--no-ui",
+                "--frames",
+                "2",
+                "--then-load-preset",
+                then.to_str().unwrap(),
+            ],
+        );
+        assert!(status.success(), "the viewer stopped: {stdout}{stderr}");
+        assert!(stderr.contains(needle), "{needle} not reported: {stderr}");
+    }
+
     let out = Command::new(env!("CARGO_BIN_EXE_gabornorm"))
         .args(["view", boot.to_str().unwrap()])
         .env_remove("DISPLAY")

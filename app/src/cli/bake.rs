@@ -76,14 +76,8 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             output.display()
         )));
     }
-    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty())
-        && !dir.is_dir()
-    {
-        return Err(Error::io(
-            output,
-            std::io::Error::new(std::io::ErrorKind::NotFound, "its folder does not exist"),
-        ));
-    }
+    // Before the work: the file can be written there.
+    gabornorm::image_io::check_output_place(output)?;
     let job = args.look.job()?;
     crate::backend::select(args.backend.backend())?;
     let start = Instant::now();

@@ -62,7 +62,11 @@ impl Gfx {
                     self.controls.panel.show_look(&look);
                     self.content.look = look;
                 }
-                Err(e) => self.content.message = Some(e.to_string()),
+                Err(e) => {
+                    // On stderr too, as a failed `--then-open` is: a scripted run says why.
+                    log::error!("{e}");
+                    self.content.message = Some(e.to_string());
+                }
             }
         }
         if actions.reset_view {
