@@ -236,13 +236,26 @@ pub fn stage_gray16(path: impl AsRef<Path>, field: &Field, lo: f32, hi: f32) -> 
 /// Decodes any image the `image` crate reads (format guessed from the content), with errors
 /// naming the file.
 pub fn read_image(path: &Path) -> Result<image::DynamicImage> {
-    let bytes = crate::budget::read_bounded(
+    decode_image(&read_image_bytes(path)?, path)
+}
+
+/// The bytes of the input image `path` (at most [`MAX_IMAGE_FILE_BYTES`], a regular file).
+pub fn read_image_bytes(path: &Path) -> Result<Vec<u8>> {
+    crate::budget::read_bounded(
         path,
         MAX_IMAGE_FILE_BYTES,
         "the size an input image may have",
         Error::image,
-    )?;
-    decode_image(&bytes, path)
+    )
+}
+
+/// The width and height an encoded image declares in its header (nothing decoded).
+pub fn image_dimensions(bytes: &[u8], path: &Path) -> Result<(u32, u32)> {
+    image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::io(path, e))?
+        .into_dimensions()
+        .map_err(|e| Error::image(path, format!("cannot read the image header: {e}")))
 }
 
 /// The largest input image file (PSD images, LUT strips, maps, diffs) read.

@@ -630,6 +630,31 @@ fn terminal_escapes_from_files_are_escaped() {
     );
 }
 
+/// `diff` is under the memory budget like every other command: two 8000^2 images (5.5 GB
+/// to compare, a SIGSEGV under a 4 GB limit before) are refused from their headers, at once,
+/// with diff's "cannot compare" status.
+#[test]
+fn diff_of_images_past_the_budget_is_refused_from_their_headers() {
+    let dir = common::scratch("hostile-diff-memory");
+    for name in ["a.png", "b.png"] {
+        image::GrayImage::new(8000, 8000)
+            .save(dir.join(name))
+            .unwrap();
+    }
+    let out = run_in(&dir, &["diff", "a.png", "b.png"], 4 << 20);
+    assert!(
+        out.code == Some(2)
+            && out.stderr.contains("8000x8000")
+            && out.stderr.contains("memory")
+            && out.elapsed < Duration::from_secs(3),
+        "exit {:?} after {:?}: {}",
+        out.code,
+        out.elapsed,
+        out.stderr
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
     let dir = common::scratch("hostile-diff");

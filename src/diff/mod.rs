@@ -440,13 +440,33 @@ pub fn diff_dynamic(
     Ok((make_report(flip, px, w, h), heatmap))
 }
 
+/// Memory a comparison takes per pixel: the two decoded images, their linear and Lab
+/// copies, FLIP's filtered planes and the heat-map (two 8000^2 PNGs took 5.5 GB, 86 bytes a
+/// pixel).
+pub const DIFF_BYTES_PER_PIXEL: u64 = 96;
+
 /// Compares the image file `b` (test) against `a` (reference). Any decodable image works;
 /// alpha is ignored. FLIP runs on the 8-bit sRGB conversion of both; the simple statistics
 /// use 16-bit precision, on the gray channel when both images are grayscale (e.g. the 16-bit
 /// gray PNGs of `--raw` output) and on RGB otherwise.
 pub fn diff_files(a: &Path, b: &Path) -> Result<(DiffReport, RgbImage)> {
-    let reference = crate::image_io::read_image(a)?;
-    let test = crate::image_io::read_image(b)?;
+    use crate::image_io::{decode_image, image_dimensions, read_image_bytes};
+    let (bytes_a, bytes_b) = (read_image_bytes(a)?, read_image_bytes(b)?);
+    // Checked against the memory budget from the headers, before anything is decoded.
+    let (w, h) = image_dimensions(&bytes_a, a)?;
+    let (wb, hb) = image_dimensions(&bytes_b, b)?;
+    let pixels = u64::from(w.max(wb)) * u64::from(h.max(hb));
+    crate::budget::check(
+        &format!(
+            "comparing {} ({w}x{h}) with {} ({wb}x{hb})",
+            a.display(),
+            b.display()
+        ),
+        pixels.saturating_mul(DIFF_BYTES_PER_PIXEL),
+        Vec::new,
+    )?;
+    let reference = decode_image(&bytes_a, a)?;
+    let test = decode_image(&bytes_b, b)?;
     diff_dynamic(&reference, &test).map_err(|e| match e {
         Error::InvalidParameter(reason) => {
             Error::param(format!("{} vs {}: {reason}", a.display(), b.display()))
