@@ -97,8 +97,13 @@ struct TempFile {
 }
 
 impl TempFile {
-    /// Renames the file to `target` (replacing it); it is no longer temporary.
+    /// Renames the file to `target` (replacing it, with the replaced file's permissions: a
+    /// private 0600 output stays private); it is no longer temporary.
     fn commit(mut self, target: &Path) -> Result<()> {
+        if let Ok(existing) = fs::metadata(target) {
+            fs::set_permissions(&self.path, existing.permissions())
+                .map_err(|e| Error::io(target, e))?;
+        }
         fs::rename(&self.path, target).map_err(|e| Error::io(target, e))?;
         self.keep = true;
         Ok(())

@@ -655,6 +655,44 @@ fn diff_of_images_past_the_budget_is_refused_from_their_headers() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A replaced output keeps the replaced file's mode (a private 0600 render stays private),
+/// and `diff --heatmap` refuses to write over one of the images it compares.
+#[cfg(unix)]
+#[test]
+fn outputs_keep_their_mode_and_never_replace_an_input() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = common::scratch("hostile-modes");
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    let render = render_args("ico.obj", "a.png", &[]);
+    assert_image(&dir, &render, "a.png");
+    let private = std::fs::Permissions::from_mode(0o600);
+    std::fs::set_permissions(dir.join("a.png"), private).unwrap();
+    assert_image(&dir, &render, "a.png");
+    let mode = std::fs::metadata(dir.join("a.png"))
+        .unwrap()
+        .permissions()
+        .mode();
+    assert_eq!(
+        mode & 0o777,
+        0o600,
+        "the render's mode became {:o}",
+        mode & 0o777
+    );
+    let before = std::fs::read(dir.join("a.png")).unwrap();
+    let out = run(&dir, &["diff", "a.png", "a.png", "--heatmap", "./a.png"]);
+    assert!(
+        out.code == Some(2) && out.stderr.contains("one of the compared images"),
+        "exit {:?}: {}",
+        out.code,
+        out.stderr
+    );
+    assert_eq!(
+        std::fs::read(dir.join("a.png")).unwrap(),
+        before,
+        "the reference changed"
+    );
+}
+
 #[test]
 fn diff_tells_differs_from_cannot_compare_and_seeds_apart() {
     let dir = common::scratch("hostile-diff");

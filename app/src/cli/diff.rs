@@ -58,6 +58,18 @@ pub fn run(args: &DiffArgs) -> Result<bool> {
     tolerance.validate()?;
     if let Some(path) = &args.heatmap {
         image_io::check_png_output(path)?;
+        // The heat-map must not replace an input (the reference, typically).
+        let same = |input: &PathBuf| {
+            std::fs::canonicalize(input)
+                .ok()
+                .is_some_and(|input| std::fs::canonicalize(path).ok().as_ref() == Some(&input))
+        };
+        if same(&args.a) || same(&args.b) {
+            return Err(gabornorm::Error::param(format!(
+                "--heatmap {} is one of the compared images; name another file",
+                path.display()
+            )));
+        }
     }
     let (report, heatmap) = diff_files(&args.a, &args.b)?;
     crate::say!("{report}");
