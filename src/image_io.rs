@@ -28,16 +28,7 @@ pub fn check_png_output(path: &Path) -> Result<()> {
 /// Checks where any output file goes, before any work: `path` is not a folder, its folder
 /// exists and takes a new file (a temporary file is created there and removed).
 pub fn check_output_place(path: &Path) -> Result<()> {
-    if path.is_dir() {
-        return Err(Error::image(path, "the output is an existing folder"));
-    }
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
-        return Err(Error::image(
-            path,
-            format!("the output folder {} does not exist", dir.display()),
-        ));
-    }
+    check_folder(path)?;
     let (probe, _) = create_temp_next_to(path).map_err(|e| match e {
         Error::Io { source, .. } => Error::image(
             path,
@@ -49,7 +40,22 @@ pub fn check_output_place(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The name ends in `.png`.
+/// `path` is not a folder and its folder exists.
+fn check_folder(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::image(path, "the output is an existing folder"));
+    }
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent.filter(|dir| !dir.is_dir()) {
+        return Err(Error::image(
+            path,
+            format!("the output folder {} does not exist", dir.display()),
+        ));
+    }
+    Ok(())
+}
+
+/// The name ends in `.png`, the path is not a folder and its folder exists.
 fn check_name_and_folder(path: &Path) -> Result<()> {
     let is_png = path
         .extension()
@@ -61,7 +67,7 @@ fn check_name_and_folder(path: &Path) -> Result<()> {
             "output images are PNG: the file name must end in .png",
         ));
     }
-    Ok(())
+    check_folder(path)
 }
 
 /// The name of this process's `n`-th temporary file for an output named `name`: hidden, next
