@@ -96,6 +96,11 @@ impl Layering {
                 if count.fract() != 0.0 {
                     return Err(bad("the number of octaves is a whole number"));
                 }
+                // Said as typed: clamped into a u32 first, -1 read "got 0" and 2^64 + 1
+                // "got 4294967295".
+                if !(1.0..=MAX_LAYERS as f32).contains(&count) {
+                    return Err(bad(&format!("{count} octaves: give 1 to {MAX_LAYERS}")));
+                }
                 Layering::Octaves {
                     count: count.clamp(0.0, u32::MAX as f32) as u32,
                     lacunarity,
@@ -270,11 +275,20 @@ mod tests {
             "octaves:9",
             "octaves:2.5",
             "octaves:2:1",
+            "octaves:-1",
+            "octaves:18446744073709551617",
             "rings",
             "lobes:2",
         ] {
             assert!(Layering::parse(bad).is_err(), "{bad}");
         }
+        // The count is said as typed, not as clamped.
+        let negative = Layering::parse("octaves:-1").unwrap_err().to_string();
+        assert!(negative.contains("-1 octaves"), "{negative}");
+        let huge = Layering::parse("octaves:18446744073709551617")
+            .unwrap_err()
+            .to_string();
+        assert!(!huge.contains("4294967295"), "{huge}");
         let hexa = Spectrum::HexaLobe {
             frequencies: vec![0.1],
             orientation: 0.0,

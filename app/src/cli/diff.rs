@@ -20,13 +20,13 @@ pub struct DiffArgs {
     pub heatmap: Option<PathBuf>,
     /// Fail when the mean FLIP error exceeds this (over the foreground when the images
     /// share a background colour in their corners: see --all-pixels).
-    #[arg(long, default_value_t = Tolerance::default().flip_mean)]
+    #[arg(long, default_value_t = Tolerance::default().flip_mean, value_parser = crate::cli::ranges::finite, allow_negative_numbers = true)]
     pub threshold: f32,
     /// Average the FLIP error over every pixel, background included.
     #[arg(long)]
     pub all_pixels: bool,
     /// Fail when the largest per-pixel FLIP error exceeds this.
-    #[arg(long, value_name = "FLIP")]
+    #[arg(long, value_name = "FLIP", value_parser = crate::cli::ranges::finite, allow_negative_numbers = true)]
     pub max_flip: Option<f32>,
     /// Fail when more than this fraction of pixels have a channel differing by more than 2/255.
     #[arg(long, value_name = "FRACTION")]

@@ -210,12 +210,20 @@ impl std::str::FromStr for Size {
 /// Value parsers of the ranged options: clap reports a failure as `invalid value 'TEXT' for
 /// '--option <X>': REASON`, quoting what the user typed and naming the option.
 pub(crate) mod ranges {
+    /// A finite number that fits an `f32` (parsed wide, so that `1e308` is said to be too
+    /// large rather than "inf").
     fn number(text: &str) -> Result<f32, String> {
-        text.trim()
-            .parse::<f32>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| "not a finite number".to_string())
+        let wide: f64 = text
+            .trim()
+            .parse()
+            .map_err(|_| "not a number".to_string())?;
+        if !wide.is_finite() {
+            return Err("not a finite number".into());
+        }
+        if wide.abs() > f64::from(f32::MAX) {
+            return Err(format!("too large (at most {:e})", f32::MAX));
+        }
+        Ok(wide as f32)
     }
 
     fn within(text: &str, lo: f32, hi: f32, open: bool) -> Result<f32, String> {
@@ -289,9 +297,11 @@ pub(crate) mod ranges {
     /// The scales of a `LOW:HIGH` text.
     pub fn parse_scale_range(text: &str) -> Result<(f32, f32), String> {
         let (lo, hi) = gabornorm::maps::FrequencyMap::SCALE_RANGE;
-        let (low, high) = text
-            .split_once(':')
-            .ok_or_else(|| "expected LOW:HIGH, e.g. 0.5:2".to_string())?;
+        let expected = || "expected LOW:HIGH, e.g. 0.5:2".to_string();
+        let (low, high) = text.split_once(':').ok_or_else(expected)?;
+        if high.contains(':') {
+            return Err(expected());
+        }
         Ok((within(low, lo, hi, false)?, within(high, lo, hi, false)?))
     }
 
@@ -316,6 +326,17 @@ mod tests {
     #[test]
     fn argument_definitions_are_consistent() {
         Cli::command().debug_assert();
+    }
+
+    /// Range errors say what is wrong with the text as typed.
+    #[test]
+    fn range_errors_describe_the_typed_text() {
+        assert!(ranges::finite("1e308").unwrap_err().contains("too large"));
+        assert_eq!(ranges::finite("abc").unwrap_err(), "not a number");
+        assert_eq!(ranges::finite("inf").unwrap_err(), "not a finite number");
+        assert_eq!(ranges::finite("3e38"), Ok(3e38));
+        let three = ranges::parse_scale_range("1:2:3").unwrap_err();
+        assert!(three.contains("LOW:HIGH"), "{three}");
     }
 
     /// Values an option is fuzzed with: empty, signs, limits of the number types, odd
