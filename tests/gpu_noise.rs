@@ -977,3 +977,88 @@ fn a_caller_owned_device_runs_the_material_and_keeps_its_handlers() {
     println!("{e}");
     assert!(e.contains("storage buffers") && !e.contains('\n'), "{e}");
 }
+
+/// The progressive schedule: after `k` records the buffer holds the `k`-pass contrast (the
+/// cached pass of `k` passes, to the float; the schedule's weights depend on the pass number
+/// only), `progress` counts them, it stops at the configured passes and a new noise starts
+/// it again from the first.
+#[test]
+fn progressive_contrast_after_k_records_is_the_k_pass_contrast() {
+    use gabornorm::contrast::surface::SurfaceWindow;
+    use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
+    let Some(context) = gpu() else { return };
+    let noise = noise(
+        bilobe(),
+        16.0,
+        ImpulseCount::Fixed,
+        WeightDistribution::Bernoulli,
+    );
+    let stationarity = 2.0 / noise.table().mean_frequency();
+    let mesh = gabornorm::mesh::generate::sphere(6.0 * stationarity, 4);
+    let points: Vec<SurfacePoint> = mesh
+        .positions
+        .iter()
+        .zip(&mesh.normals)
+        .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
+        .collect();
+    let window =
+        SurfaceWindow::build(&points, &mesh.triangles, stationarity, stationarity / 6.0).unwrap();
+    let config = |iterations| ContrastConfig {
+        estimator: Estimator::Envelope,
+        window: Window::Surface { spacing: 1.0 / 6.0 },
+        samples: 1,
+        stationarity,
+        iterations,
+    };
+    let mut material = NoiseMaterial::new(context, &noise, &config(5)).unwrap();
+    let make = |iterations, schedule| {
+        ContrastPass::surface(
+            context,
+            &material,
+            &mesh.positions,
+            &window,
+            &config(iterations),
+            schedule,
+        )
+        .unwrap()
+    };
+    let progressive = make(5, ContrastSchedule::Progressive);
+    let device = context.device();
+    let record = |pass: &ContrastPass, material: &NoiseMaterial| {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let recorded = pass.record(&mut encoder, material);
+        context.queue().submit([encoder.finish()]);
+        recorded
+    };
+    let read = |pass: &ContrastPass| -> Vec<f32> {
+        let bytes = context.read_buffer(pass.contrast_buffer(), "test").unwrap();
+        bytemuck::pod_collect_to_vec(&bytes)
+    };
+    assert_eq!(progressive.progress(&material), (0, 5));
+    for k in 1..=5 {
+        assert!(record(&progressive, &material), "pass {k} recorded");
+        assert_eq!(progressive.progress(&material), (k, 5));
+        let cached = make(k, ContrastSchedule::Cached)
+            .compute_and_read(&material)
+            .unwrap();
+        assert_eq!(read(&progressive), cached, "{k} records against {k} passes");
+    }
+    assert!(!record(&progressive, &material), "converged: nothing more");
+    material.set_noise(
+        &GaborNoise::new(
+            bilobe().compile().unwrap(),
+            ImpulseConfig {
+                seed: 91,
+                ..*noise.config()
+            },
+        )
+        .unwrap(),
+    );
+    assert_eq!(
+        progressive.progress(&material),
+        (0, 5),
+        "a new noise restarts"
+    );
+    assert!(record(&progressive, &material));
+    assert_eq!(progressive.progress(&material), (1, 5));
+}

@@ -288,8 +288,8 @@ impl ContrastPass {
     }
 
     /// `(done, total)`: how many of the [`ContrastPass::pass_count`] passes the contrast
-    /// buffer holds for the material's current generation `generation` (0 when it holds
-    /// another generation's; `total` when done). The progressive schedule shows it as
+    /// buffer holds for `material`'s current generation (0 when it holds another
+    /// generation's; `total` when done). The progressive schedule shows it as
     /// "refining done/total".
     pub fn progress(&self, material: &NoiseMaterial) -> (u32, u32) {
         let done = match self.computed.load(Ordering::Acquire) == material.generation() {
