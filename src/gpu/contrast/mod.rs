@@ -457,6 +457,23 @@ impl Dispatch {
     }
 }
 
+/// The scratch buffer a window's passes ping-pong with and the result: pass `p` (0 the
+/// first) writes the result when `p` is even, the scratch buffer when it is odd.
+struct PingPong {
+    scratch: wgpu::Buffer,
+    result: wgpu::Buffer,
+}
+
+impl PingPong {
+    /// After the passes up to `last`: copies the scratch buffer into the result when the
+    /// last pass wrote it.
+    fn settle(&self, encoder: &mut wgpu::CommandEncoder, last: u32) {
+        if last % 2 == 1 {
+            encoder.copy_buffer_to_buffer(&self.scratch, 0, &self.result, 0, self.result.size());
+        }
+    }
+}
+
 /// Workgroups for `count` threads: `(x, y)` with `x <= max` (2D when over the limit; the
 /// shaders rebuild the index from `num_workgroups`).
 fn workgroups(count: u32, max: u32) -> (u32, u32) {

@@ -18,7 +18,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
 use super::window::WindowGroup;
-use super::{Dispatch, compute_pipeline, storage_init, uniform, workgroups};
+use super::{Dispatch, PingPong, compute_pipeline, storage_init, uniform, workgroups};
 use crate::contrast::schedule::{PassWeights, pass_weights};
 use crate::contrast::surface::SurfaceWindow;
 use crate::error::{Change, Error, Remedy, Result, Setting};
@@ -50,7 +50,7 @@ pub(crate) struct SurfacePasses {
     log_steps: wgpu::Buffer,
     /// Copies the scratch buffer into the result after an odd-numbered refinement (vertex
     /// gathers ping-pong between the two).
-    copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
+    copy_back: Option<PingPong>,
     window_group: WindowGroup,
     energies_window: wgpu::BindGroup,
 }
@@ -307,7 +307,10 @@ impl SurfacePasses {
                         ]);
                         std::mem::swap(&mut current, &mut next);
                     }
-                    copy_back = Some((scratch.clone(), result.clone(), result.size()));
+                    copy_back = Some(PingPong {
+                        scratch: scratch.clone(),
+                        result: result.clone(),
+                    });
                 }
                 Some(nodes) => {
                     // Gathers at the nodes (ping-pong between two node buffers), each pass
@@ -425,11 +428,8 @@ impl SurfacePasses {
                 }
             }
         }
-        // Refinement k (pass k + 1) gathers into the scratch buffer when k is even.
-        if let Some((scratch, result, size)) = &self.copy_back
-            && (passes.end - 1) % 2 == 1
-        {
-            encoder.copy_buffer_to_buffer(scratch, 0, result, 0, *size);
+        if let Some(ping_pong) = &self.copy_back {
+            ping_pong.settle(encoder, passes.end - 1);
         }
     }
 

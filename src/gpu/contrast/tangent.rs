@@ -15,7 +15,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{Dispatch, compute_pipeline, storage_init, uniform};
+use super::{Dispatch, PingPong, compute_pipeline, storage_init, uniform};
 use crate::contrast::Landing;
 use crate::contrast::schedule::{PassWeights, pass_weights};
 use crate::error::{Error, Result};
@@ -72,7 +72,7 @@ pub(crate) struct TangentPasses {
     max: Option<wgpu::Buffer>,
     /// The per-vertex log steps of the schedule, cleared before the first pass.
     log_steps: Option<wgpu::Buffer>,
-    copy_back: Option<(wgpu::Buffer, wgpu::Buffer, u64)>,
+    copy_back: Option<PingPong>,
 }
 
 impl TangentPasses {
@@ -287,7 +287,10 @@ impl TangentPasses {
                 refinements,
                 max: refine.then_some(max),
                 log_steps: refine.then_some(log_steps),
-                copy_back: Some((scratch.clone(), result.clone(), result.size())),
+                copy_back: Some(PingPong {
+                    scratch: scratch.clone(),
+                    result: result.clone(),
+                }),
             }
         })
     }
@@ -333,11 +336,8 @@ impl TangentPasses {
             run(encoder, maximum);
             run(encoder, update);
         }
-        // Refinement k (pass k + 1) writes the scratch buffer when k is even.
-        if let Some((scratch, result, size)) = &self.copy_back
-            && (passes.end - 1) % 2 == 1
-        {
-            encoder.copy_buffer_to_buffer(scratch, 0, result, 0, *size);
+        if let Some(ping_pong) = &self.copy_back {
+            ping_pong.settle(encoder, passes.end - 1);
         }
     }
 }
