@@ -1006,12 +1006,39 @@ fn gutters_keep_mip_level_2_on_the_surface() {
     );
 }
 
+/// Replaces every texture reference's `index` in `value` by what the texture reads: its
+/// sampler's JSON and its image's JSON less the MIME type (an image the loader could not
+/// read is written as a grey PNG).
+fn resolve_textures(value: &mut serde_json::Value, scene: &gabornorm::mesh::scene::SourceScene) {
+    let Some(map) = value.as_object_mut() else {
+        return;
+    };
+    for (key, inner) in map.iter_mut() {
+        let index = inner.get("index").and_then(serde_json::Value::as_u64);
+        match index.filter(|_| key.ends_with("Texture")) {
+            Some(index) => {
+                let texture = &scene.textures[index as usize];
+                let image = texture["source"].as_u64().map(|i| {
+                    let mut json = scene.images[i as usize].json.clone();
+                    json.remove("mimeType");
+                    json
+                });
+                let sampler = texture["sampler"]
+                    .as_u64()
+                    .map(|s| scene.samplers[s as usize].clone());
+                inner["index"] = serde_json::json!({ "image": image, "sampler": sampler });
+            }
+            None => resolve_textures(inner, scene),
+        }
+    }
+}
+
 /// A glTF file's structure survives the bake: for a hierarchy with transforms (vertex
 /// colours under three ancestors), six meshes of several primitives and materials (Kenney's
 /// alien), an instanced mesh (two nodes, one mesh), a skinned mesh (the fox, bind pose) and
 /// a textured material (the shoe), the baked file reads back with the same nodes (names,
 /// transforms, extras, world matrices), one mesh per instance, the same primitives and
-/// materials (all but the base colour), the same triangles in the same order at the same
+/// materials (all but the base colour), only the images still read, the same triangles in the same order at the same
 /// world positions, the same extra attributes and the contrast exactly.
 #[test]
 fn the_source_hierarchy_materials_and_names_are_kept() {
@@ -1059,9 +1086,10 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
                 read.meshes[a.mesh].name, source.meshes[b.mesh].name,
                 "{name}: mesh name"
             );
-            assert!(
-                read.meshes[a.mesh].extras.as_ref().unwrap()["gabornorm"].is_object(),
-                "{name}: parameters in the mesh's extras"
+            assert_eq!(
+                read.meshes[a.mesh].extras.as_ref().unwrap()["gabornorm"]["parameters"],
+                gabornorm::bake::document::PARAMETERS_POINTER,
+                "{name}: the mesh's extras point to the parameters"
             );
         }
         let instances: std::collections::BTreeSet<_> =
@@ -1078,8 +1106,11 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
             "{name}"
         );
         for (m, (a, b)) in read.materials.iter().zip(&source.materials).enumerate() {
-            let strip = |v: &serde_json::Value| {
+            // Textures are compared by what they read (the file renumbers them once the
+            // replaced base-colour images are gone).
+            let strip = |v: &serde_json::Value, scene: &gabornorm::mesh::scene::SourceScene| {
                 let mut v = v.clone();
+                resolve_textures(&mut v, scene);
                 if let Some(pbr) = v
                     .get_mut("pbrMetallicRoughness")
                     .and_then(|p| p.as_object_mut())
@@ -1092,7 +1123,7 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
                 }
                 v
             };
-            assert_eq!(strip(a), strip(b), "{name}: material {m}");
+            assert_eq!(strip(a, &read), strip(b, &source), "{name}: material {m}");
             if !source.parts.iter().any(|p| p.material == Some(m)) {
                 continue; // unused (e.g. the shoe's variants): left as it was
             }
@@ -1103,7 +1134,27 @@ fn the_source_hierarchy_materials_and_names_are_kept() {
                 "{name}: material {m} shows the baked texture"
             );
         }
-        assert_eq!(read.images.len(), source.images.len() + 1, "{name}: images");
+        // Images: the source's that a written texture still reads, and the baked one; a
+        // base-colour image the baked texture replaced is not carried along.
+        let read_by_textures: std::collections::BTreeSet<u64> = read
+            .textures
+            .iter()
+            .filter_map(|t| t["source"].as_u64())
+            .collect();
+        assert_eq!(
+            read_by_textures.len(),
+            read.images.len(),
+            "{name}: every image is read"
+        );
+        assert!(
+            read.images.len() <= source.images.len() + 1,
+            "{name}: images"
+        );
+        assert_eq!(
+            read.images.last().unwrap().json["name"],
+            "gabornorm noise",
+            "{name}: the baked image"
+        );
         // Geometry: the same triangles in the same order at the same world positions, the
         // extra attributes and the contrast at every corner.
         assert_eq!(loaded.triangles.len(), shaded.triangles.len(), "{name}");
@@ -1223,15 +1274,16 @@ fn the_preset_in_the_file_renders_the_same_image() {
         let (status, out, err) = gabornorm(&args);
         assert!(status.success(), "{out}{err}");
         let bytes = std::fs::read(&baked).unwrap();
-        let gltf = gltf::Gltf::from_slice(&bytes).unwrap();
-        let extras = gltf.meshes().next().unwrap().extras().clone().unwrap();
-        let extras: serde_json::Value = serde_json::from_str(extras.get()).unwrap();
+        let parameters = common::glb_json(&bytes)
+            .pointer(gabornorm::bake::document::PARAMETERS_POINTER)
+            .cloned()
+            .unwrap();
         assert_eq!(
-            extras["gabornorm"]["preset"]["orientation-map"], "direction:_DIRECTION",
+            parameters["preset"]["orientation-map"], "direction:_DIRECTION",
             "{stem}: the preset reads the baked tangent frame"
         );
         let preset = dir.join(format!("{stem}.json"));
-        std::fs::write(&preset, extras["gabornorm"]["preset"].to_string()).unwrap();
+        std::fs::write(&preset, parameters["preset"].to_string()).unwrap();
         let render = |input: &Path, look: &[&str], out: &str| {
             let out = dir.join(out);
             let mut args = vec!["render", input.to_str().unwrap()];
@@ -1259,4 +1311,207 @@ fn the_preset_in_the_file_renders_the_same_image() {
         println!("{stem}: render of the baked file vs of the source: {report}");
         assert!(fg < limit, "{stem}: FLIP {fg} over the mesh");
     }
+}
+
+/// A quad scene (`common::instanced_quads`) with one image (`bytes`, declared `mime`) read
+/// by a texture through the material's base colour and normal map; `edit` then changes the
+/// JSON (e.g. a reference to what does not exist).
+fn textured_quad(bytes: &[u8], mime: &str, edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    let (mut json, mut bin) = common::instanced_quads(1);
+    let offset = bin.len();
+    bin.extend_from_slice(bytes);
+    json["buffers"][0]["byteLength"] = bin.len().next_multiple_of(4).into();
+    json["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": bytes.len() }));
+    json["images"] = serde_json::json!([{ "bufferView": 3, "mimeType": mime }]);
+    json["textures"] = serde_json::json!([{ "source": 0 }]);
+    json["materials"] = serde_json::json!([{
+        "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } },
+        "emissiveTexture": { "index": 0 },
+    }]);
+    json["meshes"][0]["primitives"][0]["material"] = 0.into();
+    edit(&mut json);
+    common::glb(&json, &bin)
+}
+
+/// Inputs with parts that are not valid glTF (issue 24): images whose bytes are not what
+/// their mimeType says or not an image at all, a JPEG signature before garbage, a material
+/// naming a texture that does not exist, a texture naming an image that does not, a node
+/// with the zero quaternion and one of half length. Bake repairs or drops each with a
+/// warning on stderr, exits 0, and every file it writes, with and without a baked texture,
+/// passes the Khronos validator with no error and no warning.
+#[test]
+fn invalid_parts_of_an_input_are_repaired_or_dropped() {
+    let Some(validator) = validator() else { return };
+    let dir = scratch("bake-invalid-parts");
+    let mut png = Vec::new();
+    image::RgbImage::from_pixel(2, 2, image::Rgb([200, 10, 10]))
+        .write_with_encoder(image::codecs::png::PngEncoder::new(&mut png))
+        .unwrap();
+    let no_edit = |_: &mut serde_json::Value| {};
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "png_called_gif",
+            textured_quad(&png, "image/gif", no_edit),
+            "not the \"image/gif\"",
+        ),
+        (
+            "gif",
+            textured_quad(b"GIF89a\x01\0\x01\0\0\0\0;", "image/gif", no_edit),
+            "grey texel",
+        ),
+        (
+            "html",
+            textured_quad(b"<html><body>hi</body></html>", "text/html", no_edit),
+            "grey texel",
+        ),
+        (
+            "jpeg_garbage",
+            textured_quad(
+                b"\xFF\xD8\xFF\xE0garbage, not a JPEG",
+                "image/jpeg",
+                no_edit,
+            ),
+            "grey texel",
+        ),
+        (
+            "missing_texture",
+            textured_quad(&png, "image/png", |j| {
+                j["materials"][0]["occlusionTexture"] = serde_json::json!({ "index": 5 });
+            }),
+            "reference(s) to a missing texture dropped",
+        ),
+        (
+            "missing_image",
+            textured_quad(&png, "image/png", |j| {
+                j["textures"] = serde_json::json!([{ "source": 0 }, { "source": 3 }]);
+                j["materials"][0]["occlusionTexture"] = serde_json::json!({ "index": 1 });
+            }),
+            "names no image that exists",
+        ),
+        (
+            "zero_quaternion",
+            textured_quad(&png, "image/png", |j| {
+                j["nodes"][0]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.0]);
+            }),
+            "has no direction",
+        ),
+        (
+            "half_quaternion",
+            textured_quad(&png, "image/png", |j| {
+                j["nodes"][0]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.5]);
+            }),
+            "not a unit quaternion",
+        ),
+    ];
+    let mut arguments = Vec::new();
+    for (name, bytes, warning) in &cases {
+        let input = write(&dir, &format!("{name}.glb"), bytes);
+        for texture in [None, Some("64")] {
+            let out = dir.join(format!("{name}_{}.glb", texture.unwrap_or("none")));
+            let mut args = vec!["bake", input.to_str().unwrap(), "-o", out.to_str().unwrap()];
+            args.extend(texture.map(|t| ["--texture", t]).into_iter().flatten());
+            let (status, stdout, stderr) = gabornorm(&args);
+            assert!(status.success(), "{name}: {stdout}{stderr}");
+            assert!(
+                stderr.contains(warning),
+                "{name}: no '{warning}' in:\n{stderr}"
+            );
+            arguments.push(out.display().to_string());
+        }
+    }
+    let report = validate(&validator, &arguments);
+    assert_eq!(report.lines().count(), 2 * cases.len());
+}
+
+/// A scene of many instances of one quad (issue 24): the look's parameters are written once
+/// (`asset.extras.gabornorm`, every mesh pointing to them) and the vertex attributes share
+/// their buffer views, so the file grows by about 1.1 KB per instance (the quad's 168 bytes of
+/// data, five accessors, its mesh and node; 2.8 KB before, most of it the parameters); it
+/// passes the validator. An atlas too small for its pieces is refused at once with the side that fits.
+#[test]
+fn instanced_scenes_write_the_look_once() {
+    let dir = scratch("bake-instanced");
+    let instances = 2000;
+    let (json, bin) = common::instanced_quads(instances);
+    let input = write(&dir, "quads.glb", &common::glb(&json, &bin));
+    let out = dir.join("baked.glb");
+    let (status, stdout, stderr) =
+        gabornorm(&["bake", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(status.success(), "{stdout}{stderr}");
+    let bytes = std::fs::read(&out).unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    assert_eq!(
+        text.matches("\"noise_centre\":").count(),
+        1,
+        "the parameters once"
+    );
+    let json = common::glb_json(&bytes);
+    assert_eq!(json["meshes"].as_array().unwrap().len(), instances);
+    assert_eq!(
+        json["asset"]["copyright"], "CC0, test data",
+        "the licence is kept"
+    );
+    assert!(
+        json["bufferViews"].as_array().unwrap().len() <= 8,
+        "shared views: {}",
+        json["bufferViews"]
+    );
+    let per_instance = bytes.len() as f64 / instances as f64;
+    println!("{} bytes, {per_instance:.0} per instance", bytes.len());
+    assert!(per_instance < 1200.0, "{per_instance} bytes per instance");
+    if let Some(validator) = validator() {
+        validate(&validator, &[out.display().to_string()]);
+    }
+    let (status, _, stderr) = gabornorm(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--texture",
+        "256",
+    ]);
+    assert!(!status.success());
+    assert!(
+        stderr.contains("2000 unconnected pieces") && stderr.contains("--texture 512"),
+        "{stderr}"
+    );
+}
+
+/// Baking a baked file replaces its texture (issue 24): the file does not grow over
+/// re-bakes, and the fox's original base-colour image, which the baked texture replaces,
+/// is not carried along unused.
+#[test]
+fn a_rebake_replaces_and_does_not_accumulate() {
+    let dir = scratch("bake-rebake");
+    let mut input = root().join("tests/data/gltf/fox.glb");
+    let mut sizes = Vec::new();
+    for k in 0..4 {
+        let out = dir.join(format!("fox{k}.glb"));
+        let (status, stdout, stderr) = gabornorm(&[
+            "bake",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--texture",
+            "128",
+        ]);
+        assert!(status.success(), "{stdout}{stderr}");
+        let bytes = std::fs::read(&out).unwrap();
+        let json = common::glb_json(&bytes);
+        let images = json["images"].as_array().unwrap();
+        assert_eq!(images.len(), 1, "bake {k}: {images:?}");
+        assert_eq!(images[0]["name"], "gabornorm noise");
+        assert_eq!(json["textures"].as_array().unwrap().len(), 1);
+        sizes.push(bytes.len());
+        input = out;
+    }
+    assert!(
+        sizes
+            .iter()
+            .all(|&s| s.abs_diff(sizes[0]) * 100 <= sizes[0]),
+        "sizes over re-bakes: {sizes:?}"
+    );
 }

@@ -788,3 +788,52 @@ fn the_default_backend_is_quiet_on_a_headless_machine() {
     assert!(dir.join("auto.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 24, group 4: a 5 MB GLB of 10^5 nodes sharing one quad bakes under the 2 GiB limit
+/// in seconds (89 s, 2.96 GB and 275 MB before: one pass over the parts was quadratic, and
+/// the parameters were repeated per mesh); an atlas of 256^2 for its 10^5 pieces is refused
+/// at once with the side that fits; and past the memory budget (set low) the bake is
+/// refused on its estimate, before any work, with nothing written.
+#[test]
+fn a_bake_of_many_instances_is_estimated_first_and_writes_the_look_once() {
+    let dir = common::scratch("hostile-instances");
+    let (json, bin) = common::instanced_quads(100_000);
+    write(&dir, "many.glb", common::glb(&json, &bin));
+    let out = run(&dir, &["bake", "many.glb", "-o", "many_baked.glb"]);
+    let size = std::fs::metadata(dir.join("many_baked.glb")).map_or(0, |m| m.len());
+    println!(
+        "10^5 instances: exit {:?} in {:?}, {size} bytes",
+        out.code, out.elapsed
+    );
+    assert!(out.code == Some(0), "exit {:?}: {}", out.code, out.stderr);
+    assert!(size < 130 << 20, "{size} bytes");
+    std::fs::remove_file(dir.join("many_baked.glb")).unwrap();
+    let atlas = assert_error(
+        &dir,
+        &["bake", "many.glb", "-o", "x.glb", "--texture", "256"],
+        &["100000 unconnected pieces", "--texture 4096"],
+    );
+    println!("{atlas}");
+    let before = files(&dir);
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let start = Instant::now();
+    let refused = Command::new(env!("CARGO_BIN_EXE_gabornorm"))
+        .args(["bake", "many.glb", "-o", "x.glb"])
+        .env(gabornorm::budget::BUDGET_VAR, "300M")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    println!("{stderr}");
+    assert!(
+        refused.status.code() == Some(1)
+            && stderr.contains("the baked file")
+            && stderr.contains(gabornorm::budget::BUDGET_VAR)
+            && start.elapsed() < Duration::from_secs(5),
+        "exit {:?} after {:?}: {stderr}",
+        refused.status.code(),
+        start.elapsed()
+    );
+    assert_eq!(files(&dir), before, "nothing written");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -68,6 +68,7 @@ pub fn is_valid_layout(mesh: &Mesh, uvs: &[Vec2]) -> bool {
     }
     let n = CHECK_SIDE;
     let mut count = vec![0u8; n * n];
+    let mut doubled = 0;
     for tri in &mesh.triangles {
         let [a, b, c] = tri.map(|i| uvs[i as usize] * n as f32);
         let d = (b - a).perp_dot(c - a);
@@ -84,12 +85,19 @@ pub fn is_valid_layout(mesh: &Mesh, uvs: &[Vec2]) -> bool {
                 if w1 > 1e-4 && w2 > 1e-4 && 1.0 - w1 - w2 > 1e-4 {
                     let k = &mut count[y * n + x];
                     *k = k.saturating_add(1);
+                    if *k == 2 {
+                        doubled += 1;
+                        // More than the whole raster allows: no need to cover the rest
+                        // (10^5 stacked copies of a [0, 1] square would take minutes).
+                        if doubled * 200 > n * n {
+                            return false;
+                        }
+                    }
                 }
             }
         }
     }
     let covered = count.iter().filter(|&&k| k > 0).count();
-    let doubled = count.iter().filter(|&&k| k > 1).count();
     covered > 0 && doubled * 200 <= covered
 }
 
@@ -116,6 +124,19 @@ pub fn generate(mesh: &Mesh, side: u32) -> Result<Layout> {
     if side <= 2 * CHART_PADDING + 8 {
         return Err(Error::param(format!(
             "a {side}x{side} texture is too small for an atlas (charts are {CHART_PADDING} texels apart)"
+        )));
+    }
+    // Every unconnected piece is a chart of its own, and the smallest chart takes a texel
+    // and its padding: refuse at once what cannot fit, rather than after the packing.
+    let pieces = connected_pieces(mesh);
+    let footprint = u64::from(2 * CHART_PADDING + 1).pow(2);
+    if pieces as u64 * footprint > u64::from(side) * u64::from(side) {
+        let needed = ((pieces as f64 * footprint as f64).sqrt().ceil() as u32).next_power_of_two();
+        return Err(Error::param(format!(
+            "the automatic atlas cannot fit {side}x{side}: the mesh has {pieces} unconnected \
+             pieces, each a chart of at least {d}x{d} texels with its padding; use --texture \
+             {needed} or more, or give the mesh texture coordinates that do not overlap",
+            d = 2 * CHART_PADDING + 1,
         )));
     }
     let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
@@ -167,4 +188,71 @@ pub fn generate(mesh: &Mesh, side: u32) -> Result<Layout> {
         xref,
         generated: Some(atlas.chart_count),
     })
+}
+
+/// The number of pieces of `mesh` that share no vertex (each needs a chart of its own).
+fn connected_pieces(mesh: &Mesh) -> usize {
+    let mut parent: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+    fn root(parent: &mut [u32], mut v: u32) -> u32 {
+        while parent[v as usize] != v {
+            let up = parent[parent[v as usize] as usize];
+            parent[v as usize] = up;
+            v = up;
+        }
+        v
+    }
+    let mut used = vec![false; parent.len()];
+    for triangle in &mesh.triangles {
+        let [a, b, c] = triangle.map(|v| v.min((parent.len() as u32).saturating_sub(1)));
+        for v in [a, b, c] {
+            used[v as usize] = true;
+        }
+        let ra = root(&mut parent, a);
+        for v in [b, c] {
+            let rv = root(&mut parent, v);
+            parent[rv as usize] = ra;
+        }
+    }
+    (0..parent.len() as u32)
+        .filter(|&v| used[v as usize] && root(&mut parent, v) == v)
+        .count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two quads that share no vertex are two pieces, and an atlas of more pieces than a
+    /// texture holds charts is refused before the packing.
+    #[test]
+    fn unconnected_pieces_are_counted_and_too_many_refused() {
+        let quad = |x: f32| [(x, 0.0), (x + 1.0, 0.0), (x + 1.0, 1.0), (x, 1.0)];
+        let mut mesh = Mesh::default();
+        for (k, x) in [0.0, 2.0].into_iter().enumerate() {
+            mesh.positions
+                .extend(quad(x).map(|(x, y)| glam::Vec3::new(x, y, 0.0)));
+            let o = 4 * k as u32;
+            mesh.triangles
+                .extend([[o, o + 1, o + 2], [o, o + 2, o + 3]]);
+        }
+        assert_eq!(connected_pieces(&mesh), 2);
+        let pieces = 500;
+        let mut many = Mesh::default();
+        for k in 0..pieces {
+            many.positions
+                .extend(quad(2.0 * k as f32).map(|(x, y)| glam::Vec3::new(x, y, 0.0)));
+            let o = 4 * k as u32;
+            many.triangles
+                .extend([[o, o + 1, o + 2], [o, o + 2, o + 3]]);
+        }
+        many.normals = vec![glam::Vec3::Z; many.positions.len()];
+        let error = generate(&many, 128)
+            .err()
+            .expect("500 charts do not fit 128^2")
+            .to_string();
+        assert!(
+            error.contains("500 unconnected pieces") && error.contains("--texture 256"),
+            "{error}"
+        );
+    }
 }

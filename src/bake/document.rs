@@ -15,6 +15,7 @@ use serde_json::{Map, Value, json};
 
 use super::atlas::Layout;
 use super::glb::GlbBuilder;
+use super::resources::{Resources, retain_texture_refs};
 use super::texture::TextureContent;
 use crate::error::{Error, Result};
 use crate::mesh::scene::SourceScene;
@@ -45,13 +46,18 @@ pub struct BakedDocument<'a> {
     /// baseColorTexture as sRGB) leaves the base colour as it was and is named from each
     /// such material's `extras.gabornorm.noise_texture`.
     pub texture_content: TextureContent,
-    /// The `gabornorm` object of every mesh's `extras`.
+    /// The look's parameters, written at [`PARAMETERS_POINTER`].
     pub parameters: Value,
     /// The name of what has no name of its own (the node and mesh without a source scene).
     pub name: &'a str,
     /// Where `mesh` came from (its `triangle_parts` index `parts`).
     pub source: Option<&'a SourceScene>,
 }
+
+/// Where a baked file keeps the look's parameters (a JSON pointer, RFC 6901, into the glTF
+/// JSON): once for the file, however many meshes it has; each mesh's `extras.gabornorm` is
+/// `{"parameters": PARAMETERS_POINTER}`.
+pub const PARAMETERS_POINTER: &str = "/asset/extras/gabornorm";
 
 /// Where a part's primitive is written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -255,51 +261,6 @@ impl Streams<'_> {
     }
 }
 
-/// The MIME type of an encoded image, from its first bytes.
-fn sniff_mime(bytes: &[u8]) -> Option<&'static str> {
-    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
-        Some("image/png")
-    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
-        Some("image/jpeg")
-    } else if bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WEBP" {
-        Some("image/webp")
-    } else if bytes.starts_with(b"\xABKTX 20\xBB") {
-        Some("image/ktx2")
-    } else {
-        None
-    }
-}
-
-/// Removes the texture references of `material` that read a texture coordinate set not in
-/// `sets` (the loader keeps TEXCOORD_0 only when every primitive has it, and at most eight
-/// extra attributes), returning how many it removed.
-fn drop_unreadable_textures(value: &mut Value, sets: &BTreeSet<u32>) -> usize {
-    let Value::Object(map) = value else {
-        return 0;
-    };
-    let mut removed = 0;
-    let keys: Vec<String> = map.keys().cloned().collect();
-    for key in keys {
-        let is_texture_info =
-            key.ends_with("Texture") && map.get(&key).is_some_and(|v| v.get("index").is_some());
-        if is_texture_info {
-            let set = map[&key]
-                .get("texCoord")
-                .and_then(Value::as_u64)
-                .unwrap_or(0);
-            if !u32::try_from(set).is_ok_and(|s| sets.contains(&s)) {
-                map.remove(&key);
-                removed += 1;
-                continue;
-            }
-        }
-        if let Some(inner) = map.get_mut(&key) {
-            removed += drop_unreadable_textures(inner, sets);
-        }
-    }
-    removed
-}
-
 /// `extras` with the `gabornorm` parameters added (an object stays one; anything else is
 /// kept under `source`).
 fn with_parameters(extras: Option<&Value>, parameters: &Value) -> Value {
@@ -426,56 +387,21 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
             .push(t);
     }
 
+    // The look's parameters are written once; every mesh points to them.
+    let parameters_pointer = json!({ "parameters": PARAMETERS_POINTER });
     let mut b = GlbBuilder::default();
     let mut document = json!({
-        "asset": { "version": "2.0", "generator": concat!("gabornorm ", env!("CARGO_PKG_VERSION")) },
+        "asset": {
+            "version": "2.0",
+            "generator": concat!("gabornorm ", env!("CARGO_PKG_VERSION")),
+            "extras": { "gabornorm": doc.parameters },
+        },
         "scene": 0,
     });
 
     // Images, samplers and textures: the source's, then the baked one.
-    let mut images: Vec<Value> = Vec::new();
-    let mut samplers: Vec<Value> = source.map_or_else(Vec::new, |s| s.samplers.clone());
-    let mut textures: Vec<Value> = source.map_or_else(Vec::new, |s| s.textures.clone());
-    for image in source.map_or(&[][..], |s| &s.images) {
-        let mut json = image.json.clone();
-        match image.bytes.as_deref() {
-            Some(bytes) if sniff_mime(bytes).is_some() || json.contains_key("mimeType") => {
-                if !json.contains_key("mimeType") {
-                    json.insert("mimeType".into(), sniff_mime(bytes).into());
-                }
-                json.insert("bufferView".into(), b.image(bytes).into());
-            }
-            unreadable => {
-                // The loader warned about bytes it could not read; these it read but
-                // cannot name the type of, which a GLB's embedded image must have.
-                if unreadable.is_some() {
-                    log::warn!(
-                        "image {}: unknown image format and no mimeType; a grey texel stands in",
-                        images.len()
-                    );
-                }
-                json.insert("mimeType".into(), "image/png".into());
-                json.insert("bufferView".into(), b.image(&grey_png()?).into());
-            }
-        }
-        images.push(Value::Object(json));
-    }
-    let baked_texture = match doc.texture_png {
-        Some(png) => {
-            images.push(json!({
-                "bufferView": b.image(png),
-                "mimeType": "image/png",
-                "name": "gabornorm noise",
-            }));
-            // Linear filtering with mipmaps; clamped, since the layout lies inside [0, 1].
-            samplers.push(json!({
-                "magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071,
-            }));
-            textures.push(json!({ "source": images.len() - 1, "sampler": samplers.len() - 1 }));
-            Some(textures.len() - 1)
-        }
-        None => None,
-    };
+    let mut resources = Resources::from_source(source)?;
+    let baked_texture = doc.texture_png.map(|png| resources.add_baked(png));
 
     // Materials: the source's, the ones the parts use given the baked texture; a default one
     // for parts without.
@@ -526,7 +452,10 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
         .filter(|&m| m < materials.len())
         .collect();
     for &m in &used {
-        let removed = drop_unreadable_textures(&mut materials[m], &sets);
+        let removed = retain_texture_refs(&mut materials[m], &mut |info| {
+            let set = info.get("texCoord").and_then(Value::as_u64).unwrap_or(0);
+            u32::try_from(set).is_ok_and(|s| sets.contains(&s))
+        });
         if removed > 0 {
             log::warn!(
                 "material {m}: {removed} texture(s) read texture coordinates that are not kept; \
@@ -552,12 +481,19 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
         }));
     }
 
-    // Meshes (one per home, primitives in part order) and nodes.
-    let mut homes: Vec<Home> = Vec::new();
-    for part in &parts {
-        if !part.triangles.is_empty() && !homes.contains(&part.home) {
-            homes.push(part.home);
+    // Meshes (one per home, in the order of their first part; primitives in part order)
+    // and nodes. Grouped once: a scene of 10^5 instances has as many homes as parts.
+    let mut homes: Vec<(Home, Vec<usize>)> = Vec::new();
+    let mut home_index: std::collections::BTreeMap<Home, usize> = Default::default();
+    for (p, part) in parts.iter().enumerate() {
+        if part.triangles.is_empty() {
+            continue;
         }
+        let h = *home_index.entry(part.home).or_insert_with(|| {
+            homes.push((part.home, Vec::new()));
+            homes.len() - 1
+        });
+        homes[h].1.push(p);
     }
     let mut meshes = Vec::new();
     let mut nodes: Vec<Value> = source.map_or_else(Vec::new, |s| {
@@ -573,14 +509,11 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
             .collect()
     });
     let mut roots: Vec<usize> = source.map_or_else(Vec::new, |s| s.roots.clone());
-    for home in homes {
+    for (home, members) in homes {
         let mut primitives = Vec::new();
-        let mut first_mesh = None;
-        for (p, part) in parts.iter_mut().enumerate().filter(|(_, x)| x.home == home) {
-            if part.triangles.is_empty() {
-                continue;
-            }
-            first_mesh.get_or_insert(source.map(|s| s.parts[p].mesh));
+        let first_mesh = source.map(|s| s.parts[members[0]].mesh);
+        for p in members {
+            let part = &mut parts[p];
             let (attributes, indices) = streams.primitive(&mut b, &part.triangles, part.world);
             let mut primitive = json!({ "attributes": attributes, "indices": indices, "mode": 4 });
             if let Some(m) = part_material[p] {
@@ -589,9 +522,7 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
             primitives.push(primitive);
             part.triangles = Vec::new();
         }
-        let info = first_mesh
-            .flatten()
-            .and_then(|m| source.and_then(|s| s.meshes.get(m)));
+        let info = first_mesh.and_then(|m| source.and_then(|s| s.meshes.get(m)));
         let node_name = match home {
             Home::Node(n) => source
                 .and_then(|s| s.nodes[n].json.get("name"))
@@ -605,7 +536,7 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
             .or(source.is_none().then_some(doc.name));
         let mut mesh_json = json!({
             "primitives": primitives,
-            "extras": with_parameters(info.and_then(|i| i.extras.as_ref()), &doc.parameters),
+            "extras": with_parameters(info.and_then(|i| i.extras.as_ref()), &parameters_pointer),
         });
         if let Some(name) = name {
             mesh_json["name"] = name.into();
@@ -637,17 +568,14 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
         scene["extras"] = extras.clone();
     }
     document["scenes"] = json!([scene]);
+    if let Some(copyright) = source.and_then(|s| s.copyright.as_ref()) {
+        document["asset"]["copyright"] = copyright.clone().into();
+    }
     document["nodes"] = Value::Array(nodes);
     document["meshes"] = Value::Array(meshes);
+    resources.prune(&mut materials);
     document["materials"] = Value::Array(materials);
-    if !images.is_empty() {
-        document["images"] = Value::Array(images);
-        document["samplers"] = Value::Array(samplers);
-        document["textures"] = Value::Array(textures);
-    } else if !textures.is_empty() {
-        document["textures"] = Value::Array(textures);
-        document["samplers"] = Value::Array(samplers);
-    }
+    resources.write(&mut b, &mut document);
     if let Some(source) = source {
         // The material extensions the written materials and textures still name.
         let written = format!("{}{}", document["materials"], document["textures"]);
@@ -666,43 +594,4 @@ pub fn encode(doc: &BakedDocument<'_>) -> Result<Vec<u8>> {
         }
     }
     b.finish(document)
-}
-
-/// A 1 x 1 mid-grey PNG, for a source image that could not be read.
-fn grey_png() -> Result<Vec<u8>> {
-    let mut png = Vec::new();
-    image::RgbImage::from_pixel(1, 1, image::Rgb([128, 128, 128]))
-        .write_with_encoder(image::codecs::png::PngEncoder::new(&mut png))
-        .map_err(|e| Error::param(format!("cannot encode a placeholder image: {e}")))?;
-    Ok(png)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn texture_references_to_missing_sets_are_dropped() {
-        let mut material = json!({
-            "normalTexture": { "index": 0, "texCoord": 1 },
-            "occlusionTexture": { "index": 1 },
-            "extensions": { "KHR_materials_clearcoat": { "clearcoatTexture": { "index": 2, "texCoord": 3 } } },
-        });
-        let sets = BTreeSet::from([0]);
-        assert_eq!(drop_unreadable_textures(&mut material, &sets), 2);
-        assert!(material.get("normalTexture").is_none());
-        assert!(material.get("occlusionTexture").is_some());
-        assert!(
-            material["extensions"]["KHR_materials_clearcoat"]
-                .get("clearcoatTexture")
-                .is_none()
-        );
-    }
-
-    #[test]
-    fn image_types_are_recognised() {
-        assert_eq!(sniff_mime(&grey_png().unwrap()), Some("image/png"));
-        assert_eq!(sniff_mime(&[0xFF, 0xD8, 0xFF, 0xE0]), Some("image/jpeg"));
-        assert_eq!(sniff_mime(b"GIF89a"), None);
-    }
 }

@@ -13,6 +13,7 @@
 pub mod atlas;
 pub mod document;
 pub mod glb;
+mod resources;
 pub mod texture;
 
 use std::path::Path;
@@ -95,6 +96,32 @@ pub fn parameters(prepared: &PreparedMesh, job: &JobSettings) -> Value {
     })
 }
 
+/// Memory a bake's document takes per primitive written (its JSON values, the source
+/// node's and the accessors'), measured: 7 KB per instance on a scene of 10^5 instances of
+/// one quad, taken as 8.
+const DOCUMENT_BYTES_PER_PRIMITIVE: u64 = 8 << 10;
+/// The file's JSON per primitive (mesh, node, accessors), measured at 0.6 KB, taken as 1.
+const FILE_BYTES_PER_PRIMITIVE: u64 = 1 << 10;
+
+/// What a bake of `prepared` will allocate beyond it, and the size of the file, estimated
+/// before any work: its vertex streams (held as views, then in the file), one document entry
+/// per primitive, and the texture.
+pub fn estimate(prepared: &PreparedMesh, settings: &BakeSettings) -> (u64, u64) {
+    let mesh = &prepared.shaded.mesh;
+    let primitives = settings.source.as_ref().map_or(1, |s| s.parts.len()) as u64;
+    // POSITION, NORMAL, _CONTRAST, two texture coordinate sets, the source's attributes.
+    let floats_per_vertex =
+        3 + 3 + 1 + 4 + mesh.attributes.iter().map(|a| a.components).sum::<usize>() as u64;
+    let streams =
+        mesh.positions.len() as u64 * floats_per_vertex * 4 + mesh.triangles.len() as u64 * 12;
+    let texture = settings
+        .texture
+        .map_or(0, |side| u64::from(side).pow(2) * 4);
+    let file = streams + primitives * FILE_BYTES_PER_PRIMITIVE + texture;
+    let memory = 2 * file + primitives * DOCUMENT_BYTES_PER_PRIMITIVE;
+    (memory, file)
+}
+
 /// Shades the texel centres inside a layout's triangles in a texture of the given side
 /// (`None` elsewhere), e.g. the GPU's texture-space rasterization
 /// (`gpu::GpuRenderer::bake_texels`, through the application's `backend::bake_job`).
@@ -120,6 +147,17 @@ pub fn bake_with(
         .vertex_contrast
         .as_deref()
         .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
+    let (memory, file) = estimate(prepared, settings);
+    if file > u64::from(u32::MAX) {
+        return Err(Error::too_large(
+            format!(
+                "the baked file would take about {:.1} GiB, more than a GLB can hold (4 GiB)",
+                file as f64 / (1u64 << 30) as f64
+            ),
+            Vec::new(),
+        ));
+    }
+    crate::budget::check("the baked file", memory, Vec::new)?;
     let mut atlas_seconds = 0.0;
     let (texture, layout) = match settings.texture {
         None => (None, None),

@@ -30,6 +30,8 @@ pub struct SourceScene {
     /// The scene's name and extras, as written.
     pub name: Option<String>,
     pub extras: Option<Value>,
+    /// The asset's `copyright` (its licence travels with the baked file).
+    pub copyright: Option<String>,
 }
 
 /// A node of the loaded scene.

@@ -131,6 +131,30 @@ impl Loader<'_> {
         ] {
             json.remove(key);
         }
+        // The rotation as it was read (see `local_transform`): unit length, and none for a
+        // zero or non-finite one, which glTF forbids.
+        if let Some(given) = self.root.nodes.get(n).and_then(|node| node.rotation) {
+            match unit_rotation(given.0) {
+                Some(q) if q.to_array() != given.0.map(f64::from) => {
+                    log::warn!(
+                        "{}: node {n}'s rotation {:?} is not a unit quaternion; written as {:?}",
+                        self.path.display(),
+                        given.0,
+                        q.as_quat().to_array()
+                    );
+                    json.insert("rotation".into(), serde_json::json!(q.as_quat().to_array()));
+                }
+                Some(_) => {}
+                None => {
+                    log::warn!(
+                        "{}: node {n}'s rotation {:?} has no direction; read and written as none",
+                        self.path.display(),
+                        given.0
+                    );
+                    json.remove("rotation");
+                }
+            }
+        }
         json
     }
 }
@@ -143,8 +167,22 @@ fn local_transform(node: &json::Node) -> DMat4 {
     let s = DVec3::from_array(node.scale.unwrap_or([1.0; 3]).map(f64::from));
     let r = node
         .rotation
-        .map(|q| DQuat::from_array(q.0.map(f64::from)))
-        .filter(|q| q.is_finite() && q.length_squared() > 0.0)
-        .map_or(DQuat::IDENTITY, DQuat::normalize);
+        .and_then(|q| unit_rotation(q.0))
+        .unwrap_or(DQuat::IDENTITY);
     DMat4::from_scale_rotation_translation(s, r, t)
+}
+
+/// A rotation quaternion at unit length, `None` for a zero or non-finite one. One of unit
+/// length within the validator's tolerance (and f32 rounding) is kept as given.
+fn unit_rotation(q: [f32; 4]) -> Option<DQuat> {
+    let q = DQuat::from_array(q.map(f64::from));
+    let length = q.length();
+    if !q.is_finite() || length == 0.0 {
+        return None;
+    }
+    Some(if (length - 1.0).abs() <= 1e-6 {
+        q
+    } else {
+        q / length
+    })
 }

@@ -113,6 +113,12 @@ impl Loader<'_> {
                 .and_then(Value::as_str)
                 .map(str::to_owned),
             extras: scene.and_then(|s| s.get("extras")).cloned(),
+            copyright: self
+                .value
+                .get("asset")
+                .and_then(|a| a.get("copyright"))
+                .and_then(Value::as_str)
+                .map(str::to_owned),
         }
     }
 }
