@@ -837,3 +837,102 @@ fn a_bake_of_many_instances_is_estimated_first_and_writes_the_look_once() {
     assert_eq!(files(&dir), before, "nothing written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 24, group 12: a preset is a shared file, so the files it names resolve in its own
+/// folder under the `--external-files` policy, as a glTF file's URIs do. By default: a
+/// relative path inside the preset's folder works from any current folder; `..`, an
+/// absolute path and a link out of the folder are refused in one line naming the key, for
+/// each key that takes a file (PSD image, LUT strip, the four maps), before any work;
+/// `--external-files anywhere` reads them, and `none` refuses even the ones inside.
+#[cfg(unix)]
+#[test]
+fn a_presets_files_stay_inside_its_folder() {
+    let dir = common::scratch("hostile-preset-paths");
+    let presets = dir.join("presets");
+    std::fs::create_dir_all(&presets).unwrap();
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    let secret = image::GrayImage::from_fn(16, 16, |x, y| image::Luma([((x * y) % 256) as u8]));
+    secret.save(dir.join("secret.png")).unwrap();
+    secret.save(presets.join("mine.png")).unwrap();
+    std::os::unix::fs::symlink(dir.join("secret.png"), presets.join("link.png")).unwrap();
+    let absolute = dir.join("secret.png").display().to_string();
+    let work = dir.join("elsewhere");
+    std::fs::create_dir_all(&work).unwrap();
+    let mesh = dir.join("ico.obj").display().to_string();
+    for key in [
+        "psd",
+        "lut",
+        "contrast-map",
+        "orientation-map",
+        "frequency-map",
+        "dominance-map",
+    ] {
+        for (value, why) in [
+            ("../secret.png", "only relative paths inside the folder"),
+            (absolute.as_str(), "only relative paths inside the folder"),
+            ("link.png", "resolves outside the folder"),
+        ] {
+            let preset = presets.join(format!("{key}.json"));
+            std::fs::write(&preset, serde_json::json!({ key: value }).to_string()).unwrap();
+            let preset = preset.display().to_string();
+            let line = assert_error(
+                &work,
+                &[
+                    "render", &mesh, "-o", "x.png", "--preset", &preset, "--size", "32",
+                ],
+                &[&format!("'{key}'"), why, "--external-files"],
+            );
+            if key == "psd" && value == "link.png" {
+                println!("{line}");
+            }
+        }
+    }
+    // Inside the folder: read from another current folder.
+    std::fs::write(
+        presets.join("inside.json"),
+        r#"{"psd": "mine.png", "lut": "mine.png"}"#,
+    )
+    .unwrap();
+    let inside = presets.join("inside.json").display().to_string();
+    let args = [
+        "render",
+        &mesh,
+        "-o",
+        "in.png",
+        "--preset",
+        &inside,
+        "--size",
+        "32",
+        "--backend",
+        "cpu",
+    ];
+    assert_image(&work, &args, "in.png");
+    let mut refused = args.to_vec();
+    refused.extend(["--external-files", "none"]);
+    assert_error(&work, &refused, &["is refused", "not allowed"]);
+    std::fs::write(
+        presets.join("outside.json"),
+        serde_json::json!({ "psd": "../secret.png" }).to_string(),
+    )
+    .unwrap();
+    let outside = presets.join("outside.json").display().to_string();
+    assert_image(
+        &work,
+        &[
+            "render",
+            &mesh,
+            "-o",
+            "out.png",
+            "--preset",
+            &outside,
+            "--size",
+            "32",
+            "--backend",
+            "cpu",
+            "--external-files",
+            "anywhere",
+        ],
+        "out.png",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -16,7 +16,7 @@ pub mod scene;
 mod subdivide;
 mod tangent_field;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::{DVec3, Vec2, Vec3};
 
@@ -188,6 +188,47 @@ pub enum ExternalFiles {
     Anywhere,
     /// None: only the GLB binary chunk and data URIs.
     Forbidden,
+}
+
+impl ExternalFiles {
+    /// The regular file `reference` names, resolved in `folder` (a glTF file's folder, a
+    /// preset's) under this policy; `Err` says why it is refused or cannot be read. Inside
+    /// the folder: a relative path without `..`, resolved with symlinks followed and
+    /// checked to stay inside.
+    pub fn resolve(self, folder: &Path, reference: &Path) -> std::result::Result<PathBuf, String> {
+        use std::path::Component;
+        let file = match self {
+            ExternalFiles::Forbidden => return Err("external files are not allowed".into()),
+            ExternalFiles::Anywhere => folder.join(reference),
+            ExternalFiles::InsideAssetFolder => {
+                if reference
+                    .components()
+                    .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir))
+                {
+                    return Err("only relative paths inside the folder are allowed".into());
+                }
+                let inside = folder
+                    .canonicalize()
+                    .map_err(|e| format!("its folder {}: {e}", folder.display()))?;
+                let resolved = inside
+                    .join(reference)
+                    .canonicalize()
+                    .map_err(|e| format!("cannot read it: {e}"))?;
+                if !resolved.starts_with(&inside) {
+                    return Err("it resolves outside the folder".into());
+                }
+                resolved
+            }
+        };
+        match std::fs::metadata(&file) {
+            Ok(m) if m.is_file() => Ok(file),
+            Ok(_) => Err(match crate::budget::not_regular(&file) {
+                Some(kind) => format!("not a regular file ({kind})"),
+                None => "not a regular file".into(),
+            }),
+            Err(e) => Err(format!("cannot read {}: {e}", file.display())),
+        }
+    }
 }
 
 /// `path`'s bytes, a regular file of at most `max` bytes (`budget::read_bounded`), with

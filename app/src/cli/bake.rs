@@ -8,7 +8,7 @@ use clap::Args;
 use gabornorm::bake::BakeSettings;
 use gabornorm::bake::atlas::AtlasPolicy;
 use gabornorm::bake::texture::TextureContent;
-use gabornorm::mesh::{LoadOptions, Mesh};
+use gabornorm::mesh::Mesh;
 use gabornorm::{Error, Result};
 
 use super::Bars;
@@ -61,6 +61,10 @@ pub struct BakeArgs {
     /// Preset file (JSON, as the viewer saves it): its options apply first.
     #[arg(long)]
     pub preset: Option<PathBuf>,
+    /// Where a glTF file's external buffers and images, and a preset's files, may be read
+    /// from (a glTF file's folder, the preset's).
+    #[arg(long, value_enum, default_value_t = super::render::ExternalFilesArg::Inside)]
+    pub external_files: super::render::ExternalFilesArg,
     #[command(flatten)]
     pub look: LookArgs,
 }
@@ -81,7 +85,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     let job = args.look.job()?;
     crate::backend::select(args.backend.backend())?;
     let start = Instant::now();
-    let (mesh, source) = Mesh::load_with_scene(&args.mesh, &LoadOptions::default())?;
+    let (mesh, source) = Mesh::load_with_scene(&args.mesh, &args.external_files.load_options())?;
     let bars = Bars::new();
     let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &bars)
         .map_err(|e| e.in_file(&args.mesh))?;

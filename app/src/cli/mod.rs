@@ -104,16 +104,21 @@ impl Command {
 pub fn parse() -> Result<Cli> {
     let argv: Vec<OsString> = std::env::args_os().collect();
     let cli = Cli::parse_from(&argv);
-    let (name, preset) = match &cli.command {
-        Command::Render(args) => ("render", args.preset.clone()),
-        Command::Bake(args) => ("bake", args.preset.clone()),
-        Command::Shader(args) => ("shader", args.preset.clone()),
+    let (name, preset, files) = match &cli.command {
+        Command::Render(args) => ("render", args.preset.clone(), args.external_files),
+        Command::Bake(args) => ("bake", args.preset.clone(), args.external_files),
+        Command::Shader(args) => ("shader", args.preset.clone(), args.external_files),
         #[cfg(feature = "viewer")]
-        Command::View(args) => ("view", args.preset.clone()),
+        Command::View(args) => ("view", args.preset.clone(), args.external_files),
         _ => return Ok(cli),
     };
     match preset {
-        Some(preset) => Ok(Cli::parse_from(preset::merge(&argv, name, &preset)?)),
+        Some(preset) => Ok(Cli::parse_from(preset::merge(
+            &argv,
+            name,
+            &preset,
+            files.policy(),
+        )?)),
         None => Ok(cli),
     }
 }

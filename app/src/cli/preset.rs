@@ -10,6 +10,7 @@ use std::ffi::OsString;
 use std::path::Path;
 
 use clap::{CommandFactory, Parser};
+use gabornorm::mesh::ExternalFiles;
 use gabornorm::{Error, Result};
 
 use super::render::LookArgs;
@@ -41,10 +42,33 @@ pub fn option_names() -> Vec<String> {
         .collect()
 }
 
+/// The options whose value may name a file, and whether a value of theirs does (the rest
+/// are built-in names or `attribute:`/`direction:` references).
+const FILE_OPTIONS: [(&str, fn(&str) -> bool); 6] = [
+    ("psd", |v| {
+        !gabornorm::pipeline::SpectrumChoice::NAMES.contains(&v) && v != "blue"
+    }),
+    ("lut", |v| {
+        let name = v.trim().to_ascii_lowercase();
+        !gabornorm::lut::Lut::names().contains(&name.as_str()) && name != "grey"
+    }),
+    ("contrast-map", names_a_file_as_a_map),
+    ("orientation-map", names_a_file_as_a_map),
+    ("frequency-map", names_a_file_as_a_map),
+    ("dominance-map", names_a_file_as_a_map),
+];
+
+fn names_a_file_as_a_map(value: &str) -> bool {
+    !value.starts_with("attribute:") && !value.starts_with("direction:")
+}
+
 /// The preset at `path` as command-line options (`--name=value`, `--flag`), checked: the
 /// file is a JSON object whose keys are options of the look and whose values are strings,
-/// numbers or booleans that the options accept.
-pub fn options(path: &Path) -> Result<Vec<OsString>> {
+/// numbers or booleans that the options accept. A preset is a shared file, so the files it
+/// names (PSD image, LUT strip, maps) resolve in its own folder under `policy`, as a glTF
+/// file's URIs do: by default relative paths inside that folder, no `..`, no absolute
+/// paths, no links out.
+pub fn options(path: &Path, policy: ExternalFiles) -> Result<Vec<OsString>> {
     let bytes = gabornorm::budget::read_bounded(path, MAX_PRESET_BYTES, "64 KiB", preset_error)?;
     let value: serde_json::Value = serde_json::from_slice(&bytes)
         .map_err(|e| preset_error(path, format!("not valid JSON: {e}")))?;
@@ -72,7 +96,22 @@ pub fn options(path: &Path) -> Result<Vec<OsString>> {
                 continue;
             }
             serde_json::Value::Bool(false) | serde_json::Value::Null => continue,
-            serde_json::Value::String(s) => s.clone(),
+            serde_json::Value::String(s) => match FILE_OPTIONS.iter().find(|(k, _)| k == key) {
+                Some((_, names_a_file)) if names_a_file(s) => {
+                    let folder = gabornorm::mesh::asset_folder(path).unwrap_or(Path::new("."));
+                    let file = policy.resolve(folder, Path::new(s)).map_err(|why| {
+                        preset_error(
+                            path,
+                            format!(
+                                "'{key}': the file {s:?} is refused: {why} (a preset's files \
+                                 resolve in its folder; --external-files sets the policy)"
+                            ),
+                        )
+                    })?;
+                    file.to_string_lossy().into_owned()
+                }
+                _ => s.clone(),
+            },
             serde_json::Value::Number(n) => n.to_string(),
             _ => {
                 return Err(preset_error(
@@ -95,8 +134,8 @@ pub fn options(path: &Path) -> Result<Vec<OsString>> {
 /// The look a preset file describes (defaults for what it leaves out).
 // The viewer loads and saves presets; `render` and `bake` only read their options.
 #[cfg_attr(not(feature = "viewer"), allow(dead_code))]
-pub fn read(path: &Path) -> Result<LookArgs> {
-    let options = options(path)?;
+pub fn read(path: &Path, policy: ExternalFiles) -> Result<LookArgs> {
+    let options = options(path, policy)?;
     PresetOptions::try_parse_from(&options)
         .map(|p| p.look)
         .map_err(|e| preset_error(path, e.to_string()))
@@ -139,8 +178,13 @@ pub fn write(path: &Path, look: &LookArgs) -> Result<()> {
 /// The preset options of a parsed command line inserted right after its subcommand, so that
 /// the options typed after them win (the subcommands that take presets let a later option
 /// override an earlier one).
-pub fn merge(argv: &[OsString], subcommand: &str, preset: &Path) -> Result<Vec<OsString>> {
-    let options = options(preset)?;
+pub fn merge(
+    argv: &[OsString],
+    subcommand: &str,
+    preset: &Path,
+    policy: ExternalFiles,
+) -> Result<Vec<OsString>> {
+    let options = options(preset, policy)?;
     let at = argv
         .iter()
         .position(|a| a == subcommand)
@@ -213,7 +257,7 @@ mod tests {
         );
         assert!(json.contains("\"min-contrast\": 0.15"), "{json}");
         let path = scratch("all.json", &json);
-        assert_eq!(read(&path).unwrap(), look);
+        assert_eq!(read(&path, ExternalFiles::default()).unwrap(), look);
         // Every key written is an option a preset may hold.
         let value: serde_json::Value = serde_json::from_str(&json).unwrap();
         let names = option_names();
@@ -221,7 +265,11 @@ mod tests {
             assert!(names.contains(key), "{key} is not an option");
         }
         assert_eq!(
-            read(&scratch("default.json", &to_json(&default_look()))).unwrap(),
+            read(
+                &scratch("default.json", &to_json(&default_look())),
+                ExternalFiles::default()
+            )
+            .unwrap(),
             default_look()
         );
     }
@@ -240,7 +288,9 @@ mod tests {
             ("", "not valid JSON"),
         ] {
             let path = scratch("bad.json", text);
-            let message = options(&path).unwrap_err().to_string();
+            let message = options(&path, ExternalFiles::default())
+                .unwrap_err()
+                .to_string();
             assert!(
                 message.starts_with(&path.display().to_string()),
                 "{message}"
@@ -269,7 +319,7 @@ mod tests {
         .iter()
         .map(OsString::from)
         .collect();
-        let merged = merge(&argv, "render", &path).unwrap();
+        let merged = merge(&argv, "render", &path, ExternalFiles::default()).unwrap();
         let cli = super::super::Cli::try_parse_from(&merged).unwrap();
         let super::super::Command::Render(args) = cli.command else {
             panic!("not a render")

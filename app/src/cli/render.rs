@@ -88,7 +88,8 @@ pub enum WeightsArg {
 /// Where a glTF file's external buffers may be read from.
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum ExternalFilesArg {
-    /// Regular files inside the mesh's folder (relative paths, no `..`, no links out).
+    /// Regular files inside the mesh's (the preset's) folder: relative paths, no `..`, no
+    /// links out.
     Inside,
     /// Any readable regular file (for assets you trust).
     Anywhere,
@@ -108,14 +109,19 @@ pub enum BackendArg {
 }
 
 impl ExternalFilesArg {
+    /// The policy this names (for a glTF file's URIs and a preset's files).
+    pub fn policy(self) -> ExternalFiles {
+        match self {
+            ExternalFilesArg::Inside => ExternalFiles::InsideAssetFolder,
+            ExternalFilesArg::Anywhere => ExternalFiles::Anywhere,
+            ExternalFilesArg::None => ExternalFiles::Forbidden,
+        }
+    }
+
     /// The loader options that read external files as this says.
     pub fn load_options(self) -> LoadOptions {
         LoadOptions {
-            external_files: match self {
-                ExternalFilesArg::Inside => ExternalFiles::InsideAssetFolder,
-                ExternalFilesArg::Anywhere => ExternalFiles::Anywhere,
-                ExternalFilesArg::None => ExternalFiles::Forbidden,
-            },
+            external_files: self.policy(),
             ..LoadOptions::default()
         }
     }
@@ -304,7 +310,8 @@ pub struct RenderArgs {
     /// included), cpu (the reference ray tracer).
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
-    /// Where a glTF file's external buffers may be read from.
+    /// Where a glTF file's external buffers and images, and a preset's files, may be read
+    /// from (a glTF file's folder, the preset's).
     #[arg(long, value_enum, default_value_t = ExternalFilesArg::Inside)]
     pub external_files: ExternalFilesArg,
     #[command(flatten)]

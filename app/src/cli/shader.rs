@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gabornorm::export::{self, ExportLook, ShaderTarget};
-use gabornorm::mesh::{LoadOptions, Mesh};
+use gabornorm::mesh::Mesh;
 use gabornorm::pipeline::{JobSettings, PreparedMesh};
 use gabornorm::shading::Normalization;
 use gabornorm::{Error, Result};
@@ -59,13 +59,17 @@ pub struct ShaderArgs {
     /// Preset file (JSON, as the viewer saves it): its options apply first.
     #[arg(long)]
     pub preset: Option<PathBuf>,
+    /// Where a glTF file's external buffers and images, and a preset's files, may be read
+    /// from (a glTF file's folder, the preset's).
+    #[arg(long, value_enum, default_value_t = super::render::ExternalFilesArg::Inside)]
+    pub external_files: super::render::ExternalFilesArg,
     #[command(flatten)]
     pub look: LookArgs,
 }
 
 pub fn run(args: &ShaderArgs) -> Result<()> {
     let job = args.look.job()?;
-    let mesh = Mesh::load_with(&args.mesh, &LoadOptions::default())?;
+    let mesh = Mesh::load_with(&args.mesh, &args.external_files.load_options())?;
     let prepared = gabornorm::pipeline::prepare_with_progress(mesh, &job, &Bars::new())
         .map_err(|e| e.in_file(&args.mesh))?;
     write(

@@ -208,40 +208,22 @@ impl Loader<'_> {
                  policy: `LoadOptions::external_files`)"
             )))
         };
-        let file = match (self.options.external_files, self.base_dir) {
-            (ExternalFiles::Forbidden, _) => return refuse("external files are not allowed"),
-            (ExternalFiles::Anywhere, Some(dir)) => dir.join(path),
-            (ExternalFiles::Anywhere, None) if path.is_absolute() => path.to_path_buf(),
-            (_, None) => {
-                return Err(self.err(format!(
-                    "{b}: external file '{uri}' but no folder to resolve it in"
-                )));
-            }
-            (ExternalFiles::InsideAssetFolder, Some(dir)) => {
-                use std::path::Component;
-                if path
-                    .components()
-                    .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir))
-                {
-                    return refuse("only relative paths inside the asset's folder are allowed");
+        let policy = self.options.external_files;
+        match (policy, self.base_dir) {
+            (ExternalFiles::Forbidden, _) => refuse("external files are not allowed"),
+            (ExternalFiles::Anywhere, None) if path.is_absolute() => policy
+                .resolve(Path::new("/"), path)
+                .or_else(|why| refuse(why.as_str())),
+            (_, None) => Err(self.err(format!(
+                "{b}: external file '{uri}' but no folder to resolve it in"
+            ))),
+            (_, Some(dir)) => policy.resolve(dir, path).or_else(|why| {
+                if why.starts_with("cannot read") {
+                    Err(self.err(format!("{b} '{uri}': {why}")))
+                } else {
+                    refuse(why.as_str())
                 }
-                let folder = dir
-                    .canonicalize()
-                    .map_err(|e| self.err(format!("{b}: the asset's folder: {e}")))?;
-                let resolved = folder
-                    .join(path)
-                    .canonicalize()
-                    .map_err(|e| self.err(format!("cannot read {b} '{uri}': {e}")))?;
-                if !resolved.starts_with(&folder) {
-                    return refuse("it resolves outside the asset's folder");
-                }
-                resolved
-            }
-        };
-        match std::fs::metadata(&file) {
-            Ok(m) if m.is_file() => Ok(file),
-            Ok(_) => refuse("not a regular file"),
-            Err(e) => Err(self.err(format!("cannot read {b} '{uri}' ({}): {e}", file.display()))),
+            }),
         }
     }
 }

@@ -39,6 +39,8 @@ pub(super) struct Content {
     /// A worker request not answered yet.
     waiting: Option<u64>,
     pub(super) message: Option<String>,
+    /// Where a glTF file's and a preset's files may be read from.
+    pub(super) external_files: gabornorm::mesh::ExternalFiles,
 }
 
 /// Where the surface window gathers.
@@ -98,6 +100,7 @@ impl Content {
             switches,
             generation: 0,
             waiting: Some(0),
+            external_files: args.external_files.policy(),
             message: None,
         }
     }

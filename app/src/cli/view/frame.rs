@@ -57,7 +57,7 @@ impl Gfx {
             self.content.open(path);
         }
         if let Some(path) = actions.load_preset.take() {
-            match crate::cli::preset::read(&path) {
+            match crate::cli::preset::read(&path, self.content.external_files) {
                 Ok(look) => {
                     self.controls.panel.show_look(&look);
                     self.content.look = look;
