@@ -29,6 +29,18 @@ pub struct NoiseLayer {
     pub surface_window: Option<SurfaceWindow>,
 }
 
+/// The energy share (`weight^2` over the sum of all layers') below which a layer is not
+/// normalized at its own window but at the finest window of the layers above the share.
+/// A layer's own window shrinks with its frequency (`L / ratio`), and its cost grows with
+/// the square of the ratio: the fourth octave of `octaves:4` would cost 64 times the first,
+/// 78 % of the whole (42 s of 54 on an icosphere at 64^2), for 1.2 % of the energy. At a
+/// coarser window its contrast oscillations stay in part, but weighed by its share: at most
+/// `0.05 x 0.3` of the variance's CV for the 0.3 of raw noise, below the stationarity
+/// floor of the layers that carry the energy. Measured on the plane (`octaves:4`, 512^2,
+/// local-contrast CV over 40 px, seeds 1 and 2): 0.0467 and 0.0487 with the cap, 0.0463 and
+/// 0.0483 with every layer at its own window (raw: 0.168 and 0.182), in 2.0 s instead of 24.
+pub const OWN_WINDOW_SHARE: f32 = 0.05;
+
 /// Most layers a noise may have (the GPU's fragment stage sums them in one pass).
 pub const MAX_LAYERS: usize = 4;
 
@@ -207,6 +219,29 @@ impl Layering {
     }
 }
 
+/// The factor by which each layer's stationarity window is smaller than the base's: its
+/// frequency ratio, capped, for layers of less than [`OWN_WINDOW_SHARE`] of the energy, at
+/// the finest ratio among the layers above that share.
+pub fn window_ratios(layers: &[LayerSpec]) -> Vec<f32> {
+    let total: f32 = layers.iter().map(|l| l.weight * l.weight).sum();
+    let significant = |l: &LayerSpec| l.weight * l.weight >= OWN_WINDOW_SHARE * total;
+    let cap = layers
+        .iter()
+        .filter(|l| significant(l))
+        .map(|l| l.frequency_ratio)
+        .fold(1.0f32, f32::max);
+    layers
+        .iter()
+        .map(|l| {
+            if significant(l) {
+                l.frequency_ratio
+            } else {
+                l.frequency_ratio.min(cap)
+            }
+        })
+        .collect()
+}
+
 impl std::fmt::Display for Layering {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -317,6 +352,17 @@ mod tests {
             width: 0.01,
         };
         assert!(Layering::Lobes.layers(&ring, 0.1).is_err());
+        let four = Layering::parse("octaves:4")
+            .unwrap()
+            .layers(&Spectrum::default(), 10.0)
+            .unwrap();
+        // Energy shares 75, 19, 4.7 and 1.2 %: the last two take the second's window.
+        assert_eq!(window_ratios(&four), vec![1.0, 2.0, 2.0, 2.0]);
+        let two = Layering::parse("octaves:2:3:0.5")
+            .unwrap()
+            .layers(&Spectrum::default(), 10.0)
+            .unwrap();
+        assert_eq!(window_ratios(&two), vec![1.0, 3.0]);
         let octaves = Layering::parse("octaves:3")
             .unwrap()
             .layers(&ring, 0.1)

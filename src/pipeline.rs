@@ -369,10 +369,8 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
         map.check(&mesh)?;
     }
     // The finest layer's window decides the subdivision.
-    let finest = layer_specs
-        .iter()
-        .map(|l| l.frequency_ratio)
-        .fold(1.0f32, f32::max);
+    let window_ratios = crate::layers::window_ratios(&layer_specs);
+    let finest = window_ratios.iter().copied().fold(1.0f32, f32::max);
     if settings.subdivide {
         let max_edge = contrast.stationarity / finest / 2.0;
         let estimate = mesh.estimate_subdivided_triangles(max_edge);
@@ -481,10 +479,11 @@ pub fn configure(mut mesh: Mesh, settings: &JobSettings) -> Result<ConfiguredMes
     shaded.layers = layer_specs
         .iter()
         .zip(noises)
+        .zip(window_ratios)
         .skip(1)
-        .map(|(spec, noise)| {
+        .map(|((spec, noise), window_ratio)| {
             let layer_contrast = ContrastConfig {
-                stationarity: contrast.stationarity / spec.frequency_ratio,
+                stationarity: contrast.stationarity / window_ratio,
                 ..contrast
             };
             NoiseLayer {

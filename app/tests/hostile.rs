@@ -936,3 +936,35 @@ fn a_presets_files_stay_inside_its_folder() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 24, group 11: four octaves on an icosphere at 64^2 took 68 s and 1.0 GB: the
+/// fourth octave's own window (`L / 8`) needs 64 times the first's samples, for 1.2 % of
+/// the energy. Layers below 5 % of the energy now take the finest window of those above
+/// (`layers::window_ratios`): the work is 1 + 4 + 4 + 4 first-layer windows (the second
+/// octave's `L / 2` needs 4 times the samples), 15 times one layer measured, in seconds
+/// under the limits.
+#[test]
+fn four_octaves_are_bounded_by_their_energy_shares() {
+    let dir = common::scratch("hostile-octaves");
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    let one = run(&dir, &render_args("ico.obj", "one.png", &["--size", "64"]));
+    let four = run(
+        &dir,
+        &render_args(
+            "ico.obj",
+            "four.png",
+            &["--size", "64", "--layers", "octaves:4"],
+        ),
+    );
+    println!(
+        "one layer {:?}, four octaves {:?}",
+        one.elapsed, four.elapsed
+    );
+    assert!(
+        one.code == Some(0) && four.code == Some(0),
+        "{}{}",
+        one.stderr,
+        four.stderr
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
