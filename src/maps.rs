@@ -95,11 +95,14 @@ impl VertexMap {
                 if attribute.components == 1 {
                     attribute.values.clone()
                 } else {
+                    // In f64: the luminance of colours near f32::MAX is finite there.
+                    let luminance = |c: &[f32]| {
+                        0.2126 * f64::from(c[0])
+                            + 0.7152 * f64::from(c[1])
+                            + 0.0722 * f64::from(c[2])
+                    };
                     (0..mesh.positions.len())
-                        .map(|i| {
-                            let c = attribute.get(i);
-                            0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
-                        })
+                        .map(|i| luminance(attribute.get(i)) as f32)
                         .collect()
                 }
             }
@@ -108,10 +111,13 @@ impl VertexMap {
                 uvs.iter().map(|&uv| sample_repeat(image, uv)).collect()
             }
         };
-        if values.iter().any(|v| !v.is_finite()) {
-            return Err(Error::param(format!(
-                "the map {self} has non-finite values"
-            )));
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            let why = match v.is_nan() {
+                true => "non-finite values (NaN)",
+                // Finite in the file, but a colour's luminance is past f32's range.
+                false => "values too large (a luminance past f32's 3.4e38)",
+            };
+            return Err(Error::param(format!("the map {self} has {why}")));
         }
         Ok(values.into_iter().map(|v| v.max(0.0)).collect())
     }
@@ -170,18 +176,35 @@ impl OrientationMap {
             }
             OrientationMap::Direction(name) => {
                 let attribute = direction_attribute(mesh, name)?;
-                Ok((0..mesh.positions.len())
+                let mut vanishing = 0;
+                let directions: Vec<Vec3> = (0..mesh.positions.len())
                     .map(|i| {
-                        let d = Vec3::from_slice(&attribute.get(i)[..3]);
-                        let n = mesh.normals[i];
+                        // In f64: components near f32::MAX are a direction too.
+                        let d = Vec3::from_slice(&attribute.get(i)[..3]).as_dvec3();
+                        let n = mesh.normals[i].as_dvec3();
                         let along = d - n * n.dot(d);
                         if along.length_squared() > 1e-12 * d.length_squared().max(1e-30) {
-                            along.normalize()
+                            along.normalize().as_vec3()
                         } else {
+                            vanishing += 1;
                             point(i, base.at_vertex(i)).tangent
                         }
                     })
-                    .collect())
+                    .collect();
+                let count = directions.len();
+                if vanishing == count {
+                    return Err(Error::param(format!(
+                        "the direction attribute {name} is zero or along the normal at every \
+                         vertex: it gives no direction"
+                    )));
+                }
+                if vanishing > 0 {
+                    log::warn!(
+                        "the direction attribute {name} is zero or along the normal at \
+                         {vanishing} of {count} vertices; the tangent field stands in there"
+                    );
+                }
+                Ok(directions)
             }
         }
     }

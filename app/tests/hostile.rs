@@ -968,3 +968,93 @@ fn four_octaves_are_bounded_by_their_energy_shares() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A quad (`common::instanced_quads(1)`) with a float vertex attribute `_X` of `components`
+/// per vertex, every component `value` at even vertices and `-value` at odd ones.
+fn quad_with_attribute(value: f32, components: usize) -> Vec<u8> {
+    let (mut json, mut bin) = common::instanced_quads(1);
+    let offset = bin.len();
+    for v in 0..4 {
+        for _ in 0..components {
+            bin.extend((if v % 2 == 0 { value } else { -value }).to_le_bytes());
+        }
+    }
+    json["buffers"][0]["byteLength"] = bin.len().into();
+    json["bufferViews"].as_array_mut().unwrap().push(
+        serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset }),
+    );
+    let kind = ["SCALAR", "VEC2", "VEC3"][components - 1];
+    json["accessors"].as_array_mut().unwrap().push(
+        serde_json::json!({ "bufferView": 3, "componentType": 5126, "count": 4, "type": kind }),
+    );
+    json["meshes"][0]["primitives"][0]["attributes"]["_X"] = 3.into();
+    common::glb(&json, &bin)
+}
+
+/// Issue 24, group 10: what was misleading or silent. Attribute values of ±3e38 are finite
+/// and render (they were called "non-finite": subdivision's midpoints overflowed); a
+/// direction attribute that is zero everywhere is refused, saying it gives no direction;
+/// `--frequency-range` without a frequency map warns; a preset that gives a key twice is
+/// refused naming it; and `diff` of an opaque image against the same colours fully
+/// transparent reports that they differ (exit 1), naming alpha.
+#[test]
+fn what_was_misleading_or_silent_says_so() {
+    let dir = common::scratch("hostile-messages");
+    write(&dir, "huge.glb", quad_with_attribute(3e38, 1));
+    write(&dir, "huge3.glb", quad_with_attribute(3e38, 3));
+    write(&dir, "zero.glb", quad_with_attribute(0.0, 3));
+    for (mesh, map) in [
+        ("huge.glb", "--contrast-map=attribute:_X"),
+        ("huge3.glb", "--contrast-map=attribute:_X"),
+        ("huge.glb", "--frequency-map=attribute:_X"),
+        ("huge3.glb", "--orientation-map=direction:_X"),
+    ] {
+        assert_image(
+            &dir,
+            &render_args(mesh, "huge.png", &[map, "--psd", "hexa"]),
+            "huge.png",
+        );
+    }
+    assert_error(
+        &dir,
+        &render_args(
+            "zero.glb",
+            "x.png",
+            &["--psd", "hexa", "--orientation-map", "direction:_X"],
+        ),
+        &["_X", "gives no direction"],
+    );
+    write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
+    let out = run(
+        &dir,
+        &render_args("ico.obj", "r.png", &["--frequency-range", "1:3"]),
+    );
+    assert!(
+        out.code == Some(0) && out.stderr.contains("has no effect without --frequency-map"),
+        "exit {:?}: {}",
+        out.code,
+        out.stderr
+    );
+    write(
+        &dir,
+        "twice.json",
+        r#"{"seed": 1, "psd": "hexa", "seed": 2}"#,
+    );
+    assert_error(
+        &dir,
+        &render_args("ico.obj", "x.png", &["--preset", "twice.json"]),
+        &["twice.json", "'seed' is given twice"],
+    );
+    let opaque = image::RgbaImage::from_pixel(8, 8, image::Rgba([10, 20, 30, 255]));
+    let clear = image::RgbaImage::from_pixel(8, 8, image::Rgba([10, 20, 30, 0]));
+    opaque.save(dir.join("opaque.png")).unwrap();
+    clear.save(dir.join("clear.png")).unwrap();
+    let out = run(&dir, &["diff", "opaque.png", "clear.png"]);
+    assert!(
+        out.code == Some(1) && out.stderr.contains("alpha differs"),
+        "exit {:?}: {}",
+        out.code,
+        out.stderr
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -47,6 +47,9 @@ pub struct DiffReport {
     /// either image differs from it by more than 2/255 in a channel; a small object on a
     /// large background no longer hides its differences in the mean.
     pub foreground: Option<Foreground>,
+    /// Largest difference of the alpha channels (an image without one is opaque), in
+    /// [0, 1]: an opaque image and a transparent one with the same colours are not equal.
+    pub alpha_max_abs: f32,
     pub width: u32,
     pub height: u32,
 }
@@ -90,6 +93,9 @@ impl fmt::Display for DiffReport {
                 fg.fraction * 100.0,
                 fg.flip_mean
             )?;
+        }
+        if self.alpha_max_abs > 0.0 {
+            write!(f, " | alpha |d| max {:.4}", self.alpha_max_abs)?;
         }
         Ok(())
     }
@@ -219,6 +225,13 @@ impl DiffReport {
             failed.push(format!(
                 "differing pixels {:.5} > {frac}",
                 self.differing_pixels
+            ));
+        }
+        // Colours compare as they are stored; transparency always counts.
+        if exceeds(f64::from(self.alpha_max_abs), ALPHA_TOLERANCE) {
+            failed.push(format!(
+                "alpha differs by up to {:.4} (> 2/255)",
+                self.alpha_max_abs
             ));
         }
         if failed.is_empty() {
@@ -393,9 +406,30 @@ fn make_report(flip: FlipStats, px: PixelStats, width: u32, height: u32) -> Diff
         psnr_db,
         differing_pixels: px.differing_pixels,
         foreground: flip.foreground,
+        alpha_max_abs: 0.0,
         width,
         height,
     }
+}
+
+/// The alpha difference a comparison allows, whatever its tolerance: 2/255, as for
+/// `differing_pixels`.
+const ALPHA_TOLERANCE: f64 = 2.0 / 255.0;
+
+/// Largest difference of the two images' alpha (1 where an image has none), in [0, 1], at
+/// 8-bit precision.
+fn alpha_max_abs(reference: &DynamicImage, test: &DynamicImage) -> f32 {
+    if !reference.color().has_alpha() && !test.color().has_alpha() {
+        return 0.0;
+    }
+    use image::GenericImageView;
+    // Pixel by pixel in 8 bits (no converted copies of the images: diff's memory budget).
+    reference
+        .pixels()
+        .zip(test.pixels())
+        .map(|((.., a), (.., b))| a.0[3].abs_diff(b.0[3]))
+        .max()
+        .map_or(0.0, |d| f32::from(d) / 255.0)
 }
 
 /// Compares `test` against `reference` (8-bit sRGB): FLIP plus the simple statistics.
@@ -437,7 +471,9 @@ pub fn diff_dynamic(
             unit,
         )
     };
-    Ok((make_report(flip, px, w, h), heatmap))
+    let mut report = make_report(flip, px, w, h);
+    report.alpha_max_abs = alpha_max_abs(reference, test);
+    Ok((report, heatmap))
 }
 
 /// Memory a comparison takes per pixel: the two decoded images, their linear and Lab
@@ -446,7 +482,8 @@ pub fn diff_dynamic(
 pub const DIFF_BYTES_PER_PIXEL: u64 = 96;
 
 /// Compares the image file `b` (test) against `a` (reference). Any decodable image works;
-/// alpha is ignored. FLIP runs on the 8-bit sRGB conversion of both; the simple statistics
+/// the colours are compared as stored (alpha is not composited), and alpha differences beyond
+/// 2/255 always fail the comparison ([`DiffReport::alpha_max_abs`]). FLIP runs on the 8-bit sRGB conversion of both; the simple statistics
 /// use 16-bit precision, on the gray channel when both images are grayscale (e.g. the 16-bit
 /// gray PNGs of `--raw` output) and on RGB otherwise.
 pub fn diff_files(a: &Path, b: &Path) -> Result<(DiffReport, RgbImage)> {

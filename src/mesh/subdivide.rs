@@ -313,7 +313,7 @@ impl Mesh {
         let new_uv: Option<Vec<Vec2>> = self.uvs.as_ref().map(|uvs| {
             edges
                 .par_iter()
-                .map(|&(a, b)| (uvs[a as usize] + uvs[b as usize]) * 0.5)
+                .map(|&(a, b)| uvs[a as usize] * 0.5 + uvs[b as usize] * 0.5)
                 .collect()
         });
         self.positions.extend(new_p);
@@ -328,7 +328,7 @@ impl Mesh {
                 .flat_map_iter(|&(a, b)| {
                     let (a, b) = (a as usize * k, b as usize * k);
                     let values = &attribute.values;
-                    (0..k).map(move |c| 0.5 * (values[a + c] + values[b + c]))
+                    (0..k).map(move |c| 0.5 * values[a + c] + 0.5 * values[b + c])
                 })
                 .collect();
             attribute.values.extend(midpoints);

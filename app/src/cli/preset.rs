@@ -18,6 +18,37 @@ use super::render::LookArgs;
 /// Largest preset file read (a preset is a few hundred bytes).
 const MAX_PRESET_BYTES: u64 = 64 * 1024;
 
+/// A JSON object's entries in file order; a key given twice is an error.
+struct Entries(Vec<(String, serde_json::Value)>);
+
+impl<'de> serde::Deserialize<'de> for Entries {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Entries;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object of option names and values")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<Entries, A::Error> {
+                let mut entries: Vec<(String, serde_json::Value)> = Vec::new();
+                while let Some((key, value)) = map.next_entry::<String, serde_json::Value>()? {
+                    if entries.iter().any(|(k, _)| *k == key) {
+                        return Err(serde::de::Error::custom(format!(
+                            "the option '{key}' is given twice"
+                        )));
+                    }
+                    entries.push((key, value));
+                }
+                Ok(Entries(entries))
+            }
+        }
+        d.deserialize_map(Visit)
+    }
+}
+
 /// The look's options alone, for parsing a preset.
 #[derive(Parser, Debug)]
 #[command(no_binary_name = true)]
@@ -72,12 +103,17 @@ pub fn options(path: &Path, policy: ExternalFiles) -> Result<Vec<OsString>> {
     let bytes = gabornorm::budget::read_bounded(path, MAX_PRESET_BYTES, "64 KiB", preset_error)?;
     let value: serde_json::Value = serde_json::from_slice(&bytes)
         .map_err(|e| preset_error(path, format!("not valid JSON: {e}")))?;
-    let serde_json::Value::Object(map) = value else {
+    if !value.is_object() {
         return Err(preset_error(
             path,
             "a preset is a JSON object of option names and values",
         ));
-    };
+    }
+    // Again in file order, refusing a key given twice (a map keeps the last one silently).
+    let Entries(map) = serde_json::from_slice(&bytes).map_err(|e| {
+        let message = e.to_string();
+        preset_error(path, message.split(" at line").next().unwrap_or(&message))
+    })?;
     let names = option_names();
     let mut out = Vec::with_capacity(map.len());
     for (key, value) in &map {
@@ -96,22 +132,24 @@ pub fn options(path: &Path, policy: ExternalFiles) -> Result<Vec<OsString>> {
                 continue;
             }
             serde_json::Value::Bool(false) | serde_json::Value::Null => continue,
-            serde_json::Value::String(s) => match FILE_OPTIONS.iter().find(|(k, _)| k == key) {
-                Some((_, names_a_file)) if names_a_file(s) => {
-                    let folder = gabornorm::mesh::asset_folder(path).unwrap_or(Path::new("."));
-                    let file = policy.resolve(folder, Path::new(s)).map_err(|why| {
-                        preset_error(
-                            path,
-                            format!(
-                                "'{key}': the file {s:?} is refused: {why} (a preset's files \
+            serde_json::Value::String(s) => {
+                match FILE_OPTIONS.iter().find(|(k, _)| *k == key.as_str()) {
+                    Some((_, names_a_file)) if names_a_file(s) => {
+                        let folder = gabornorm::mesh::asset_folder(path).unwrap_or(Path::new("."));
+                        let file = policy.resolve(folder, Path::new(s)).map_err(|why| {
+                            preset_error(
+                                path,
+                                format!(
+                                    "'{key}': the file {s:?} is refused: {why} (a preset's files \
                                  resolve in its folder; --external-files sets the policy)"
-                            ),
-                        )
-                    })?;
-                    file.to_string_lossy().into_owned()
+                                ),
+                            )
+                        })?;
+                        file.to_string_lossy().into_owned()
+                    }
+                    _ => s.clone(),
                 }
-                _ => s.clone(),
-            },
+            }
             serde_json::Value::Number(n) => n.to_string(),
             _ => {
                 return Err(preset_error(
@@ -284,6 +322,10 @@ mod tests {
             ("{\"stationarity\": -1}", "'-1'"),
             ("{\"yaw\": [1, 2]}", "'yaw' must be"),
             ("[1]", "JSON object"),
+            (
+                "{\"seed\": 1, \"psd\": \"hexa\", \"seed\": 2}",
+                "'seed' is given twice",
+            ),
             ("{\"psd\": ", "not valid JSON"),
             ("", "not valid JSON"),
         ] {

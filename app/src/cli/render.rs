@@ -226,7 +226,7 @@ pub struct NoiseArgs {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency_map: Option<String>,
     /// The frequency scales LOW:HIGH where a frequency map is 0 and 1, each in [0.25, 4].
-    #[arg(long, default_value = "0.5:2", value_parser = ranges::scale_range)]
+    #[arg(long, default_value = FREQUENCY_RANGE, value_parser = ranges::scale_range)]
     pub frequency_range: String,
     /// Layered noise (the seed's Fig. 17, 16b,c), each layer normalized separately with L in
     /// its own wavelengths: single; octaves:N[:LACUNARITY[:GAIN]] (fractal, lacunarity 2,
@@ -287,6 +287,9 @@ pub struct LookArgs {
     #[serde(flatten)]
     pub noise: NoiseArgs,
 }
+
+/// `--frequency-range`'s default.
+const FREQUENCY_RANGE: &str = "0.5:2";
 
 /// Options of `gabornorm render`.
 #[derive(Args, Debug)]
@@ -435,6 +438,16 @@ impl NoiseArgs {
             frequency_map: self
                 .frequency_map
                 .as_deref()
+                .or_else(|| {
+                    // Not an error: a preset holds every option, the default range included.
+                    if self.frequency_range != FREQUENCY_RANGE {
+                        log::warn!(
+                            "--frequency-range {} has no effect without --frequency-map",
+                            self.frequency_range
+                        );
+                    }
+                    None
+                })
                 .map(|spec| {
                     let map = gabornorm::maps::VertexMap::parse(spec)?;
                     let range =
