@@ -352,15 +352,20 @@ mod tests {
             width: 0.01,
         };
         assert!(Layering::Lobes.layers(&ring, 0.1).is_err());
+        let bilobe = Spectrum::BiLobe {
+            frequency: 10.0,
+            orientation: 0.0,
+            width: 1.0,
+        };
         let four = Layering::parse("octaves:4")
             .unwrap()
-            .layers(&Spectrum::default(), 10.0)
+            .layers(&bilobe, 10.0)
             .unwrap();
         // Energy shares 75, 19, 4.7 and 1.2 %: the last two take the second's window.
         assert_eq!(window_ratios(&four), vec![1.0, 2.0, 2.0, 2.0]);
         let two = Layering::parse("octaves:2:3:0.5")
             .unwrap()
-            .layers(&Spectrum::default(), 10.0)
+            .layers(&bilobe, 10.0)
             .unwrap();
         assert_eq!(window_ratios(&two), vec![1.0, 3.0]);
         let octaves = Layering::parse("octaves:3")

@@ -73,9 +73,12 @@ pub fn option_names() -> Vec<String> {
         .collect()
 }
 
+/// Whether an option's value names a file.
+type NamesAFile = fn(&str) -> bool;
+
 /// The options whose value may name a file, and whether a value of theirs does (the rest
 /// are built-in names or `attribute:`/`direction:` references).
-const FILE_OPTIONS: [(&str, fn(&str) -> bool); 6] = [
+const FILE_OPTIONS: [(&str, NamesAFile); 6] = [
     ("psd", |v| {
         !gabornorm::pipeline::SpectrumChoice::NAMES.contains(&v) && v != "blue"
     }),
