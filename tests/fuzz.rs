@@ -1,4 +1,5 @@
-//! Fuzzing of the file inputs: OBJ, glTF/GLB and PNG (PSD images, LUT strips), with
+//! Fuzzing of the file inputs: OBJ, glTF/GLB and PNG (PSD images, LUT strips), and of the
+//! option texts (layers, maps, spectra, LUTs; presets are fuzzed in `app/tests/fuzz.rs`), with
 //! proptest (stable Rust; cargo-fuzz needs a nightly compiler CI does not have). Each case
 //! takes a seed file of the corpus (`tests/fuzz/corpus/` and the small files of
 //! `tests/data/`), applies up to eight mutations (bit flips, bytes set or inserted, ranges
@@ -16,6 +17,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use common::mutate::{Mutation, mutate, mutation};
 use gabornorm::bake::document::BakedDocument;
 use gabornorm::image_io::{decode_image, gray_field};
 use gabornorm::lut::Lut;
@@ -60,112 +62,6 @@ fn seeds(target: &str, data: &[&str]) -> Vec<(PathBuf, Vec<u8>)> {
             (p, bytes)
         })
         .collect()
-}
-
-/// Values a number token is replaced by: limits of f32, u32, i32, f64 and their neighbours.
-const EXTREMES: [&str; 16] = [
-    "0",
-    "-0",
-    "-1",
-    "1e38",
-    "-3.5e38",
-    "1e-45",
-    "nan",
-    "inf",
-    "4294967295",
-    "4294967296",
-    "-2147483649",
-    "18446744073709551616",
-    "1e308",
-    "2147483647",
-    "65535",
-    "0.5",
-];
-
-#[derive(Clone, Debug)]
-enum Mutation {
-    Flip { at: usize, bit: u8 },
-    Set { at: usize, byte: u8 },
-    Insert { at: usize, bytes: Vec<u8> },
-    Delete { at: usize, len: usize },
-    Duplicate { at: usize, len: usize, to: usize },
-    Truncate { at: usize },
-    Number { at: usize, value: usize },
-    Word { at: usize, value: u32 },
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    let at = any::<usize>();
-    prop_oneof![
-        (at, 0u8..8).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
-        (at, any::<u8>()).prop_map(|(at, byte)| Mutation::Set { at, byte }),
-        (at, proptest::collection::vec(any::<u8>(), 1..16))
-            .prop_map(|(at, bytes)| Mutation::Insert { at, bytes }),
-        (at, 1usize..64).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (at, 1usize..256, any::<usize>()).prop_map(|(at, len, to)| Mutation::Duplicate {
-            at,
-            len,
-            to
-        }),
-        at.prop_map(|at| Mutation::Truncate { at }),
-        (at, 0..EXTREMES.len()).prop_map(|(at, value)| Mutation::Number { at, value }),
-        (
-            at,
-            prop_oneof![
-                Just(0u32),
-                Just(1),
-                Just(u32::MAX),
-                Just(0x7fff_ffff),
-                Just(0x8000_0000),
-                any::<u32>()
-            ]
-        )
-            .prop_map(|(at, value)| Mutation::Word { at, value }),
-    ]
-}
-
-/// `bytes` with `mutations` applied in order (positions taken modulo the current length).
-fn mutate(mut bytes: Vec<u8>, mutations: &[Mutation]) -> Vec<u8> {
-    for m in mutations {
-        let len = bytes.len();
-        let pos = |at: usize| if len == 0 { 0 } else { at % len };
-        match m {
-            Mutation::Flip { at, bit } if len > 0 => bytes[pos(*at)] ^= 1 << bit,
-            Mutation::Set { at, byte } if len > 0 => bytes[pos(*at)] = *byte,
-            Mutation::Insert { at, bytes: new } => {
-                let p = pos(*at);
-                bytes.splice(p..p, new.iter().copied());
-            }
-            Mutation::Delete { at, len: n } if len > 0 => {
-                let p = pos(*at);
-                bytes.drain(p..(p + n).min(len));
-            }
-            Mutation::Duplicate { at, len: n, to } if len > 0 => {
-                let p = pos(*at);
-                let chunk: Vec<u8> = bytes[p..(p + n).min(len)].to_vec();
-                let q = pos(*to);
-                bytes.splice(q..q, chunk);
-            }
-            Mutation::Truncate { at } => bytes.truncate(pos(*at)),
-            Mutation::Number { at, value } => {
-                // The first number token at or after `at` (wrapping around).
-                let is_number = |b: u8| b.is_ascii_digit() || b == b'.' || b == b'-' || b == b'e';
-                let start = (0..len)
-                    .map(|k| (pos(*at) + k) % len)
-                    .find(|&k| bytes[k].is_ascii_digit() && (k == 0 || !is_number(bytes[k - 1])));
-                if let Some(start) = start {
-                    let end = (start..len).find(|&k| !is_number(bytes[k])).unwrap_or(len);
-                    bytes.splice(start..end, EXTREMES[*value].bytes());
-                }
-            }
-            Mutation::Word { at, value } if len >= 4 => {
-                let p = pos(*at).min(len - 4);
-                bytes[p..p + 4].copy_from_slice(&value.to_le_bytes());
-            }
-            _ => {}
-        }
-    }
-    bytes
 }
 
 /// Runs `check` on every kept regression input of `target`.
@@ -263,6 +159,40 @@ fn check_png(bytes: &[u8], path: &Path) {
     }
 }
 
+/// Each line through the layer, map, spectrum and LUT option parsers; a layering that
+/// parses gives its layers (and their windows) for a lobe spectrum and a multiscale one.
+fn check_options(bytes: &[u8], _: &Path) {
+    use gabornorm::layers::{Layering, window_ratios};
+    use gabornorm::maps::{OrientationMap, VertexMap};
+    use gabornorm::spectrum::Spectrum;
+    let spectra = [
+        Spectrum::BiLobe {
+            frequency: 0.1,
+            orientation: 0.3,
+            width: 0.01,
+        },
+        Spectrum::HexaLobe {
+            frequencies: vec![0.1, 0.2],
+            orientation: 0.0,
+            width: 0.01,
+        },
+    ];
+    for line in String::from_utf8_lossy(bytes).lines() {
+        if let Ok(layering) = Layering::parse(line) {
+            for spectrum in &spectra {
+                if let Ok(layers) = layering.layers(spectrum, 0.1) {
+                    let ratios = window_ratios(&layers);
+                    assert!(ratios.iter().all(|r| r.is_finite() && *r > 0.0), "{line}");
+                }
+            }
+        }
+        let _ = VertexMap::parse(line);
+        let _ = OrientationMap::parse(line);
+        let _ = gabornorm::pipeline::SpectrumChoice::parse(line);
+        let _ = Lut::parse(line);
+    }
+}
+
 const OBJ_DATA: [&str; 1] = ["real/icosphere.obj"];
 const GLTF_DATA: [&str; 8] = [
     "gltf/barycentric_embedded.gltf",
@@ -299,6 +229,11 @@ fn gltf_inputs_never_panic() {
 #[test]
 fn png_inputs_never_panic() {
     fuzz_target("png", &[], check_png);
+}
+
+#[test]
+fn option_texts_never_panic() {
+    fuzz_target("options", &[], check_options);
 }
 
 /// The mutator does what the fuzz targets rely on.

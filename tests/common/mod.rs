@@ -5,6 +5,7 @@
 
 #![allow(dead_code)]
 
+pub mod mutate;
 pub mod snapshot;
 
 use std::io::Write;

@@ -7,7 +7,7 @@ mod bake;
 mod diff;
 mod image;
 mod meshes;
-mod preset;
+pub mod preset;
 mod progress;
 mod render;
 mod shader;
