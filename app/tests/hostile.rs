@@ -548,6 +548,13 @@ fn fifos_and_devices_are_refused_before_they_block() {
             out.stderr
         );
     }
+    // A FIFO named by a preset: refused as such, where the preset's files resolve.
+    write(&dir, "by_preset.json", r#"{"frequency-map": "map.png"}"#);
+    assert_error(
+        &dir,
+        &render_args("ico.obj", "o.png", &["--preset", "by_preset.json"]),
+        &["'frequency-map'", "not a regular file (a FIFO)"],
+    );
     let lut_device = render_args("ico.obj", "o.png", &["--lut", "/dev/zero"]);
     assert_error(
         &dir,

@@ -389,9 +389,35 @@ fn failures_leave_the_viewer_running_or_say_why_in_one_line() {
 
     // A preset loaded into the running viewer that fails is said on stderr (the viewer
     // keeps the look it has), missing or bad alike.
+    // A FIFO, which would block the reader, is refused as such (issue 24), in every role.
+    let fifo = dir.join("fifo.json");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success(), "mkfifo");
+    args[10] = fifo.to_str().unwrap();
+    let (status, stdout, stderr) = run(display, &args);
+    assert!(status.success(), "the viewer stopped: {stdout}{stderr}");
+    assert!(
+        stderr.contains("not a regular file (a FIFO)"),
+        "--then-open FIFO: {stderr}"
+    );
+    let (status, _, stderr) = run(
+        display,
+        &[
+            "view",
+            boot.to_str().unwrap(),
+            "--preset",
+            fifo.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("not a regular file (a FIFO)"),
+        "--preset FIFO: {stderr}"
+    );
     for (then, needle) in [
         (dir.join("missing.json"), "missing.json"),
         (bad.clone(), "'wavelength'"),
+        (fifo.clone(), "not a regular file (a FIFO)"),
     ] {
         let (status, stdout, stderr) = run(
             display,
