@@ -111,7 +111,8 @@ impl Layering {
                 // Said as typed: clamped into a u32 first, -1 read "got 0" and 2^64 + 1
                 // "got 4294967295".
                 if !(1.0..=MAX_LAYERS as f32).contains(&count) {
-                    return Err(bad(&format!("{count} octaves: give 1 to {MAX_LAYERS}")));
+                    let typed = spec.split(':').nth(1).unwrap_or_default().trim();
+                    return Err(bad(&format!("{typed} octaves: give 1 to {MAX_LAYERS}")));
                 }
                 Layering::Octaves {
                     count: count.clamp(0.0, u32::MAX as f32) as u32,
@@ -324,6 +325,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(!huge.contains("4294967295"), "{huge}");
+        assert!(
+            huge.contains("'octaves:18446744073709551617': 18446744073709551617 octaves"),
+            "{huge}"
+        );
         let hexa = Spectrum::HexaLobe {
             frequencies: vec![0.1],
             orientation: 0.0,
