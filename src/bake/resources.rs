@@ -231,7 +231,7 @@ fn embeddable(bytes: &[u8], declared: Option<&str>) -> Option<&'static str> {
 }
 
 /// The MIME type of an encoded image, from its first bytes.
-pub(super) fn sniff_mime(bytes: &[u8]) -> Option<&'static str> {
+fn sniff_mime(bytes: &[u8]) -> Option<&'static str> {
     if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
         Some("image/png")
     } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
