@@ -1,6 +1,8 @@
 //! The two windowed-variance estimators against the dense ground truth (DESIGN.md section 3):
 //! bi-lobe spectrum, wavelength 16, lobe width 1/128, L = 2 wavelengths.
 
+mod common;
+
 use gabornorm::contrast::{ContrastConfig, Estimator, Window, contrast_at_points, dense_variance};
 use gabornorm::hash::pcg;
 use gabornorm::noise::{GaborNoise, ImpulseConfig, SurfacePoint};
@@ -112,12 +114,7 @@ fn node_gathered_contrast_equals_the_per_vertex_gather() {
         ImpulseConfig::default(),
     )
     .unwrap();
-    let points: Vec<SurfacePoint> = mesh
-        .positions
-        .iter()
-        .zip(&mesh.normals)
-        .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
-        .collect();
+    let points = common::surface_points(&mesh);
     let spacing = Window::DEFAULT_SPACING * stationarity;
     let build = |gather| {
         SurfaceWindow::build_with(&points, &mesh.triangles, stationarity, spacing, gather).unwrap()

@@ -32,6 +32,8 @@
 //!
 //! GPU tests fail when no adapter is found, unless `GABORNORM_SKIP_GPU_TESTS=1`.
 
+mod common;
+
 use std::io::Write;
 use std::sync::OnceLock;
 use std::time::Instant;
@@ -792,6 +794,21 @@ fn missing_adapter_is_an_error_not_a_panic() {
     assert!(!err.contains('\n'), "{err}");
 }
 
+/// The bi-lobe noise of 16 impulses (fixed count, Bernoulli weights), its window `L` of two
+/// wavelengths, and a sphere six windows across (`subdivisions` of the icosahedron: 5 gives
+/// edges below `L / 2`), as the surface-window tests use them.
+fn sphere_of_windows(subdivisions: u32) -> (GaborNoise, f32, gabornorm::mesh::Mesh) {
+    let noise = noise(
+        bilobe(),
+        16.0,
+        ImpulseCount::Fixed,
+        WeightDistribution::Bernoulli,
+    );
+    let stationarity = 2.0 / noise.table().mean_frequency();
+    let mesh = gabornorm::mesh::generate::sphere(6.0 * stationarity, subdivisions);
+    (noise, stationarity, mesh)
+}
+
 /// The surface window's passes (`gpu::contrast::surface`: stencil energies, gather,
 /// refinement with interpolated sample contrasts) equal the CPU's `SurfaceWindow::contrast`
 /// for both estimators, on a sphere (curved: normals vary, the 60-degree cut matters), with
@@ -802,23 +819,11 @@ fn surface_window_contrast_matches_cpu() {
     use gabornorm::contrast::surface::{FLOOR, Gather, SurfaceWindow};
     use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
     let Some(context) = gpu() else { return };
-    let noise = noise(
-        bilobe(),
-        16.0,
-        ImpulseCount::Fixed,
-        WeightDistribution::Bernoulli,
-    );
-    let wavelength = 1.0 / noise.table().mean_frequency();
-    let stationarity = 2.0 * wavelength;
-    // A sphere a few windows across, with edges below L / 2.
-    let mesh = gabornorm::mesh::generate::sphere(6.0 * stationarity, 5);
-    let points: Vec<SurfacePoint> = mesh
-        .positions
-        .iter()
+    let (noise, stationarity, mesh) = sphere_of_windows(5);
+    let points: Vec<SurfacePoint> = common::surface_points(&mesh)
+        .into_iter()
         .zip(&mesh.normals)
-        .map(|(&p, &n)| {
-            SurfacePoint::with_projected_tangent(p, n, Vec3::X).with_frequency_scale(2f32.powf(n.y))
-        })
+        .map(|(p, n)| p.with_frequency_scale(2f32.powf(n.y)))
         .collect();
     let floor = FLOOR * noise.variance_3d().sqrt();
     for (gather, estimator) in [
@@ -987,20 +992,8 @@ fn progressive_contrast_after_k_records_is_the_k_pass_contrast() {
     use gabornorm::contrast::surface::SurfaceWindow;
     use gabornorm::gpu::{ContrastPass, ContrastSchedule, NoiseMaterial};
     let Some(context) = gpu() else { return };
-    let noise = noise(
-        bilobe(),
-        16.0,
-        ImpulseCount::Fixed,
-        WeightDistribution::Bernoulli,
-    );
-    let stationarity = 2.0 / noise.table().mean_frequency();
-    let mesh = gabornorm::mesh::generate::sphere(6.0 * stationarity, 4);
-    let points: Vec<SurfacePoint> = mesh
-        .positions
-        .iter()
-        .zip(&mesh.normals)
-        .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
-        .collect();
+    let (noise, stationarity, mesh) = sphere_of_windows(4);
+    let points = common::surface_points(&mesh);
     let window =
         SurfaceWindow::build(&points, &mesh.triangles, stationarity, stationarity / 6.0).unwrap();
     let config = |iterations| ContrastConfig {

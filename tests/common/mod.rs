@@ -164,3 +164,12 @@ pub fn icosphere_obj(scale: f64, offset: f64) -> String {
     }
     out
 }
+
+/// The vertices of `mesh` as surface points, the tangent frame projected from `+x`.
+pub fn surface_points(mesh: &gabornorm::mesh::Mesh) -> Vec<gabornorm::noise::SurfacePoint> {
+    mesh.positions
+        .iter()
+        .zip(&mesh.normals)
+        .map(|(&p, &n)| gabornorm::noise::SurfacePoint::with_projected_tangent(p, n, glam::Vec3::X))
+        .collect()
+}
