@@ -370,25 +370,6 @@ fn failures_leave_the_viewer_running_or_say_why_in_one_line() {
     assert!(status.success(), "the viewer stopped: {stdout}{stderr}");
     assert!(stderr.contains("nonfinite_vt.obj"), "{stderr}");
 
-    let bad = preset(&dir, "bad.json", r#"{"psd": "hexa", "wavelength": 3}"#);
-    let (status, _, stderr) = run(
-        display,
-        &[
-            "view",
-            boot.to_str().unwrap(),
-            "--preset",
-            bad.to_str().unwrap(),
-        ],
-    );
-    assert_eq!(status.code(), Some(1), "{stderr}");
-    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-    assert!(
-        stderr.contains("bad.json") && stderr.contains("'wavelength'"),
-        "{stderr}"
-    );
-
-    // A preset loaded into the running viewer that fails is said on stderr (the viewer
-    // keeps the look it has), missing or bad alike.
     // A FIFO, which would block the reader, is refused as such (issue 24), in every role.
     let fifo = dir.join("fifo.json");
     let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
@@ -400,20 +381,29 @@ fn failures_leave_the_viewer_running_or_say_why_in_one_line() {
         stderr.contains("not a regular file (a FIFO)"),
         "--then-open FIFO: {stderr}"
     );
-    let (status, _, stderr) = run(
-        display,
-        &[
-            "view",
-            boot.to_str().unwrap(),
-            "--preset",
-            fifo.to_str().unwrap(),
-        ],
-    );
-    assert_eq!(status.code(), Some(1), "{stderr}");
-    assert!(
-        stderr.contains("not a regular file (a FIFO)"),
-        "--preset FIFO: {stderr}"
-    );
+
+    // A bad or unreadable `--preset` stops the viewer before it opens, in one line.
+    let bad = preset(&dir, "bad.json", r#"{"psd": "hexa", "wavelength": 3}"#);
+    for (refused, needles) in [
+        (&bad, &["bad.json", "'wavelength'"][..]),
+        (&fifo, &["fifo.json", "not a regular file (a FIFO)"][..]),
+    ] {
+        let (status, _, stderr) = run(
+            display,
+            &[
+                "view",
+                boot.to_str().unwrap(),
+                "--preset",
+                refused.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(status.code(), Some(1), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(needles.iter().all(|n| stderr.contains(n)), "{stderr}");
+    }
+
+    // A preset loaded into the running viewer that fails is said on stderr (the viewer
+    // keeps the look it has), missing, bad or a FIFO alike.
     for (then, needle) in [
         (dir.join("missing.json"), "missing.json"),
         (bad.clone(), "'wavelength'"),
