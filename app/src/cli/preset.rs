@@ -104,18 +104,22 @@ fn names_a_file_as_a_map(value: &str) -> bool {
 /// paths, no links out.
 pub fn options(path: &Path, policy: ExternalFiles) -> Result<Vec<OsString>> {
     let bytes = gabornorm::budget::read_bounded(path, MAX_PRESET_BYTES, "64 KiB", preset_error)?;
-    let value: serde_json::Value = serde_json::from_slice(&bytes)
-        .map_err(|e| preset_error(path, format!("not valid JSON: {e}")))?;
-    if !value.is_object() {
-        return Err(preset_error(
-            path,
-            "a preset is a JSON object of option names and values",
-        ));
-    }
-    // Again in file order, refusing a key given twice (a map keeps the last one silently).
+    // In file order, refusing a key given twice (a map would keep the last one silently).
     let Entries(map) = serde_json::from_slice(&bytes).map_err(|e| {
-        let message = e.to_string();
-        preset_error(path, message.split(" at line").next().unwrap_or(&message))
+        let reason = match e.classify() {
+            serde_json::error::Category::Data => {
+                let message = e.to_string();
+                match message.split(" at line").next() {
+                    Some(m) if m.starts_with("invalid type") => {
+                        "a preset is a JSON object of option names and values".to_string()
+                    }
+                    Some(m) => m.to_string(),
+                    None => message,
+                }
+            }
+            _ => format!("not valid JSON: {e}"),
+        };
+        preset_error(path, reason)
     })?;
     let names = option_names();
     let mut out = Vec::with_capacity(map.len());
