@@ -190,43 +190,67 @@ pub enum ExternalFiles {
     Forbidden,
 }
 
+/// Why [`ExternalFiles::resolve`] gives no file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Unresolved {
+    /// The policy refuses it (forbidden, outside the folder, not a regular file).
+    Refused(String),
+    /// It is allowed but cannot be read (missing, unreadable).
+    Unreadable(String),
+}
+
+impl std::fmt::Display for Unresolved {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Unresolved::Refused(why) | Unresolved::Unreadable(why) => f.write_str(why),
+        }
+    }
+}
+
 impl ExternalFiles {
     /// The regular file `reference` names, resolved in `folder` (a glTF file's folder, a
-    /// preset's) under this policy; `Err` says why it is refused or cannot be read. Inside
-    /// the folder: a relative path without `..`, resolved with symlinks followed and
-    /// checked to stay inside.
-    pub fn resolve(self, folder: &Path, reference: &Path) -> std::result::Result<PathBuf, String> {
+    /// preset's) under this policy. Inside the folder: a relative path without `..`,
+    /// resolved with symlinks followed and checked to stay inside.
+    pub fn resolve(
+        self,
+        folder: &Path,
+        reference: &Path,
+    ) -> std::result::Result<PathBuf, Unresolved> {
         use std::path::Component;
+        let refused = |why: &str| Err(Unresolved::Refused(why.to_string()));
         let file = match self {
-            ExternalFiles::Forbidden => return Err("external files are not allowed".into()),
+            ExternalFiles::Forbidden => return refused("external files are not allowed"),
             ExternalFiles::Anywhere => folder.join(reference),
             ExternalFiles::InsideAssetFolder => {
                 if reference
                     .components()
                     .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir))
                 {
-                    return Err("only relative paths inside the folder are allowed".into());
+                    return refused("only relative paths inside the folder are allowed");
                 }
-                let inside = folder
-                    .canonicalize()
-                    .map_err(|e| format!("its folder {}: {e}", folder.display()))?;
+                let inside = folder.canonicalize().map_err(|e| {
+                    Unresolved::Unreadable(format!("its folder {}: {e}", folder.display()))
+                })?;
                 let resolved = inside
                     .join(reference)
                     .canonicalize()
-                    .map_err(|e| format!("cannot read it: {e}"))?;
+                    .map_err(|e| Unresolved::Unreadable(format!("cannot read it: {e}")))?;
                 if !resolved.starts_with(&inside) {
-                    return Err("it resolves outside the folder".into());
+                    return refused("it resolves outside the folder");
                 }
                 resolved
             }
         };
         match std::fs::metadata(&file) {
             Ok(m) if m.is_file() => Ok(file),
-            Ok(_) => Err(match crate::budget::not_regular(&file) {
+            Ok(_) => refused(&match crate::budget::not_regular(&file) {
                 Some(kind) => format!("not a regular file ({kind})"),
                 None => "not a regular file".into(),
             }),
-            Err(e) => Err(format!("cannot read {}: {e}", file.display())),
+            Err(e) => Err(Unresolved::Unreadable(format!(
+                "cannot read {}: {e}",
+                file.display()
+            ))),
         }
     }
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::Loader;
 use crate::Result;
-use crate::mesh::ExternalFiles;
+use crate::mesh::{ExternalFiles, Unresolved};
 
 fn uri_scheme(uri: &str) -> Option<&str> {
     let colon = uri.find(':')?;
@@ -209,21 +209,22 @@ impl Loader<'_> {
             )))
         };
         let policy = self.options.external_files;
-        match (policy, self.base_dir) {
-            (ExternalFiles::Forbidden, _) => refuse("external files are not allowed"),
-            (ExternalFiles::Anywhere, None) if path.is_absolute() => policy
-                .resolve(Path::new("/"), path)
-                .or_else(|why| refuse(why.as_str())),
-            (_, None) => Err(self.err(format!(
-                "{b}: external file '{uri}' but no folder to resolve it in"
-            ))),
-            (_, Some(dir)) => policy.resolve(dir, path).or_else(|why| {
-                if why.starts_with("cannot read") {
-                    Err(self.err(format!("{b} '{uri}': {why}")))
-                } else {
-                    refuse(why.as_str())
-                }
-            }),
+        let resolved = match (policy, self.base_dir) {
+            (ExternalFiles::Forbidden, _) => return refuse("external files are not allowed"),
+            (ExternalFiles::Anywhere, None) if path.is_absolute() => {
+                policy.resolve(Path::new("/"), path)
+            }
+            (_, None) => {
+                return Err(self.err(format!(
+                    "{b}: external file '{uri}' but no folder to resolve it in"
+                )));
+            }
+            (_, Some(dir)) => policy.resolve(dir, path),
+        };
+        match resolved {
+            Ok(file) => Ok(file),
+            Err(Unresolved::Refused(why)) => refuse(&why),
+            Err(Unresolved::Unreadable(why)) => Err(self.err(format!("{b} '{uri}': {why}"))),
         }
     }
 }
