@@ -388,6 +388,13 @@ impl NoiseArgs {
     /// The noise, contrast and tone of a job (the rest at its defaults).
     fn job(&self, spectrum: SpectrumChoice) -> Result<JobSettings> {
         let (tangent_direction, force_direction) = parse_tangent(&self.tangent)?;
+        // Not an error: a preset holds every option, the default range included.
+        if self.frequency_map.is_none() && self.frequency_range != FREQUENCY_RANGE {
+            log::warn!(
+                "--frequency-range {} has no effect without --frequency-map",
+                self.frequency_range
+            );
+        }
         Ok(JobSettings {
             noise: NoiseSettings {
                 spectrum,
@@ -438,16 +445,6 @@ impl NoiseArgs {
             frequency_map: self
                 .frequency_map
                 .as_deref()
-                .or_else(|| {
-                    // Not an error: a preset holds every option, the default range included.
-                    if self.frequency_range != FREQUENCY_RANGE {
-                        log::warn!(
-                            "--frequency-range {} has no effect without --frequency-map",
-                            self.frequency_range
-                        );
-                    }
-                    None
-                })
                 .map(|spec| {
                     let map = gabornorm::maps::VertexMap::parse(spec)?;
                     let range =
