@@ -103,10 +103,19 @@ const DOCUMENT_BYTES_PER_PRIMITIVE: u64 = 8 << 10;
 /// The file's JSON per primitive (mesh, node, accessors), measured at 0.6 KB, taken as 1.
 const FILE_BYTES_PER_PRIMITIVE: u64 = 1 << 10;
 
-/// What a bake of `prepared` will allocate beyond it, and the size of the file, estimated
-/// before any work: its vertex streams (held as views, then in the file), one document entry
-/// per primitive, and the texture.
-pub fn estimate(prepared: &PreparedMesh, settings: &BakeSettings) -> (u64, u64) {
+/// A bake's cost, estimated before any work ([`estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BakeEstimate {
+    /// Bytes the bake allocates beyond the prepared mesh.
+    pub memory: u64,
+    /// Bytes of the GLB file.
+    pub file: u64,
+}
+
+/// What a bake of `prepared` will allocate beyond it, and the size of the file: its vertex
+/// streams (held as views, then in the file), one document entry per primitive, and the
+/// texture.
+pub fn estimate(prepared: &PreparedMesh, settings: &BakeSettings) -> BakeEstimate {
     let mesh = &prepared.shaded.mesh;
     let primitives = settings.source.as_ref().map_or(1, |s| s.parts.len()) as u64;
     // POSITION, NORMAL, _CONTRAST, two texture coordinate sets, the source's attributes.
@@ -118,8 +127,10 @@ pub fn estimate(prepared: &PreparedMesh, settings: &BakeSettings) -> (u64, u64) 
         .texture
         .map_or(0, |side| u64::from(side).pow(2) * 4);
     let file = streams + primitives * FILE_BYTES_PER_PRIMITIVE + texture;
-    let memory = 2 * file + primitives * DOCUMENT_BYTES_PER_PRIMITIVE;
-    (memory, file)
+    BakeEstimate {
+        memory: 2 * file + primitives * DOCUMENT_BYTES_PER_PRIMITIVE,
+        file,
+    }
 }
 
 /// Shades the texel centres inside a layout's triangles in a texture of the given side
@@ -147,7 +158,7 @@ pub fn bake_with(
         .vertex_contrast
         .as_deref()
         .ok_or_else(|| Error::param("the vertex contrast must be computed before baking"))?;
-    let (memory, file) = estimate(prepared, settings);
+    let BakeEstimate { memory, file } = estimate(prepared, settings);
     if file > u64::from(u32::MAX) {
         return Err(Error::too_large(
             format!(
