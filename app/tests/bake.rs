@@ -1313,29 +1313,6 @@ fn the_preset_in_the_file_renders_the_same_image() {
     }
 }
 
-/// A quad scene (`common::instanced_quads`) with one image (`bytes`, declared `mime`) read
-/// by a texture through the material's base colour and normal map; `edit` then changes the
-/// JSON (e.g. a reference to what does not exist).
-fn textured_quad(bytes: &[u8], mime: &str, edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
-    let (mut json, mut bin) = common::instanced_quads(1);
-    let offset = bin.len();
-    bin.extend_from_slice(bytes);
-    json["buffers"][0]["byteLength"] = bin.len().next_multiple_of(4).into();
-    json["bufferViews"]
-        .as_array_mut()
-        .unwrap()
-        .push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": bytes.len() }));
-    json["images"] = serde_json::json!([{ "bufferView": 3, "mimeType": mime }]);
-    json["textures"] = serde_json::json!([{ "source": 0 }]);
-    json["materials"] = serde_json::json!([{
-        "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } },
-        "emissiveTexture": { "index": 0 },
-    }]);
-    json["meshes"][0]["primitives"][0]["material"] = 0.into();
-    edit(&mut json);
-    common::glb(&json, &bin)
-}
-
 /// Inputs with parts that are not valid glTF (issue 24): images whose bytes are not what
 /// their mimeType says or not an image at all, a JPEG signature before garbage, a material
 /// naming a texture that does not exist, a texture naming an image that does not, a node
@@ -1354,22 +1331,22 @@ fn invalid_parts_of_an_input_are_repaired_or_dropped() {
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         (
             "png_called_gif",
-            textured_quad(&png, "image/gif", no_edit),
+            common::textured_quad(&png, "image/gif", no_edit),
             "not the \"image/gif\"",
         ),
         (
             "gif",
-            textured_quad(b"GIF89a\x01\0\x01\0\0\0\0;", "image/gif", no_edit),
+            common::textured_quad(b"GIF89a\x01\0\x01\0\0\0\0;", "image/gif", no_edit),
             "grey texel",
         ),
         (
             "html",
-            textured_quad(b"<html><body>hi</body></html>", "text/html", no_edit),
+            common::textured_quad(b"<html><body>hi</body></html>", "text/html", no_edit),
             "grey texel",
         ),
         (
             "jpeg_garbage",
-            textured_quad(
+            common::textured_quad(
                 b"\xFF\xD8\xFF\xE0garbage, not a JPEG",
                 "image/jpeg",
                 no_edit,
@@ -1378,14 +1355,14 @@ fn invalid_parts_of_an_input_are_repaired_or_dropped() {
         ),
         (
             "missing_texture",
-            textured_quad(&png, "image/png", |j| {
+            common::textured_quad(&png, "image/png", |j| {
                 j["materials"][0]["occlusionTexture"] = serde_json::json!({ "index": 5 });
             }),
             "reference(s) to a missing texture dropped",
         ),
         (
             "missing_image",
-            textured_quad(&png, "image/png", |j| {
+            common::textured_quad(&png, "image/png", |j| {
                 j["textures"] = serde_json::json!([{ "source": 0 }, { "source": 3 }]);
                 j["materials"][0]["occlusionTexture"] = serde_json::json!({ "index": 1 });
             }),
@@ -1393,14 +1370,14 @@ fn invalid_parts_of_an_input_are_repaired_or_dropped() {
         ),
         (
             "zero_quaternion",
-            textured_quad(&png, "image/png", |j| {
+            common::textured_quad(&png, "image/png", |j| {
                 j["nodes"][0]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.0]);
             }),
             "has no direction",
         ),
         (
             "half_quaternion",
-            textured_quad(&png, "image/png", |j| {
+            common::textured_quad(&png, "image/png", |j| {
                 j["nodes"][0]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.5]);
             }),
             "not a unit quaternion",

@@ -1065,3 +1065,54 @@ fn what_was_misleading_or_silent_says_so() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 24, groups 5 and 6, under the limits (`app/tests/bake.rs` runs the Khronos
+/// validator on the same kinds of input): an image that is an HTML page, a texture naming a
+/// missing image and a zero quaternion bake with a warning each, exit 0, and the file holds
+/// no image of the HTML bytes (the emissive map reads a grey texel instead); re-baking a
+/// baked file three times keeps its size and its two images (that texel and the baked
+/// texture).
+#[test]
+fn invalid_parts_are_repaired_and_rebakes_replace() {
+    let dir = common::scratch("hostile-bake-parts");
+    let input = common::textured_quad(b"<html>not an image</html>", "text/html", |j| {
+        j["textures"] = serde_json::json!([{ "source": 0 }, { "source": 3 }]);
+        j["materials"][0]["occlusionTexture"] = serde_json::json!({ "index": 1 });
+        j["nodes"][0]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.0]);
+    });
+    write(&dir, "bad.glb", input);
+    let out = run(
+        &dir,
+        &["bake", "bad.glb", "-o", "baked0.glb", "--texture", "64"],
+    );
+    assert!(out.code == Some(0), "exit {:?}: {}", out.code, out.stderr);
+    for warning in [
+        "grey texel",
+        "names no image that exists",
+        "has no direction",
+    ] {
+        assert!(
+            out.stderr.contains(warning),
+            "no '{warning}' in {}",
+            out.stderr
+        );
+    }
+    let mut sizes = Vec::new();
+    for k in 0..4 {
+        let (input, output) = (format!("baked{k}.glb"), format!("baked{}.glb", k + 1));
+        let out = run(&dir, &["bake", &input, "-o", &output, "--texture", "64"]);
+        assert!(out.code == Some(0), "exit {:?}: {}", out.code, out.stderr);
+        let bytes = std::fs::read(dir.join(&output)).unwrap();
+        assert!(
+            !String::from_utf8_lossy(&bytes).contains("<html>"),
+            "{output}"
+        );
+        let json = common::glb_json(&bytes);
+        assert_eq!(json["images"].as_array().map(Vec::len), Some(2), "{output}");
+        assert!(json["nodes"][0].get("rotation").is_none(), "{output}");
+        sizes.push(bytes.len());
+    }
+    println!("re-baked sizes: {sizes:?}");
+    assert!(sizes.windows(2).all(|w| w[0] == w[1]), "{sizes:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

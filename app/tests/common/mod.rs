@@ -91,3 +91,30 @@ pub fn instanced_quads(nodes: usize) -> (serde_json::Value, Vec<u8>) {
     });
     (json, bin)
 }
+
+/// A quad scene (`common::instanced_quads`) with one image (`bytes`, declared `mime`) read
+/// by a texture through the material's base colour and emissive map; `edit` then changes the
+/// JSON (e.g. a reference to what does not exist).
+pub fn textured_quad(
+    bytes: &[u8],
+    mime: &str,
+    edit: impl FnOnce(&mut serde_json::Value),
+) -> Vec<u8> {
+    let (mut json, mut bin) = instanced_quads(1);
+    let offset = bin.len();
+    bin.extend_from_slice(bytes);
+    json["buffers"][0]["byteLength"] = bin.len().next_multiple_of(4).into();
+    json["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": bytes.len() }));
+    json["images"] = serde_json::json!([{ "bufferView": 3, "mimeType": mime }]);
+    json["textures"] = serde_json::json!([{ "source": 0 }]);
+    json["materials"] = serde_json::json!([{
+        "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } },
+        "emissiveTexture": { "index": 0 },
+    }]);
+    json["meshes"][0]["primitives"][0]["material"] = 0.into();
+    edit(&mut json);
+    glb(&json, &bin)
+}
