@@ -1,4 +1,4 @@
-//! Preset files: the look of a render ([`LookArgs`]: spectrum, noise, contrast, tone, LUT,
+//! Preset files: the look of a render (`LookArgs`: spectrum, noise, contrast, tone, LUT,
 //! camera, size) as a JSON object of `render` option names and values, e.g.
 //! `{"psd": "hexa", "stationarity": 4, "lut": "boot", "unlit": true}`. The viewer saves
 //! them; `render --preset` and `view --preset` read them, and the options typed on the
@@ -64,7 +64,7 @@ fn preset_error(path: &Path, reason: impl Into<String>) -> Error {
     }
 }
 
-/// The option names a preset may hold (the long names of [`LookArgs`]).
+/// The option names a preset may hold (the long names of `LookArgs`).
 pub fn option_names() -> Vec<String> {
     PresetOptions::command()
         .get_arguments()
