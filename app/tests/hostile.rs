@@ -39,11 +39,11 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Runs the binary with `args` in `dir` under the limits (`memory_kib` of address space).
 fn run_in(dir: &Path, args: &[&str], memory_kib: u64) -> Outcome {
-    run_to(dir, args, memory_kib, Stdio::null())
+    run_to(dir, args, memory_kib, Stdio::null(), TIME_LIMIT)
 }
 
 /// [`run_in`] with the child's standard output `stdout`.
-fn run_to(dir: &Path, args: &[&str], memory_kib: u64, stdout: Stdio) -> Outcome {
+fn run_to(dir: &Path, args: &[&str], memory_kib: u64, stdout: Stdio, limit: Duration) -> Outcome {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let start = Instant::now();
     let mut child = Command::new("sh")
@@ -60,10 +60,10 @@ fn run_to(dir: &Path, args: &[&str], memory_kib: u64, stdout: Stdio) -> Outcome 
         if child.try_wait().expect("wait").is_some() {
             break;
         }
-        if start.elapsed() > TIME_LIMIT {
+        if start.elapsed() > limit {
             let _ = child.kill();
             let _ = child.wait();
-            panic!("gabornorm {args:?} ran past {TIME_LIMIT:?}");
+            panic!("gabornorm {args:?} ran past {limit:?}");
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -588,7 +588,7 @@ fn a_closed_or_full_stdout_changes_nothing_but_the_reports() {
                 "closed" => closed(),
                 _ => full(),
             };
-            let out = run_to(&dir, args, MEMORY_LIMIT_KIB, stdout);
+            let out = run_to(&dir, args, MEMORY_LIMIT_KIB, stdout, TIME_LIMIT);
             assert!(
                 out.code == Some(0) && !out.stderr.contains("panicked"),
                 "{what} stdout, {args:?}: exit {:?}, {}",
@@ -605,12 +605,19 @@ fn a_closed_or_full_stdout_changes_nothing_but_the_reports() {
             &["diff", "a.png", "b.png"],
             MEMORY_LIMIT_KIB,
             closed(),
+            TIME_LIMIT,
         );
         assert_eq!(same.code, Some(0), "{what}: {}", same.stderr);
         image::RgbImage::new(96, 96)
             .save(dir.join("c.png"))
             .unwrap();
-        let differs = run_to(&dir, &["diff", "a.png", "c.png"], MEMORY_LIMIT_KIB, full());
+        let differs = run_to(
+            &dir,
+            &["diff", "a.png", "c.png"],
+            MEMORY_LIMIT_KIB,
+            full(),
+            TIME_LIMIT,
+        );
         assert_eq!(differs.code, Some(1), "{what}: {}", differs.stderr);
     }
 }
@@ -948,20 +955,24 @@ fn a_presets_files_stay_inside_its_folder() {
 /// fourth octave's own window (`L / 8`) needs 64 times the first's samples, for 1.2 % of
 /// the energy. Layers below 5 % of the energy now take the finest window of those above
 /// (`layers::window_ratios`): the work is 1 + 4 + 4 + 4 first-layer windows (the second
-/// octave's `L / 2` needs 4 times the samples), 15 times one layer measured, in seconds
-/// under the limits.
+/// octave's `L / 2` needs 4 times the samples), 15 times one layer measured: about 5 s
+/// here, so this row has three times the table's time limit (a loaded CI machine ran it past
+/// 10 s), still well under what the unbounded windows took.
 #[test]
 fn four_octaves_are_bounded_by_their_energy_shares() {
     let dir = common::scratch("hostile-octaves");
     write(&dir, "ico.obj", common::icosphere_obj(1.0, 0.0));
     let one = run(&dir, &render_args("ico.obj", "one.png", &["--size", "64"]));
-    let four = run(
+    let four = run_to(
         &dir,
         &render_args(
             "ico.obj",
             "four.png",
             &["--size", "64", "--layers", "octaves:4"],
         ),
+        MEMORY_LIMIT_KIB,
+        Stdio::null(),
+        3 * TIME_LIMIT,
     );
     println!(
         "one layer {:?}, four octaves {:?}",

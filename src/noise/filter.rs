@@ -75,7 +75,7 @@ impl GaborNoise {
         for j in 0..KEPT_SAMPLES {
             let ax = x[j] * kx.x + y[j] * kx.y + z[j] * kx.z;
             let ay = x[j] * ky.x + y[j] * ky.y + z[j] * ky.z;
-            sum[j] = kernel::exp_neg(2.0 * (ax * ax + ay * ay));
+            sum[j] = kernel::exp_neg::<kernel::Portable>(2.0 * (ax * ax + ay * ay));
         }
         sum.iter().sum::<f32>() / KEPT_SAMPLES as f32
     }

@@ -13,8 +13,9 @@ use glam::Vec3;
 
 use crate::spectrum::isotropic_rescale;
 
-/// Width of the SIMD batches (AVX2: 8 f32 lanes).
-pub const LANES: usize = 8;
+/// Width of the SIMD batches: two AVX2 registers of 8 f32 lanes, one AVX-512 register. Two
+/// registers a run give the out-of-order core two independent dependency chains to overlap.
+pub const LANES: usize = 16;
 
 /// `-ln(0.05)`: in cell units the kernel envelope is `exp(-LN_20 |d|^2)`.
 pub const LN_20: f32 = 2.995_732_3;
@@ -71,6 +72,28 @@ impl ImpulseBatch {
     /// of the indices (each is written, the end advances over kept ones only) and one gather
     /// per field, so that culling costs little next to the kernel sums it saves.
     pub fn cull_append(
+        &self,
+        lo: Vec3,
+        hi: Vec3,
+        reach2: f32,
+        kept: &mut Vec<u32>,
+        out: &mut ImpulseBatch,
+    ) -> Range<usize> {
+        match simd() {
+            // SAFETY: the CPU supports the build's features (`simd` checked them).
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { x86::cull_avx512(self, lo, hi, reach2, kept, out) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { x86::cull_avx2(self, lo, hi, reach2, kept, out) },
+            _ => self.cull_append_lanes(lo, hi, reach2, kept, out),
+        }
+    }
+
+    /// [`ImpulseBatch::cull_append`] for any target (the mask pass vectorizes as wide as the
+    /// caller's build allows).
+    #[inline(always)]
+    fn cull_append_lanes(
         &self,
         lo: Vec3,
         hi: Vec3,
@@ -178,10 +201,74 @@ impl BatchView<'_> {
     }
 }
 
+/// The two operations whose best form depends on the CPU: `a * b + c`, and rounding to the
+/// nearest integer. Rust never contracts `a * b + c` by itself, so the kernels name the form:
+/// [`Fma`] for the AVX2 build (one fused, once-rounded instruction, which also halves the
+/// polynomials' dependency chains; a hardware `vroundps`), [`Portable`] elsewhere (without FMA
+/// hardware `f32::mul_add` is a libm call, far slower than a multiply and an add; rounding by
+/// a magic-number add, which needs no SSE4.1). Both round ties to even, so they round alike.
+pub trait Arithmetic {
+    fn mul_add(a: f32, b: f32, c: f32) -> f32;
+    /// `x` rounded to the nearest integer, ties to even, for `|x| < 2^22`.
+    fn round(x: f32) -> f32;
+}
+
+/// Fma multiply-add and hardware rounding (in a function built with `fma` and SSE4.1).
+pub struct Fma;
+
+/// A multiply then an add, each rounded; rounding by adding and subtracting `1.5 * 2^23`.
+pub struct Portable;
+
+impl Arithmetic for Fma {
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        a.mul_add(b, c)
+    }
+
+    #[inline(always)]
+    fn round(x: f32) -> f32 {
+        x.round_ties_even()
+    }
+}
+
+impl Arithmetic for Portable {
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        a * b + c
+    }
+
+    #[inline(always)]
+    fn round(x: f32) -> f32 {
+        const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: the sum has no fraction bits left
+        (x + ROUND) - ROUND
+    }
+}
+
+/// `c[0] + c[1] x + ... + c[7] x^7` by Estrin's scheme: pairs `c[2i] + c[2i+1] x`, then
+/// pairs of those with `x^2`, then with `x^4`. Its dependency chain is three multiply-adds
+/// long, not Horner's seven: the kernel loops are bound by that latency (their iterations'
+/// chains fill the FP scheduler), not by the two extra multiplies. Shorter polynomials pass
+/// zeros for their top coefficients (folded away: no term is added for them).
+#[inline(always)]
+fn polynomial<A: Arithmetic>(x: f32, c: [f32; 8]) -> f32 {
+    let x2 = x * x;
+    let pair = |i: usize| match c[i + 1] {
+        0.0 => c[i],
+        top => A::mul_add(top, x, c[i]),
+    };
+    let (p01, p23, p45, p67) = (pair(0), pair(2), pair(4), pair(6));
+    let low = A::mul_add(p23, x2, p01);
+    let high = match c[6..] {
+        [0.0, 0.0] => p45,
+        _ => A::mul_add(p67, x2, p45),
+    };
+    A::mul_add(high, x2 * x2, low)
+}
+
 /// `20^-s` for `s` in `[0, 1]` (the truncated kernel's envelope), degree-7 polynomial,
 /// max error 1.7e-6.
 #[inline(always)]
-pub fn envelope(s: f32) -> f32 {
+pub fn envelope<A: Arithmetic>(s: f32) -> f32 {
     const C: [f32; 8] = [
         0.999_998_7,
         -2.995_565_6,
@@ -192,22 +279,16 @@ pub fn envelope(s: f32) -> f32 {
         0.603_668,
         -0.103_017_055,
     ];
-    let mut acc = C[7];
-    for &c in C[..7].iter().rev() {
-        acc = acc * s + c;
-    }
-    acc
+    polynomial::<A>(s, C)
 }
 
 /// `(sin 2 pi t, cos 2 pi t)` for any `|t| < 2^22` turns: reduction to `[-1/2, 1/2]` by
-/// round-to-nearest (a magic-number add, which vectorizes without SSE4.1) and two
-/// polynomials in `t^2`, max error 1.2e-6.
+/// round-to-nearest ([`Arithmetic::round`]) and two polynomials in `t^2`, max error 1.2e-6.
 #[inline(always)]
-pub fn sincos_turns(t: f32) -> (f32, f32) {
-    const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23
-    let r = t - ((t + ROUND) - ROUND);
+pub fn sincos_turns<A: Arithmetic>(t: f32) -> (f32, f32) {
+    let r = t - A::round(t);
     let r2 = r * r;
-    const C: [f32; 7] = [
+    const C: [f32; 8] = [
         0.999_999_99,
         -19.739_204,
         64.939_12,
@@ -215,8 +296,9 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
         60.167_62,
         -25.967_57,
         6.528_613_4,
+        0.0,
     ];
-    const S: [f32; 7] = [
+    const S: [f32; 8] = [
         std::f32::consts::TAU, // the fitted leading coefficient is 2 pi to f32 precision
         -41.341_7,
         81.605_13,
@@ -224,14 +306,9 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
         42.025_924,
         -14.899_834,
         3.238_118_4,
+        0.0,
     ];
-    let mut c = C[6];
-    let mut s = S[6];
-    for k in (0..6).rev() {
-        c = c * r2 + C[k];
-        s = s * r2 + S[k];
-    }
-    (s * r, c)
+    (polynomial::<A>(r2, S) * r, polynomial::<A>(r2, C))
 }
 
 /// `exp(-x)` for `x >= 0` (larger arguments than the envelope's: the footprint filter's
@@ -241,18 +318,23 @@ pub fn sincos_turns(t: f32) -> (f32, f32) {
 /// from `x = 87.3` on. `i` is read from the bits of the rounding sum itself (no float-to-int
 /// conversion, which is slow in SIMD).
 #[inline(always)]
-pub fn exp_neg(x: f32) -> f32 {
+pub fn exp_neg<A: Arithmetic>(x: f32) -> f32 {
     const ROUND: f32 = 12_582_912.0; // 1.5 * 2^23: i sits in the low mantissa bits
     let y = (x * std::f32::consts::LOG2_E).clamp(0.0, 126.0);
     let rounded = y + ROUND;
     let i = rounded.to_bits().wrapping_sub(ROUND.to_bits());
     let f = (y - (rounded - ROUND)) * std::f32::consts::LN_2;
-    const C: [f32; 6] = [1.0, -1.0, 0.5, -1.0 / 6.0, 1.0 / 24.0, -1.0 / 120.0];
-    let mut p = C[5];
-    for &c in C[..5].iter().rev() {
-        p = p * f + c;
-    }
-    p * f32::from_bits((127 - i) << 23)
+    const C: [f32; 8] = [
+        1.0,
+        -1.0,
+        0.5,
+        -1.0 / 6.0,
+        1.0 / 24.0,
+        -1.0 / 120.0,
+        0.0,
+        0.0,
+    ];
+    polynomial::<A>(f, C) * f32::from_bits((127 - i) << 23)
 }
 
 /// The pixel footprint as the filtered kernel sums see it: two vectors whose dot products
@@ -273,10 +355,11 @@ impl FilterAxes {
     };
 }
 
-/// `LANES` consecutive entries of a padded field of the batch.
+/// The first `runs` runs of [`LANES`] entries of a padded field of the batch. Every field is
+/// cut to the same count, so that indexing them by run needs no bounds check in the loop.
 #[inline(always)]
-fn lanes(field: &[f32], base: usize) -> &[f32; LANES] {
-    field[base..base + LANES].try_into().unwrap()
+fn runs(field: &[f32], runs: usize) -> &[[f32; LANES]] {
+    &field.as_chunks::<LANES>().0[..runs]
 }
 
 /// A kernel's gain at squared distance `s` (cell units): its weight `w` times the envelope
@@ -286,11 +369,14 @@ fn lanes(field: &[f32], base: usize) -> &[f32; LANES] {
 /// with `(ax, ay)` the frequency's dot products with the [`FilterAxes`], folded into the
 /// envelope's exponent (one `exp_neg` in place of the envelope's polynomial).
 #[inline(always)]
-fn kernel_gain<const FILTERED: bool>(w: f32, s: f32, ax: f32, ay: f32) -> f32 {
+fn kernel_gain<A: Arithmetic, const FILTERED: bool>(w: f32, s: f32, ax: f32, ay: f32) -> f32 {
     let weight = if s < 1.0 { w } else { 0.0 };
     match FILTERED {
-        false => weight * envelope(s.min(1.0)),
-        true => weight * exp_neg(LN_20 * s.min(1.0) + ax * ax + ay * ay),
+        false => weight * envelope::<A>(s.min(1.0)),
+        true => {
+            let exponent = A::mul_add(ay, ay, A::mul_add(ax, ax, LN_20 * s.min(1.0)));
+            weight * exp_neg::<A>(exponent)
+        }
     }
 }
 
@@ -300,7 +386,7 @@ fn kernel_gain<const FILTERED: bool>(w: f32, s: f32, ax: f32, ay: f32) -> f32 {
 /// `b = y`, or world frequencies seen from `+z`), where the same sum drops its zero terms;
 /// `FILTERED` reads `axes` in `(u, v)` components. Returns `(real, quadrature)`.
 #[inline(always)]
-fn sum_tangent_lanes<const PLANAR: bool, const FILTERED: bool>(
+fn sum_tangent_lanes<A: Arithmetic, const PLANAR: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     t: Vec3,
@@ -309,39 +395,36 @@ fn sum_tangent_lanes<const PLANAR: bool, const FILTERED: bool>(
 ) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
-    let n = batch.len() / LANES * LANES;
+    let n = batch.len() / LANES;
+    let (xs, ys, zs) = (runs(batch.x, n), runs(batch.y, n), runs(batch.z, n));
+    let (ws, fus, fvs) = (runs(batch.weight, n), runs(batch.fu, n), runs(batch.fv, n));
     let (kx, ky) = (axes.kx, axes.ky);
-    for base in (0..n).step_by(LANES) {
-        let (x, y, z) = (
-            lanes(batch.x, base),
-            lanes(batch.y, base),
-            lanes(batch.z, base),
-        );
-        let (w, fu, fv) = (
-            lanes(batch.weight, base),
-            lanes(batch.fu, base),
-            lanes(batch.fv, base),
-        );
+    let dot = |x: f32, y: f32, z: f32, v: Vec3| A::mul_add(x, v.x, A::mul_add(y, v.y, z * v.z));
+    for run in 0..n {
+        let (x, y, z, w, fu, fv) = (&xs[run], &ys[run], &zs[run], &ws[run], &fus[run], &fvs[run]);
         for k in 0..LANES {
             let (dx, dy) = (q.x - x[k], q.y - y[k]);
             let (s, du, dv) = if PLANAR {
-                (dx * dx + dy * dy, dx, dy)
+                (A::mul_add(dx, dx, dy * dy), dx, dy)
             } else {
                 let dz = q.z - z[k];
                 (
-                    dx * dx + dy * dy + dz * dz,
-                    dx * t.x + dy * t.y + dz * t.z,
-                    dx * b.x + dy * b.y + dz * b.z,
+                    A::mul_add(dx, dx, A::mul_add(dy, dy, dz * dz)),
+                    dot(dx, dy, dz, t),
+                    dot(dx, dy, dz, b),
                 )
             };
             let (ax, ay) = match FILTERED {
-                true => (fu[k] * kx.x + fv[k] * kx.y, fu[k] * ky.x + fv[k] * ky.y),
+                true => (
+                    A::mul_add(fu[k], kx.x, fv[k] * kx.y),
+                    A::mul_add(fu[k], ky.x, fv[k] * ky.y),
+                ),
                 false => (0.0, 0.0),
             };
-            let gain = kernel_gain::<FILTERED>(w[k], s, ax, ay);
-            let (sin, cos) = sincos_turns(du * fu[k] + dv * fv[k]);
-            re[k] += gain * cos;
-            im[k] += gain * sin;
+            let gain = kernel_gain::<A, FILTERED>(w[k], s, ax, ay);
+            let (sin, cos) = sincos_turns::<A>(A::mul_add(du, fu[k], dv * fv[k]));
+            re[k] = A::mul_add(gain, cos, re[k]);
+            im[k] = A::mul_add(gain, sin, im[k]);
         }
     }
     (re.iter().sum(), im.iter().sum())
@@ -353,7 +436,7 @@ fn sum_tangent_lanes<const PLANAR: bool, const FILTERED: bool>(
 /// ([`crate::spectrum::isotropic_rescale`]); `FILTERED` reads `axes` in world components, in the tangent
 /// plane, scaled like the phase.
 #[inline(always)]
-fn sum_world_lanes<const ISOTROPIC: bool, const FILTERED: bool>(
+fn sum_world_lanes<A: Arithmetic, const ISOTROPIC: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
     n: Vec3,
@@ -362,82 +445,157 @@ fn sum_world_lanes<const ISOTROPIC: bool, const FILTERED: bool>(
 ) -> (f32, f32) {
     let mut re = [0.0f32; LANES];
     let mut im = [0.0f32; LANES];
-    let len = batch.len() / LANES * LANES;
+    let count = batch.len() / LANES;
+    let (xs, ys, zs) = (
+        runs(batch.x, count),
+        runs(batch.y, count),
+        runs(batch.z, count),
+    );
+    let (ws, fxs, fys, fzs) = (
+        runs(batch.weight, count),
+        runs(batch.fu, count),
+        runs(batch.fv, count),
+        runs(batch.fw, count),
+    );
     let (kx, ky) = (axes.kx, axes.ky);
-    for base in (0..len).step_by(LANES) {
-        let (x, y, z) = (
-            lanes(batch.x, base),
-            lanes(batch.y, base),
-            lanes(batch.z, base),
-        );
-        let w = lanes(batch.weight, base);
-        let (fx, fy, fz) = (
-            lanes(batch.fu, base),
-            lanes(batch.fv, base),
-            lanes(batch.fw, base),
-        );
+    let dot = |x: f32, y: f32, z: f32, v: Vec3| A::mul_add(x, v.x, A::mul_add(y, v.y, z * v.z));
+    for run in 0..count {
+        let (x, y, z, w) = (&xs[run], &ys[run], &zs[run], &ws[run]);
+        let (fx, fy, fz) = (&fxs[run], &fys[run], &fzs[run]);
         for k in 0..LANES {
             let (dx, dy, dz) = (q.x - x[k], q.y - y[k], q.z - z[k]);
-            let s = dx * dx + dy * dy + dz * dz;
-            let dn = dx * n.x + dy * n.y + dz * n.z;
-            let f_n = fx[k] * n.x + fy[k] * n.y + fz[k] * n.z;
-            let phase = dx * fx[k] + dy * fy[k] + dz * fz[k] - dn * f_n;
+            let s = A::mul_add(dx, dx, A::mul_add(dy, dy, dz * dz));
+            let dn = dot(dx, dy, dz, n);
+            let f_n = dot(fx[k], fy[k], fz[k], n);
+            let phase = A::mul_add(-dn, f_n, dot(dx, dy, dz, Vec3::new(fx[k], fy[k], fz[k])));
             let rescale = match ISOTROPIC {
                 true => isotropic_rescale(fx[k], fy[k], fz[k], f_n, n),
                 false => 1.0,
             };
             let (ax, ay) = match FILTERED {
                 true => (
-                    (fx[k] * kx.x + fy[k] * kx.y + fz[k] * kx.z) * rescale,
-                    (fx[k] * ky.x + fy[k] * ky.y + fz[k] * ky.z) * rescale,
+                    dot(fx[k], fy[k], fz[k], kx) * rescale,
+                    dot(fx[k], fy[k], fz[k], ky) * rescale,
                 ),
                 false => (0.0, 0.0),
             };
-            let gain = kernel_gain::<FILTERED>(w[k], s, ax, ay);
-            let (sin, cos) = sincos_turns(phase * rescale * scale);
-            re[k] += gain * cos;
-            im[k] += gain * sin;
+            let gain = kernel_gain::<A, FILTERED>(w[k], s, ax, ay);
+            let (sin, cos) = sincos_turns::<A>(phase * rescale * scale);
+            re[k] = A::mul_add(gain, cos, re[k]);
+            im[k] = A::mul_add(gain, sin, im[k]);
         }
     }
     (re.iter().sum(), im.iter().sum())
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn sum_tangent_avx2<const PLANAR: bool, const FILTERED: bool>(
-    batch: BatchView<'_>,
-    q: Vec3,
-    t: Vec3,
-    b: Vec3,
-    axes: FilterAxes,
-) -> (f32, f32) {
-    sum_tangent_lanes::<PLANAR, FILTERED>(batch, q, t, b, axes)
+/// The widest SIMD the CPU offers the kernel sums, detected once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Simd {
+    /// AVX-512F: a run of [`LANES`] in one register, 32 registers (no spills).
+    Avx512,
+    /// AVX2 and FMA: a run in two registers.
+    Avx2,
+    /// Whatever the target's baseline is ([`Portable`] arithmetic).
+    Baseline,
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn sum_world_avx2<const ISOTROPIC: bool, const FILTERED: bool>(
-    batch: BatchView<'_>,
-    q: Vec3,
-    n: Vec3,
-    scale: f32,
-    axes: FilterAxes,
-) -> (f32, f32) {
-    sum_world_lanes::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
-}
-
-fn has_avx2() -> bool {
+fn simd() -> Simd {
     #[cfg(target_arch = "x86_64")]
     {
-        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+        static LEVEL: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+        *LEVEL.get_or_init(|| {
+            if std::is_x86_feature_detected!("avx512f") {
+                Simd::Avx512
+            } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+            {
+                Simd::Avx2
+            } else {
+                Simd::Baseline
+            }
+        })
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        false
+        Simd::Baseline
     }
 }
 
-/// [`sum_tangent_lanes`], the AVX2 build where the CPU has it (checked at run time).
+/// The x86-64 builds of the sums and the cull: the same code, compiled for each [`Simd`]
+/// level.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::*;
+
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub fn cull_avx512(
+        batch: &ImpulseBatch,
+        lo: Vec3,
+        hi: Vec3,
+        reach2: f32,
+        kept: &mut Vec<u32>,
+        out: &mut ImpulseBatch,
+    ) -> Range<usize> {
+        batch.cull_append_lanes(lo, hi, reach2, kept, out)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    pub fn cull_avx2(
+        batch: &ImpulseBatch,
+        lo: Vec3,
+        hi: Vec3,
+        reach2: f32,
+        kept: &mut Vec<u32>,
+        out: &mut ImpulseBatch,
+    ) -> Range<usize> {
+        batch.cull_append_lanes(lo, hi, reach2, kept, out)
+    }
+
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub fn tangent_avx512<const PLANAR: bool, const FILTERED: bool>(
+        batch: BatchView<'_>,
+        q: Vec3,
+        t: Vec3,
+        b: Vec3,
+        axes: FilterAxes,
+    ) -> (f32, f32) {
+        sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    pub fn tangent_avx2<const PLANAR: bool, const FILTERED: bool>(
+        batch: BatchView<'_>,
+        q: Vec3,
+        t: Vec3,
+        b: Vec3,
+        axes: FilterAxes,
+    ) -> (f32, f32) {
+        sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
+    }
+
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub fn world_avx512<const ISOTROPIC: bool, const FILTERED: bool>(
+        batch: BatchView<'_>,
+        q: Vec3,
+        n: Vec3,
+        scale: f32,
+        axes: FilterAxes,
+    ) -> (f32, f32) {
+        sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    pub fn world_avx2<const ISOTROPIC: bool, const FILTERED: bool>(
+        batch: BatchView<'_>,
+        q: Vec3,
+        n: Vec3,
+        scale: f32,
+        axes: FilterAxes,
+    ) -> (f32, f32) {
+        sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+    }
+}
+
+/// [`sum_tangent_lanes`], built for the CPU's [`Simd`] level (checked at run time).
 fn sum_tangent_dispatch<const PLANAR: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
@@ -445,15 +603,18 @@ fn sum_tangent_dispatch<const PLANAR: bool, const FILTERED: bool>(
     b: Vec3,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_tangent_avx2::<PLANAR, FILTERED>(batch, q, t, b, axes) };
+    match simd() {
+        // SAFETY: the CPU supports the build's features (`simd` checked them).
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { x86::tangent_avx512::<PLANAR, FILTERED>(batch, q, t, b, axes) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { x86::tangent_avx2::<PLANAR, FILTERED>(batch, q, t, b, axes) },
+        _ => sum_tangent_lanes::<Portable, PLANAR, FILTERED>(batch, q, t, b, axes),
     }
-    sum_tangent_lanes::<PLANAR, FILTERED>(batch, q, t, b, axes)
 }
 
-/// [`sum_world_lanes`], the AVX2 build where the CPU has it (checked at run time).
+/// [`sum_world_lanes`], built for the CPU's [`Simd`] level (checked at run time).
 fn sum_world_dispatch<const ISOTROPIC: bool, const FILTERED: bool>(
     batch: BatchView<'_>,
     q: Vec3,
@@ -461,12 +622,17 @@ fn sum_world_dispatch<const ISOTROPIC: bool, const FILTERED: bool>(
     scale: f32,
     axes: FilterAxes,
 ) -> (f32, f32) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports avx2 and fma (checked above).
-        return unsafe { sum_world_avx2::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes) };
+    match simd() {
+        // SAFETY: the CPU supports the build's features (`simd` checked them).
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe {
+            x86::world_avx512::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+        },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { x86::world_avx2::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes) },
+        _ => sum_world_lanes::<Portable, ISOTROPIC, FILTERED>(batch, q, n, scale, axes),
     }
-    sum_world_lanes::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
 }
 
 /// Kernel sum for tangent-frame frequencies (see `sum_tangent_lanes`).
@@ -524,7 +690,12 @@ mod tests {
         for i in 0..=1000 {
             let s = i as f32 / 1000.0;
             let exact = (-LN_20 as f64 * s as f64).exp();
-            assert!((envelope(s) as f64 - exact).abs() < 2e-6, "s = {s}");
+            for (name, value) in [
+                ("portable", envelope::<Portable>(s)),
+                ("fma", envelope::<Fma>(s)),
+            ] {
+                assert!((value as f64 - exact).abs() < 2e-6, "{name}, s = {s}");
+            }
         }
     }
 
@@ -533,24 +704,36 @@ mod tests {
         for i in 0..=20_000 {
             let x = i as f32 * 0.004_37;
             let exact = (-(x as f64)).exp();
-            let relative = (exp_neg(x) as f64 - exact).abs() / exact;
-            assert!(
-                relative < 4e-6 + 7e-8 * x as f64 || x > 87.0,
-                "x = {x}: {relative}"
-            );
+            for (name, value) in [
+                ("portable", exp_neg::<Portable>(x)),
+                ("fma", exp_neg::<Fma>(x)),
+            ] {
+                let relative = (value as f64 - exact).abs() / exact;
+                assert!(
+                    relative < 4e-6 + 7e-8 * x as f64 || x > 87.0,
+                    "{name}, x = {x}: {relative}"
+                );
+            }
         }
-        assert!(exp_neg(1e9) > 0.0 && exp_neg(1e9) < 1e-37);
-        assert_eq!(exp_neg(0.0), 1.0);
+        for value in [exp_neg::<Portable>(1e9), exp_neg::<Fma>(1e9)] {
+            assert!(value > 0.0 && value < 1e-37);
+        }
+        assert_eq!(exp_neg::<Portable>(0.0), 1.0);
+        assert_eq!(exp_neg::<Fma>(0.0), 1.0);
     }
 
     #[test]
     fn sincos_matches_libm_over_many_turns() {
         for i in -20_000..=20_000 {
             let t = i as f32 * 0.001_37;
-            let (s, c) = sincos_turns(t);
             let angle = std::f64::consts::TAU * t as f64;
-            assert!((s as f64 - angle.sin()).abs() < 3e-6, "sin at {t}");
-            assert!((c as f64 - angle.cos()).abs() < 3e-6, "cos at {t}");
+            for (name, (s, c)) in [
+                ("portable", sincos_turns::<Portable>(t)),
+                ("fma", sincos_turns::<Fma>(t)),
+            ] {
+                assert!((s as f64 - angle.sin()).abs() < 3e-6, "{name}: sin at {t}");
+                assert!((c as f64 - angle.cos()).abs() < 3e-6, "{name}: cos at {t}");
+            }
         }
     }
 
@@ -572,13 +755,20 @@ mod tests {
         batch.pad();
         let view = batch.view(0..batch.len());
         let q = Vec3::new(0.3, 0.7, 0.0);
-        let (a, b) = sum_tangent(view, q, Vec3::X, Vec3::Y);
-        let (c, d) = sum_tangent_lanes::<false, false>(view, q, Vec3::X, Vec3::Y, FilterAxes::NONE);
+        let (x, y, none) = (Vec3::X, Vec3::Y, FilterAxes::NONE);
+        // The dispatched sum (fused on AVX2) against the portable one: rounding apart.
+        let (a, b) = sum_tangent(view, q, x, y);
+        let (c, d) = sum_tangent_lanes::<Portable, false, false>(view, q, x, y, none);
         assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
-        // The 2D specialisation drops only zero terms: equal to the last bit.
+        // The 2D specialisation drops only zero terms: equal to the last bit, in either
+        // arithmetic.
         assert_eq!(
-            sum_plane(view, q),
-            sum_tangent_lanes::<true, false>(view, q, Vec3::X, Vec3::Y, FilterAxes::NONE)
+            sum_tangent_lanes::<Portable, true, false>(view, q, x, y, none),
+            sum_tangent_lanes::<Portable, false, false>(view, q, x, y, none)
+        );
+        assert_eq!(
+            sum_tangent_lanes::<Fma, true, false>(view, q, x, y, none),
+            sum_tangent_lanes::<Fma, false, false>(view, q, x, y, none)
         );
         let (e, f) = sum_plane(view, q);
         assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);
