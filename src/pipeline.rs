@@ -267,8 +267,24 @@ pub fn prepare_with_progress(
         frequency,
         added_triangles,
     } = configure(mesh, settings)?;
-    let scene = Scene::new(&shaded.mesh);
-    shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
+    let start = std::time::Instant::now();
+    let scene = if shaded.contrast_needs_scene(&contrast) {
+        let scene = Scene::new(&shaded.mesh);
+        shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
+        scene
+    } else {
+        // The BVH build is mostly one thread: the contrast runs beside it.
+        let (scene, estimated) = rayon::join(
+            || Scene::new(&shaded.mesh),
+            || shaded.estimate_vertex_contrast(&contrast, None, progress),
+        );
+        shaded.store_vertex_contrast(estimated?);
+        scene
+    };
+    log::debug!(
+        "ray-casting BVH and vertex contrast in {:.2?}",
+        start.elapsed()
+    );
     Ok(PreparedMesh {
         shaded,
         scene,

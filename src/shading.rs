@@ -6,13 +6,23 @@
 use glam::Vec3;
 
 use crate::contrast::surface::SurfaceWindow;
-use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
+use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, Window, mesh_contrast};
 use crate::error::Result;
 use crate::layers::{MAX_LAYERS, NoiseLayer};
 use crate::mesh::{Mesh, TangentField};
 use crate::noise::{Evaluator, FilteredSample, GaborNoise, NoiseSample, SurfacePoint};
 use crate::progress::Progress;
 use crate::render::{Scene, SurfaceHit};
+
+/// A layer's estimated vertex contrast and the surface window it was gathered over.
+type LayerEstimate = (Vec<f32>, Option<SurfaceWindow>);
+
+/// The vertex contrast of every layer, estimated but not stored yet
+/// ([`ShadedMesh::estimate_vertex_contrast`]).
+pub(crate) struct EstimatedContrast {
+    first: LayerEstimate,
+    layers: Vec<LayerEstimate>,
+}
 
 /// The layers' samples at one hit (`layer_samples`).
 #[derive(Default)]
@@ -285,21 +295,10 @@ impl ShadedMesh {
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<()> {
-        let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
-            .map(|i| self.vertex_point(i))
-            .collect();
-        let projector = scene.map(|s| s as &dyn SurfaceProjector);
-        let (result, window) = mesh_contrast(
-            &self.noise,
-            &points,
-            &self.mesh.triangles,
-            config,
-            projector,
-            progress,
-        )?;
-        self.vertex_contrast = Some(result.contrast);
-        self.surface_window = window;
-        self.compute_layer_contrast(scene, progress)
+        let first = self.estimate_contrast(&self.noise, config, scene, progress)?;
+        let layers = self.estimate_layer_contrast(scene, progress)?;
+        self.store_contrast(Some(first), layers);
+        Ok(())
     }
 
     /// The vertex contrast of the layers beyond the first only (each with its own
@@ -310,26 +309,81 @@ impl ShadedMesh {
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<()> {
-        if self.layers.is_empty() {
-            return Ok(());
-        }
+        let layers = self.estimate_layer_contrast(scene, progress)?;
+        self.store_contrast(None, layers);
+        Ok(())
+    }
+
+    /// Whether estimating the contrast of `config` or of a layer projects onto the surface,
+    /// so that it needs the [`Scene`] (the tangent window's refinement passes).
+    pub(crate) fn contrast_needs_scene(&self, config: &ContrastConfig) -> bool {
+        let refines = |c: &ContrastConfig| c.window == Window::Tangent && c.iterations > 1;
+        refines(config) || self.layers.iter().any(|layer| refines(&layer.contrast))
+    }
+
+    /// [`ShadedMesh::compute_vertex_contrast`] without storing the result: what may run
+    /// beside the building of the scene when it does not need it
+    /// ([`ShadedMesh::contrast_needs_scene`]).
+    pub(crate) fn estimate_vertex_contrast(
+        &self,
+        config: &ContrastConfig,
+        scene: Option<&Scene>,
+        progress: &dyn Progress,
+    ) -> Result<EstimatedContrast> {
+        Ok(EstimatedContrast {
+            first: self.estimate_contrast(&self.noise, config, scene, progress)?,
+            layers: self.estimate_layer_contrast(scene, progress)?,
+        })
+    }
+
+    /// Stores what [`ShadedMesh::estimate_vertex_contrast`] estimated.
+    pub(crate) fn store_vertex_contrast(&mut self, estimated: EstimatedContrast) {
+        self.store_contrast(Some(estimated.first), estimated.layers);
+    }
+
+    /// The contrast of `noise` at every vertex, with its surface window.
+    fn estimate_contrast(
+        &self,
+        noise: &GaborNoise,
+        config: &ContrastConfig,
+        scene: Option<&Scene>,
+        progress: &dyn Progress,
+    ) -> Result<LayerEstimate> {
         let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
             .map(|i| self.vertex_point(i))
             .collect();
         let projector = scene.map(|s| s as &dyn SurfaceProjector);
-        for layer in &mut self.layers {
-            let (result, window) = mesh_contrast(
-                &layer.noise,
-                &points,
-                &self.mesh.triangles,
-                &layer.contrast,
-                projector,
-                progress,
-            )?;
-            layer.vertex_contrast = Some(result.contrast);
+        let (result, window) = mesh_contrast(
+            noise,
+            &points,
+            &self.mesh.triangles,
+            config,
+            projector,
+            progress,
+        )?;
+        Ok((result.contrast, window))
+    }
+
+    fn estimate_layer_contrast(
+        &self,
+        scene: Option<&Scene>,
+        progress: &dyn Progress,
+    ) -> Result<Vec<LayerEstimate>> {
+        self.layers
+            .iter()
+            .map(|layer| self.estimate_contrast(&layer.noise, &layer.contrast, scene, progress))
+            .collect()
+    }
+
+    fn store_contrast(&mut self, first: Option<LayerEstimate>, layers: Vec<LayerEstimate>) {
+        if let Some((contrast, window)) = first {
+            self.vertex_contrast = Some(contrast);
+            self.surface_window = window;
+        }
+        for (layer, (contrast, window)) in self.layers.iter_mut().zip(layers) {
+            layer.vertex_contrast = Some(contrast);
             layer.surface_window = window;
         }
-        Ok(())
     }
 
     /// The layers' unit-variance complex samples at a hit (each divided by its interpolated

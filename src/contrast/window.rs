@@ -111,18 +111,27 @@ impl Nodes {
         let radius = 1.5 * spacing;
         let mut grid: FxHashMap<IVec3, Vec<u32>> = FxHashMap::default();
         let mut vertex: Vec<u32> = Vec::new();
+        let covers = |n: u32, vertex: &[u32], p: &SurfacePoint| {
+            let q = &points[vertex[n as usize] as usize];
+            q.position.distance(p.position) < spacing && q.normal.dot(p.normal) >= NORMAL_AGREEMENT
+        };
+        // The node that covered the previous vertex is tried first: neighbouring vertices are
+        // near in most files, so most lookups end there instead of in 27 cells. (Only whether
+        // some node covers the vertex matters, not which.)
+        let mut last: Option<u32> = None;
         for (v, p) in points.iter().enumerate() {
+            if let Some(n) = last
+                && covers(n, &vertex, p)
+            {
+                continue;
+            }
             let cell = cell_of(p.position, radius);
-            let taken = block(cell).any(|c| {
-                grid.get(&c).is_some_and(|list| {
-                    list.iter().any(|&n| {
-                        let q = &points[vertex[n as usize] as usize];
-                        q.position.distance(p.position) < spacing
-                            && q.normal.dot(p.normal) >= NORMAL_AGREEMENT
-                    })
-                })
-            });
-            if !taken {
+            last = block(cell)
+                .filter_map(|c| grid.get(&c))
+                .flatten()
+                .copied()
+                .find(|&n| covers(n, &vertex, p));
+            if last.is_none() {
                 grid.entry(cell).or_default().push(vertex.len() as u32);
                 vertex.push(v as u32);
             }
@@ -135,31 +144,55 @@ impl Nodes {
         // selection skipped it for a node within a spacing whose normal agrees.
         let inv_two_s2 = 1.0 / (2.0 * (0.5 * spacing).powi(2));
         let (grid, nodes) = (&grid, &vertex);
-        let near = |p: &SurfacePoint| -> Vec<(u32, f32)> {
-            let mut found: Vec<(u32, f32)> = block(cell_of(p.position, radius))
-                .filter_map(|c| grid.get(&c))
-                .flatten()
-                .filter_map(|&n| {
-                    let q = &points[nodes[n as usize] as usize];
-                    let d2 = q.position.distance_squared(p.position);
-                    (d2 <= radius * radius && q.normal.dot(p.normal) >= NORMAL_AGREEMENT)
-                        .then(|| (n, (-d2 * inv_two_s2).exp()))
-                })
-                .collect();
-            found.sort_unstable_by_key(|&(n, _)| n);
-            let total: f32 = found.iter().map(|e| e.1).sum();
-            found.iter_mut().for_each(|e| e.1 /= total);
-            found
+        // Appends vertex `p`'s (node, weight) entries, ascending by node.
+        let near = |p: &SurfacePoint, found: &mut Vec<(u32, f32)>| {
+            let start = found.len();
+            found.extend(
+                block(cell_of(p.position, radius))
+                    .filter_map(|c| grid.get(&c))
+                    .flatten()
+                    .filter_map(|&n| {
+                        let q = &points[nodes[n as usize] as usize];
+                        let d2 = q.position.distance_squared(p.position);
+                        (d2 <= radius * radius && q.normal.dot(p.normal) >= NORMAL_AGREEMENT)
+                            .then(|| (n, (-d2 * inv_two_s2).exp()))
+                    }),
+            );
+            let list = &mut found[start..];
+            list.sort_unstable_by_key(|&(n, _)| n);
+            let total: f32 = list.iter().map(|e| e.1).sum();
+            list.iter_mut().for_each(|e| e.1 /= total);
         };
-        let lists: Vec<Vec<(u32, f32)>> = points.par_iter().map(near).collect();
-        let total: usize = lists.iter().map(Vec::len).sum();
+        // In chunks of vertices, each one flat list and its lengths (not a list per vertex:
+        // a million small allocations on a scan).
+        const CHUNK: usize = 4096;
+        let chunks: Vec<(Vec<(u32, f32)>, Vec<u32>)> = points
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                let mut found = Vec::with_capacity(8 * chunk.len());
+                let ends = chunk
+                    .iter()
+                    .map(|p| {
+                        near(p, &mut found);
+                        found.len() as u32
+                    })
+                    .collect();
+                (found, ends)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|(found, _)| found.len()).sum();
         let mut offsets = crate::budget::try_vec("the node interpolation", points.len() + 1, 0)?;
         let mut node = Vec::with_capacity(total);
         let mut weight = Vec::with_capacity(total);
-        for (v, list) in lists.iter().enumerate() {
-            node.extend(list.iter().map(|e| e.0));
-            weight.extend(list.iter().map(|e| e.1));
-            offsets[v + 1] = node.len() as u32;
+        let mut v = 0;
+        for (found, ends) in &chunks {
+            let base = node.len() as u32;
+            node.extend(found.iter().map(|e| e.0));
+            weight.extend(found.iter().map(|e| e.1));
+            for &end in ends {
+                offsets[v + 1] = base + end;
+                v += 1;
+            }
         }
         Ok(Some(Nodes {
             vertex,

@@ -1,4 +1,4 @@
-//! A mesh prepared for ray casting: its triangles under an obvhs CWBVH, closest-hit
+//! A mesh prepared for ray casting: its triangles under an obvhs BVH, closest-hit
 //! traversal, and the surface hits it returns (shading normals, barycentric interpolation).
 
 use std::time::Duration;
@@ -7,6 +7,7 @@ use glam::{Vec2, Vec3, Vec3A};
 use obvhs::{
     Boundable, BvhBuildParams,
     aabb::Aabb,
+    bvh2::{Bvh2, builder::build_bvh2},
     cwbvh::{CwBvh, builder::build_cwbvh},
     ray::{Ray, RayHit},
     triangle::Triangle,
@@ -15,17 +16,54 @@ use obvhs::{
 use super::watertight::WatertightRay;
 use crate::mesh::{Mesh, renderable_bounds, renderable_triangle};
 
-/// Above this many triangles the BVH is built with obvhs' fast preset instead of medium.
+/// Above this many triangles the BVH is a binary one, built with obvhs' very fast preset,
+/// instead of a compressed wide one (medium preset). Measured on the boot subdivided to 2.1 M
+/// triangles, one core: 1.0 s against 2.2 s for the wide BVH's fast preset, most of it the
+/// conversion to the wide layout. A scan is rendered offline at a few hundred thousand rays,
+/// where the build, not the traversal, is what the user waits for.
 const FAST_BVH_TRIANGLES: usize = 500_000;
 
-/// A mesh prepared for ray casting: its triangles in BVH order and an obvhs CWBVH over them.
+/// The hierarchy over the triangles (both index primitives through `primitive_indices` and
+/// traverse alike).
+enum Hierarchy {
+    /// obvhs' compressed wide BVH: the fastest traversal.
+    Wide(CwBvh),
+    /// obvhs' binary BVH: the fastest build.
+    Binary(Bvh2),
+}
+
+impl Hierarchy {
+    fn primitive_indices(&self) -> &[u32] {
+        match self {
+            Hierarchy::Wide(bvh) => &bvh.primitive_indices,
+            Hierarchy::Binary(bvh) => &bvh.primitive_indices,
+        }
+    }
+
+    /// The closest hit of `ray` (`intersect` gives a primitive's distance), as obvhs'
+    /// `ray_traverse`.
+    #[inline(always)]
+    fn ray_traverse(
+        &self,
+        ray: Ray,
+        hit: &mut RayHit,
+        intersect: impl FnMut(&Ray, usize) -> f32,
+    ) -> bool {
+        match self {
+            Hierarchy::Wide(bvh) => bvh.ray_traverse(ray, hit, intersect),
+            Hierarchy::Binary(bvh) => bvh.ray_traverse(ray, hit, intersect),
+        }
+    }
+}
+
+/// A mesh prepared for ray casting: its triangles in BVH order and an obvhs BVH over them.
 ///
 /// The scene copies what it needs from the mesh (positions per triangle, indices, normals), so
 /// it does not borrow it. Triangles with an out-of-range vertex index, a non-finite vertex or
 /// zero area are left out of the BVH (they can never be hit) and counted in
 /// [`Scene::skipped_triangles`].
 pub struct Scene {
-    bvh: Option<CwBvh>,
+    bvh: Option<Hierarchy>,
     /// Triangles in BVH primitive order: `tris[i]` is primitive `i` of the BVH.
     tris: Vec<Triangle>,
     /// Mesh triangle index of each entry of `tris`.
@@ -120,61 +158,67 @@ impl SurfaceHit {
 }
 
 impl Scene {
-    /// Builds the scene and its BVH from `mesh` (PLOC, obvhs' medium preset).
+    /// Builds the scene and its BVH from `mesh` (PLOC: obvhs' medium preset, a binary BVH
+    /// with its very fast preset above [`FAST_BVH_TRIANGLES`]).
     pub fn new(mesh: &Mesh) -> Scene {
-        let mut tris = Vec::with_capacity(mesh.triangles.len());
-        let mut ids = Vec::with_capacity(mesh.triangles.len());
+        Scene::with_hierarchy(mesh, mesh.triangles.len() > FAST_BVH_TRIANGLES)
+    }
+
+    /// [`Scene::new`] with the binary BVH (`binary`) or the wide one, whatever the size.
+    fn with_hierarchy(mesh: &Mesh, binary: bool) -> Scene {
         let (bounds_min, bounds_max) = renderable_bounds(&mesh.positions, &mesh.triangles);
+        // The BVH is built over triangle boxes padded by a small fraction of the scene size:
+        // obvhs' ray/box slab test is not conservative, and a ray that hits a triangle
+        // exactly on its box's boundary (an edge of an axis-aligned face, say) could
+        // otherwise be culled with the box, leaving a crack.
+        let extent = (bounds_max - bounds_min).max_element();
+        let magnitude = bounds_min.abs().max(bounds_max.abs()).max_element();
+        let pad = Vec3A::splat(1e-5 * (extent + magnitude).max(f32::MIN_POSITIVE));
+        let triangle = |[p0, p1, p2]: [Vec3; 3]| Triangle {
+            v0: p0.into(),
+            v1: p1.into(),
+            v2: p2.into(),
+        };
+        // Boxes first, the triangles only once in BVH order: on a scan the two copies of the
+        // triangles were the largest allocation of the build.
+        let mut boxes = Vec::with_capacity(mesh.triangles.len());
+        let mut ids = Vec::with_capacity(mesh.triangles.len());
         for (i, &t) in mesh.triangles.iter().enumerate() {
-            let Some([p0, p1, p2]) = renderable_triangle(&mesh.positions, t) else {
-                continue;
-            };
-            tris.push(Triangle {
-                v0: p0.into(),
-                v1: p1.into(),
-                v2: p2.into(),
-            });
-            ids.push(i as u32);
+            if let Some(corners) = renderable_triangle(&mesh.positions, t) {
+                let b = triangle(corners).aabb();
+                boxes.push(PaddedBox(Aabb::new(b.min - pad, b.max + pad)));
+                ids.push(i as u32);
+            }
         }
-        let skipped = mesh.triangles.len() - tris.len();
+        let skipped = mesh.triangles.len() - ids.len();
         if skipped > 0 {
             log::warn!("{skipped} degenerate or invalid triangles left out of the ray-casting BVH");
         }
-        let (bvh, tris, tri_ids) = if tris.is_empty() {
+        let (bvh, tris, tri_ids) = if boxes.is_empty() {
             (None, Vec::new(), Vec::new())
         } else {
-            // The BVH is built over triangle boxes padded by a small fraction of the scene size:
-            // obvhs' ray/box slab test is not conservative, and a ray that hits a triangle
-            // exactly on its box's boundary (an edge of an axis-aligned face, say) could
-            // otherwise be culled with the box, leaving a crack.
-            let extent = (bounds_max - bounds_min).max_element();
-            let magnitude = bounds_min.abs().max(bounds_max.abs()).max_element();
-            let pad = Vec3A::splat(1e-5 * (extent + magnitude).max(f32::MIN_POSITIVE));
-            let boxes: Vec<PaddedBox> = tris
-                .iter()
-                .map(|t| {
-                    let b = t.aabb();
-                    PaddedBox(Aabb::new(b.min - pad, b.max + pad))
-                })
-                .collect();
-            // Scan-sized meshes get the faster build: at the image sizes rendered offline the
-            // build, not the traversal, dominates there.
-            let params = if boxes.len() > FAST_BVH_TRIANGLES {
-                BvhBuildParams::fast_build()
+            let bvh = if binary {
+                let params = BvhBuildParams::fastest_build();
+                Hierarchy::Binary(build_bvh2(&boxes, params, &mut Duration::default()))
             } else {
-                BvhBuildParams::medium_build()
+                let params = BvhBuildParams::medium_build();
+                Hierarchy::Wide(build_cwbvh(&boxes, params, &mut Duration::default()))
             };
-            let bvh = build_cwbvh(&boxes, params, &mut Duration::default());
-            // Reorder the triangles into BVH primitive order for locality and a direct lookup.
-            let ordered: Vec<Triangle> = bvh
-                .primitive_indices
-                .iter()
-                .map(|&p| tris[p as usize])
-                .collect();
+            drop(boxes);
+            // The triangles in BVH primitive order, for locality and a direct lookup (each
+            // was renderable above, so its corners are read as they were).
             let ordered_ids: Vec<u32> = bvh
-                .primitive_indices
+                .primitive_indices()
                 .iter()
                 .map(|&p| ids[p as usize])
+                .collect();
+            drop(ids);
+            let ordered: Vec<Triangle> = ordered_ids
+                .iter()
+                .map(|&id| {
+                    let t = mesh.triangles[id as usize];
+                    triangle(t.map(|v| mesh.positions[v as usize]))
+                })
                 .collect();
             (Some(bvh), ordered, ordered_ids)
         };
@@ -337,8 +381,15 @@ mod tests {
     }
 
     /// Compares BVH hits with brute force for `count` random rays aimed at the mesh's box.
+    /// Both hierarchies' closest hits against every triangle's.
     fn check_against_brute_force(mesh: &Mesh, rng: &mut Rng, count: usize) {
-        let scene = Scene::new(mesh);
+        for binary in [false, true] {
+            check_hierarchy_against_brute_force(mesh, rng, count, binary);
+        }
+    }
+
+    fn check_hierarchy_against_brute_force(mesh: &Mesh, rng: &mut Rng, count: usize, binary: bool) {
+        let scene = Scene::with_hierarchy(mesh, binary);
         let (min, max) = scene.bounds();
         let centre = 0.5 * (min + max);
         let radius = 0.5 * (max - min).length();
