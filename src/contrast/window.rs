@@ -144,36 +144,44 @@ impl Nodes {
         // selection skipped it for a node within a spacing whose normal agrees.
         let inv_two_s2 = 1.0 / (2.0 * (0.5 * spacing).powi(2));
         let (grid, nodes) = (&grid, &vertex);
-        // Appends vertex `p`'s (node, weight) entries, ascending by node.
-        let near = |p: &SurfacePoint, found: &mut Vec<(u32, f32)>| {
+        // The nodes of the 27 cells around `cell`, ascending.
+        let block_nodes = |cell: IVec3, out: &mut Vec<u32>| {
+            out.clear();
+            out.extend(block(cell).filter_map(|c| grid.get(&c)).flatten());
+            out.sort_unstable();
+        };
+        // Appends vertex `p`'s (node, weight) entries, ascending by node, from `candidates`
+        // (the nodes around its cell).
+        let near = |p: &SurfacePoint, candidates: &[u32], found: &mut Vec<(u32, f32)>| {
             let start = found.len();
-            found.extend(
-                block(cell_of(p.position, radius))
-                    .filter_map(|c| grid.get(&c))
-                    .flatten()
-                    .filter_map(|&n| {
-                        let q = &points[nodes[n as usize] as usize];
-                        let d2 = q.position.distance_squared(p.position);
-                        (d2 <= radius * radius && q.normal.dot(p.normal) >= NORMAL_AGREEMENT)
-                            .then(|| (n, (-d2 * inv_two_s2).exp()))
-                    }),
-            );
+            found.extend(candidates.iter().filter_map(|&n| {
+                let q = &points[nodes[n as usize] as usize];
+                let d2 = q.position.distance_squared(p.position);
+                (d2 <= radius * radius && q.normal.dot(p.normal) >= NORMAL_AGREEMENT)
+                    .then(|| (n, (-d2 * inv_two_s2).exp()))
+            }));
             let list = &mut found[start..];
-            list.sort_unstable_by_key(|&(n, _)| n);
             let total: f32 = list.iter().map(|e| e.1).sum();
             list.iter_mut().for_each(|e| e.1 /= total);
         };
         // In chunks of vertices, each one flat list and its lengths (not a list per vertex:
-        // a million small allocations on a scan).
+        // a million small allocations on a scan). Neighbouring vertices share a cell in most
+        // files: its nodes are gathered once for the run of vertices in it.
         const CHUNK: usize = 4096;
-        let chunks: Vec<(Vec<(u32, f32)>, Vec<u32>)> = points
+        let chunks: Vec<ChunkEntries> = points
             .par_chunks(CHUNK)
             .map(|chunk| {
                 let mut found = Vec::with_capacity(8 * chunk.len());
+                let (mut cell, mut candidates) = (None, Vec::new());
                 let ends = chunk
                     .iter()
                     .map(|p| {
-                        near(p, &mut found);
+                        let here = cell_of(p.position, radius);
+                        if cell != Some(here) {
+                            block_nodes(here, &mut candidates);
+                            cell = Some(here);
+                        }
+                        near(p, &candidates, &mut found);
                         found.len() as u32
                     })
                     .collect();
@@ -202,6 +210,10 @@ impl Nodes {
         }))
     }
 }
+
+/// A chunk of vertices' (node, weight) entries, one after the other, and where each vertex's
+/// ends.
+type ChunkEntries = (Vec<(u32, f32)>, Vec<u32>);
 
 fn cell_of(p: Vec3, size: f32) -> IVec3 {
     (p / size).floor().as_ivec3()

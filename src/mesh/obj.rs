@@ -110,7 +110,6 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
     if bytes.is_empty() {
         return Err(Error::mesh(path, "file is empty"));
     }
-    check_face_references(bytes).map_err(|reason| Error::mesh(path, reason))?;
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -126,7 +125,15 @@ pub fn load_obj_bytes(bytes: &[u8], path: &Path) -> Result<Mesh> {
     };
     // tobj is not written to be robust against hostile input (its index arithmetic can
     // overflow); a panic inside it must still come out as an error, never as a crash.
-    let models = match catch_unwind(AssertUnwindSafe(parse)) {
+    // The reference check and the parse read the same bytes independently: they run side
+    // by side (on the 1 M-vertex boot, 0.6 s of the check beside 2.7 s of parsing), and the
+    // check's message wins, as if it had run first.
+    let (references, parsed) = rayon::join(
+        || check_face_references(bytes),
+        || catch_unwind(AssertUnwindSafe(parse)),
+    );
+    references.map_err(|reason| Error::mesh(path, reason))?;
+    let models = match parsed {
         Ok(Ok((models, _materials))) => models,
         Ok(Err(e)) => return Err(Error::mesh(path, format!("invalid OBJ: {e}"))),
         Err(_) => return Err(Error::mesh(path, "invalid OBJ: the OBJ parser failed")),

@@ -16,11 +16,12 @@ use obvhs::{
 use super::watertight::WatertightRay;
 use crate::mesh::{Mesh, renderable_bounds, renderable_triangle};
 
-/// Above this many triangles the BVH is a binary one, built with obvhs' very fast preset,
-/// instead of a compressed wide one (medium preset). Measured on the boot subdivided to 2.1 M
-/// triangles, one core: 1.0 s against 2.2 s for the wide BVH's fast preset, most of it the
-/// conversion to the wide layout. A scan is rendered offline at a few hundred thousand rays,
-/// where the build, not the traversal, is what the user waits for.
+/// Above this many triangles the BVH is a binary one, built with obvhs' fastest preset (no
+/// reinsertion, one triangle a leaf), instead of a compressed wide one (medium preset).
+/// Measured on the boot subdivided to 2.1 M triangles, one core: 0.6 s against 2.2 s for the
+/// wide BVH's fast preset, most of that the conversion to the wide layout. A scan is
+/// rendered offline at a few hundred thousand rays, where the build, not the traversal, is
+/// what the user waits for.
 const FAST_BVH_TRIANGLES: usize = 500_000;
 
 /// The hierarchy over the triangles (both index primitives through `primitive_indices` and
@@ -159,7 +160,7 @@ impl SurfaceHit {
 
 impl Scene {
     /// Builds the scene and its BVH from `mesh` (PLOC: obvhs' medium preset, a binary BVH
-    /// with its very fast preset above [`FAST_BVH_TRIANGLES`]).
+    /// with its fastest preset above [`FAST_BVH_TRIANGLES`]).
     pub fn new(mesh: &Mesh) -> Scene {
         Scene::with_hierarchy(mesh, mesh.triangles.len() > FAST_BVH_TRIANGLES)
     }
