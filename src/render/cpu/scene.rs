@@ -160,7 +160,7 @@ impl SurfaceHit {
 
 impl Scene {
     /// Builds the scene and its BVH from `mesh` (PLOC: obvhs' medium preset, a binary BVH
-    /// with its fastest preset above [`FAST_BVH_TRIANGLES`]).
+    /// with its fastest preset above 500 k triangles).
     pub fn new(mesh: &Mesh) -> Scene {
         Scene::with_hierarchy(mesh, mesh.triangles.len() > FAST_BVH_TRIANGLES)
     }
