@@ -268,12 +268,15 @@ pub fn prepare_with_progress(
         added_triangles,
     } = configure(mesh, settings)?;
     let start = std::time::Instant::now();
-    let scene = if shaded.contrast_needs_scene(&contrast) {
+    let beside = Scene::builds_slowly(shaded.mesh.triangles.len())
+        && !shaded.contrast_needs_scene(&contrast);
+    let scene = if !beside {
         let scene = Scene::new(&shaded.mesh);
         shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
         scene
     } else {
-        // The BVH build is mostly one thread: the contrast runs beside it.
+        // The BVH build is mostly one thread: on a scan the contrast runs beside it (1 M
+        // vertices: 0.5 s less). Smaller meshes gain too little for the memory both hold.
         let (scene, estimated) = rayon::join(
             || Scene::new(&shaded.mesh),
             || shaded.estimate_vertex_contrast(&contrast, None, progress),

@@ -193,11 +193,12 @@ impl Nodes {
         let mut node = Vec::with_capacity(total);
         let mut weight = Vec::with_capacity(total);
         let mut v = 0;
-        for (found, ends) in &chunks {
+        // Each chunk is freed once copied: the lists are not held twice.
+        for (found, ends) in chunks {
             let base = node.len() as u32;
             node.extend(found.iter().map(|e| e.0));
             weight.extend(found.iter().map(|e| e.1));
-            for &end in ends {
+            for end in ends {
                 offsets[v + 1] = base + end;
                 v += 1;
             }

@@ -162,7 +162,14 @@ impl Scene {
     /// Builds the scene and its BVH from `mesh` (PLOC: obvhs' medium preset, a binary BVH
     /// with its fastest preset above 500 k triangles).
     pub fn new(mesh: &Mesh) -> Scene {
-        Scene::with_hierarchy(mesh, mesh.triangles.len() > FAST_BVH_TRIANGLES)
+        Scene::with_hierarchy(mesh, Scene::builds_slowly(mesh.triangles.len()))
+    }
+
+    /// Whether the BVH of a mesh of `triangles` takes long enough to build (the binary
+    /// BVH's sizes, a fraction of a second and up) that work beside it pays for the memory
+    /// both hold at once.
+    pub(crate) fn builds_slowly(triangles: usize) -> bool {
+        triangles > FAST_BVH_TRIANGLES
     }
 
     /// [`Scene::new`] with the binary BVH (`binary`) or the wide one, whatever the size.
