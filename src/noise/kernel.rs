@@ -490,6 +490,7 @@ fn sum_world_lanes<A: Arithmetic, const ISOTROPIC: bool, const FILTERED: bool>(
 
 /// The widest SIMD the CPU offers the kernel sums, detected once.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))] // only x86-64 detects the wider ones
 enum Simd {
     /// AVX-512F: a run of [`LANES`] in one register, 32 registers (no spills).
     Avx512,
