@@ -14,6 +14,7 @@ use gabornorm::mesh::ExternalFiles;
 use gabornorm::{Error, Result};
 
 use super::render::LookArgs;
+use crate::stdout::escape_controls;
 
 /// Largest preset file read (a preset is a few hundred bytes).
 const MAX_PRESET_BYTES: u64 = 64 * 1024;
@@ -37,7 +38,8 @@ impl<'de> serde::Deserialize<'de> for Entries {
                 while let Some((key, value)) = map.next_entry::<String, serde_json::Value>()? {
                     if entries.iter().any(|(k, _)| *k == key) {
                         return Err(serde::de::Error::custom(format!(
-                            "the option '{key}' is given twice"
+                            "the option '{}' is given twice",
+                            escape_controls(&key)
                         )));
                     }
                     entries.push((key, value));
@@ -127,8 +129,11 @@ pub fn options(path: &Path, policy: ExternalFiles) -> Result<Vec<OsString>> {
         if !names.contains(key) {
             return Err(preset_error(
                 path,
+                // Escaped here, not only when printed: the message stays one line (a key
+                // may hold a newline).
                 format!(
-                    "unknown option '{key}' (a preset holds: {})",
+                    "unknown option '{}' (a preset holds: {})",
+                    escape_controls(key),
                     names.join(", ")
                 ),
             ));
