@@ -295,9 +295,8 @@ impl ShadedMesh {
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<()> {
-        let first = self.estimate_contrast(&self.noise, config, scene, progress)?;
-        let layers = self.estimate_layer_contrast(scene, progress)?;
-        self.store_contrast(Some(first), layers);
+        let estimated = self.estimate_vertex_contrast(config, scene, progress)?;
+        self.store_vertex_contrast(estimated);
         Ok(())
     }
 
@@ -309,7 +308,11 @@ impl ShadedMesh {
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<()> {
-        let layers = self.estimate_layer_contrast(scene, progress)?;
+        if self.layers.is_empty() {
+            return Ok(());
+        }
+        let points = self.vertex_points();
+        let layers = self.estimate_layer_contrast(&points, scene, progress)?;
         self.store_contrast(None, layers);
         Ok(())
     }
@@ -330,9 +333,10 @@ impl ShadedMesh {
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<EstimatedContrast> {
+        let points = self.vertex_points();
         Ok(EstimatedContrast {
-            first: self.estimate_contrast(&self.noise, config, scene, progress)?,
-            layers: self.estimate_layer_contrast(scene, progress)?,
+            first: self.estimate_contrast(&points, &self.noise, config, scene, progress)?,
+            layers: self.estimate_layer_contrast(&points, scene, progress)?,
         })
     }
 
@@ -341,21 +345,26 @@ impl ShadedMesh {
         self.store_contrast(Some(estimated.first), estimated.layers);
     }
 
-    /// The contrast of `noise` at every vertex, with its surface window.
+    /// Every vertex's shading point (what each layer's contrast is estimated at).
+    fn vertex_points(&self) -> Vec<SurfacePoint> {
+        (0..self.mesh.positions.len())
+            .map(|i| self.vertex_point(i))
+            .collect()
+    }
+
+    /// The contrast of `noise` at the vertices' `points`, with its surface window.
     fn estimate_contrast(
         &self,
+        points: &[SurfacePoint],
         noise: &GaborNoise,
         config: &ContrastConfig,
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<LayerEstimate> {
-        let points: Vec<SurfacePoint> = (0..self.mesh.positions.len())
-            .map(|i| self.vertex_point(i))
-            .collect();
         let projector = scene.map(|s| s as &dyn SurfaceProjector);
         let (result, window) = mesh_contrast(
             noise,
-            &points,
+            points,
             &self.mesh.triangles,
             config,
             projector,
@@ -366,12 +375,15 @@ impl ShadedMesh {
 
     fn estimate_layer_contrast(
         &self,
+        points: &[SurfacePoint],
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<Vec<LayerEstimate>> {
         self.layers
             .iter()
-            .map(|layer| self.estimate_contrast(&layer.noise, &layer.contrast, scene, progress))
+            .map(|layer| {
+                self.estimate_contrast(points, &layer.noise, &layer.contrast, scene, progress)
+            })
             .collect()
     }
 

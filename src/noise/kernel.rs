@@ -82,10 +82,10 @@ impl ImpulseBatch {
         match simd() {
             // SAFETY: the CPU supports the build's features (`simd` checked them).
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => unsafe { x86::cull_avx512(self, lo, hi, reach2, kept, out) },
+            Simd::Avx512 => unsafe { x86::avx512::cull(self, lo, hi, reach2, kept, out) },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => unsafe { x86::cull_avx2(self, lo, hi, reach2, kept, out) },
+            Simd::Avx2 => unsafe { x86::avx2::cull(self, lo, hi, reach2, kept, out) },
             _ => self.cull_append_lanes(lo, hi, reach2, kept, out),
         }
     }
@@ -521,79 +521,54 @@ fn simd() -> Simd {
     }
 }
 
-/// The x86-64 builds of the sums and the cull: the same code, compiled for each [`Simd`]
-/// level.
+/// The x86-64 builds of the sums and the cull: the same code, compiled for each wider
+/// [`Simd`] level, one module per level.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::*;
+    macro_rules! level {
+        ($name:ident, $features:literal) => {
+            pub mod $name {
+                use super::super::*;
 
-    #[target_feature(enable = "avx512f,avx2,fma")]
-    pub fn cull_avx512(
-        batch: &ImpulseBatch,
-        lo: Vec3,
-        hi: Vec3,
-        reach2: f32,
-        kept: &mut Vec<u32>,
-        out: &mut ImpulseBatch,
-    ) -> Range<usize> {
-        batch.cull_append_lanes(lo, hi, reach2, kept, out)
+                #[target_feature(enable = $features)]
+                pub fn cull(
+                    batch: &ImpulseBatch,
+                    lo: Vec3,
+                    hi: Vec3,
+                    reach2: f32,
+                    kept: &mut Vec<u32>,
+                    out: &mut ImpulseBatch,
+                ) -> Range<usize> {
+                    batch.cull_append_lanes(lo, hi, reach2, kept, out)
+                }
+
+                #[target_feature(enable = $features)]
+                pub fn tangent<const PLANAR: bool, const FILTERED: bool>(
+                    batch: BatchView<'_>,
+                    q: Vec3,
+                    t: Vec3,
+                    b: Vec3,
+                    axes: FilterAxes,
+                ) -> (f32, f32) {
+                    sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
+                }
+
+                #[target_feature(enable = $features)]
+                pub fn world<const ISOTROPIC: bool, const FILTERED: bool>(
+                    batch: BatchView<'_>,
+                    q: Vec3,
+                    n: Vec3,
+                    scale: f32,
+                    axes: FilterAxes,
+                ) -> (f32, f32) {
+                    sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+                }
+            }
+        };
     }
 
-    #[target_feature(enable = "avx2,fma")]
-    pub fn cull_avx2(
-        batch: &ImpulseBatch,
-        lo: Vec3,
-        hi: Vec3,
-        reach2: f32,
-        kept: &mut Vec<u32>,
-        out: &mut ImpulseBatch,
-    ) -> Range<usize> {
-        batch.cull_append_lanes(lo, hi, reach2, kept, out)
-    }
-
-    #[target_feature(enable = "avx512f,avx2,fma")]
-    pub fn tangent_avx512<const PLANAR: bool, const FILTERED: bool>(
-        batch: BatchView<'_>,
-        q: Vec3,
-        t: Vec3,
-        b: Vec3,
-        axes: FilterAxes,
-    ) -> (f32, f32) {
-        sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    pub fn tangent_avx2<const PLANAR: bool, const FILTERED: bool>(
-        batch: BatchView<'_>,
-        q: Vec3,
-        t: Vec3,
-        b: Vec3,
-        axes: FilterAxes,
-    ) -> (f32, f32) {
-        sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
-    }
-
-    #[target_feature(enable = "avx512f,avx2,fma")]
-    pub fn world_avx512<const ISOTROPIC: bool, const FILTERED: bool>(
-        batch: BatchView<'_>,
-        q: Vec3,
-        n: Vec3,
-        scale: f32,
-        axes: FilterAxes,
-    ) -> (f32, f32) {
-        sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    pub fn world_avx2<const ISOTROPIC: bool, const FILTERED: bool>(
-        batch: BatchView<'_>,
-        q: Vec3,
-        n: Vec3,
-        scale: f32,
-        axes: FilterAxes,
-    ) -> (f32, f32) {
-        sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
-    }
+    level!(avx512, "avx512f,avx2,fma");
+    level!(avx2, "avx2,fma");
 }
 
 /// [`sum_tangent_lanes`], built for the CPU's [`Simd`] level (checked at run time).
@@ -607,10 +582,10 @@ fn sum_tangent_dispatch<const PLANAR: bool, const FILTERED: bool>(
     match simd() {
         // SAFETY: the CPU supports the build's features (`simd` checked them).
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { x86::tangent_avx512::<PLANAR, FILTERED>(batch, q, t, b, axes) },
+        Simd::Avx512 => unsafe { x86::avx512::tangent::<PLANAR, FILTERED>(batch, q, t, b, axes) },
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { x86::tangent_avx2::<PLANAR, FILTERED>(batch, q, t, b, axes) },
+        Simd::Avx2 => unsafe { x86::avx2::tangent::<PLANAR, FILTERED>(batch, q, t, b, axes) },
         _ => sum_tangent_lanes::<Portable, PLANAR, FILTERED>(batch, q, t, b, axes),
     }
 }
@@ -627,11 +602,11 @@ fn sum_world_dispatch<const ISOTROPIC: bool, const FILTERED: bool>(
         // SAFETY: the CPU supports the build's features (`simd` checked them).
         #[cfg(target_arch = "x86_64")]
         Simd::Avx512 => unsafe {
-            x86::world_avx512::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+            x86::avx512::world::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
         },
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { x86::world_avx2::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes) },
+        Simd::Avx2 => unsafe { x86::avx2::world::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes) },
         _ => sum_world_lanes::<Portable, ISOTROPIC, FILTERED>(batch, q, n, scale, axes),
     }
 }
