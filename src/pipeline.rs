@@ -268,26 +268,9 @@ pub fn prepare_with_progress(
         added_triangles,
     } = configure(mesh, settings)?;
     let start = std::time::Instant::now();
-    let beside = Scene::builds_slowly(shaded.mesh.triangles.len())
-        && !shaded.contrast_needs_scene(&contrast);
-    let scene = if !beside {
-        let scene = Scene::new(&shaded.mesh);
-        shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
-        scene
-    } else {
-        // The BVH build is mostly one thread: on a scan the contrast runs beside it (1 M
-        // vertices: 0.5 s less). Smaller meshes gain too little for the memory both hold.
-        let (scene, estimated) = rayon::join(
-            || Scene::new(&shaded.mesh),
-            || shaded.estimate_vertex_contrast(&contrast, None, progress),
-        );
-        shaded.store_vertex_contrast(estimated?);
-        scene
-    };
-    log::debug!(
-        "ray-casting BVH and vertex contrast in {:.2?}",
-        start.elapsed()
-    );
+    let scene = Scene::new(&shaded.mesh);
+    shaded.compute_vertex_contrast(&contrast, Some(&scene), progress)?;
+    log::debug!("vertex contrast in {:.2?}", start.elapsed());
     Ok(PreparedMesh {
         shaded,
         scene,

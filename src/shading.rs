@@ -6,7 +6,7 @@
 use glam::Vec3;
 
 use crate::contrast::surface::SurfaceWindow;
-use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, Window, mesh_contrast};
+use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
 use crate::error::Result;
 use crate::layers::{MAX_LAYERS, NoiseLayer};
 use crate::mesh::{Mesh, TangentField};
@@ -16,13 +16,6 @@ use crate::render::{Scene, SurfaceHit};
 
 /// A layer's estimated vertex contrast and the surface window it was gathered over.
 type LayerEstimate = (Vec<f32>, Option<SurfaceWindow>);
-
-/// The vertex contrast of every layer, estimated but not stored yet
-/// ([`ShadedMesh::estimate_vertex_contrast`]).
-pub(crate) struct EstimatedContrast {
-    first: LayerEstimate,
-    layers: Vec<LayerEstimate>,
-}
 
 /// The layers' samples at one hit (`layer_samples`).
 #[derive(Default)]
@@ -295,8 +288,10 @@ impl ShadedMesh {
         scene: Option<&Scene>,
         progress: &dyn Progress,
     ) -> Result<()> {
-        let estimated = self.estimate_vertex_contrast(config, scene, progress)?;
-        self.store_vertex_contrast(estimated);
+        let points = self.vertex_points();
+        let first = self.estimate_contrast(&points, &self.noise, config, scene, progress)?;
+        let layers = self.estimate_layer_contrast(&points, scene, progress)?;
+        self.store_contrast(Some(first), layers);
         Ok(())
     }
 
@@ -315,34 +310,6 @@ impl ShadedMesh {
         let layers = self.estimate_layer_contrast(&points, scene, progress)?;
         self.store_contrast(None, layers);
         Ok(())
-    }
-
-    /// Whether estimating the contrast of `config` or of a layer projects onto the surface,
-    /// so that it needs the [`Scene`] (the tangent window's refinement passes).
-    pub(crate) fn contrast_needs_scene(&self, config: &ContrastConfig) -> bool {
-        let refines = |c: &ContrastConfig| c.window == Window::Tangent && c.iterations > 1;
-        refines(config) || self.layers.iter().any(|layer| refines(&layer.contrast))
-    }
-
-    /// [`ShadedMesh::compute_vertex_contrast`] without storing the result: what may run
-    /// beside the building of the scene when it does not need it
-    /// ([`ShadedMesh::contrast_needs_scene`]).
-    pub(crate) fn estimate_vertex_contrast(
-        &self,
-        config: &ContrastConfig,
-        scene: Option<&Scene>,
-        progress: &dyn Progress,
-    ) -> Result<EstimatedContrast> {
-        let points = self.vertex_points();
-        Ok(EstimatedContrast {
-            first: self.estimate_contrast(&points, &self.noise, config, scene, progress)?,
-            layers: self.estimate_layer_contrast(&points, scene, progress)?,
-        })
-    }
-
-    /// Stores what [`ShadedMesh::estimate_vertex_contrast`] estimated.
-    pub(crate) fn store_vertex_contrast(&mut self, estimated: EstimatedContrast) {
-        self.store_contrast(Some(estimated.first), estimated.layers);
     }
 
     /// Every vertex's shading point (what each layer's contrast is estimated at).

@@ -1,12 +1,13 @@
-//! The renderers: per-pixel rays through the camera, subpixel supersampling, each sample's
-//! footprint for noise filtering, lighting, and the images they fill (8-bit sRGB, or masked
-//! scalar fields for measurements). Rows run in parallel.
+//! The renderers: each subpixel sample's closest hit through the camera (binned primary
+//! visibility), its footprint for noise filtering, lighting, and the images they fill (8-bit
+//! sRGB, or masked scalar fields for measurements). Bands of rows run in parallel.
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::scene::{Scene, SurfaceHit};
 use super::settings::RenderSettings;
+use super::visibility::{PrimaryVisibility, SampleGrid};
 use crate::colour::{encode_srgb8, srgb_to_linear_vec3};
 use crate::field::Field;
 use crate::noise::Footprint;
@@ -54,7 +55,7 @@ fn pixel_scale(camera: &Camera, width: u32, height: u32) -> (f32, f32) {
 /// settings.supersampling`, at least 1), the ray from `camera` is traced; on a hit, `albedo`
 /// gives the sRGB albedo in [0, 1], which is linearized and lit with `settings.lighting`; on a
 /// miss the background is the sample. Samples are averaged in linear light and encoded to
-/// 8-bit sRGB. Rows are rendered in parallel (rayon).
+/// 8-bit sRGB. Bands of rows are rendered in parallel (rayon).
 ///
 /// The image is `settings.width × settings.height`; frame `camera` for the same size (otherwise
 /// its framing is stretched). A zero width or height gives an empty image.
@@ -95,42 +96,62 @@ where
         return image::RgbImage::new(w, h);
     }
     let n = settings.supersampling.clamp(1, 64);
-    let inv_n = 1.0 / n as f32;
     let inv_samples = 1.0 / (n * n) as f32;
     let (kx, ky) = pixel_scale(camera, w, h);
+    let grid = SampleGrid {
+        width: w,
+        height: h,
+        n,
+        scale: Vec2::new(kx, ky),
+    };
     // One sample's extent in camera pixels: the footprint's ray differentials.
-    let step = Vec2::new(kx, ky) * inv_n;
+    let step = grid.scale / n as f32;
     let background = srgb_to_linear_vec3(settings.background);
     let lighting = settings.lighting;
+    let visibility = PrimaryVisibility::new(scene, camera, grid);
+    let rows = visibility.rows_per_band();
     progress.begin("rendering", h as u64);
     let row_len = w as usize * 3;
     let mut buf = vec![0u8; row_len * h as usize];
-    buf.par_chunks_mut(row_len)
+    buf.par_chunks_mut(row_len * rows as usize)
         .enumerate()
-        .for_each_init(&init, |state, (y, row)| {
-            for (x, px) in row.chunks_exact_mut(3).enumerate() {
-                let mut sum = Vec3::ZERO;
-                for j in 0..n {
-                    let sy = y as f32 + (j as f32 + 0.5) * inv_n;
-                    for i in 0..n {
-                        let sx = x as f32 + (i as f32 + 0.5) * inv_n;
-                        let (o, d) = camera.ray(sx * kx, sy * ky);
-                        sum += match scene.trace(o, d) {
-                            Some(mut hit) => {
-                                hit.footprint = ray_footprint(camera, sx * kx, sy * ky, step, &hit);
-                                let a = albedo(state, &hit);
-                                lighting.shade(srgb_to_linear_vec3(a), hit.normal)
+        .for_each_init(&init, |state, (band, pixels)| {
+            let y0 = band as u32 * rows;
+            for columns in visibility.segments() {
+                let hits = visibility.hits(band as u32, columns.clone());
+                for (dy, row) in pixels.chunks_exact_mut(row_len).enumerate() {
+                    let y = y0 + dy as u32;
+                    for x in columns.clone() {
+                        let mut sum = Vec3::ZERO;
+                        for j in 0..n {
+                            for i in 0..n {
+                                sum += match hits.get(x, y, i, j) {
+                                    Some(&hit) => {
+                                        let p = grid.position(x, y, i, j);
+                                        let hit = with_footprint(camera, p, step, hit);
+                                        let a = albedo(state, &hit);
+                                        lighting.shade(srgb_to_linear_vec3(a), hit.normal)
+                                    }
+                                    None => background,
+                                };
                             }
-                            None => background,
-                        };
+                        }
+                        let px = x as usize * 3;
+                        row[px..px + 3].copy_from_slice(&encode_srgb8(sum * inv_samples));
                     }
                 }
-                px.copy_from_slice(&encode_srgb8(sum * inv_samples));
             }
-            progress.advance(1);
+            progress.advance((pixels.len() / row_len) as u64);
         });
     progress.end();
     image::RgbImage::from_raw(w, h, buf).unwrap_or_else(|| image::RgbImage::new(w, h))
+}
+
+/// `hit`, seen through camera pixel coordinates `p`, with the footprint of a sample `step`
+/// camera pixels wide.
+fn with_footprint(camera: &Camera, p: Vec2, step: Vec2, mut hit: SurfaceHit) -> SurfaceHit {
+    hit.footprint = ray_footprint(camera, p.x, p.y, step, &hit);
+    hit
 }
 
 /// Per-pixel values of [`render_scalar`] and which pixels the surface covers.
@@ -199,18 +220,35 @@ where
     let mut covered = vec![false; n];
     if n > 0 {
         let (kx, ky) = pixel_scale(camera, width, height);
+        let grid = SampleGrid {
+            width,
+            height,
+            n: 1,
+            scale: Vec2::new(kx, ky),
+        };
+        let visibility = PrimaryVisibility::new(scene, camera, grid);
+        let band_len = width as usize * visibility.rows_per_band() as usize;
         values
-            .par_chunks_mut(width as usize)
-            .zip(covered.par_chunks_mut(width as usize))
+            .par_chunks_mut(band_len)
+            .zip(covered.par_chunks_mut(band_len))
             .enumerate()
-            .for_each_init(&init, |state, (y, (vrow, crow))| {
-                for x in 0..width as usize {
-                    let (px, py) = ((x as f32 + 0.5) * kx, (y as f32 + 0.5) * ky);
-                    let (o, d) = camera.ray(px, py);
-                    if let Some(mut hit) = scene.trace(o, d) {
-                        hit.footprint = ray_footprint(camera, px, py, Vec2::new(kx, ky), &hit);
-                        vrow[x] = f(state, &hit);
-                        crow[x] = true;
+            .for_each_init(&init, |state, (band, (vrows, crows))| {
+                let y0 = band as u32 * visibility.rows_per_band();
+                for columns in visibility.segments() {
+                    let hits = visibility.hits(band as u32, columns.clone());
+                    let rows = vrows.chunks_exact_mut(width as usize);
+                    for (dy, (vrow, crow)) in
+                        rows.zip(crows.chunks_exact_mut(width as usize)).enumerate()
+                    {
+                        let y = y0 + dy as u32;
+                        for x in columns.clone() {
+                            if let Some(&hit) = hits.get(x, y, 0, 0) {
+                                let p = grid.position(x, y, 0, 0);
+                                let hit = with_footprint(camera, p, grid.scale, hit);
+                                vrow[x as usize] = f(state, &hit);
+                                crow[x as usize] = true;
+                            }
+                        }
                     }
                 }
             });

@@ -1,6 +1,8 @@
-//! A mesh prepared for ray casting: its triangles under an obvhs BVH, closest-hit
-//! traversal, and the surface hits it returns (shading normals, barycentric interpolation).
+//! A mesh prepared for rendering: its triangles, closest-hit ray casting under an obvhs BVH
+//! built on first use, and the surface hits both return (shading normals, barycentric
+//! interpolation).
 
+use std::sync::OnceLock;
 use std::time::Duration;
 
 use glam::{Vec2, Vec3, Vec3A};
@@ -57,15 +59,21 @@ impl Hierarchy {
     }
 }
 
-/// A mesh prepared for ray casting: its triangles in BVH order and an obvhs BVH over them.
+/// A mesh prepared for rendering: its renderable triangles, for the renderers' primary
+/// visibility (rasterized, no hierarchy needed) and for ray casting under an obvhs BVH that
+/// is built on the first [`Scene::trace`].
 ///
 /// The scene copies what it needs from the mesh (positions per triangle, indices, normals), so
 /// it does not borrow it. Triangles with an out-of-range vertex index, a non-finite vertex or
-/// zero area are left out of the BVH (they can never be hit) and counted in
+/// zero area are left out (they can never be hit) and counted in
 /// [`Scene::skipped_triangles`].
 pub struct Scene {
-    bvh: Option<Hierarchy>,
-    /// Triangles in BVH primitive order: `tris[i]` is primitive `i` of the BVH.
+    /// The BVH over `tris`, built on first use: a render through a camera needs none, and on
+    /// a scan it was the largest allocation and a second of the preparation.
+    bvh: OnceLock<Option<Hierarchy>>,
+    /// Whether the BVH is the binary one (else the wide one).
+    binary: bool,
+    /// The renderable triangles, in mesh order: `tris[i]` is primitive `i`.
     tris: Vec<Triangle>,
     /// Mesh triangle index of each entry of `tris`.
     tri_ids: Vec<u32>,
@@ -159,77 +167,32 @@ impl SurfaceHit {
 }
 
 impl Scene {
-    /// Builds the scene and its BVH from `mesh` (PLOC: obvhs' medium preset, a binary BVH
-    /// with its fastest preset above 500 k triangles).
+    /// Prepares `mesh` for rendering. The ray-casting BVH is built on the first
+    /// [`Scene::trace`] (PLOC: obvhs' medium preset, a binary BVH with its fastest preset
+    /// above 500 k triangles).
     pub fn new(mesh: &Mesh) -> Scene {
-        Scene::with_hierarchy(mesh, Scene::builds_slowly(mesh.triangles.len()))
-    }
-
-    /// Whether the BVH of a mesh of `triangles` takes long enough to build (the binary
-    /// BVH's sizes, a fraction of a second and up) that work beside it pays for the memory
-    /// both hold at once.
-    pub(crate) fn builds_slowly(triangles: usize) -> bool {
-        triangles > FAST_BVH_TRIANGLES
+        Scene::with_hierarchy(mesh, mesh.triangles.len() > FAST_BVH_TRIANGLES)
     }
 
     /// [`Scene::new`] with the binary BVH (`binary`) or the wide one, whatever the size.
     fn with_hierarchy(mesh: &Mesh, binary: bool) -> Scene {
         let (bounds_min, bounds_max) = renderable_bounds(&mesh.positions, &mesh.triangles);
-        // The BVH is built over triangle boxes padded by a small fraction of the scene size:
-        // obvhs' ray/box slab test is not conservative, and a ray that hits a triangle
-        // exactly on its box's boundary (an edge of an axis-aligned face, say) could
-        // otherwise be culled with the box, leaving a crack.
-        let extent = (bounds_max - bounds_min).max_element();
-        let magnitude = bounds_min.abs().max(bounds_max.abs()).max_element();
-        let pad = Vec3A::splat(1e-5 * (extent + magnitude).max(f32::MIN_POSITIVE));
-        let triangle = |[p0, p1, p2]: [Vec3; 3]| Triangle {
-            v0: p0.into(),
-            v1: p1.into(),
-            v2: p2.into(),
-        };
-        // Boxes first, the triangles only once in BVH order: on a scan the two copies of the
-        // triangles were the largest allocation of the build.
-        let mut boxes = Vec::with_capacity(mesh.triangles.len());
-        let mut ids = Vec::with_capacity(mesh.triangles.len());
+        let mut tris = Vec::with_capacity(mesh.triangles.len());
+        let mut tri_ids = Vec::with_capacity(mesh.triangles.len());
         for (i, &t) in mesh.triangles.iter().enumerate() {
-            if let Some(corners) = renderable_triangle(&mesh.positions, t) {
-                let b = triangle(corners).aabb();
-                boxes.push(PaddedBox(Aabb::new(b.min - pad, b.max + pad)));
-                ids.push(i as u32);
+            if let Some([p0, p1, p2]) = renderable_triangle(&mesh.positions, t) {
+                tris.push(Triangle {
+                    v0: p0.into(),
+                    v1: p1.into(),
+                    v2: p2.into(),
+                });
+                tri_ids.push(i as u32);
             }
         }
-        let skipped = mesh.triangles.len() - ids.len();
+        let skipped = mesh.triangles.len() - tri_ids.len();
         if skipped > 0 {
-            log::warn!("{skipped} degenerate or invalid triangles left out of the ray-casting BVH");
+            log::warn!("{skipped} degenerate or invalid triangles left out of the scene");
         }
-        let (bvh, tris, tri_ids) = if boxes.is_empty() {
-            (None, Vec::new(), Vec::new())
-        } else {
-            let bvh = if binary {
-                let params = BvhBuildParams::fastest_build();
-                Hierarchy::Binary(build_bvh2(&boxes, params, &mut Duration::default()))
-            } else {
-                let params = BvhBuildParams::medium_build();
-                Hierarchy::Wide(build_cwbvh(&boxes, params, &mut Duration::default()))
-            };
-            drop(boxes);
-            // The triangles in BVH primitive order, for locality and a direct lookup (each
-            // was renderable above, so its corners are read as they were).
-            let ordered_ids: Vec<u32> = bvh
-                .primitive_indices()
-                .iter()
-                .map(|&p| ids[p as usize])
-                .collect();
-            drop(ids);
-            let ordered: Vec<Triangle> = ordered_ids
-                .iter()
-                .map(|&id| {
-                    let t = mesh.triangles[id as usize];
-                    triangle(t.map(|v| mesh.positions[v as usize]))
-                })
-                .collect();
-            (Some(bvh), ordered, ordered_ids)
-        };
         let normals = if mesh.normals.len() == mesh.positions.len() {
             mesh.normals.clone()
         } else {
@@ -243,7 +206,8 @@ impl Scene {
             Vec::new()
         };
         Scene {
-            bvh,
+            bvh: OnceLock::new(),
+            binary,
             tris,
             tri_ids,
             indices: mesh.triangles.clone(),
@@ -254,6 +218,48 @@ impl Scene {
         }
     }
 
+    /// The BVH over the triangles, built on the first call (one thread: obvhs builds without
+    /// rayon here, so a first call from inside a rayon job cannot deadlock on the cell).
+    fn hierarchy(&self) -> Option<&Hierarchy> {
+        self.bvh
+            .get_or_init(|| {
+                if self.tris.is_empty() {
+                    return None;
+                }
+                let start = std::time::Instant::now();
+                // The BVH is built over triangle boxes padded by a small fraction of the scene
+                // size: obvhs' ray/box slab test is not conservative, and a ray that hits a
+                // triangle exactly on its box's boundary (an edge of an axis-aligned face,
+                // say) could otherwise be culled with the box, leaving a crack.
+                let (lo, hi) = (self.bounds_min, self.bounds_max);
+                let extent = (hi - lo).max_element();
+                let magnitude = lo.abs().max(hi.abs()).max_element();
+                let pad = Vec3A::splat(1e-5 * (extent + magnitude).max(f32::MIN_POSITIVE));
+                let boxes: Vec<PaddedBox> = self
+                    .tris
+                    .iter()
+                    .map(|t| {
+                        let b = t.aabb();
+                        PaddedBox(Aabb::new(b.min - pad, b.max + pad))
+                    })
+                    .collect();
+                let bvh = if self.binary {
+                    let params = BvhBuildParams::fastest_build();
+                    Hierarchy::Binary(build_bvh2(&boxes, params, &mut Duration::default()))
+                } else {
+                    let params = BvhBuildParams::medium_build();
+                    Hierarchy::Wide(build_cwbvh(&boxes, params, &mut Duration::default()))
+                };
+                log::debug!(
+                    "ray-casting BVH over {} triangles in {:.2?}",
+                    self.tris.len(),
+                    start.elapsed()
+                );
+                Some(bvh)
+            })
+            .as_ref()
+    }
+
     /// Bounding box `(min, max)` of the triangles in the scene; inverted (`min = +∞`,
     /// `max = -∞`) when there are none. [`Camera::frame`] accepts either.
     ///
@@ -262,7 +268,7 @@ impl Scene {
         (self.bounds_min, self.bounds_max)
     }
 
-    /// Number of triangles in the BVH.
+    /// Number of renderable triangles.
     pub fn triangle_count(&self) -> usize {
         self.tris.len()
     }
@@ -274,22 +280,16 @@ impl Scene {
 
     /// The closest hit along the ray `origin + t·dir`, `t > 0` (`dir` need not be unit; it is
     /// normalized, so [`SurfaceHit::distance`] is a distance). `None` on a miss or for a
-    /// non-finite or zero ray.
+    /// non-finite or zero ray. The first call builds the BVH.
     pub fn trace(&self, origin: Vec3, dir: Vec3) -> Option<SurfaceHit> {
-        let bvh = self.bvh.as_ref()?;
-        let dir = dir.normalize_or_zero();
-        if dir == Vec3::ZERO || !origin.is_finite() {
-            return None;
-        }
-        let o = Vec3A::from(origin);
-        let d = Vec3A::from(dir);
-        let wt = WatertightRay::new(o, d);
-        let ray = Ray::new_inf(o, d);
+        let bvh = self.hierarchy()?;
+        let (ray, dir) = WatertightRay::normalized(origin, dir)?;
+        let r = Ray::new_inf(origin.into(), dir.into());
         let mut hit = RayHit::none();
         let mut best_bary = [0.0f32; 3];
-        let tris = &self.tris;
-        let found = bvh.ray_traverse(ray, &mut hit, |r, id| {
-            match wt.intersect(&tris[id], r.tmax) {
+        let (tris, order) = (&self.tris, bvh.primitive_indices());
+        let found = bvh.ray_traverse(r, &mut hit, |r, slot| {
+            match ray.intersect(&tris[order[slot] as usize], r.tmax) {
                 Some((t, b)) => {
                     best_bary = b;
                     t
@@ -297,15 +297,23 @@ impl Scene {
                 None => f32::INFINITY,
             }
         });
-        if !found || hit.primitive_id as usize >= tris.len() {
+        let slot = hit.primitive_id as usize;
+        if !found || slot >= order.len() {
             return None;
         }
         // The closure only returns a finite t below the current tmax, which is exactly when
         // `ray_traverse` accepts it, so `best_bary` belongs to the closest hit.
-        Some(self.make_hit(hit.primitive_id as usize, hit.t, best_bary, dir))
+        Some(self.make_hit(order[slot] as usize, hit.t, best_bary, dir))
     }
 
-    fn make_hit(&self, prim: usize, t: f32, b: [f32; 3], dir: Vec3) -> SurfaceHit {
+    /// The renderable triangles; primitive `i` is mesh triangle `self.tri_ids[i]`.
+    pub(super) fn triangles(&self) -> &[Triangle] {
+        &self.tris
+    }
+
+    /// The hit of a ray of (unit) direction `dir` with primitive `prim`, at `t` with the
+    /// barycentric weights `b` (from [`WatertightRay::intersect`]).
+    pub(super) fn make_hit(&self, prim: usize, t: f32, b: [f32; 3], dir: Vec3) -> SurfaceHit {
         let tri = &self.tris[prim];
         let triangle = self.tri_ids[prim];
         let vertices = self.indices[triangle as usize];

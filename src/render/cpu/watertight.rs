@@ -1,7 +1,7 @@
 //! The watertight ray/triangle test (Woop, Benthin & Wald 2013) the scene's BVH traversal runs
 //! on each candidate triangle: no cracks between triangles that share an edge or a vertex.
 
-use glam::Vec3A;
+use glam::{Vec3, Vec3A};
 use obvhs::triangle::Triangle;
 
 /// Per-ray constants of the watertight ray/triangle test (Woop, Benthin & Wald 2013).
@@ -41,6 +41,16 @@ impl WatertightRay {
             sy: dir[ky] / dir[kz],
             sz: 1.0 / dir[kz],
         }
+    }
+
+    /// The test's constants for the ray `origin + t·dir` with `dir` normalized, and that unit
+    /// direction; `None` for a zero or non-finite direction or a non-finite origin.
+    pub(super) fn normalized(origin: Vec3, dir: Vec3) -> Option<(Self, Vec3)> {
+        let dir = dir.normalize_or_zero();
+        if dir == Vec3::ZERO || !origin.is_finite() {
+            return None;
+        }
+        Some((WatertightRay::new(origin.into(), dir.into()), dir))
     }
 
     /// `(t, [b0, b1, b2])` of the hit with `tri` for `t` in `(0, tmax)`, if any. The
