@@ -31,6 +31,7 @@
 //! the gather [`SurfaceWindow::mean`]) is built in `contrast/window.rs`, the CPU twin of
 //! `shaders/window.wgsl`; its items are re-exported here.
 
+use glam::Vec3;
 use rayon::prelude::*;
 
 use super::schedule::{accelerates, log_update, pass_weights};
@@ -57,11 +58,16 @@ impl SurfaceWindow {
     /// The estimator's quantity at every sample, averaged over the [`STENCIL`] around it in
     /// the sample's tangent frame (mirrors WGSL `surface_energy_main`).
     pub fn energies(&self, noise: &GaborNoise, estimator: Estimator) -> Vec<f32> {
-        self.points
+        // The samples are stored in the hashed order of their selection; evaluated in a
+        // spatial order, consecutive points share the evaluator's cells (a cache: the values
+        // do not depend on the order).
+        let order = spatial_order(&self.points);
+        let in_order: Vec<f32> = order
             .par_iter()
             .map_init(
                 || noise.evaluator(),
-                |evaluator, point| {
+                |evaluator, &k| {
+                    let point = &self.points[k as usize];
                     let bitangent = point.bitangent();
                     let mut sum = 0.0f32;
                     for [u, v] in STENCIL {
@@ -76,19 +82,18 @@ impl SurfaceWindow {
                     sum / STENCIL.len() as f32
                 },
             )
-            .collect()
+            .collect();
+        let mut energies = vec![0.0f32; self.points.len()];
+        for (&k, e) in order.iter().zip(in_order) {
+            energies[k as usize] = e;
+        }
+        energies
     }
 
-    /// The first pass's window mean of the `energies` at gather point `g`, never negative.
-    fn window_mean(&self, g: usize, points: &[SurfacePoint], energies: &[f32]) -> f32 {
-        let position = points[self.gather_vertex(g)].position;
-        self.mean(g, position, energies).max(0.0)
-    }
-
-    /// The contrast at sample `k` interpolated from the vertex contrasts `contrast`, floored
-    /// (mirrors WGSL `surface_ratio_main`).
-    pub fn sample_contrast(&self, k: usize, contrast: &[f32], floor: f32) -> f32 {
-        let [a, b, c] = self.corners[k].map(|v| contrast[v as usize]);
+    /// The contrast at sample `k` interpolated from its corners' vertex contrasts
+    /// (`contrast(v)` at vertex `v`), floored (mirrors WGSL `surface_ratio_main`).
+    pub fn sample_contrast(&self, k: usize, contrast: impl Fn(usize) -> f32, floor: f32) -> f32 {
+        let [a, b, c] = self.corners[k].map(|v| contrast(v as usize));
         let w = self.barycentric[k];
         (w.x * a + w.y * b + w.z * c).max(floor)
     }
@@ -108,23 +113,40 @@ impl SurfaceWindow {
         floor: f32,
         accelerated: bool,
     ) -> VertexContrast {
+        // Every pass sums over the same windows with the same Gaussian weights: they are
+        // computed once (the arithmetic of `sums`, so the sums are the same to the bit).
+        let weights = self.window_weights(points);
+        let weighted_sums = |g: usize, values: &[f32]| {
+            let range = self.offsets[g] as usize..self.offsets[g + 1] as usize;
+            let (mut sum, mut total) = (0.0f32, 0.0f32);
+            for (&s, &w) in self.neighbours[range.clone()].iter().zip(&weights[range]) {
+                sum += w * values[s as usize];
+                total += w;
+            }
+            (sum, total)
+        };
         // The first pass: `C(g) = sqrt(G_L * e)` at every gather point; vertices interpolate
         // the nodes.
         let first_nodes: Vec<f32> = (0..self.gather_count())
             .into_par_iter()
-            .map(|g| self.window_mean(g, points, energies).sqrt())
+            .map(|g| {
+                let (sum, total) = weighted_sums(g, energies);
+                let mean = if total > 0.0 { sum / total } else { 0.0 };
+                mean.max(0.0).sqrt()
+            })
             .collect();
         let first_pass = self.to_vertices(first_nodes.clone());
-        let (mut at_nodes, mut contrast) = (first_nodes, first_pass.clone());
+        let mut at_nodes = first_nodes;
         let mut steps = vec![0.0f32; self.gather_count()];
         for pass in 0..iterations.saturating_sub(1) {
             // A sample's contrast is what the fragment stage sees there: its triangle's
-            // vertex contrasts, interpolated.
+            // vertex contrasts, interpolated. Only the samples' corners are interpolated from
+            // the nodes between passes; every vertex only at the end.
             let ratios: Vec<f32> = energies
-                .iter()
+                .par_iter()
                 .enumerate()
                 .map(|(k, &e)| {
-                    let c = self.sample_contrast(k, &contrast, floor);
+                    let c = self.sample_contrast(k, |v| self.vertex_value(v, &at_nodes), floor);
                     e / (c * c)
                 })
                 .collect();
@@ -133,20 +155,48 @@ impl SurfaceWindow {
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(g, (c, step))| {
-                    let position = points[self.gather_vertex(g)].position;
-                    let (sum, total) = self.sums(g, position, &ratios);
+                    let (sum, total) = weighted_sums(g, &ratios);
                     let mean = if total > 0.0 { sum / total } else { 0.0 };
                     let update = log_update(mean, refinement_exponent(total, self.stationarity));
                     *step = weights.step(*step, update);
                     *c = c.max(floor) * step.exp();
                 });
-            contrast = self.to_vertices(at_nodes.clone());
         }
+        let contrast = if iterations > 1 {
+            self.to_vertices(at_nodes)
+        } else {
+            first_pass.clone()
+        };
         VertexContrast {
             contrast,
             first_pass,
         }
     }
+}
+
+/// The indices of `points` along a Morton curve over their bounding box (1024 cells an
+/// axis), ties in index order.
+fn spatial_order(points: &[SurfacePoint]) -> Vec<u32> {
+    let (lo, hi) = points.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(p.position), hi.max(p.position)),
+    );
+    let scale = 1023.0 / (hi - lo).max_element().max(f32::MIN_POSITIVE);
+    // Spreads the 10 low bits of `x` three bits apart.
+    let spread = |x: u32| {
+        let mut x = x & 0x3ff;
+        x = (x | (x << 16)) & 0x0300_00ff;
+        x = (x | (x << 8)) & 0x0300_f00f;
+        x = (x | (x << 4)) & 0x030c_30c3;
+        (x | (x << 2)) & 0x0924_9249
+    };
+    let key = |p: &SurfacePoint| {
+        let q = ((p.position - lo) * scale).as_uvec3();
+        spread(q.x) | (spread(q.y) << 1) | (spread(q.z) << 2)
+    };
+    let mut order: Vec<u32> = (0..points.len() as u32).collect();
+    order.sort_by_cached_key(|&k| (key(&points[k as usize]), k));
+    order
 }
 
 /// The exponent of a refinement pass's ratio at a vertex whose window weights sum to

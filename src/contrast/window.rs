@@ -407,19 +407,26 @@ impl SurfaceWindow {
             }
         }
 
-        // Each candidate's area goes to its nearest sample (a discrete Voronoi partition).
+        // Each candidate's area goes to its nearest sample (a discrete Voronoi partition),
+        // found in parallel, summed in candidate order.
+        let nearest: Vec<Option<u32>> = candidates
+            .par_iter()
+            .map(|candidate| {
+                let p = candidate.position;
+                block(cell_of(p, spacing))
+                    .filter_map(|c| grid.get(&c))
+                    .flatten()
+                    .map(|&s| {
+                        let q = candidates[chosen[s as usize] as usize].position;
+                        (q.distance_squared(p), s)
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                    .map(|(_, s)| s)
+            })
+            .collect();
         let mut sample_area = vec![0.0f32; chosen.len()];
-        for candidate in &candidates {
-            let p = candidate.position;
-            let nearest = block(cell_of(p, spacing))
-                .filter_map(|c| grid.get(&c))
-                .flatten()
-                .map(|&s| {
-                    let q = candidates[chosen[s as usize] as usize].position;
-                    (q.distance_squared(p), s)
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            if let Some((_, s)) = nearest {
+        for (candidate, nearest) in candidates.iter().zip(nearest) {
+            if let Some(s) = nearest {
                 sample_area[s as usize] += candidate.area;
             }
         }
@@ -605,6 +612,15 @@ impl SurfaceWindow {
         }
     }
 
+    /// Vertex `v`'s value from per-gather-point `values`: [`SurfaceWindow::to_vertices`] at
+    /// one vertex.
+    pub fn vertex_value(&self, v: usize, values: &[f32]) -> f32 {
+        match &self.nodes {
+            Some(nodes) => nodes.interpolate(v, values),
+            None => values[v],
+        }
+    }
+
     /// The weighted sum of the per-sample `values` over gather point `vertex`'s window
     /// (`position` is its position) and the sum of the weights
     /// `a_k exp(-|p - s_k|^2 / (2 L^2))`. Mirrors WGSL `surface_window_sums`.
@@ -613,13 +629,35 @@ impl SurfaceWindow {
         let (mut sum, mut weights) = (0.0f32, 0.0f32);
         for &s in &self.neighbours[self.offsets[vertex] as usize..self.offsets[vertex + 1] as usize]
         {
-            let sample = self.samples[s as usize];
-            let d2 = sample.truncate().distance_squared(position);
-            let w = sample.w * (-d2 * inv_two_l2).exp();
+            let w = window_weight(self.samples[s as usize], position, inv_two_l2);
             sum += w * values[s as usize];
             weights += w;
         }
         (sum, weights)
+    }
+
+    /// The weights of [`SurfaceWindow::sums`] at every gather point (`points` are the
+    /// vertices' shading points), one per entry of `neighbours`: what repeated sums over the
+    /// same windows share.
+    pub fn window_weights(&self, points: &[SurfacePoint]) -> Vec<f32> {
+        let inv_two_l2 = 1.0 / (2.0 * self.stationarity * self.stationarity);
+        let mut weights = vec![0.0f32; self.neighbours.len()];
+        let mut rest = weights.as_mut_slice();
+        let mut lists = Vec::with_capacity(self.gather_count());
+        for g in 0..self.gather_count() {
+            let len = (self.offsets[g + 1] - self.offsets[g]) as usize;
+            let (list, tail) = rest.split_at_mut(len);
+            lists.push((g, list));
+            rest = tail;
+        }
+        lists.into_par_iter().for_each(|(g, list)| {
+            let position = points[self.gather_vertex(g)].position;
+            let neighbours = &self.neighbours[self.offsets[g] as usize..];
+            for (w, &s) in list.iter_mut().zip(neighbours) {
+                *w = window_weight(self.samples[s as usize], position, inv_two_l2);
+            }
+        });
+        weights
     }
 
     /// The Gaussian-weighted mean of the per-sample `values` over gather point `vertex`'s
@@ -628,6 +666,14 @@ impl SurfaceWindow {
         let (sum, weights) = self.sums(vertex, position, values);
         if weights > 0.0 { sum / weights } else { 0.0 }
     }
+}
+
+/// Sample `sample`'s (position, area) weight in the window around `position`:
+/// `a exp(-|p - s|^2 / (2 L^2))`, `inv_two_l2 = 1 / (2 L^2)`.
+#[inline]
+fn window_weight(sample: Vec4, position: Vec3, inv_two_l2: f32) -> f32 {
+    let d2 = sample.truncate().distance_squared(position);
+    sample.w * (-d2 * inv_two_l2).exp()
 }
 
 #[cfg(test)]
