@@ -4,6 +4,7 @@
 //! the GPU path (`shaders/shading.wgsl`).
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::contrast::surface::SurfaceWindow;
 use crate::contrast::{ContrastConfig, Landing, SurfaceProjector, mesh_contrast};
@@ -315,6 +316,7 @@ impl ShadedMesh {
     /// Every vertex's shading point (what each layer's contrast is estimated at).
     fn vertex_points(&self) -> Vec<SurfacePoint> {
         (0..self.mesh.positions.len())
+            .into_par_iter()
             .map(|i| self.vertex_point(i))
             .collect()
     }
