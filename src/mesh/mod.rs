@@ -275,13 +275,41 @@ pub fn renderable_triangle(positions: &[Vec3], t: [u32; 3]) -> Option<[Vec3; 3]>
 /// inverted (`min = +inf`, `max = -inf`) when there are none. Both renderers frame their
 /// camera on it.
 pub fn renderable_bounds(positions: &[Vec3], triangles: &[[u32; 3]]) -> (Vec3, Vec3) {
-    triangles
-        .iter()
-        .filter_map(|&t| renderable_triangle(positions, t))
-        .fold(
-            (Vec3::INFINITY, Vec3::NEG_INFINITY),
-            |(lo, hi), [a, b, c]| (lo.min(a.min(b).min(c)), hi.max(a.max(b).max(c))),
-        )
+    renderable_triangles(positions, triangles).1
+}
+
+/// The indices of the renderable triangles ([`renderable_triangle`]) in `triangles`,
+/// ascending, and their [`renderable_bounds`]. In parallel chunks: the same result whatever
+/// the threads.
+pub fn renderable_triangles(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+) -> (Vec<u32>, (Vec3, Vec3)) {
+    use rayon::prelude::*;
+    const CHUNK: usize = 1 << 16;
+    let empty = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    let chunks: Vec<(Vec<u32>, (Vec3, Vec3))> = triangles
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(index, chunk)| {
+            let (mut ids, (mut lo, mut hi)) = (Vec::with_capacity(chunk.len()), empty);
+            for (k, &t) in chunk.iter().enumerate() {
+                if let Some([a, b, c]) = renderable_triangle(positions, t) {
+                    ids.push((index * CHUNK + k) as u32);
+                    lo = lo.min(a.min(b).min(c));
+                    hi = hi.max(a.max(b).max(c));
+                }
+            }
+            (ids, (lo, hi))
+        })
+        .collect();
+    let mut ids = Vec::with_capacity(chunks.iter().map(|(ids, _)| ids.len()).sum());
+    let mut bounds = empty;
+    for (chunk, (lo, hi)) in chunks {
+        ids.extend(chunk);
+        bounds = (bounds.0.min(lo), bounds.1.max(hi));
+    }
+    (ids, bounds)
 }
 
 /// How far a normal's length may be from 1 and still count as unit length.
@@ -484,9 +512,26 @@ impl Mesh {
 
     /// Sum of the triangle areas.
     pub fn surface_area(&self) -> f64 {
-        self.triangle_corners()
-            .map(|[a, b, c]| f64::from((b - a).cross(c - a).length()) * 0.5)
-            .sum()
+        self.sum_over_triangles(|[a, b, c]| f64::from((b - a).cross(c - a).length()) * 0.5)
+    }
+
+    /// The sum of `f` over the corners of the triangles whose indices are in range: in
+    /// parallel chunks, added in order, so the same value whatever the threads.
+    pub(crate) fn sum_over_triangles(&self, f: impl Fn([Vec3; 3]) -> f64 + Sync) -> f64 {
+        use rayon::prelude::*;
+        let corners = |t: &[u32; 3]| -> Option<[Vec3; 3]> {
+            Some([
+                *self.positions.get(t[0] as usize)?,
+                *self.positions.get(t[1] as usize)?,
+                *self.positions.get(t[2] as usize)?,
+            ])
+        };
+        let partial: Vec<f64> = self
+            .triangles
+            .par_chunks(1 << 14)
+            .map(|chunk| chunk.iter().filter_map(corners).map(&f).sum::<f64>())
+            .collect();
+        partial.iter().sum()
     }
 
     /// Mean length of the triangle edges (each triangle's three edges, so an edge shared by

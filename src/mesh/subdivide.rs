@@ -126,18 +126,15 @@ impl Mesh {
     /// limit splits into about `4^ceil(log2 k)` (its long edges halve each round, slivers
     /// included), at least the area bound. Within a factor of about two of the result.
     pub fn estimate_subdivided_triangles(&self, max_edge: f32) -> f64 {
-        let by_edges: f64 = self
-            .triangle_corners()
-            .map(|[a, b, c]| {
-                let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
-                let ratio = f64::from(longest) / f64::from(max_edge);
-                if ratio > 1.0 {
-                    4f64.powf(ratio.log2().ceil())
-                } else {
-                    1.0
-                }
-            })
-            .sum();
+        let by_edges = self.sum_over_triangles(|[a, b, c]| {
+            let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+            let ratio = f64::from(longest) / f64::from(max_edge);
+            if ratio > 1.0 {
+                4f64.powf(ratio.log2().ceil())
+            } else {
+                1.0
+            }
+        });
         let by_area = self.surface_area() / (3f64.sqrt() / 4.0 * f64::from(max_edge).powi(2));
         by_edges.max(by_area)
     }

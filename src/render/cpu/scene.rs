@@ -16,7 +16,7 @@ use obvhs::{
 };
 
 use super::watertight::WatertightRay;
-use crate::mesh::{Mesh, renderable_bounds, renderable_triangle};
+use crate::mesh::{Mesh, renderable_triangles};
 
 /// Above this many triangles the BVH is a binary one, built with obvhs' fastest preset (no
 /// reinsertion, one triangle a leaf), instead of a compressed wide one (medium preset).
@@ -68,15 +68,15 @@ impl Hierarchy {
 /// zero area are left out (they can never be hit) and counted in
 /// [`Scene::skipped_triangles`].
 pub struct Scene {
-    /// The BVH over `tris`, built on first use: a render through a camera needs none, and on
-    /// a scan it was the largest allocation and a second of the preparation.
+    /// The BVH over the primitives, built on first use: a render through a camera needs
+    /// none, and on a scan it was the largest allocation and a second of the preparation.
     bvh: OnceLock<Option<Hierarchy>>,
     /// Whether the BVH is the binary one (else the wide one).
     binary: bool,
-    /// The renderable triangles, in mesh order: `tris[i]` is primitive `i`.
-    tris: Vec<Triangle>,
-    /// Mesh triangle index of each entry of `tris`.
-    tri_ids: Vec<u32>,
+    /// The primitives: the mesh triangle index of each renderable triangle, ascending.
+    primitives: Vec<u32>,
+    /// The mesh's vertex positions.
+    positions: Vec<Vec3>,
     /// The mesh's index triples (all of them, indexed by mesh triangle index).
     indices: Vec<[u32; 3]>,
     /// Per-vertex unit normals, or empty when the mesh's normals do not match its positions.
@@ -89,7 +89,7 @@ pub struct Scene {
 impl std::fmt::Debug for Scene {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Scene")
-            .field("triangles", &self.tris.len())
+            .field("triangles", &self.primitives.len())
             .field("skipped", &self.skipped)
             .field("bounds_min", &self.bounds_min)
             .field("bounds_max", &self.bounds_max)
@@ -176,20 +176,9 @@ impl Scene {
 
     /// [`Scene::new`] with the binary BVH (`binary`) or the wide one, whatever the size.
     fn with_hierarchy(mesh: &Mesh, binary: bool) -> Scene {
-        let (bounds_min, bounds_max) = renderable_bounds(&mesh.positions, &mesh.triangles);
-        let mut tris = Vec::with_capacity(mesh.triangles.len());
-        let mut tri_ids = Vec::with_capacity(mesh.triangles.len());
-        for (i, &t) in mesh.triangles.iter().enumerate() {
-            if let Some([p0, p1, p2]) = renderable_triangle(&mesh.positions, t) {
-                tris.push(Triangle {
-                    v0: p0.into(),
-                    v1: p1.into(),
-                    v2: p2.into(),
-                });
-                tri_ids.push(i as u32);
-            }
-        }
-        let skipped = mesh.triangles.len() - tri_ids.len();
+        let (primitives, (bounds_min, bounds_max)) =
+            renderable_triangles(&mesh.positions, &mesh.triangles);
+        let skipped = mesh.triangles.len() - primitives.len();
         if skipped > 0 {
             log::warn!("{skipped} degenerate or invalid triangles left out of the scene");
         }
@@ -208,8 +197,8 @@ impl Scene {
         Scene {
             bvh: OnceLock::new(),
             binary,
-            tris,
-            tri_ids,
+            primitives,
+            positions: mesh.positions.clone(),
             indices: mesh.triangles.clone(),
             normals,
             bounds_min,
@@ -223,7 +212,7 @@ impl Scene {
     fn hierarchy(&self) -> Option<&Hierarchy> {
         self.bvh
             .get_or_init(|| {
-                if self.tris.is_empty() {
+                if self.primitives.is_empty() {
                     return None;
                 }
                 let start = std::time::Instant::now();
@@ -235,11 +224,9 @@ impl Scene {
                 let extent = (hi - lo).max_element();
                 let magnitude = lo.abs().max(hi.abs()).max_element();
                 let pad = Vec3A::splat(1e-5 * (extent + magnitude).max(f32::MIN_POSITIVE));
-                let boxes: Vec<PaddedBox> = self
-                    .tris
-                    .iter()
-                    .map(|t| {
-                        let b = t.aabb();
+                let boxes: Vec<PaddedBox> = (0..self.primitives.len())
+                    .map(|p| {
+                        let b = self.triangle(p).aabb();
                         PaddedBox(Aabb::new(b.min - pad, b.max + pad))
                     })
                     .collect();
@@ -252,7 +239,7 @@ impl Scene {
                 };
                 log::debug!(
                     "ray-casting BVH over {} triangles in {:.2?}",
-                    self.tris.len(),
+                    self.primitives.len(),
                     start.elapsed()
                 );
                 Some(bvh)
@@ -270,7 +257,7 @@ impl Scene {
 
     /// Number of renderable triangles.
     pub fn triangle_count(&self) -> usize {
-        self.tris.len()
+        self.primitives.len()
     }
 
     /// Number of mesh triangles left out (bad index, non-finite vertex, zero area).
@@ -287,9 +274,9 @@ impl Scene {
         let r = Ray::new_inf(origin.into(), dir.into());
         let mut hit = RayHit::none();
         let mut best_bary = [0.0f32; 3];
-        let (tris, order) = (&self.tris, bvh.primitive_indices());
+        let order = bvh.primitive_indices();
         let found = bvh.ray_traverse(r, &mut hit, |r, slot| {
-            match ray.intersect(&tris[order[slot] as usize], r.tmax) {
+            match ray.intersect(&self.triangle(order[slot] as usize), r.tmax) {
                 Some((t, b)) => {
                     best_bary = b;
                     t
@@ -306,16 +293,28 @@ impl Scene {
         Some(self.make_hit(order[slot] as usize, hit.t, best_bary, dir))
     }
 
-    /// The renderable triangles; primitive `i` is mesh triangle `self.tri_ids[i]`.
-    pub(super) fn triangles(&self) -> &[Triangle] {
-        &self.tris
+    /// The number of primitives (the renderable triangles).
+    pub(super) fn primitive_count(&self) -> usize {
+        self.primitives.len()
+    }
+
+    /// Primitive `prim`'s corners.
+    #[inline]
+    pub(super) fn triangle(&self, prim: usize) -> Triangle {
+        let [a, b, c] = self.indices[self.primitives[prim] as usize];
+        let corner = |v: u32| self.positions[v as usize].into();
+        Triangle {
+            v0: corner(a),
+            v1: corner(b),
+            v2: corner(c),
+        }
     }
 
     /// The hit of a ray of (unit) direction `dir` with primitive `prim`, at `t` with the
     /// barycentric weights `b` (from [`WatertightRay::intersect`]).
     pub(super) fn make_hit(&self, prim: usize, t: f32, b: [f32; 3], dir: Vec3) -> SurfaceHit {
-        let tri = &self.tris[prim];
-        let triangle = self.tri_ids[prim];
+        let tri = self.triangle(prim);
+        let triangle = self.primitives[prim];
         let vertices = self.indices[triangle as usize];
         let (p0, p1, p2) = (Vec3::from(tri.v0), Vec3::from(tri.v1), Vec3::from(tri.v2));
         let barycentric = Vec3::new(b[0], b[1], b[2]);

@@ -154,11 +154,12 @@ impl<'a> PrimaryVisibility<'a> {
         if samples == 0 {
             return Method::Traced;
         }
-        let covers: Vec<Cover> = self
-            .scene
-            .triangles()
-            .par_iter()
-            .map(|t| self.cover([t.v0.into(), t.v1.into(), t.v2.into()]))
+        let covers: Vec<Cover> = (0..self.scene.primitive_count())
+            .into_par_iter()
+            .map(|p| {
+                let t = self.scene.triangle(p);
+                self.cover([t.v0.into(), t.v1.into(), t.v2.into()])
+            })
             .collect();
         let band_samples = self.rows_per_band * grid.n;
         let bands = grid.sample_rows().div_ceil(band_samples) as usize;
@@ -286,7 +287,6 @@ impl<'a> PrimaryVisibility<'a> {
                         WatertightRay::normalized(o, d)
                     })
                     .collect();
-                let tris = self.scene.triangles();
                 let mut best = vec![(f32::INFINITY, u32::MAX, [0.0f32; 3]); rays.len()];
                 let band = band as usize;
                 for &prim in entries[offsets[band]..offsets[band + 1]]
@@ -301,13 +301,13 @@ impl<'a> PrimaryVisibility<'a> {
                     if c0 > c1 || r0 > r1 {
                         continue;
                     }
-                    let tri = &tris[prim as usize];
+                    let tri = self.scene.triangle(prim as usize);
                     for r in r0..=r1 {
                         let row = (r - sample_rows.start) as usize * width;
                         for c in c0..=c1 {
                             let k = row + (c - sample_cols.start) as usize;
                             if let Some((ray, _)) = &rays[k]
-                                && let Some((t, bary)) = ray.intersect(tri, best[k].0)
+                                && let Some((t, bary)) = ray.intersect(&tri, best[k].0)
                             {
                                 best[k] = (t, prim, bary);
                             }
