@@ -1,9 +1,9 @@
 //! What the per-vertex contrast costs as the tessellation grows: the demo boot
 //! (`meshes/boot.obj`, 23 k vertices) subdivided to about 100 k and 1 M vertices, each
 //! rendered at 256^2 on the CPU by the `gabornorm` binary (OBJ load, subdivision check,
-//! surface window, contrast, BVH, render, PNG: what a user runs), timed, with its peak
-//! resident memory (`VmHWM` of `/proc/PID/status`, read until the process exits); then the
-//! 1 M mesh against the stationarity scale L.
+//! surface window, contrast, render, PNG: what a user runs), timed, with its peak resident
+//! memory (`VmHWM` of `/proc/PID/status`, read until the process exits); then the 1 M mesh
+//! against the stationarity scale L, and the same scan as a GLB.
 //!
 //! Run: `cargo bench --bench tessellation`. `GABORNORM_BENCH_BASELINE=/path/to/gabornorm`
 //! runs an other build of the binary on the same meshes in the same run (the README's
@@ -14,6 +14,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use gabornorm::mesh::{Mesh, generate};
+use glam::Vec3;
 
 /// The boot subdivided until it has about `vertices` vertices (edges split at a length
 /// found by bisection on the subdivision estimate), written once as OBJ.
@@ -52,6 +53,37 @@ fn subdivided_boot(dir: &Path, boot: &Mesh, vertices: usize) -> PathBuf {
         mesh.positions.len(),
         mesh.triangles.len()
     );
+    path
+}
+
+/// The mesh at `obj` written once more as a GLB (positions, normals, UVs, indices: the same
+/// scan in glTF's binary form), next to it.
+fn glb_copy(obj: &Path) -> PathBuf {
+    let path = obj.with_extension("glb");
+    if path.exists() {
+        return path;
+    }
+    let mesh = Mesh::load(obj).unwrap();
+    let mut glb = gabornorm::bake::glb::GlbBuilder::default();
+    let flat = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f32>>();
+    let position = glb.floats(&flat(&mesh.positions), 3, true);
+    let normal = glb.floats(&flat(&mesh.normals), 3, false);
+    let mut attributes = serde_json::json!({ "POSITION": position, "NORMAL": normal });
+    if let Some(uvs) = &mesh.uvs {
+        // glTF's v runs down the image, the crate's up.
+        let uvs: Vec<f32> = uvs.iter().flat_map(|t| [t.x, 1.0 - t.y]).collect();
+        attributes["TEXCOORD_0"] = glb.floats(&uvs, 2, false).into();
+    }
+    let indices = glb.indices(&mesh.triangles);
+    let document = serde_json::json!({
+        "asset": { "version": "2.0" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "mesh": 0, "translation": mesh.origin.to_array() }],
+        "meshes": [{ "primitives": [{ "attributes": attributes, "indices": indices }] }],
+    });
+    std::fs::write(&path, glb.finish(document).unwrap()).unwrap();
+    eprintln!("wrote {}", path.display());
     path
 }
 
@@ -107,6 +139,7 @@ fn main() {
         ("100 k", subdivided_boot(&dir, &boot, 100_000)),
         ("1 M", subdivided_boot(&dir, &boot, 1_000_000)),
     ];
+    let scan_glb = glb_copy(&meshes[2].1);
     let mut binaries = vec![("this build", PathBuf::from(env!("CARGO_BIN_EXE_gabornorm")))];
     if let Some(baseline) = std::env::var_os("GABORNORM_BENCH_BASELINE") {
         binaries.push(("baseline", PathBuf::from(baseline)));
@@ -135,6 +168,8 @@ fn main() {
         for l in [1.0, 4.0, 8.0] {
             row(who, name, l, &measure(binary, mesh, l, &out));
         }
+        let glb = measure(binary, &scan_glb, default_l, &out);
+        row(who, "1 M (GLB)", default_l, &glb);
     }
     let _ = std::fs::remove_file(out);
 }
