@@ -5,7 +5,7 @@
 use glam::{IVec3, Vec2, Vec3};
 
 use super::impulses::CachedImpulse;
-use super::kernel::{BatchView, ImpulseBatch, sum_plane, sum_tangent, sum_world};
+use super::kernel::{BatchView, ImpulseBatch, LANES, sum_plane, sum_tangent, sum_world};
 use super::{GaborNoise, NoiseSample, SurfacePoint};
 use crate::spectrum::FrequencyFrame;
 
@@ -237,6 +237,17 @@ impl Evaluator<'_> {
                 }
             }
             neighbourhood.lists.clear();
+            if dims == 2 {
+                neighbourhood.candidates.share_frequency();
+                // A 2D raster culls every sub-cell, each keeping about half the candidates:
+                // one allocation for all rather than a growth at each. (A surface crosses a
+                // few of a 3D neighbourhood's 64: those lists grow as they are culled.)
+                let sub_cells = SUBDIVISIONS * SUBDIVISIONS;
+                let candidates = neighbourhood.candidates.len();
+                neighbourhood
+                    .lists
+                    .reserve(sub_cells * (candidates / 2 + LANES));
+            }
         }
         let n = SUBDIVISIONS as u32;
         // `local` lies in [0, 1] (exactly 1.0 where it rounds up just below a cell edge, which

@@ -31,6 +31,13 @@ pub struct ImpulseBatch {
     pub fu: Vec<f32>,
     pub fv: Vec<f32>,
     pub fw: Vec<f32>,
+    /// The planar frequency `(fu, fv)` every impulse has, where [`ImpulseBatch::share_frequency`]
+    /// found one (a 2D batch of a one-frequency table, the 2009 reference's setting).
+    pub shared_frequency: Option<(f32, f32)>,
+    /// With `shared_frequency` `f`, each impulse's phasor `w e^(-2 pi i f.x)` (real and
+    /// imaginary parts): the harmonic of the 2D sum then factors out of it.
+    pub phasor_re: Vec<f32>,
+    pub phasor_im: Vec<f32>,
 }
 
 impl ImpulseBatch {
@@ -44,8 +51,62 @@ impl ImpulseBatch {
             &mut self.fu,
             &mut self.fv,
             &mut self.fw,
+            &mut self.phasor_re,
+            &mut self.phasor_im,
         ] {
             v.clear();
+        }
+        self.shared_frequency = None;
+    }
+
+    /// Finds whether every impulse of this 2D batch (`z = 0`, frequencies `(fu, fv)`) has the
+    /// same frequency `f`, and if so fills each impulse's phasor: `sum_plane` then sums
+    /// `gain * phasor` and turns the total by `e^(2 pi i f.q)` once, instead of a sine and
+    /// cosine per impulse. Call it on the whole, unpadded batch.
+    pub fn share_frequency(&mut self) {
+        self.phasor_re.clear();
+        self.phasor_im.clear();
+        self.shared_frequency = None;
+        let (Some(&fu), Some(&fv)) = (self.fu.first(), self.fv.first()) else {
+            return;
+        };
+        let same = self
+            .fu
+            .iter()
+            .zip(&self.fv)
+            .all(|(&u, &v)| u == fu && v == fv);
+        if !same || self.z.iter().any(|&z| z != 0.0) || self.fw.iter().any(|&w| w != 0.0) {
+            return;
+        }
+        self.phasor_re.reserve(self.x.len() + LANES);
+        self.phasor_im.reserve(self.x.len() + LANES);
+        for ((&x, &y), &w) in self.x.iter().zip(&self.y).zip(&self.weight) {
+            let (sin, cos) = sincos_turns::<Portable>(x * fu + y * fv);
+            self.phasor_re.push(w * cos);
+            self.phasor_im.push(-w * sin);
+        }
+        self.shared_frequency = Some((fu, fv));
+    }
+
+    /// Room for `additional` more impulses in every field, phasors included (an empty field
+    /// that must grow is allocated afresh: a reallocation would copy its old capacity).
+    pub fn reserve(&mut self, additional: usize) {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.weight,
+            &mut self.fu,
+            &mut self.fv,
+            &mut self.fw,
+            &mut self.phasor_re,
+            &mut self.phasor_im,
+        ] {
+            if v.is_empty() && v.capacity() < additional {
+                *v = Vec::with_capacity(additional);
+            } else {
+                v.reserve(additional);
+            }
         }
     }
 
@@ -82,10 +143,10 @@ impl ImpulseBatch {
         match simd() {
             // SAFETY: the CPU supports the build's features (`simd` checked them).
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => unsafe { x86::avx512::cull(self, lo, hi, reach2, kept, out) },
+            Simd::Avx512 => unsafe { x86::cull_avx512(self, lo, hi, reach2, out) },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => unsafe { x86::avx2::cull(self, lo, hi, reach2, kept, out) },
+            Simd::Avx2 => unsafe { x86::cull_avx2(self, lo, hi, reach2, kept, out) },
             _ => self.cull_append_lanes(lo, hi, reach2, kept, out),
         }
     }
@@ -138,6 +199,15 @@ impl ImpulseBatch {
         for (src, dst) in fields {
             dst.extend(kept.iter().map(|&i| src[i as usize]));
         }
+        out.shared_frequency = self.shared_frequency;
+        if self.shared_frequency.is_some() {
+            for (src, dst) in [
+                (&self.phasor_re, &mut out.phasor_re),
+                (&self.phasor_im, &mut out.phasor_im),
+            ] {
+                dst.extend(kept.iter().map(|&i| src[i as usize]));
+            }
+        }
         out.pad();
         start..out.len()
     }
@@ -152,7 +222,13 @@ impl ImpulseBatch {
             weight: &self.weight[range.clone()],
             fu: &self.fu[range.clone()],
             fv: &self.fv[range.clone()],
-            fw: &self.fw[range],
+            fw: &self.fw[range.clone()],
+            shared: self.shared_frequency.map(|(fu, fv)| SharedFrequency {
+                fu,
+                fv,
+                re: &self.phasor_re[range.clone()],
+                im: &self.phasor_im[range],
+            }),
         }
     }
 
@@ -179,6 +255,10 @@ impl ImpulseBatch {
     pub fn pad(&mut self) {
         while !self.len().is_multiple_of(LANES) {
             self.push(Vec3::splat(1.0e4), 0.0, Vec3::ZERO);
+            if self.shared_frequency.is_some() {
+                self.phasor_re.push(0.0);
+                self.phasor_im.push(0.0);
+            }
         }
     }
 }
@@ -193,6 +273,17 @@ pub struct BatchView<'a> {
     fu: &'a [f32],
     fv: &'a [f32],
     fw: &'a [f32],
+    shared: Option<SharedFrequency<'a>>,
+}
+
+/// The frequency every impulse of a view has, and their phasors
+/// ([`ImpulseBatch::share_frequency`]).
+#[derive(Clone, Copy, Debug)]
+struct SharedFrequency<'a> {
+    fu: f32,
+    fv: f32,
+    re: &'a [f32],
+    im: &'a [f32],
 }
 
 impl BatchView<'_> {
@@ -430,6 +521,35 @@ fn sum_tangent_lanes<A: Arithmetic, const PLANAR: bool, const FILTERED: bool>(
     (re.iter().sum(), im.iter().sum())
 }
 
+/// [`sum_tangent_lanes`] in the 2D case (`PLANAR`, unfiltered) for a batch whose impulses
+/// share the frequency `f` (`shared`): `sum gain e^(2 pi i f.(q - x))` is
+/// `e^(2 pi i f.q) sum gain_0 phasor`, with `gain_0` the gain of a unit weight (the weight is
+/// in the phasor). One sine and cosine a point instead of one an impulse.
+#[inline(always)]
+fn sum_shared_frequency_lanes<A: Arithmetic>(
+    batch: BatchView<'_>,
+    shared: SharedFrequency<'_>,
+    q: Vec3,
+) -> (f32, f32) {
+    let mut re = [0.0f32; LANES];
+    let mut im = [0.0f32; LANES];
+    let n = batch.len() / LANES;
+    let (xs, ys) = (runs(batch.x, n), runs(batch.y, n));
+    let (pr, pi) = (runs(shared.re, n), runs(shared.im, n));
+    for run in 0..n {
+        let (x, y, pr, pi) = (&xs[run], &ys[run], &pr[run], &pi[run]);
+        for k in 0..LANES {
+            let (dx, dy) = (q.x - x[k], q.y - y[k]);
+            let gain = kernel_gain::<A, false>(1.0, A::mul_add(dx, dx, dy * dy), 0.0, 0.0);
+            re[k] = A::mul_add(gain, pr[k], re[k]);
+            im[k] = A::mul_add(gain, pi[k], im[k]);
+        }
+    }
+    let (re, im): (f32, f32) = (re.iter().sum(), im.iter().sum());
+    let (sin, cos) = sincos_turns::<A>(A::mul_add(q.x, shared.fu, q.y * shared.fv));
+    (cos * re - sin * im, A::mul_add(sin, re, cos * im))
+}
+
 /// As [`sum_tangent_lanes`] for world-space frequencies `f`, projected on the plane of unit
 /// normal `n` and scaled by `scale`: `phase = scale (d.f - (d.n)(f.n))`. Solid noise passes
 /// `n = 0` (no projection). `ISOTROPIC` rescales each projected frequency to its magnitude
@@ -500,6 +620,7 @@ enum Simd {
     Baseline,
 }
 
+#[inline]
 fn simd() -> Simd {
     #[cfg(target_arch = "x86_64")]
     {
@@ -531,18 +652,6 @@ mod x86 {
                 use super::super::*;
 
                 #[target_feature(enable = $features)]
-                pub fn cull(
-                    batch: &ImpulseBatch,
-                    lo: Vec3,
-                    hi: Vec3,
-                    reach2: f32,
-                    kept: &mut Vec<u32>,
-                    out: &mut ImpulseBatch,
-                ) -> Range<usize> {
-                    batch.cull_append_lanes(lo, hi, reach2, kept, out)
-                }
-
-                #[target_feature(enable = $features)]
                 pub fn tangent<const PLANAR: bool, const FILTERED: bool>(
                     batch: BatchView<'_>,
                     q: Vec3,
@@ -551,6 +660,15 @@ mod x86 {
                     axes: FilterAxes,
                 ) -> (f32, f32) {
                     sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
+                }
+
+                #[target_feature(enable = $features)]
+                pub fn shared(
+                    batch: BatchView<'_>,
+                    shared: SharedFrequency<'_>,
+                    q: Vec3,
+                ) -> (f32, f32) {
+                    sum_shared_frequency_lanes::<Fma>(batch, shared, q)
                 }
 
                 #[target_feature(enable = $features)]
@@ -569,6 +687,103 @@ mod x86 {
 
     level!(avx512, "avx512f,avx2,fma");
     level!(avx2, "avx2,fma");
+
+    use super::{ImpulseBatch, LANES, Range, Vec3};
+
+    /// [`ImpulseBatch::cull_append`] on AVX2: the portable passes, built for it.
+    #[target_feature(enable = "avx2,fma")]
+    pub fn cull_avx2(
+        batch: &ImpulseBatch,
+        lo: Vec3,
+        hi: Vec3,
+        reach2: f32,
+        kept: &mut Vec<u32>,
+        out: &mut ImpulseBatch,
+    ) -> Range<usize> {
+        batch.cull_append_lanes(lo, hi, reach2, kept, out)
+    }
+
+    /// [`ImpulseBatch::cull_append`] on AVX-512: 16 impulses at a time, their mask computed
+    /// as the portable pass computes it (the same products and sums, no fused ones), and each
+    /// field's kept lanes compressed into a register and stored whole at the output's end,
+    /// which then advances by the count kept. (Compressing straight to memory is far slower
+    /// on some cores, Zen 4 among them.)
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub fn cull_avx512(
+        batch: &ImpulseBatch,
+        lo: Vec3,
+        hi: Vec3,
+        reach2: f32,
+        out: &mut ImpulseBatch,
+    ) -> Range<usize> {
+        use std::arch::x86_64::*;
+        let n = batch.len();
+        let start = out.len();
+        let all = [
+            (&batch.x, &mut out.x),
+            (&batch.y, &mut out.y),
+            (&batch.z, &mut out.z),
+            (&batch.weight, &mut out.weight),
+            (&batch.fu, &mut out.fu),
+            (&batch.fv, &mut out.fv),
+            (&batch.fw, &mut out.fw),
+            (&batch.phasor_re, &mut out.phasor_re),
+            (&batch.phasor_im, &mut out.phasor_im),
+        ];
+        // The phasors (the last two) only where the batch shares a frequency.
+        let count = if batch.shared_frequency.is_some() {
+            9
+        } else {
+            7
+        };
+        let mut all = all;
+        let fields = &mut all[..count];
+        for (src, dst) in fields.iter_mut() {
+            debug_assert!(src.len() == n && dst.len() == start);
+            // A whole register is stored at the end each time: room for one past the last.
+            dst.reserve(n + LANES);
+        }
+        let splat = _mm512_set1_ps;
+        let (lx, ly, lz) = (splat(lo.x), splat(lo.y), splat(lo.z));
+        let (hx, hy, hz) = (splat(hi.x), splat(hi.y), splat(hi.z));
+        let (zero, reach) = (_mm512_setzero_ps(), splat(reach2));
+        let mut end = start;
+        for i in (0..n).step_by(LANES) {
+            let lanes: __mmask16 = if n - i >= LANES {
+                u16::MAX
+            } else {
+                (1u16 << (n - i)) - 1
+            };
+            // SAFETY (every pointer below): lanes past `n` are masked off the loads, and the
+            // stores write 16 lanes from `end <= start + i`, inside the capacity reserved.
+            let load =
+                |field: &[f32]| unsafe { _mm512_maskz_loadu_ps(lanes, field.as_ptr().add(i)) };
+            let gap = |lo: __m512, hi: __m512, v: __m512| {
+                let outside = _mm512_max_ps(_mm512_sub_ps(lo, v), _mm512_sub_ps(v, hi));
+                _mm512_max_ps(outside, zero)
+            };
+            let gx = gap(lx, hx, load(&batch.x));
+            let gy = gap(ly, hy, load(&batch.y));
+            let gz = gap(lz, hz, load(&batch.z));
+            let d2 = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(gx, gx), _mm512_mul_ps(gy, gy)),
+                _mm512_mul_ps(gz, gz),
+            );
+            let keep = _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(lanes, d2, reach);
+            for (src, dst) in fields.iter_mut() {
+                let packed = _mm512_maskz_compress_ps(keep, load(src));
+                unsafe { _mm512_storeu_ps(dst.as_mut_ptr().add(end), packed) };
+            }
+            end += keep.count_ones() as usize;
+        }
+        for (_, dst) in fields.iter_mut() {
+            // SAFETY: `start..end` was written above, within the capacity.
+            unsafe { dst.set_len(end) };
+        }
+        out.shared_frequency = batch.shared_frequency;
+        out.pad();
+        start..out.len()
+    }
 }
 
 /// [`sum_tangent_lanes`], built for the CPU's [`Simd`] level (checked at run time).
@@ -618,9 +833,22 @@ pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
 
 /// Kernel sum of 2D noise (a batch in `z = 0`, frequencies `(fu, fv)` along `x` and `y`):
 /// equal, term for term, to `sum_tangent(batch, q, X, Y)` and to `sum_world::<false>(batch,
-/// q, Z, 1)`.
+/// q, Z, 1)`; up to rounding where the batch shares one frequency
+/// ([`ImpulseBatch::share_frequency`]: the harmonic factored out of the sum).
+#[inline]
 pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
-    sum_tangent_dispatch::<true, false>(batch, q, Vec3::X, Vec3::Y, FilterAxes::NONE)
+    let Some(shared) = batch.shared else {
+        return sum_tangent_dispatch::<true, false>(batch, q, Vec3::X, Vec3::Y, FilterAxes::NONE);
+    };
+    match simd() {
+        // SAFETY: the CPU supports the build's features (`simd` checked them).
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { x86::avx512::shared(batch, shared, q) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { x86::avx2::shared(batch, shared, q) },
+        _ => sum_shared_frequency_lanes::<Portable>(batch, shared, q),
+    }
 }
 
 /// Kernel sum for world-space frequencies (see `sum_world_lanes`); `ISOTROPIC`: an
@@ -748,5 +976,105 @@ mod tests {
         );
         let (e, f) = sum_plane(view, q);
         assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_dispatched_cull_keeps_what_the_portable_one_keeps() {
+        // Random neighbourhoods (with and without a shared frequency, lengths that do and do
+        // not fill the last run) culled to random boxes, appended after earlier lists.
+        let mut rng = 0x5eedu32;
+        let mut next = || {
+            rng = rng.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+            (rng >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for (count, planar) in [
+            (183, true),
+            (181, true),
+            (7, false),
+            (0, false),
+            (500, false),
+        ] {
+            let mut batch = ImpulseBatch::default();
+            for _ in 0..count {
+                let z = if planar { 0.0 } else { 3.0 * next() - 1.0 };
+                let position = Vec3::new(3.0 * next() - 1.0, 3.0 * next() - 1.0, z);
+                batch.push(position, next(), Vec3::new(0.4, 0.7, 0.0));
+            }
+            batch.share_frequency();
+            assert_eq!(batch.shared_frequency.is_some(), planar && count > 0);
+            let (mut dispatched, mut portable) = (ImpulseBatch::default(), ImpulseBatch::default());
+            let mut kept = Vec::new();
+            for _ in 0..12 {
+                let lo = Vec3::new(next(), next(), if planar { 0.0 } else { next() });
+                let hi = lo + Vec3::splat(0.25);
+                let a = batch.cull_append(lo, hi, 1.0 + 1e-4, &mut kept, &mut dispatched);
+                let b = batch.cull_append_lanes(lo, hi, 1.0 + 1e-4, &mut kept, &mut portable);
+                assert_eq!(a, b);
+            }
+            assert!(dispatched.len() > 0 || count == 0);
+            let fields = |b: &ImpulseBatch| {
+                [
+                    &b.x,
+                    &b.y,
+                    &b.z,
+                    &b.weight,
+                    &b.fu,
+                    &b.fv,
+                    &b.fw,
+                    &b.phasor_re,
+                    &b.phasor_im,
+                ]
+                .map(|v| v.clone())
+            };
+            assert_eq!(fields(&dispatched), fields(&portable));
+            assert_eq!(dispatched.shared_frequency, portable.shared_frequency);
+        }
+    }
+
+    #[test]
+    fn one_shared_frequency_factors_out_of_the_plane_sum() {
+        // A 2D neighbourhood of one frequency: the factored sum against the direct one, at
+        // points all over the centre cell; a second frequency anywhere turns it off.
+        let mut batch = ImpulseBatch::default();
+        let (fu, fv) = (0.85, -0.9);
+        let mut rng = 0x2009u32;
+        let mut next = || {
+            rng = rng.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+            (rng >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for _ in 0..180 {
+            let position = Vec3::new(3.0 * next() - 1.0, 3.0 * next() - 1.0, 0.0);
+            batch.push(position, 2.0 * next() - 1.0, Vec3::new(fu, fv, 0.0));
+        }
+        batch.share_frequency();
+        assert_eq!(batch.shared_frequency, Some((fu, fv)));
+        batch.pad();
+        let view = batch.view(0..batch.len());
+        let mut worst = 0.0f32;
+        for i in 0..400 {
+            let q = Vec3::new((i % 20) as f32 / 19.0, (i / 20) as f32 / 19.0, 0.0);
+            let direct = sum_tangent_lanes::<Portable, true, false>(
+                view,
+                q,
+                Vec3::X,
+                Vec3::Y,
+                FilterAxes::NONE,
+            );
+            for factored in [
+                sum_plane(view, q),
+                sum_shared_frequency_lanes::<Portable>(view, view.shared.unwrap(), q),
+            ] {
+                worst = worst
+                    .max((factored.0 - direct.0).abs())
+                    .max((factored.1 - direct.1).abs());
+            }
+        }
+        // The sums are O(1) to O(10); the polynomials are good to 2e-6 a term.
+        assert!(worst < 2e-5, "largest difference {worst}");
+        let mut mixed = batch.clone();
+        mixed.fu[7] = 0.5;
+        mixed.share_frequency();
+        assert_eq!(mixed.shared_frequency, None);
+        assert!(mixed.phasor_re.is_empty());
     }
 }
