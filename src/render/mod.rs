@@ -1,4 +1,5 @@
-//! The CPU reference renderer: camera framing, ray casting through an obvhs BVH, shading.
+//! The CPU reference renderer: camera framing, each sample's closest hit (binned primary
+//! visibility; ray casting through an obvhs BVH for other rays), shading.
 //! The GPU twin is the offline renderer (`gpu::render`, `shaders/render.wgsl`).
 
 mod camera;
