@@ -41,9 +41,9 @@ pub struct ImpulseBatch {
 }
 
 impl ImpulseBatch {
-    /// Empties the batch, keeping its allocations.
-    pub fn clear(&mut self) {
-        for v in [
+    /// Every field, the phasors last.
+    fn fields_mut(&mut self) -> [&mut Vec<f32>; 9] {
+        [
             &mut self.x,
             &mut self.y,
             &mut self.z,
@@ -53,7 +53,40 @@ impl ImpulseBatch {
             &mut self.fw,
             &mut self.phasor_re,
             &mut self.phasor_im,
-        ] {
+        ]
+    }
+
+    /// Each field beside the same field of `out`, the phasors last; the first
+    /// [`ImpulseBatch::used_fields`] are those that hold data.
+    fn paired_fields<'a>(
+        &'a self,
+        out: &'a mut ImpulseBatch,
+    ) -> [(&'a Vec<f32>, &'a mut Vec<f32>); 9] {
+        [
+            (&self.x, &mut out.x),
+            (&self.y, &mut out.y),
+            (&self.z, &mut out.z),
+            (&self.weight, &mut out.weight),
+            (&self.fu, &mut out.fu),
+            (&self.fv, &mut out.fv),
+            (&self.fw, &mut out.fw),
+            (&self.phasor_re, &mut out.phasor_re),
+            (&self.phasor_im, &mut out.phasor_im),
+        ]
+    }
+
+    /// How many of the fields hold data: all 9 with phasors, 7 without.
+    fn used_fields(&self) -> usize {
+        if self.shared_frequency.is_some() {
+            9
+        } else {
+            7
+        }
+    }
+
+    /// Empties the batch, keeping its allocations.
+    pub fn clear(&mut self) {
+        for v in self.fields_mut() {
             v.clear();
         }
         self.shared_frequency = None;
@@ -91,17 +124,7 @@ impl ImpulseBatch {
     /// Room for `additional` more impulses in every field, phasors included (an empty field
     /// that must grow is allocated afresh: a reallocation would copy its old capacity).
     pub fn reserve(&mut self, additional: usize) {
-        for v in [
-            &mut self.x,
-            &mut self.y,
-            &mut self.z,
-            &mut self.weight,
-            &mut self.fu,
-            &mut self.fv,
-            &mut self.fw,
-            &mut self.phasor_re,
-            &mut self.phasor_im,
-        ] {
+        for v in self.fields_mut() {
             if v.is_empty() && v.capacity() < additional {
                 *v = Vec::with_capacity(additional);
             } else {
@@ -129,9 +152,11 @@ impl ImpulseBatch {
 
     /// Appends to `out` (whose length is a multiple of [`LANES`]) the impulses whose squared
     /// distance to the box `[lo, hi]` is below `reach2`, in order, padded, and returns their
-    /// range. `kept` is scratch. A mask pass that vectorizes, then a branch-free compaction
-    /// of the indices (each is written, the end advances over kept ones only) and one gather
-    /// per field, so that culling costs little next to the kernel sums it saves.
+    /// range; a shared frequency and its phasors are kept with them. `kept` is scratch. A
+    /// mask pass that vectorizes, then a branch-free compaction of the indices (each is
+    /// written, the end advances over kept ones only) and one gather per field, so that
+    /// culling costs little next to the kernel sums it saves; on AVX-512, a compress of each
+    /// field 16 impulses at a time.
     pub fn cull_append(
         &self,
         lo: Vec3,
@@ -187,27 +212,11 @@ impl ImpulseBatch {
         }
         let kept = &indices[..end];
         let start = out.len();
-        let fields = [
-            (&self.x, &mut out.x),
-            (&self.y, &mut out.y),
-            (&self.z, &mut out.z),
-            (&self.weight, &mut out.weight),
-            (&self.fu, &mut out.fu),
-            (&self.fv, &mut out.fv),
-            (&self.fw, &mut out.fw),
-        ];
-        for (src, dst) in fields {
+        let used = self.used_fields();
+        for (src, dst) in self.paired_fields(out).into_iter().take(used) {
             dst.extend(kept.iter().map(|&i| src[i as usize]));
         }
         out.shared_frequency = self.shared_frequency;
-        if self.shared_frequency.is_some() {
-            for (src, dst) in [
-                (&self.phasor_re, &mut out.phasor_re),
-                (&self.phasor_im, &mut out.phasor_im),
-            ] {
-                dst.extend(kept.iter().map(|&i| src[i as usize]));
-            }
-        }
         out.pad();
         start..out.len()
     }
@@ -719,25 +728,9 @@ mod x86 {
         use std::arch::x86_64::*;
         let n = batch.len();
         let start = out.len();
-        let all = [
-            (&batch.x, &mut out.x),
-            (&batch.y, &mut out.y),
-            (&batch.z, &mut out.z),
-            (&batch.weight, &mut out.weight),
-            (&batch.fu, &mut out.fu),
-            (&batch.fv, &mut out.fv),
-            (&batch.fw, &mut out.fw),
-            (&batch.phasor_re, &mut out.phasor_re),
-            (&batch.phasor_im, &mut out.phasor_im),
-        ];
-        // The phasors (the last two) only where the batch shares a frequency.
-        let count = if batch.shared_frequency.is_some() {
-            9
-        } else {
-            7
-        };
-        let mut all = all;
-        let fields = &mut all[..count];
+        let used = batch.used_fields();
+        let mut all = batch.paired_fields(out);
+        let fields = &mut all[..used];
         for (src, dst) in fields.iter_mut() {
             debug_assert!(src.len() == n && dst.len() == start);
             // A whole register is stored at the end each time: room for one past the last.
