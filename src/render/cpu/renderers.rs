@@ -105,7 +105,7 @@ where
         scale: Vec2::new(kx, ky),
     };
     // One sample's extent in camera pixels: the footprint's ray differentials.
-    let step = grid.scale / n as f32;
+    let step = grid.scale * (1.0 / n as f32);
     let background = srgb_to_linear_vec3(settings.background);
     let lighting = settings.lighting;
     let visibility = PrimaryVisibility::new(scene, camera, grid);

@@ -60,11 +60,11 @@ impl Hierarchy {
 }
 
 /// A mesh prepared for rendering: its renderable triangles, for the renderers' primary
-/// visibility (rasterized, no hierarchy needed) and for ray casting under an obvhs BVH that
-/// is built on the first [`Scene::trace`].
+/// visibility (binned over the image, no hierarchy needed) and for ray casting under an
+/// obvhs BVH that is built on the first [`Scene::trace`].
 ///
-/// The scene copies what it needs from the mesh (positions per triangle, indices, normals), so
-/// it does not borrow it. Triangles with an out-of-range vertex index, a non-finite vertex or
+/// The scene copies what it needs from the mesh (positions, indices, normals), so it does
+/// not borrow it. Triangles with an out-of-range vertex index, a non-finite vertex or
 /// zero area are left out (they can never be hit) and counted in
 /// [`Scene::skipped_triangles`].
 pub struct Scene {
