@@ -116,15 +116,7 @@ impl SurfaceWindow {
         // Every pass sums over the same windows with the same Gaussian weights: they are
         // computed once (the arithmetic of `sums`, so the sums are the same to the bit).
         let weights = self.window_weights(points);
-        let weighted_sums = |g: usize, values: &[f32]| {
-            let range = self.offsets[g] as usize..self.offsets[g + 1] as usize;
-            let (mut sum, mut total) = (0.0f32, 0.0f32);
-            for (&s, &w) in self.neighbours[range.clone()].iter().zip(&weights[range]) {
-                sum += w * values[s as usize];
-                total += w;
-            }
-            (sum, total)
-        };
+        let weighted_sums = |g: usize, values: &[f32]| self.sums_with_weights(g, &weights, values);
         // The first pass: `C(g) = sqrt(G_L * e)` at every gather point; vertices interpolate
         // the nodes.
         let first_nodes: Vec<f32> = (0..self.gather_count())

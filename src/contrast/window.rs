@@ -636,6 +636,18 @@ impl SurfaceWindow {
         (sum, weights)
     }
 
+    /// [`SurfaceWindow::sums`] at gather point `g` with the weights of
+    /// [`SurfaceWindow::window_weights`]: the same sums, to the bit.
+    pub fn sums_with_weights(&self, g: usize, weights: &[f32], values: &[f32]) -> (f32, f32) {
+        let range = self.offsets[g] as usize..self.offsets[g + 1] as usize;
+        let (mut sum, mut total) = (0.0f32, 0.0f32);
+        for (&s, &w) in self.neighbours[range.clone()].iter().zip(&weights[range]) {
+            sum += w * values[s as usize];
+            total += w;
+        }
+        (sum, total)
+    }
+
     /// The weights of [`SurfaceWindow::sums`] at every gather point (`points` are the
     /// vertices' shading points), one per entry of `neighbours`: what repeated sums over the
     /// same windows share.
@@ -690,6 +702,24 @@ mod tests {
             .map(|(&p, &n)| SurfacePoint::with_projected_tangent(p, n, Vec3::X))
             .collect();
         (points, mesh.triangles)
+    }
+
+    #[test]
+    fn precomputed_weights_give_the_same_sums() {
+        let (points, triangles) = plane_points(48);
+        for gather in [Gather::Auto, Gather::EveryVertex] {
+            let w = SurfaceWindow::build_with(&points, &triangles, 0.2, 0.05, gather).unwrap();
+            let weights = w.window_weights(&points);
+            assert_eq!(weights.len(), w.neighbours.len());
+            let values: Vec<f32> = (0..w.samples.len()).map(|k| (k % 7) as f32 + 0.5).collect();
+            for g in 0..w.gather_count() {
+                let position = points[w.gather_vertex(g)].position;
+                assert_eq!(
+                    w.sums_with_weights(g, &weights, &values),
+                    w.sums(g, position, &values)
+                );
+            }
+        }
     }
 
     #[test]
