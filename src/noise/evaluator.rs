@@ -150,24 +150,68 @@ impl Neighbourhood {
     /// and the lanes of a culled list sum in another order than the whole neighbourhood's):
     /// an impulse is kept when its squared distance to the sub-cell's box is below 1 (with a
     /// margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
+    #[inline(always)]
     fn sub_batch(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) -> BatchView<'_> {
-        let bit = 1u64 << index;
-        if self.culled & bit == 0 {
-            let step = 1.0 / SUBDIVISIONS as f32;
-            let lo = sub * step;
-            let hi = if self.dims == 3 {
-                lo + Vec3::splat(step)
-            } else {
-                (lo.truncate() + glam::Vec2::splat(step)).extend(0.0)
-            };
-            let range = self
-                .candidates
-                .cull_append(lo, hi, 1.0 + 1e-4, kept, &mut self.lists);
-            self.ranges[index] = (range.start as u32, range.end as u32);
-            self.culled |= bit;
+        if self.culled & (1u64 << index) == 0 {
+            self.cull(index, sub, kept);
         }
         let (start, end) = self.ranges[index];
         self.lists.view(start as usize..end as usize)
+    }
+
+    /// Culls the candidates to the sub-cell at `index` (see [`Neighbourhood::sub_batch`]); out
+    /// of line, as it runs once a sub-cell.
+    #[inline(never)]
+    fn cull(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) {
+        let step = 1.0 / SUBDIVISIONS as f32;
+        let lo = sub * step;
+        let hi = if self.dims == 3 {
+            lo + Vec3::splat(step)
+        } else {
+            (lo.truncate() + glam::Vec2::splat(step)).extend(0.0)
+        };
+        let range = self
+            .candidates
+            .cull_append(lo, hi, 1.0 + 1e-4, kept, &mut self.lists);
+        self.ranges[index] = (range.start as u32, range.end as u32);
+        self.culled |= 1u64 << index;
+    }
+
+    /// Refills this slot with the impulses of the 3^dims cells around `center`, none culled
+    /// yet. Out of line: it runs once a neighbourhood, and inlined it would bloat the
+    /// per-point [`Evaluator::locate`].
+    #[cold]
+    #[inline(never)]
+    fn gather(&mut self, noise: &GaborNoise, cells: &mut CellCache, center: IVec3, dims: usize) {
+        self.center = center;
+        self.dims = dims;
+        self.culled = 0;
+        self.candidates.clear();
+        let z_range = if dims == 3 { -1..=1 } else { 0..=0 };
+        for dz in z_range {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let offset = IVec3::new(dx, dy, dz);
+                    let shift = offset.as_vec3();
+                    let cell = cells.get(noise, center + offset, dims);
+                    self.candidates.extend_shifted(
+                        cell.iter().map(|i| (&i.position, &i.weight, &i.frequency)),
+                        shift,
+                    );
+                }
+            }
+        }
+        self.lists.clear();
+        if dims == 2 {
+            self.candidates.share_frequency();
+            // A 2D raster culls every sub-cell, each keeping about half the candidates:
+            // one allocation for all rather than a growth at each. (A surface crosses a
+            // few of a 3D neighbourhood's 64: those lists grow as they are culled.)
+            let sub_cells = SUBDIVISIONS * SUBDIVISIONS;
+            let candidates = self.candidates.len();
+            self.candidates
+                .reserve_culled(&mut self.lists, sub_cells * (candidates / 2 + LANES));
+        }
     }
 }
 
@@ -204,6 +248,7 @@ pub struct Evaluator<'a> {
 impl Evaluator<'_> {
     /// The cell of `q` (cell units), `q` relative to that cell's origin, and the culled
     /// impulses of the sub-cell holding it.
+    #[inline(always)]
     pub(super) fn locate(&mut self, q: Vec3, dims: usize) -> (Vec3, BatchView<'_>) {
         let cell = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
         let center = cell.as_ivec3();
@@ -218,36 +263,7 @@ impl Evaluator<'_> {
             culled: 0,
         });
         if neighbourhood.center != center || neighbourhood.dims != dims {
-            neighbourhood.center = center;
-            neighbourhood.dims = dims;
-            neighbourhood.culled = 0;
-            neighbourhood.candidates.clear();
-            let z_range = if dims == 3 { -1..=1 } else { 0..=0 };
-            for dz in z_range {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let offset = IVec3::new(dx, dy, dz);
-                        let shift = offset.as_vec3();
-                        let cell = self.cells.get(self.noise, center + offset, dims);
-                        neighbourhood.candidates.extend_shifted(
-                            cell.iter().map(|i| (&i.position, &i.weight, &i.frequency)),
-                            shift,
-                        );
-                    }
-                }
-            }
-            neighbourhood.lists.clear();
-            if dims == 2 {
-                neighbourhood.candidates.share_frequency();
-                // A 2D raster culls every sub-cell, each keeping about half the candidates:
-                // one allocation for all rather than a growth at each. (A surface crosses a
-                // few of a 3D neighbourhood's 64: those lists grow as they are culled.)
-                let sub_cells = SUBDIVISIONS * SUBDIVISIONS;
-                let candidates = neighbourhood.candidates.len();
-                neighbourhood
-                    .lists
-                    .reserve(sub_cells * (candidates / 2 + LANES));
-            }
+            neighbourhood.gather(self.noise, &mut self.cells, center, dims);
         }
         let n = SUBDIVISIONS as u32;
         // `local` lies in [0, 1] (exactly 1.0 where it rounds up just below a cell edge, which

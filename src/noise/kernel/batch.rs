@@ -44,31 +44,37 @@ impl ImpulseBatch {
         ]
     }
 
-    /// Each field beside the same field of `out`, the phasors last; the first
-    /// [`ImpulseBatch::used_fields`] are those that hold data.
-    fn paired_fields<'a>(
+    /// The fields a cull copies, each beside the same field of `out`: the first `count` of
+    /// the array. With a shared frequency these are the positions in the plane and the
+    /// phasors, all that the shared sum reads, so a culled list of a shared batch holds
+    /// nothing else; without one, the seven per-impulse fields.
+    fn culled_fields<'a>(
         &'a self,
         out: &'a mut ImpulseBatch,
-    ) -> [(&'a Vec<f32>, &'a mut Vec<f32>); 9] {
-        [
-            (&self.x, &mut out.x),
-            (&self.y, &mut out.y),
-            (&self.z, &mut out.z),
-            (&self.weight, &mut out.weight),
-            (&self.fu, &mut out.fu),
-            (&self.fv, &mut out.fv),
-            (&self.fw, &mut out.fw),
-            (&self.phasor_re, &mut out.phasor_re),
-            (&self.phasor_im, &mut out.phasor_im),
-        ]
-    }
-
-    /// How many of the fields hold data: all 9 with phasors, 7 without.
-    fn used_fields(&self) -> usize {
+    ) -> ([(&'a Vec<f32>, &'a mut Vec<f32>); 7], usize) {
         if self.shared_frequency.is_some() {
-            9
+            let fields = [
+                (&self.x, &mut out.x),
+                (&self.y, &mut out.y),
+                (&self.phasor_re, &mut out.phasor_re),
+                (&self.phasor_im, &mut out.phasor_im),
+                // Not copied: they only fill the array.
+                (&self.z, &mut out.z),
+                (&self.weight, &mut out.weight),
+                (&self.fu, &mut out.fu),
+            ];
+            (fields, 4)
         } else {
-            7
+            let fields = [
+                (&self.x, &mut out.x),
+                (&self.y, &mut out.y),
+                (&self.z, &mut out.z),
+                (&self.weight, &mut out.weight),
+                (&self.fu, &mut out.fu),
+                (&self.fv, &mut out.fv),
+                (&self.fw, &mut out.fw),
+            ];
+            (fields, 7)
         }
     }
 
@@ -99,20 +105,27 @@ impl ImpulseBatch {
         if !same || self.z.iter().any(|&z| z != 0.0) || self.fw.iter().any(|&w| w != 0.0) {
             return;
         }
-        self.phasor_re.reserve(self.x.len() + LANES);
-        self.phasor_im.reserve(self.x.len() + LANES);
-        for ((&x, &y), &w) in self.x.iter().zip(&self.y).zip(&self.weight) {
+        let n = self.len();
+        for phasor in [&mut self.phasor_re, &mut self.phasor_im] {
+            phasor.reserve(n + LANES);
+            phasor.resize(n, 0.0);
+        }
+        // Over slices, not pushes, so that the loop vectorizes.
+        let phasors = self.phasor_re.iter_mut().zip(self.phasor_im.iter_mut());
+        let impulses = self.x.iter().zip(&self.y).zip(&self.weight);
+        for ((re, im), ((&x, &y), &w)) in phasors.zip(impulses) {
             let (sin, cos) = sincos_turns::<Portable>(x * fu + y * fv);
-            self.phasor_re.push(w * cos);
-            self.phasor_im.push(-w * sin);
+            (*re, *im) = (w * cos, -w * sin);
         }
         self.shared_frequency = Some((fu, fv));
     }
 
-    /// Room for `additional` more impulses in every field, phasors included (an empty field
-    /// that must grow is allocated afresh: a reallocation would copy its old capacity).
-    pub fn reserve(&mut self, additional: usize) {
-        for v in self.fields_mut() {
+    /// Room in `out` for `additional` more impulses culled from this batch, in the fields a
+    /// cull copies (an empty field that must grow is allocated afresh: a reallocation would
+    /// copy its old capacity).
+    pub fn reserve_culled(&self, out: &mut ImpulseBatch, additional: usize) {
+        let (fields, count) = self.culled_fields(out);
+        for (_, v) in fields.into_iter().take(count) {
             if v.is_empty() && v.capacity() < additional {
                 *v = Vec::with_capacity(additional);
             } else {
@@ -126,8 +139,8 @@ impl ImpulseBatch {
         self.x.len()
     }
 
-    /// Appends one impulse.
-    #[inline(always)]
+    /// Appends one impulse (the tests' batches; the evaluator appends whole cells).
+    #[cfg(test)]
     pub fn push(&mut self, position: Vec3, weight: f32, frequency: Vec3) {
         self.x.push(position.x);
         self.y.push(position.y);
@@ -200,8 +213,8 @@ impl ImpulseBatch {
         }
         let kept = &indices[..end];
         let start = out.len();
-        let used = self.used_fields();
-        for (src, dst) in self.paired_fields(out).into_iter().take(used) {
+        let (fields, count) = self.culled_fields(out);
+        for (src, dst) in fields.into_iter().take(count) {
             dst.extend(kept.iter().map(|&i| src[i as usize]));
         }
         out.shared_frequency = self.shared_frequency;
@@ -211,21 +224,13 @@ impl ImpulseBatch {
 
     /// The impulses in `range` (which starts and ends on a multiple of [`LANES`]), as the sums
     /// read them.
+    #[inline(always)]
     pub fn view(&self, range: Range<usize>) -> BatchView<'_> {
+        debug_assert!(range.start.is_multiple_of(LANES) && range.end.is_multiple_of(LANES));
         BatchView {
-            x: &self.x[range.clone()],
-            y: &self.y[range.clone()],
-            z: &self.z[range.clone()],
-            weight: &self.weight[range.clone()],
-            fu: &self.fu[range.clone()],
-            fv: &self.fv[range.clone()],
-            fw: &self.fw[range.clone()],
-            shared: self.shared_frequency.map(|(fu, fv)| SharedFrequency {
-                fu,
-                fv,
-                re: &self.phasor_re[range.clone()],
-                im: &self.phasor_im[range],
-            }),
+            batch: self,
+            start: range.start,
+            end: range.end,
         }
     }
 
@@ -248,29 +253,28 @@ impl ImpulseBatch {
         self.fw.extend(impulses.map(|(_, _, f)| f.z));
     }
 
-    /// Pads to a multiple of [`LANES`] with zero-weight impulses far outside any kernel.
+    /// Pads to a multiple of [`LANES`] with zero-weight impulses far outside any kernel: each
+    /// field that holds the impulses (as long as `x`; a culled shared list holds only some).
     pub fn pad(&mut self) {
-        while !self.len().is_multiple_of(LANES) {
-            self.push(Vec3::splat(1.0e4), 0.0, Vec3::ZERO);
-            if self.shared_frequency.is_some() {
-                self.phasor_re.push(0.0);
-                self.phasor_im.push(0.0);
+        let n = self.len();
+        let padded = n.next_multiple_of(LANES);
+        let far = 1.0e4;
+        let fill = [far, far, far, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        for (field, value) in self.fields_mut().into_iter().zip(fill) {
+            if field.len() == n {
+                field.resize(padded, value);
             }
         }
     }
 }
 
-/// A run of a padded [`ImpulseBatch`]: what the kernel sums read.
+/// A run of a padded [`ImpulseBatch`]: what the kernel sums read. A reference and a range,
+/// so that handing one from the evaluator to a sum copies three words, not a slice a field.
 #[derive(Clone, Copy, Debug)]
 pub struct BatchView<'a> {
-    pub(super) x: &'a [f32],
-    pub(super) y: &'a [f32],
-    pub(super) z: &'a [f32],
-    pub(super) weight: &'a [f32],
-    pub(super) fu: &'a [f32],
-    pub(super) fv: &'a [f32],
-    pub(super) fw: &'a [f32],
-    pub(super) shared: Option<SharedFrequency<'a>>,
+    batch: &'a ImpulseBatch,
+    start: usize,
+    end: usize,
 }
 
 /// The frequency every impulse of a view has, and their phasors
@@ -283,9 +287,54 @@ pub(super) struct SharedFrequency<'a> {
     pub(super) im: &'a [f32],
 }
 
-impl BatchView<'_> {
+impl<'a> BatchView<'a> {
     pub(super) fn len(&self) -> usize {
-        self.x.len()
+        self.end - self.start
+    }
+
+    #[inline(always)]
+    fn field(&self, field: &'a [f32]) -> &'a [f32] {
+        &field[self.start..self.end]
+    }
+
+    pub(super) fn x(&self) -> &'a [f32] {
+        self.field(&self.batch.x)
+    }
+
+    pub(super) fn y(&self) -> &'a [f32] {
+        self.field(&self.batch.y)
+    }
+
+    pub(super) fn z(&self) -> &'a [f32] {
+        self.field(&self.batch.z)
+    }
+
+    pub(super) fn weight(&self) -> &'a [f32] {
+        self.field(&self.batch.weight)
+    }
+
+    pub(super) fn fu(&self) -> &'a [f32] {
+        self.field(&self.batch.fu)
+    }
+
+    pub(super) fn fv(&self) -> &'a [f32] {
+        self.field(&self.batch.fv)
+    }
+
+    pub(super) fn fw(&self) -> &'a [f32] {
+        self.field(&self.batch.fw)
+    }
+
+    /// The shared frequency and the view's phasors, where the batch has one.
+    #[inline(always)]
+    pub(super) fn shared(&self) -> Option<SharedFrequency<'a>> {
+        let (fu, fv) = self.batch.shared_frequency?;
+        Some(SharedFrequency {
+            fu,
+            fv,
+            re: self.field(&self.batch.phasor_re),
+            im: self.field(&self.batch.phasor_im),
+        })
     }
 }
 
@@ -323,9 +372,8 @@ mod x86 {
         use std::arch::x86_64::*;
         let n = batch.len();
         let start = out.len();
-        let used = batch.used_fields();
-        let mut all = batch.paired_fields(out);
-        let fields = &mut all[..used];
+        let (mut all, count) = batch.culled_fields(out);
+        let fields = &mut all[..count];
         for (src, dst) in fields.iter_mut() {
             debug_assert!(src.len() == n && dst.len() == start);
             // A whole register is stored at the end each time: room for one past the last.

@@ -34,6 +34,37 @@ fn runs(field: &[f32], runs: usize) -> &[[f32; LANES]] {
     &field.as_chunks::<LANES>().0[..runs]
 }
 
+/// A sum's per-lane accumulators, real and quadrature parts: the kernel loops fill them, and
+/// [`Lanes::total`] (or the x86 levels' own reduction) adds them up.
+#[derive(Clone, Copy)]
+struct Lanes {
+    re: [f32; LANES],
+    im: [f32; LANES],
+}
+
+impl Lanes {
+    const ZERO: Lanes = Lanes {
+        re: [0.0; LANES],
+        im: [0.0; LANES],
+    };
+
+    /// The totals `(re, im)`, each lane array's halves added pairwise (16 to 8, 4, 2, 1):
+    /// the order of the x86 levels' vector reduction, so that every level sums alike.
+    #[inline(always)]
+    fn total(self) -> (f32, f32) {
+        fn halves<const N: usize, const H: usize>(v: [f32; N]) -> [f32; H] {
+            std::array::from_fn(|k| v[k] + v[k + H])
+        }
+        let sum = |lanes: [f32; LANES]| {
+            let eight: [f32; 8] = halves(lanes);
+            let four: [f32; 4] = halves(eight);
+            let two: [f32; 2] = halves(four);
+            two[0] + two[1]
+        };
+        (sum(self.re), sum(self.im))
+    }
+}
+
 /// A kernel's gain at squared distance `s` (cell units): its weight `w` times the envelope
 /// `exp(-LN_20 s)`, cut at `s < 1`. `FILTERED` convolves the kernel with the pixel footprint
 /// (Lagae and Drettakis 2011, for an envelope wide against the footprint): its harmonic is
@@ -42,14 +73,15 @@ fn runs(field: &[f32], runs: usize) -> &[[f32; LANES]] {
 /// envelope's exponent (one `exp_neg` in place of the envelope's polynomial).
 #[inline(always)]
 fn kernel_gain<A: Arithmetic, const FILTERED: bool>(w: f32, s: f32, ax: f32, ay: f32) -> f32 {
-    let weight = if s < 1.0 { w } else { 0.0 };
-    match FILTERED {
-        false => weight * envelope::<A>(s.min(1.0)),
+    // The select comes last, so that a unit weight costs nothing (a masked move).
+    let gain = match FILTERED {
+        false => w * envelope::<A>(s.min(1.0)),
         true => {
             let exponent = A::mul_add(ay, ay, A::mul_add(ax, ax, LN_20 * s.min(1.0)));
-            weight * exp_neg::<A>(exponent)
+            w * exp_neg::<A>(exponent)
         }
-    }
+    };
+    if s < 1.0 { gain } else { 0.0 }
 }
 
 /// The sum over `batch` of `gain (cos, sin)(2 pi phase)` at `q` ([`kernel_gain`]), with
@@ -64,12 +96,15 @@ fn sum_tangent_lanes<A: Arithmetic, const PLANAR: bool, const FILTERED: bool>(
     t: Vec3,
     b: Vec3,
     axes: FilterAxes,
-) -> (f32, f32) {
-    let mut re = [0.0f32; LANES];
-    let mut im = [0.0f32; LANES];
+) -> Lanes {
+    let Lanes { mut re, mut im } = Lanes::ZERO;
     let n = batch.len() / LANES;
-    let (xs, ys, zs) = (runs(batch.x, n), runs(batch.y, n), runs(batch.z, n));
-    let (ws, fus, fvs) = (runs(batch.weight, n), runs(batch.fu, n), runs(batch.fv, n));
+    let (xs, ys, zs) = (runs(batch.x(), n), runs(batch.y(), n), runs(batch.z(), n));
+    let (ws, fus, fvs) = (
+        runs(batch.weight(), n),
+        runs(batch.fu(), n),
+        runs(batch.fv(), n),
+    );
     let (kx, ky) = (axes.kx, axes.ky);
     let dot = |x: f32, y: f32, z: f32, v: Vec3| A::mul_add(x, v.x, A::mul_add(y, v.y, z * v.z));
     for run in 0..n {
@@ -99,7 +134,7 @@ fn sum_tangent_lanes<A: Arithmetic, const PLANAR: bool, const FILTERED: bool>(
             im[k] = A::mul_add(gain, sin, im[k]);
         }
     }
-    (re.iter().sum(), im.iter().sum())
+    Lanes { re, im }
 }
 
 /// [`sum_tangent_lanes`] in the 2D case (`PLANAR`, unfiltered) for a batch whose impulses
@@ -111,11 +146,10 @@ fn sum_shared_frequency_lanes<A: Arithmetic>(
     batch: BatchView<'_>,
     shared: SharedFrequency<'_>,
     q: Vec3,
-) -> (f32, f32) {
-    let mut re = [0.0f32; LANES];
-    let mut im = [0.0f32; LANES];
+) -> Lanes {
+    let Lanes { mut re, mut im } = Lanes::ZERO;
     let n = batch.len() / LANES;
-    let (xs, ys) = (runs(batch.x, n), runs(batch.y, n));
+    let (xs, ys) = (runs(batch.x(), n), runs(batch.y(), n));
     let (pr, pi) = (runs(shared.re, n), runs(shared.im, n));
     for run in 0..n {
         let (x, y, pr, pi) = (&xs[run], &ys[run], &pr[run], &pi[run]);
@@ -126,7 +160,16 @@ fn sum_shared_frequency_lanes<A: Arithmetic>(
             im[k] = A::mul_add(gain, pi[k], im[k]);
         }
     }
-    let (re, im): (f32, f32) = (re.iter().sum(), im.iter().sum());
+    Lanes { re, im }
+}
+
+/// The totals of [`sum_shared_frequency_lanes`] turned by the shared harmonic `e^(2 pi i f.q)`.
+#[inline(always)]
+fn turn_by_shared_frequency<A: Arithmetic>(
+    (re, im): (f32, f32),
+    shared: SharedFrequency<'_>,
+    q: Vec3,
+) -> (f32, f32) {
     let (sin, cos) = sincos_turns::<A>(A::mul_add(q.x, shared.fu, q.y * shared.fv));
     (cos * re - sin * im, A::mul_add(sin, re, cos * im))
 }
@@ -143,20 +186,19 @@ fn sum_world_lanes<A: Arithmetic, const ISOTROPIC: bool, const FILTERED: bool>(
     n: Vec3,
     scale: f32,
     axes: FilterAxes,
-) -> (f32, f32) {
-    let mut re = [0.0f32; LANES];
-    let mut im = [0.0f32; LANES];
+) -> Lanes {
+    let Lanes { mut re, mut im } = Lanes::ZERO;
     let count = batch.len() / LANES;
     let (xs, ys, zs) = (
-        runs(batch.x, count),
-        runs(batch.y, count),
-        runs(batch.z, count),
+        runs(batch.x(), count),
+        runs(batch.y(), count),
+        runs(batch.z(), count),
     );
     let (ws, fxs, fys, fzs) = (
-        runs(batch.weight, count),
-        runs(batch.fu, count),
-        runs(batch.fv, count),
-        runs(batch.fw, count),
+        runs(batch.weight(), count),
+        runs(batch.fu(), count),
+        runs(batch.fv(), count),
+        runs(batch.fw(), count),
     );
     let (kx, ky) = (axes.kx, axes.ky);
     let dot = |x: f32, y: f32, z: f32, v: Vec3| A::mul_add(x, v.x, A::mul_add(y, v.y, z * v.z));
@@ -186,17 +228,43 @@ fn sum_world_lanes<A: Arithmetic, const ISOTROPIC: bool, const FILTERED: bool>(
             im[k] = A::mul_add(gain, sin, im[k]);
         }
     }
-    (re.iter().sum(), im.iter().sum())
+    Lanes { re, im }
 }
 
 /// The x86-64 builds of the sums: the same code, compiled for each wider
-/// [`Simd`] level, one module per level.
+/// [`Simd`] level, one module per level, with the lanes added up by vector instructions.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
+    use super::Lanes;
+    use std::arch::x86_64::*;
+
+    /// [`Lanes::total`] in AVX: the same pairwise order, one vector add a step (LLVM turns
+    /// the portable form into a chain of scalar extractions here, as long as the loop).
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn total(lanes: Lanes) -> (f32, f32) {
+        let sum = |v: &[f32; 16]| {
+            let [lo, hi] = v.as_chunks::<8>().0 else {
+                unreachable!("16 lanes are two halves")
+            };
+            // SAFETY: each load reads 8 f32 of an array of 8.
+            let (lo, hi) = unsafe { (_mm256_loadu_ps(lo.as_ptr()), _mm256_loadu_ps(hi.as_ptr())) };
+            let eight = _mm256_add_ps(lo, hi);
+            let four = _mm_add_ps(
+                _mm256_castps256_ps128(eight),
+                _mm256_extractf128_ps::<1>(eight),
+            );
+            let two = _mm_add_ps(four, _mm_movehl_ps(four, four));
+            _mm_cvtss_f32(_mm_add_ss(two, _mm_movehdup_ps(two)))
+        };
+        (sum(&lanes.re), sum(&lanes.im))
+    }
+
     macro_rules! level {
         ($name:ident, $features:literal) => {
             pub mod $name {
                 use super::super::*;
+                use super::total;
 
                 #[target_feature(enable = $features)]
                 pub fn tangent<const PLANAR: bool, const FILTERED: bool>(
@@ -206,7 +274,9 @@ mod x86 {
                     b: Vec3,
                     axes: FilterAxes,
                 ) -> (f32, f32) {
-                    sum_tangent_lanes::<Fma, PLANAR, FILTERED>(batch, q, t, b, axes)
+                    total(sum_tangent_lanes::<Fma, PLANAR, FILTERED>(
+                        batch, q, t, b, axes,
+                    ))
                 }
 
                 #[target_feature(enable = $features)]
@@ -215,7 +285,8 @@ mod x86 {
                     shared: SharedFrequency<'_>,
                     q: Vec3,
                 ) -> (f32, f32) {
-                    sum_shared_frequency_lanes::<Fma>(batch, shared, q)
+                    let lanes = sum_shared_frequency_lanes::<Fma>(batch, shared, q);
+                    turn_by_shared_frequency::<Fma>(total(lanes), shared, q)
                 }
 
                 #[target_feature(enable = $features)]
@@ -226,7 +297,9 @@ mod x86 {
                     scale: f32,
                     axes: FilterAxes,
                 ) -> (f32, f32) {
-                    sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(batch, q, n, scale, axes)
+                    total(sum_world_lanes::<Fma, ISOTROPIC, FILTERED>(
+                        batch, q, n, scale, axes,
+                    ))
                 }
             }
         };
@@ -251,7 +324,7 @@ fn sum_tangent_dispatch<const PLANAR: bool, const FILTERED: bool>(
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { x86::avx2::tangent::<PLANAR, FILTERED>(batch, q, t, b, axes) },
-        _ => sum_tangent_lanes::<Portable, PLANAR, FILTERED>(batch, q, t, b, axes),
+        _ => sum_tangent_lanes::<Portable, PLANAR, FILTERED>(batch, q, t, b, axes).total(),
     }
 }
 
@@ -272,7 +345,7 @@ fn sum_world_dispatch<const ISOTROPIC: bool, const FILTERED: bool>(
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { x86::avx2::world::<ISOTROPIC, FILTERED>(batch, q, n, scale, axes) },
-        _ => sum_world_lanes::<Portable, ISOTROPIC, FILTERED>(batch, q, n, scale, axes),
+        _ => sum_world_lanes::<Portable, ISOTROPIC, FILTERED>(batch, q, n, scale, axes).total(),
     }
 }
 
@@ -287,7 +360,7 @@ pub fn sum_tangent(batch: BatchView<'_>, q: Vec3, t: Vec3, b: Vec3) -> (f32, f32
 /// ([`ImpulseBatch::share_frequency`]: the harmonic factored out of the sum).
 #[inline]
 pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
-    let Some(shared) = batch.shared else {
+    let Some(shared) = batch.shared() else {
         return sum_tangent_dispatch::<true, false>(batch, q, Vec3::X, Vec3::Y, FilterAxes::NONE);
     };
     match simd() {
@@ -297,7 +370,10 @@ pub fn sum_plane(batch: BatchView<'_>, q: Vec3) -> (f32, f32) {
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { x86::avx2::shared(batch, shared, q) },
-        _ => sum_shared_frequency_lanes::<Portable>(batch, shared, q),
+        _ => {
+            let lanes = sum_shared_frequency_lanes::<Portable>(batch, shared, q);
+            turn_by_shared_frequency::<Portable>(lanes.total(), shared, q)
+        }
     }
 }
 
@@ -361,17 +437,17 @@ mod tests {
         let (x, y, none) = (Vec3::X, Vec3::Y, FilterAxes::NONE);
         // The dispatched sum (fused on AVX2) against the portable one: rounding apart.
         let (a, b) = sum_tangent(view, q, x, y);
-        let (c, d) = sum_tangent_lanes::<Portable, false, false>(view, q, x, y, none);
+        let (c, d) = sum_tangent_lanes::<Portable, false, false>(view, q, x, y, none).total();
         assert!((a - c).abs() < 1e-5 && (b - d).abs() < 1e-5);
         // The 2D specialisation drops only zero terms: equal to the last bit, in either
         // arithmetic.
         assert_eq!(
-            sum_tangent_lanes::<Portable, true, false>(view, q, x, y, none),
-            sum_tangent_lanes::<Portable, false, false>(view, q, x, y, none)
+            sum_tangent_lanes::<Portable, true, false>(view, q, x, y, none).total(),
+            sum_tangent_lanes::<Portable, false, false>(view, q, x, y, none).total()
         );
         assert_eq!(
-            sum_tangent_lanes::<Fma, true, false>(view, q, x, y, none),
-            sum_tangent_lanes::<Fma, false, false>(view, q, x, y, none)
+            sum_tangent_lanes::<Fma, true, false>(view, q, x, y, none).total(),
+            sum_tangent_lanes::<Fma, false, false>(view, q, x, y, none).total()
         );
         let (e, f) = sum_plane(view, q);
         assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);
@@ -405,10 +481,13 @@ mod tests {
                 Vec3::X,
                 Vec3::Y,
                 FilterAxes::NONE,
-            );
+            )
+            .total();
+            let shared = view.shared().unwrap();
+            let lanes = sum_shared_frequency_lanes::<Portable>(view, shared, q);
             for factored in [
                 sum_plane(view, q),
-                sum_shared_frequency_lanes::<Portable>(view, view.shared.unwrap(), q),
+                turn_by_shared_frequency::<Portable>(lanes.total(), shared, q),
             ] {
                 worst = worst
                     .max((factored.0 - direct.0).abs())
