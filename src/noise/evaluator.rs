@@ -16,6 +16,7 @@ impl GaborNoise {
             noise: self,
             neighbourhoods: NeighbourhoodCache::new(),
             cells: CellCache::new(),
+            last: None,
         }
     }
 
@@ -34,6 +35,7 @@ impl GaborNoise {
                 noise: self,
                 neighbourhoods: s.neighbourhoods,
                 cells: s.cells,
+                last: None,
             },
             Some(mut s) => {
                 s.cells.clear();
@@ -42,6 +44,7 @@ impl GaborNoise {
                     noise: self,
                     neighbourhoods: s.neighbourhoods,
                     cells: s.cells,
+                    last: None,
                 }
             }
             None => self.evaluator(),
@@ -145,21 +148,20 @@ struct Neighbourhood {
 }
 
 impl Neighbourhood {
-    /// The batch of the sub-cell at `index` (`sub` its integer corner), culled on first use
+    /// The range in `lists` of the sub-cell at `index` (`sub` its integer corner), culled on first use
     /// (always, even for a point alone: a value must not depend on what was evaluated before,
     /// and the lanes of a culled list sum in another order than the whole neighbourhood's):
     /// an impulse is kept when its squared distance to the sub-cell's box is below 1 (with a
     /// margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
     #[inline(always)]
-    fn sub_batch(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) -> BatchView<'_> {
+    fn sub_range(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) -> (u32, u32) {
         if self.culled & (1u64 << index) == 0 {
             self.cull(index, sub, kept);
         }
-        let (start, end) = self.ranges[index];
-        self.lists.view(start as usize..end as usize)
+        self.ranges[index]
     }
 
-    /// Culls the candidates to the sub-cell at `index` (see [`Neighbourhood::sub_batch`]); out
+    /// Culls the candidates to the sub-cell at `index` (see [`Neighbourhood::sub_range`]); out
     /// of line, as it runs once a sub-cell.
     #[inline(never)]
     fn cull(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) {
@@ -217,7 +219,8 @@ impl Neighbourhood {
 
 /// An evaluator's neighbourhoods, allocated on first use and reused.
 struct NeighbourhoodCache {
-    slots: Vec<Option<Neighbourhood>>,
+    /// Empty slots have `dims == 0`, which no lookup asks for.
+    slots: Vec<Neighbourhood>,
     /// Scratch of [`ImpulseBatch::cull_append`], shared by the slots.
     kept: Vec<u32>,
 }
@@ -225,14 +228,23 @@ struct NeighbourhoodCache {
 impl NeighbourhoodCache {
     fn new() -> Self {
         NeighbourhoodCache {
-            slots: (0..NEIGHBOURHOOD_SLOTS).map(|_| None).collect(),
+            slots: (0..NEIGHBOURHOOD_SLOTS)
+                .map(|_| Neighbourhood {
+                    center: IVec3::ZERO,
+                    dims: 0,
+                    candidates: ImpulseBatch::default(),
+                    lists: ImpulseBatch::default(),
+                    ranges: [(0, 0); 64],
+                    culled: 0,
+                })
+                .collect(),
             kept: Vec::new(),
         }
     }
 
     /// Forgets every neighbourhood (they belong to another noise), keeping the allocations.
     fn clear(&mut self) {
-        for n in self.slots.iter_mut().flatten() {
+        for n in &mut self.slots {
             n.dims = 0;
         }
     }
@@ -243,6 +255,22 @@ pub struct Evaluator<'a> {
     pub(super) noise: &'a GaborNoise,
     neighbourhoods: NeighbourhoodCache,
     cells: CellCache,
+    last: Option<LastSubCell>,
+}
+
+/// The sub-cell the last point fell in, as [`Evaluator::locate`] found it: the next point of
+/// a raster or a surface walk usually falls in it too, and then needs no lookup.
+#[derive(Clone, Copy)]
+struct LastSubCell {
+    dims: usize,
+    /// The cell's origin (cell units).
+    cell: Vec3,
+    /// The sub-cell's box relative to `cell`: `[lo, hi)` on each axis.
+    lo: Vec3,
+    hi: Vec3,
+    /// Its neighbourhood's slot and its list's range there.
+    slot: usize,
+    range: (u32, u32),
 }
 
 impl Evaluator<'_> {
@@ -250,18 +278,29 @@ impl Evaluator<'_> {
     /// impulses of the sub-cell holding it.
     #[inline(always)]
     pub(super) fn locate(&mut self, q: Vec3, dims: usize) -> (Vec3, BatchView<'_>) {
+        // Inside the last sub-cell, `q - cell` is in `[0, 1)`, so `cell` is `floor(q)` and
+        // this `local` and sub-cell are the ones the full lookup finds, to the bit.
+        if let Some(last) = self.last
+            && last.dims == dims
+        {
+            let local = q - last.cell;
+            if local.cmpge(last.lo).all() && local.cmplt(last.hi).all() {
+                let (start, end) = last.range;
+                let lists = &self.neighbourhoods.slots[last.slot].lists;
+                return (local, lists.view(start as usize..end as usize));
+            }
+        }
+        self.locate_anew(q, dims)
+    }
+
+    /// [`Evaluator::locate`] by the cell and its neighbourhood's slot, remembered for the next.
+    #[inline(always)]
+    fn locate_anew(&mut self, q: Vec3, dims: usize) -> (Vec3, BatchView<'_>) {
         let cell = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
         let center = cell.as_ivec3();
         let local = q - cell;
-        let slot = &mut self.neighbourhoods.slots[slot_hash(center) & (NEIGHBOURHOOD_SLOTS - 1)];
-        let neighbourhood = slot.get_or_insert_with(|| Neighbourhood {
-            center,
-            dims: 0,
-            candidates: ImpulseBatch::default(),
-            lists: ImpulseBatch::default(),
-            ranges: [(0, 0); 64],
-            culled: 0,
-        });
+        let slot_index = slot_hash(center) & (NEIGHBOURHOOD_SLOTS - 1);
+        let neighbourhood = &mut self.neighbourhoods.slots[slot_index];
         if neighbourhood.center != center || neighbourhood.dims != dims {
             neighbourhood.gather(self.noise, &mut self.cells, center, dims);
         }
@@ -278,9 +317,26 @@ impl Evaluator<'_> {
         };
         let index = (sx + n * (sy + n * sz)) as usize;
         let sub = Vec3::new(sx as f32, sy as f32, sz as f32);
+        let range = neighbourhood.sub_range(index, sub, &mut self.neighbourhoods.kept);
+        let step = 1.0 / SUBDIVISIONS as f32;
+        // A 2D point has `local.z = 0`: its box spans `[0, 1)` in z.
+        let extent = if dims == 3 {
+            Vec3::splat(step)
+        } else {
+            Vec3::new(step, step, 1.0)
+        };
+        self.last = Some(LastSubCell {
+            dims,
+            cell,
+            lo: sub * step,
+            hi: sub * step + extent,
+            slot: slot_index,
+            range,
+        });
+        let (start, end) = range;
         (
             local,
-            neighbourhood.sub_batch(index, sub, &mut self.neighbourhoods.kept),
+            neighbourhood.lists.view(start as usize..end as usize),
         )
     }
 
@@ -410,6 +466,61 @@ mod tests {
         }
         // Only the order of the f32 sums differs (values are O(10)).
         assert!(worst < 2e-5, "largest difference {worst}");
+    }
+
+    #[test]
+    fn a_value_is_the_same_after_any_other_point() {
+        // Rows that cross sub-cell and cell edges (a quarter radius is a sub-cell's side),
+        // evaluated in order by one evaluator (mostly through the last sub-cell) and each by
+        // a fresh one: equal to the bit, in 2D and on a surface.
+        // One frequency (the shared-frequency lists) and a ring (the full lists).
+        let bilobe = crate::spectrum::Spectrum::BiLobe {
+            frequency: 0.0625,
+            orientation: 0.5,
+            width: 0.014,
+        };
+        let ring = crate::spectrum::Spectrum::Ring {
+            frequency: 0.05,
+            width: 0.01,
+        };
+        for spectrum in [bilobe, ring] {
+            let table = spectrum.compile().unwrap();
+            let noise = GaborNoise::new(table, ImpulseConfig::default()).unwrap();
+            walk_alone_and_together(&noise);
+        }
+    }
+
+    fn walk_alone_and_together(noise: &GaborNoise) {
+        // Along each row, a point just before and one just after each sub-cell edge (the
+        // side is a quarter radius), then one in the middle: the second must not be taken
+        // for a point of the first's sub-cell.
+        let r = noise.radius();
+        let points = (0..9).flat_map(|row| {
+            (-4..8).flat_map(move |edge| {
+                [-1e-3, 1e-3, 0.125].map(|offset| {
+                    Vec2::new(
+                        r * (edge as f32 * 0.25 + offset),
+                        r * (row as f32 * 0.25 + 0.1),
+                    )
+                })
+            })
+        });
+        let mut walker = noise.evaluator();
+        for p in points.clone() {
+            let walked = walker.eval_2d(p);
+            let alone = noise.evaluator().eval_2d(p);
+            assert_eq!(walked.value.to_bits(), alone.value.to_bits(), "{p}");
+        }
+        for p in points {
+            let point = SurfacePoint::with_projected_tangent(
+                Vec3::new(p.x, p.y, 0.3 * r),
+                Vec3::new(0.2, 1.0, -0.4),
+                Vec3::X,
+            );
+            let walked = walker.eval_surface(&point);
+            let alone = noise.evaluator().eval_surface(&point);
+            assert_eq!(walked.value.to_bits(), alone.value.to_bits(), "{point:?}");
+        }
     }
 
     #[test]

@@ -73,11 +73,13 @@ impl Lanes {
 /// envelope's exponent (one `exp_neg` in place of the envelope's polynomial).
 #[inline(always)]
 fn kernel_gain<A: Arithmetic, const FILTERED: bool>(w: f32, s: f32, ax: f32, ay: f32) -> f32 {
-    // The select comes last, so that a unit weight costs nothing (a masked move).
+    // The cut is a select, last: whatever the polynomial gives past `s = 1` (up to infinity
+    // at a padding impulse, or NaN times its zero weight) is dropped, so `s` needs no clamp,
+    // and a unit weight costs nothing (a masked move).
     let gain = match FILTERED {
-        false => w * envelope::<A>(s.min(1.0)),
+        false => w * envelope::<A>(s),
         true => {
-            let exponent = A::mul_add(ay, ay, A::mul_add(ax, ax, LN_20 * s.min(1.0)));
+            let exponent = A::mul_add(ay, ay, A::mul_add(ax, ax, LN_20 * s));
             w * exp_neg::<A>(exponent)
         }
     };
@@ -242,7 +244,7 @@ mod x86 {
     /// the portable form into a chain of scalar extractions here, as long as the loop).
     #[inline]
     #[target_feature(enable = "avx")]
-    fn total(lanes: Lanes) -> (f32, f32) {
+    pub(super) fn total(lanes: Lanes) -> (f32, f32) {
         let sum = |v: &[f32; 16]| {
             let [lo, hi] = v.as_chunks::<8>().0 else {
                 unreachable!("16 lanes are two halves")
@@ -451,6 +453,26 @@ mod tests {
         );
         let (e, f) = sum_plane(view, q);
         assert!((a - e).abs() < 1e-5 && (b - f).abs() < 1e-5);
+    }
+
+    #[test]
+    fn every_level_adds_the_lanes_in_the_same_order() {
+        // Lanes of mixed signs and magnitudes, where another order rounds differently.
+        let mut lanes = Lanes::ZERO;
+        for k in 0..LANES {
+            lanes.re[k] = (k as f32 * 0.77).sin() * 10f32.powi(k as i32 % 5 - 2);
+            lanes.im[k] = (k as f32 * 1.3).cos() * 10f32.powi(2 - k as i32 % 5);
+        }
+        let portable = lanes.total();
+        let sequential: (f32, f32) = (lanes.re.iter().sum(), lanes.im.iter().sum());
+        assert!((portable.0 - sequential.0).abs() < 1e-4 * sequential.0.abs().max(1.0));
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX.
+            let vector = unsafe { x86::total(lanes) };
+            assert_eq!(vector.0.to_bits(), portable.0.to_bits());
+            assert_eq!(vector.1.to_bits(), portable.1.to_bits());
+        }
     }
 
     #[test]
