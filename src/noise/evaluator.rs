@@ -148,11 +148,11 @@ struct Neighbourhood {
 }
 
 impl Neighbourhood {
-    /// The range in `lists` of the sub-cell at `index` (`sub` its integer corner), culled on first use
-    /// (always, even for a point alone: a value must not depend on what was evaluated before,
-    /// and the lanes of a culled list sum in another order than the whole neighbourhood's):
-    /// an impulse is kept when its squared distance to the sub-cell's box is below 1 (with a
-    /// margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
+    /// The range in `lists` of the sub-cell at `index` (`sub` its integer corner), culled on
+    /// first use (always, even for a point alone: a value must not depend on what was
+    /// evaluated before, and the lanes of a culled list sum in another order than the whole
+    /// neighbourhood's): an impulse is kept when its squared distance to the sub-cell's box is
+    /// below 1 (with a margin for rounding; the kernel's own `|d|^2 < 1` test stays exact).
     #[inline(always)]
     fn sub_range(&mut self, index: usize, sub: Vec3, kept: &mut Vec<u32>) -> (u32, u32) {
         if self.culled & (1u64 << index) == 0 {
@@ -217,7 +217,7 @@ impl Neighbourhood {
     }
 }
 
-/// An evaluator's neighbourhoods, allocated on first use and reused.
+/// An evaluator's neighbourhoods, one slot each, refilled as points move on.
 struct NeighbourhoodCache {
     /// Empty slots have `dims == 0`, which no lookup asks for.
     slots: Vec<Neighbourhood>,

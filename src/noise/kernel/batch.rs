@@ -8,6 +8,9 @@ use glam::Vec3;
 use super::math::{Portable, sincos_turns};
 use super::{LANES, Simd, simd};
 
+/// A field of a batch beside the same field of another, which a cull appends to.
+type FieldPair<'a> = (&'a Vec<f32>, &'a mut Vec<f32>);
+
 /// Impulses of a neighbourhood of cells, relative to the origin of its centre cell.
 #[derive(Clone, Debug, Default)]
 pub struct ImpulseBatch {
@@ -48,10 +51,7 @@ impl ImpulseBatch {
     /// the array. With a shared frequency these are the positions in the plane and the
     /// phasors, all that the shared sum reads, so a culled list of a shared batch holds
     /// nothing else; without one, the seven per-impulse fields.
-    fn culled_fields<'a>(
-        &'a self,
-        out: &'a mut ImpulseBatch,
-    ) -> ([(&'a Vec<f32>, &'a mut Vec<f32>); 7], usize) {
+    fn culled_fields<'a>(&'a self, out: &'a mut ImpulseBatch) -> ([FieldPair<'a>; 7], usize) {
         if self.shared_frequency.is_some() {
             let fields = [
                 (&self.x, &mut out.x),
