@@ -287,6 +287,17 @@ pub(super) struct SharedFrequency<'a> {
     pub(super) im: &'a [f32],
 }
 
+/// One accessor a field: the view's run of that field of the batch.
+macro_rules! field_accessors {
+    ($($name:ident),*) => {
+        $(
+            pub(super) fn $name(&self) -> &'a [f32] {
+                self.field(&self.batch.$name)
+            }
+        )*
+    };
+}
+
 impl<'a> BatchView<'a> {
     pub(super) fn len(&self) -> usize {
         self.end - self.start
@@ -297,33 +308,7 @@ impl<'a> BatchView<'a> {
         &field[self.start..self.end]
     }
 
-    pub(super) fn x(&self) -> &'a [f32] {
-        self.field(&self.batch.x)
-    }
-
-    pub(super) fn y(&self) -> &'a [f32] {
-        self.field(&self.batch.y)
-    }
-
-    pub(super) fn z(&self) -> &'a [f32] {
-        self.field(&self.batch.z)
-    }
-
-    pub(super) fn weight(&self) -> &'a [f32] {
-        self.field(&self.batch.weight)
-    }
-
-    pub(super) fn fu(&self) -> &'a [f32] {
-        self.field(&self.batch.fu)
-    }
-
-    pub(super) fn fv(&self) -> &'a [f32] {
-        self.field(&self.batch.fv)
-    }
-
-    pub(super) fn fw(&self) -> &'a [f32] {
-        self.field(&self.batch.fw)
-    }
+    field_accessors!(x, y, z, weight, fu, fv, fw);
 
     /// The shared frequency and the view's phasors, where the batch has one.
     #[inline(always)]
